@@ -153,3 +153,34 @@ def test_listing_reproduces_table_1() -> None:
     values = {r.property.name: r.value for r in result.results}
     assert values["P1"] == pytest.approx(1.0) and values["P2"] == pytest.approx(0.0)
     assert values["P3"] == pytest.approx(1.0) and values["S1"] == pytest.approx(1.0)
+
+
+# As in PRISM, formulas are expanded before renaming: `c2`'s copy of `!done` reads `y`, not `x`.
+# Hand-derived: both counters move at once, each a fair coin until it reaches 2, so y reaches 2
+# surely (reading x would block c2 once x = 2: Pmin < 1), and within 3 steps each counter needs
+# two of three successes (1/2), both: 1/4.
+RENAMED_FORMULA = """scmg renamed_formula
+const int N = 2;
+formula done = x = N;
+formula not_done = !done;
+module c
+  x : [0..N] init 0;
+  [a] not_done -> 0.5 : (x'=x+1) + 0.5 : true;
+endmodule
+module c2 = c [x=y, a=b] endmodule
+player p1 c, [a] endplayer
+player p2 c2, [b] endplayer
+property A: <<p1, p2>> Pmin=? [F y = 2]  expect 1.0
+property B: <<p1, p2>> Pmax=? [F<=3 x = 2 & y = 2]  expect 0.25
+"""
+
+
+def test_formulas_are_expanded_before_module_renaming(tmp_path: Path) -> None:
+    from scmgc.verify.check import check as verify
+
+    game = load_game(_write(tmp_path, RENAMED_FORMULA))
+    assert print_expr(game.module("c").commands[0].guard) == "not_done"
+    assert print_expr(game.module("c2").commands[0].guard) == "!(y = N)"
+    result = verify(game)
+    assert result.stats.states == 9
+    assert [r.value for r in result.results] == [pytest.approx(1.0), pytest.approx(0.25)]

@@ -274,3 +274,42 @@ def test_properties_file_constants():
     with_props = load_properties(reference("csgs/zerosum/rps2.prism.props"), game, constants={"k": "2"})
     assert [(c.name, print_expr(c.value)) for c in with_props.constants] == [("k", "2")]
     assert print_property(with_props.properties[2]) == "<<player1>> Pmax=? [ F<=k win = 1 ]"
+
+
+# A renamed module whose guard uses a formula over its own variables: PRISM expands formulas
+# before renaming, so m2's copy of `!done` reads x2. Hand-derived: each enabled command is a fair
+# coin that advances its module's counter; only (2, 2) deadlocks, so under every scheduler both
+# counters reach 2 (Pmin = 1); reading x1 instead would block m2 once x1 = 2 (Pmin = 0). The
+# fastest way to (2, 2) is four successes in a row: Pmax [F<=4] = 1/16.
+RENAMED_FORMULA_MODEL = """mdp
+const int N = 2;
+formula done = x1 = N;
+module m1
+  x1 : [0..N] init 0;
+  [] !done -> 0.5 : (x1'=x1+1) + 0.5 : (x1'=x1);
+endmodule
+module m2 = m1 [x1=x2] endmodule
+"""
+RENAMED_FORMULA_PROPERTIES = [
+    ("Pmin=? [ F x2=2 ]", 1.0),
+    ("Pmin=? [ F x1=2 & x2=2 ]", 1.0),
+    ("Pmax=? [ F<=4 x1=2 & x2=2 ]", 1 / 16),
+    ("Pmin=? [ X x2=1 ]", 0.0),
+    ("Pmax=? [ X x2=1 ]", 0.5),
+]
+
+
+@pytest.mark.parametrize("text, expected", RENAMED_FORMULA_PROPERTIES, ids=[p[0] for p in RENAMED_FORMULA_PROPERTIES])
+def test_formulas_are_expanded_before_module_renaming(text, expected):
+    from scmgc.verify.check import check
+
+    game = parse_model(RENAMED_FORMULA_MODEL, "renamed.prism")
+    assert print_expr(game.module("m2").commands[0].guard) == "!(x2 = N)"
+    result = check(game, parse_properties(text, game))
+    assert result.stats.states == 9
+    assert result.results[0].value == pytest.approx(expected, abs=1e-9)
+
+
+def test_a_cyclic_formula_is_reported():
+    with pytest.raises(SpecError, match="formula `a` is defined in terms of itself"):
+        parse_model("mdp\nformula a = b;\nformula b = a;\nmodule m x : bool; [] a -> true; endmodule\n", "c.prism")

@@ -23,7 +23,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from scmgc.diagnostics import DiagnosticBag, Severity, SpecError, did_you_mean
-from scmgc.ir.expr import Expr, Ref, transform
+from scmgc.ir.expr import Expr, Ref, free_names, substitute
 from scmgc.ir.game import (
     Assignment, Command, Constant, Formula, Game, IntType, Label, Module, Player, RewardStructure, Update, Variable,
 )
@@ -99,6 +99,7 @@ def _assemble(items: list, file: str, bag: DiagnosticBag) -> Game:
                       hint="scmgc imports mdp, smg and csg models", code="unsupported")
         else:
             model_type = MODEL_TYPE_NAMES[declared.name]
+    formulas = _expanded_formulas([i for i in items if isinstance(i, Formula)], bag)
     modules: dict[str, Module] = {}
     for item in items:
         if isinstance(item, Module):
@@ -108,7 +109,7 @@ def _assemble(items: list, file: str, bag: DiagnosticBag) -> Game:
         if isinstance(item, Module):
             ordered.append(item)
         elif isinstance(item, Renaming):
-            renamed = _rename(item, modules, file, bag)
+            renamed = _rename(item, modules, formulas, file, bag)
             if renamed is not None:
                 modules.setdefault(renamed.name, renamed)
                 ordered.append(renamed)
@@ -129,9 +130,39 @@ def _assemble(items: list, file: str, bag: DiagnosticBag) -> Game:
     )
 
 
-def _rename(r: Renaming, modules: dict[str, Module], file: str, bag: DiagnosticBag) -> Module | None:
+def _expanded_formulas(formulas: list[Formula], bag: DiagnosticBag) -> dict[str, Expr]:
+    """Each formula's definition with the formulas it uses expanded, transitively. A cycle is
+    reported (PRISM rejects it too) and its formulas are left out."""
+    defs = {f.name: f for f in formulas}
+    done: dict[str, Expr] = {}
+
+    def expand(name: str, chain: tuple[str, ...]) -> Expr | None:
+        if name in done:
+            return done[name]
+        if name in chain:
+            cycle = " -> ".join(chain[chain.index(name):] + (name,))
+            bag.error(f"formula `{name}` is defined in terms of itself", defs[name].span, hint=f"the chain is {cycle}",
+                      code="cycle")
+            return None
+        inner = {n: expand(n, chain + (name,)) for n in free_names(defs[name].expr) if n in defs}
+        if any(v is None for v in inner.values()):
+            return None
+        done[name] = substitute(defs[name].expr, inner)  # type: ignore[arg-type]
+        return done[name]
+
+    for name in defs:
+        expand(name, ())
+    return done
+
+
+def _rename(r: Renaming, modules: dict[str, Module], formulas: dict[str, Expr], file: str,
+            bag: DiagnosticBag) -> Module | None:
     """PRISM's module renaming: every name of ``base`` in ``r.pairs`` is replaced (variables, which
-    must all be renamed, actions, constants, formulas)."""
+    must all be renamed, actions, constants).
+
+    As in PRISM (``ModulesFile.tidyUp``), formulas are expanded *before* renaming: a formula
+    used in ``base`` over ``base``'s variables reads the renamed module's variables in the copy.
+    Renaming the formula's name itself is therefore a no-op, as in PRISM."""
     base = modules.get(r.base)
     if base is None:
         bag.error(f"module `{r.name}` renames unknown module `{r.base}`", r.span, hint=did_you_mean(r.base, modules))
@@ -145,10 +176,10 @@ def _rename(r: Renaming, modules: dict[str, Module], file: str, bag: DiagnosticB
         if v.name not in mapping:
             bag.error(f"module `{r.name}` must rename variable `{v.name}` of module `{r.base}`", r.span,
                       hint=f"add `{v.name}={v.name}_{r.name}` (each module owns its variables)")
-    refs = {old: Ref(new) for old, new in mapping.items()}
+    refs = {old: Ref(new) for old, new in mapping.items() if old not in formulas}
 
     def sub(e: Expr) -> Expr:
-        return transform(e, lambda n: refs.get(n.name) if isinstance(n, Ref) else None)
+        return substitute(substitute(e, formulas), refs)
 
     def var(v: Variable) -> Variable:
         vtype = IntType(sub(v.type.lo), sub(v.type.hi)) if isinstance(v.type, IntType) else v.type

@@ -18,6 +18,7 @@ def expand_renamings(spec: A.Spec, bag: DiagnosticBag) -> tuple[list[A.ModuleDec
     modules: dict[str, A.ModuleDecl] = {}
     sources: dict[str, str] = {}
     out: list[A.ModuleDecl] = []
+    formulas = {f.name: f.expr for f in spec.of_type(A.FormulaDecl)}
     for item in spec.of_type(A.ModuleDecl, A.RenamedModuleDecl):
         if isinstance(item, A.ModuleDecl):
             module = item
@@ -33,7 +34,7 @@ def expand_renamings(spec: A.Spec, bag: DiagnosticBag) -> tuple[list[A.ModuleDec
                 if old in mapping:
                     bag.error(f"`{old}` is renamed twice in module `{item.name}`", item.span, code="duplicate")
                 mapping[old] = new
-            module = rename_module(source, item.name, mapping, item.span)
+            module = rename_module(source, item.name, mapping, item.span, formulas)
             sources[item.name] = item.source
         if module.name in modules:
             bag.error(f"duplicate module `{module.name}`", item.span, hint="rename one of the modules", code="duplicate")
@@ -43,10 +44,17 @@ def expand_renamings(spec: A.Spec, bag: DiagnosticBag) -> tuple[list[A.ModuleDec
     return out, sources
 
 
-def rename_module(m: A.ModuleDecl, name: str, mapping: dict[str, str], span) -> A.ModuleDecl:
-    """``m`` with names replaced by ``mapping`` (variables, constants, formulas and actions)."""
+def rename_module(m: A.ModuleDecl, name: str, mapping: dict[str, str], span,
+                  formulas: dict[str, Expr] | None = None) -> A.ModuleDecl:
+    """``m`` with names replaced by ``mapping`` (variables, constants and actions).
+
+    As in PRISM, formulas are expanded before renaming: a formula over ``m``'s variables reads
+    the copy's variables in the renamed module. Only formulas that (transitively) mention a
+    renamed name are expanded; the others mean the same either way and stay readable."""
+    inline = _formulas_to_inline(formulas or {}, set(mapping))
 
     def ren(e: Expr) -> Expr:
+        e = A.map_names(e, lambda n: inline.get(n.name) if isinstance(n, Ref) else None)
         return A.map_names(e, lambda n: Ref(mapping[n.name], n.span) if isinstance(n, Ref) and n.name in mapping else None)
 
     def ren_opt(e: Expr | None) -> Expr | None:
@@ -64,6 +72,34 @@ def rename_module(m: A.ModuleDecl, name: str, mapping: dict[str, str], span) -> 
                               for u in c.updates))
         for c in m.commands)
     return A.ModuleDecl(name, variables, commands, span=span)
+
+
+def _formulas_to_inline(formulas: dict[str, Expr], renamed: set[str]) -> dict[str, Expr]:
+    """The formulas whose expansion mentions a name in ``renamed``, each fully expanded.
+    A cyclic formula is left alone (the checker reports the cycle)."""
+    expanded: dict[str, Expr | None] = {}
+
+    def expand(name: str, chain: frozenset[str]) -> Expr | None:
+        if name not in expanded:
+            if name in chain:
+                return None
+            inner = {}
+            for ref in A.name_refs(formulas[name]):
+                if isinstance(ref, Ref) and ref.name in formulas:
+                    inner[ref.name] = expand(ref.name, chain | {name})
+            if any(v is None for v in inner.values()):
+                expanded[name] = None
+            else:
+                expanded[name] = A.map_names(formulas[name],
+                                             lambda n: inner.get(n.name) if isinstance(n, Ref) else None)
+        return expanded[name]
+
+    out = {}
+    for name in formulas:
+        e = expand(name, frozenset())
+        if e is not None and (name in renamed or any(isinstance(r, Ref) and r.name in renamed for r in A.name_refs(e))):
+            out[name] = e
+    return out
 
 
 def check_variable(v: A.VarDecl, checker: Checker, values: dict[str, Value], bag: DiagnosticBag,
