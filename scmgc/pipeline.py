@@ -168,19 +168,20 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
 
 
 def _exploration_depth(game: Game, horizon: int | None) -> int | None:
-    """How deep to explore for ``--horizon k``: k steps suffice when every property is one
-    k-bounded operator over state formulas (a nested operator would look past the horizon, and
-    the states at the horizon count as deadlocks)."""
-    from scmgc.ir.expr import LabelRef
-    from scmgc.ir.props import ProbOp, RewardOp
+    """How deep to explore for ``--horizon k``: as deep as the properties look (after their
+    unbounded F/G/U/C were bounded to k), so that every value equals the full model's; None
+    (the whole model) when one of them is unbounded, e.g. ``R [F phi]``."""
+    from scmgc.verify.compile import ExprCompiler, constant_values
+    from scmgc.verify.depth import exploration_depth
 
     if horizon is None:
         return None
-    for prop in game.properties:
-        nodes = list(prop.formula.walk())
-        if sum(isinstance(n, (ProbOp, RewardOp)) for n in nodes) > 1 or LabelRef("deadlock") in nodes:
-            return None
-    return horizon
+    try:
+        compiler = ExprCompiler({}, constant_values(game))
+        return exploration_depth((p.formula for p in game.properties), lambda e: int(compiler.evaluate(e)),
+                                 {label.name: label.expr for label in game.labels})
+    except (SpecError, TypeError, ValueError):
+        return None  # a bound that does not evaluate: the full exploration reports it
 
 
 def _check_embedded(game: Game, strategy: Path | None = None, strategy_property: str | None = None,
