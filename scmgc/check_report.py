@@ -7,6 +7,11 @@ The JSON form is::
      "properties": [{"name": ..., "text": ..., "value": <number, bool or "Infinity">,
                      "satisfied": <bool or null>, "expected": ..., "unsupported": <reason or null>,
                      "time_s": ...}]}
+
+With several initial states (embedded engine), a numeric value is their range
+``{"min": lo, "max": hi}`` (PRISM-games' default ``filter(range, ..., "init")``), ``model`` gains
+``"initial_states": [{variable: value}, ...]`` and each property ``"initial_values": [...]``, the
+value in each of those states, in the same order (at most 10,000 listed).
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ from dataclasses import dataclass
 from scmgc.engines.result import EngineResult, json_value
 from scmgc.ir.printer import print_expr
 from scmgc.ir.props import Property
-from scmgc.verify.results import CheckResult, format_value, verdict
+from scmgc.verify.results import CheckResult, ValueRange, format_value, verdict
 
 
 @dataclass(frozen=True)
@@ -31,6 +36,8 @@ class PropertyRow:
     #: For a failed property whose failure is a reachable bad state: a shortest path there
     #: (:class:`scmgc.refine.counterexample.Witness`).
     witness: object | None = None
+    #: With several initial states: the value in each (``CheckReport.initial_states``' order).
+    initial_values: tuple[float | bool, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -42,6 +49,8 @@ class CheckReport:
     choices: int | None
     time_s: float
     rows: tuple[PropertyRow, ...]
+    #: The initial states (embedded engine, when there are several), as ``{variable: value}``.
+    initial_states: tuple[dict, ...] = ()
 
     @property
     def failed(self) -> bool:
@@ -51,6 +60,7 @@ class CheckReport:
     def to_json(self) -> dict:
         model = None if self.states is None else {
             "states": self.states, "transitions": self.transitions, "choices": self.choices, "type": self.model_type,
+            **({"initial_states": list(self.initial_states)} if len(self.initial_states) > 1 else {}),
         }
         return {
             "engine": self.engine,
@@ -59,6 +69,8 @@ class CheckReport:
             "properties": [
                 {"name": r.name, "text": r.text, "value": json_value(r.value), "satisfied": r.satisfied,
                  "expected": json_value(r.expected), "unsupported": r.unsupported, "time_s": r.time_s,
+                 **({"initial_values": [json_value(v) for v in r.initial_values]}
+                    if r.initial_values is not None else {}),
                  **({"witness": r.witness.to_dict()} if r.witness is not None else {})}
                 for r in self.rows
             ],
@@ -70,6 +82,7 @@ class CheckReport:
         if self.states is not None:
             lines.append(f"model: {self.model_type}, {self.states} states, {self.transitions} transitions"
                          + (f", {self.choices} choices" if self.choices is not None else "")
+                         + (f", {len(self.initial_states)} initial states" if len(self.initial_states) > 1 else "")
                          + f"  [{self.engine}, {self.time_s:.2f} s]")
         header = ("property", "value", "expected", "met", "time")
         body = [
@@ -87,6 +100,9 @@ class CheckReport:
                 lines.append(f"  {r.name}: {r.text}")
             if r.unsupported:
                 lines.append(f"  unsupported ({r.name or r.text}): {r.unsupported}")
+        if len(self.initial_states) > 1 and any(isinstance(r.value, ValueRange) for r in self.rows):
+            lines.append(f"  [lo, hi]: the range over the {len(self.initial_states)} initial states (each one's value "
+                         "in --json; filter(min|max|first|state, ...) picks one)")
         for r in self.rows:
             if r.witness is not None:
                 lines.append(f"\nwitness for {r.name or r.text}: a path of {r.witness.length} steps into a violating state")
@@ -98,11 +114,11 @@ def from_embedded(result: CheckResult) -> CheckReport:
     s = result.stats
     rows = tuple(
         PropertyRow(r.property.name, print_expr(r.property.formula), r.value, r.satisfied, r.property.expect,
-                    r.unsupported, r.time_s)
+                    r.unsupported, r.time_s, initial_values=r.initial_values)
         for r in result.results
     )
     return CheckReport("embedded", s.model_type, s.states, s.transitions, s.choices,
-                       s.time_s + sum(r.time_s for r in result.results), rows)
+                       s.time_s + sum(r.time_s for r in result.results), rows, result.initial_states)
 
 
 def from_engine(result: EngineResult, properties: tuple[Property, ...] = ()) -> CheckReport:

@@ -192,7 +192,7 @@ def _check_embedded(game: Game, strategy: Path | None = None, strategy_property:
 
     from scmgc import check_report
     from scmgc.verify import CheckResult, check_explored, explore
-    from scmgc.verify.check import model_stats
+    from scmgc.verify.check import initial_states, model_stats
 
     start = time.perf_counter()
     explored = explore(game, depth=depth)
@@ -201,7 +201,8 @@ def _check_embedded(game: Game, strategy: Path | None = None, strategy_property:
 
         write_strategy(synthesize(explored, select_property(game.properties, strategy_property)), strategy)
     results = tuple(check_explored(explored))
-    report = check_report.from_embedded(CheckResult(model_stats(explored, time.perf_counter() - start), results))
+    report = check_report.from_embedded(CheckResult(model_stats(explored, time.perf_counter() - start), results,
+                                                    initial_states(explored)))
     rows = tuple(
         replace(row, witness=_witness(explored, r)) if r.satisfied is False else row
         for row, r in zip(report.rows, results)

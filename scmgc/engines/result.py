@@ -78,8 +78,13 @@ class EngineResult:
         }
 
 
-def json_value(value: float | bool | None) -> float | bool | str | None:
-    """A value as strict JSON allows it: infinities and NaN as the strings PRISM prints."""
+def json_value(value):
+    """A value as strict JSON allows it: infinities and NaN as the strings PRISM prints, a range
+    over initial states as ``{"min": lo, "max": hi}``."""
+    from scmgc.verify.results import ValueRange
+
+    if isinstance(value, ValueRange):
+        return {"min": json_value(value.lo), "max": json_value(value.hi)}
     if isinstance(value, float) and not math.isfinite(value):
         return "NaN" if math.isnan(value) else ("Infinity" if value > 0 else "-Infinity")
     return value

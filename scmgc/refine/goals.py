@@ -31,7 +31,7 @@ from scmgc.ir.game import Game
 from scmgc.ir.props import (
     CumulativeReward, Eventually, Globally, ProbOp, Property, ReachReward, RewardOp, Until,
 )
-from scmgc.verify.results import EXPECT_TOLERANCE, PropertyResult
+from scmgc.verify.results import EXPECT_TOLERANCE, PropertyResult, ValueRange
 
 #: Value tolerance when comparing property values before and after a rewrite.
 VALUE_TOLERANCE = 1e-9
@@ -72,9 +72,13 @@ class SafetyGoal:
         required = prop.expect if prop.expect is not None else (None if f.bound is not None else safe_value)
         return SafetyGoal(prop, bad, required)
 
-    def violated(self, value: float | bool | None) -> bool:
+    def violated(self, value) -> bool:
+        """Whether ``value`` (in every initial state: a range must meet the goal at both ends)
+        breaks the goal."""
         if value is None:
             return True
+        if isinstance(value, ValueRange):
+            return self.violated(value.lo) or self.violated(value.hi)
         if self.required is None or isinstance(value, bool):
             return not bool(value) if self.required is None else bool(value) != bool(self.required)
         return not math.isclose(float(value), float(self.required), rel_tol=EXPECT_TOLERANCE, abs_tol=EXPECT_TOLERANCE)

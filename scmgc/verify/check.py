@@ -9,12 +9,16 @@ import numpy as np
 
 from scmgc.ir.expr import Expr
 from scmgc.ir.game import Game
-from scmgc.ir.props import Property
+from scmgc.ir.props import Filter, Property
 from scmgc.verify.compile import Scalar
 from scmgc.verify.errors import Unsupported
 from scmgc.verify.explore import ExploredGame, explore
 from scmgc.verify.properties import Evaluator
 from scmgc.verify.results import CheckResult, ModelStats, PropertyResult, make_result
+
+
+#: Most initial states whose values a result lists (all of them count towards its range).
+MAX_LISTED_INITIAL = 10_000
 
 
 def check(game: Game, properties: Iterable[Property | Expr] | None = None,
@@ -27,7 +31,7 @@ def check(game: Game, properties: Iterable[Property | Expr] | None = None,
     start = time.perf_counter()
     explored = explore(game, constants)
     stats = model_stats(explored, time.perf_counter() - start)
-    return CheckResult(stats, tuple(check_explored(explored, properties)))
+    return CheckResult(stats, tuple(check_explored(explored, properties)), initial_states(explored))
 
 
 def check_explored(explored: ExploredGame, properties: Iterable[Property | Expr] | None = None) -> list[PropertyResult]:
@@ -40,11 +44,20 @@ def check_explored(explored: ExploredGame, properties: Iterable[Property | Expr]
         t = time.perf_counter()
         try:
             value = evaluator.value(prop.formula)
+            per_initial = None
+            if len(explored.initial) > 1 and not isinstance(prop.formula, Filter):
+                per_initial = tuple(v.item() for v in evaluator.initial_values(prop.formula)[:MAX_LISTED_INITIAL])
         except Unsupported as err:
             out.append(make_result(prop, None, time.perf_counter() - t, "; ".join(d.message for d in err.diagnostics)))
             continue
-        out.append(make_result(prop, value, time.perf_counter() - t))
+        out.append(make_result(prop, value, time.perf_counter() - t, initial_values=per_initial))
     return out
+
+
+def initial_states(explored: ExploredGame) -> tuple[dict[str, int | bool], ...]:
+    """The initial states as ``{variable: value}`` (at most :data:`MAX_LISTED_INITIAL`), in the
+    order of every result's ``initial_values``."""
+    return tuple(explored.state_dict(int(i)) for i in explored.initial[:MAX_LISTED_INITIAL])
 
 
 def state_values(explored: ExploredGame, formula: Expr) -> np.ndarray:

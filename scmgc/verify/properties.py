@@ -28,6 +28,7 @@ from scmgc.verify import solve_mdp as vi
 from scmgc.verify.compile import Compiled, ExprCompiler
 from scmgc.verify.errors import Unsupported
 from scmgc.verify.explore import UNLABELLED, ExploredGame
+from scmgc.verify.results import ValueRange
 from scmgc.verify.rewards_zero import zero_reach_reward
 from scmgc.verify.solve_csg import Concurrent
 from scmgc.verify.solve_smg import TurnBased, can_reach, infinite_reward, prob_one, prob_positive
@@ -57,16 +58,22 @@ class Evaluator:
 
     # --- entry points ---
 
-    def value(self, formula: Expr) -> float | bool:
-        """A property's value: a filter's result, else the value in the initial state(s)
-        (booleans: in all of them; numbers: in the first, as PRISM reports)."""
+    def value(self, formula: Expr) -> float | bool | ValueRange:
+        """A property's value as PRISM-games reports it: a filter's result, else over the
+        initial states a boolean's conjunction (``filter(forall, .., "init")``) and a number's
+        value, or its range when there are several (``filter(range, .., "init")``)."""
         if isinstance(formula, P.Filter):
             return self._filter(formula)
-        v = self.states(formula)
-        init = self.game.initial
+        v = self.initial_values(formula)
         if v.dtype == bool:
-            return bool(v[init].all())
-        return float(v[init[0]])
+            return bool(v.all())
+        if len(v) == 1:
+            return float(v[0])
+        return ValueRange(float(v.min()), float(v.max()))
+
+    def initial_values(self, formula: Expr) -> np.ndarray:
+        """``formula``'s value in each initial state (in ``game.initial``'s order)."""
+        return self.states(formula)[self.game.initial]
 
     def states(self, e: Expr) -> np.ndarray:
         """``e`` in every state."""

@@ -13,6 +13,26 @@ EXPECT_TOLERANCE = 1e-6
 
 
 @dataclass(frozen=True)
+class ValueRange:
+    """A numeric property's values over several initial states, as PRISM-games reports them:
+    its default for a numeric property of a model with several initial states is
+    ``filter(range, prop, "init")``. ``filter(min|max|first|state, ...)`` picks one value.
+
+    >>> str(ValueRange(0.0, 1.0)), str(ValueRange(0.5, 0.5))
+    ('[0, 1]', '[0.5, 0.5]')
+    """
+
+    lo: float
+    hi: float
+
+    def __str__(self) -> str:
+        return f"[{format_value(self.lo)}, {format_value(self.hi)}]"
+
+
+Value = float | bool | ValueRange | None
+
+
+@dataclass(frozen=True)
 class ModelStats:
     model_type: str
     states: int
@@ -25,22 +45,28 @@ class ModelStats:
 
 @dataclass(frozen=True)
 class PropertyResult:
-    """``value`` is the property's value in the (first) initial state, or the filter's result;
-    ``satisfied`` compares it with ``property.expect`` (a boolean value alone is its own verdict);
-    ``unsupported`` says why the engine gave no value (then ``value`` is None)."""
+    """``value`` is the property's value in the initial state, the range over several initial
+    states (:class:`ValueRange`; booleans: whether it holds in all of them), or the filter's
+    result; ``initial_values`` has the value in each initial state (None for a filter);
+    ``satisfied`` compares the value with ``property.expect`` (a boolean value alone is its own
+    verdict; a range meets it only when every initial state does); ``unsupported`` says why the
+    engine gave no value (then ``value`` is None)."""
 
     property: Property
     text: str
-    value: float | bool | None
+    value: Value
     satisfied: bool | None
     time_s: float
     unsupported: str | None = None
+    initial_values: tuple[float | bool, ...] | None = None
 
 
 @dataclass(frozen=True)
 class CheckResult:
     stats: ModelStats
     results: tuple[PropertyResult, ...]
+    #: The initial states as ``{variable: value}`` (in the order of ``initial_values``).
+    initial_states: tuple[dict[str, int | bool], ...] = ()
 
     def summary(self) -> str:
         s = self.stats
@@ -55,7 +81,9 @@ class CheckResult:
         return "\n".join(lines)
 
 
-def format_value(value: float | bool | None) -> str:
+def format_value(value: Value) -> str:
+    if isinstance(value, ValueRange):
+        return str(value)
     if isinstance(value, bool) or value is None:
         return str(value).lower()
     if math.isinf(value):
@@ -63,18 +91,27 @@ def format_value(value: float | bool | None) -> str:
     return f"{value:.10g}"
 
 
-def make_result(prop: Property, value: float | bool | None, time_s: float, unsupported: str | None = None) -> PropertyResult:
-    return PropertyResult(prop, print_property(prop), value, verdict(value, prop.expect), time_s, unsupported)
+def make_result(prop: Property, value: Value, time_s: float, unsupported: str | None = None,
+                initial_values: tuple[float | bool, ...] | None = None) -> PropertyResult:
+    return PropertyResult(prop, print_property(prop), value, verdict(value, prop.expect), time_s, unsupported,
+                          initial_values)
 
 
-def verdict(value: float | bool | None, expect: float | bool | None) -> bool | None:
-    """Whether ``value`` meets ``expect``; a boolean value without ``expect`` is its own verdict.
+def verdict(value: Value, expect: float | bool | None) -> bool | None:
+    """Whether ``value`` meets ``expect``; a boolean value without ``expect`` is its own verdict;
+    a range meets ``expect`` when both its ends do (so every initial state does).
 
     >>> verdict(0.5, 0.5000001), verdict(True, None), verdict(0.3, None)
     (True, True, None)
+    >>> verdict(ValueRange(0.0, 1.0), 1.0), verdict(ValueRange(1.0, 1.0), 1.0), verdict(ValueRange(0.0, 1.0), None)
+    (False, True, None)
     """
     if value is None:
         return None
+    if isinstance(value, ValueRange):
+        if expect is None:
+            return None
+        return bool(verdict(value.lo, expect) and verdict(value.hi, expect))
     if expect is None:
         return value if isinstance(value, bool) else None
     if isinstance(value, bool) or isinstance(expect, bool):
