@@ -22,7 +22,7 @@ import pytest
 REFERENCE = Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "prism-games-tests"
 if not REFERENCE.is_dir():
     pytest.skip(f"PRISM-games test suite not found at {REFERENCE}", allow_module_level=True)
-prism_import = pytest.importorskip("scmgc.prism_import.properties")
+from scmgc.prism_import import properties as prism_import  # noqa: E402
 from scmgc.prism_import.model import load_model  # noqa: E402
 from scmgc.prism_import.results import parse_result_annotations  # noqa: E402
 from scmgc.verify import check  # noqa: E402
@@ -137,8 +137,8 @@ def _matches(value, expected) -> bool:
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
 def test_reference_result(case: Case):
     value, unsupported = _results(case.model, case.constants)[case.index]
-    if unsupported is not None:
-        pytest.skip(f"unsupported: {unsupported}")
+    # Every reference result is supported today: an unsupported one is a regression, not a skip.
+    assert unsupported is None, f"{case.id}: unsupported: {unsupported}"
     expected = _expected(case.expected)
     assert _matches(value, expected), f"{case.id}: got {value}, PRISM-games says {case.expected}"
 

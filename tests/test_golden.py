@@ -35,22 +35,16 @@ STORM_STATES = {
 
 
 def _frontend():
-    return pytest.importorskip("scmgc.frontend", reason="the spec front end (scmgc.frontend) is not there yet")
+    import scmgc.frontend
+
+    return scmgc.frontend
 
 
 def _cases() -> list[tuple[Path, str]]:
-    try:
-        from scmgc.frontend import declared_model_types
-    except ImportError:
-        return []
-    cases = []
-    for spec in SPECS:
-        try:
-            types = declared_model_types(ROOT / spec)
-        except Exception:  # a broken spec fails in the front end's own tests, not here
-            continue
-        cases.extend((spec, t) for t in types)
-    return cases
+    # No exception is caught: a bundled spec that does not load fails the collection loudly.
+    from scmgc.frontend import declared_model_types
+
+    return [(spec, t) for spec in SPECS for t in declared_model_types(ROOT / spec)]
 
 
 CASES = _cases()
@@ -80,7 +74,6 @@ def _check(path: Path, text: str) -> None:
         f"{expected_path.name} changed; if intended, regenerate with SCMGC_UPDATE_GOLDEN=1 and review the diff")
 
 
-@pytest.mark.skipif(not CASES, reason="no specs, or no spec front end yet")
 @pytest.mark.parametrize("spec, model_type", CASES, ids=[f"{s.stem}.{t}" for s, t in CASES])
 def test_golden(spec: Path, model_type: str, monkeypatch):
     model, props = _emit(spec, model_type, monkeypatch)
@@ -91,7 +84,12 @@ def test_golden(spec: Path, model_type: str, monkeypatch):
 STORM_CASES = [(spec, t) for spec, t in CASES if (spec.stem, t) in STORM_STATES]
 
 
-@pytest.mark.skipif(not STORM_CASES, reason="no spec with a measured state count")
+def test_every_bundled_spec_has_golden_files_and_a_storm_cross_check():
+    # An empty parametrisation would pass silently: the bundled specs must be found.
+    assert {s.stem for s in SPECS} >= {"paper-warehouse", "paper-listing", "rware-tiny-2ag"}
+    assert {(s.stem, t) for s, t in STORM_CASES} == set(STORM_STATES)
+
+
 @pytest.mark.parametrize("spec, model_type", STORM_CASES, ids=[f"{s.stem}.{t}" for s, t in STORM_CASES])
 def test_storm_builds_the_derived_model(spec: Path, model_type: str, monkeypatch, tmp_path):
     stormpy = pytest.importorskip("stormpy")
@@ -102,10 +100,10 @@ def test_storm_builds_the_derived_model(spec: Path, model_type: str, monkeypatch
     assert built.nr_states == STORM_STATES[(spec.stem, model_type)]
 
 
-@pytest.mark.skipif(not STORM_CASES, reason="no spec with a measured state count")
 @pytest.mark.parametrize("spec", sorted({s for s, _ in STORM_CASES}), ids=lambda s: s.stem)
 def test_state_counts_agree_with_the_explorer(spec: Path, monkeypatch):
-    explore = pytest.importorskip("scmgc.verify.explore").explore
+    from scmgc.verify.explore import explore
+
     monkeypatch.chdir(ROOT)
     csg = explore(_frontend().load_game(spec))
     if (spec.stem, "mdp") in STORM_STATES:

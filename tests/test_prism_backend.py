@@ -425,6 +425,7 @@ def test_emit_prism_derives_only_from_a_csg():
 
 def test_the_explorer_sees_the_csg_as_storm_sees_the_mdp():
     """scmgc's own explorer, on the csg itself, finds the transition structure of the derived mdp."""
-    explore = pytest.importorskip("scmgc.verify.explore").explore
+    from scmgc.verify.explore import explore
+
     explored = explore(corridor())
     assert (explored.n_states, explored.n_choices, explored.n_transitions) == (11, 15, 30)

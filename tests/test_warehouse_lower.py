@@ -396,7 +396,8 @@ def test_random_start_uses_an_init_predicate():
 
 @pytest.mark.parametrize("kinematics", ["absolute", "heading"])
 def test_lowered_games_are_valid(kinematics):
-    validate = pytest.importorskip("scmgc.ir.validate").validate
+    from scmgc.ir.validate import validate
+
     wh = Warehouse(parametric(3, 8, 1), (Robot("r1", (0, 0), "up"), Robot("r2", (9, 10), "left")), kinematics,
                    costs=(CostSpec("collision", Call("collision", (Ref("r"), Ref("others"))), 0.0),),
                    forbids=(Forbid("r1", "up" if kinematics == "absolute" else "forward",
