@@ -1,0 +1,416 @@
+"""The one-step semantics of a game IR for a batch of states: which actions each agent has
+enabled, and a sampled successor under one *chosen* joint action per state.
+
+The explorer enumerates every joint action of every state; an environment takes one, so
+:meth:`Kernel.step` evaluates only the guards and updates of the commands the chosen action can
+fire. Both read the model through the explorer's compiled commands (``scmgc.verify.explore``'s
+guards, updates and per-player actions), so there is one reading of a CSG, not two.
+
+Agents, and what an agent's action index means, per model type:
+
+- ``csg``: one agent per player; its actions are the explorer's ``player_actions`` (so shields
+  and strategies index them alike). A player none of whose actions is enabled is idle (-1); a
+  command labelled ``[a]`` fires when its player chose ``a``, one labelled ``[a1,b2]`` when the
+  players chose ``a1`` and ``b2``; at most one command of a module fires.
+- ``smg``: one agent per player: its labelled actions, then ``[]`` where its modules have
+  unlabelled commands. Only the state's owner has enabled actions; the others are idle.
+- ``mdp``: one agent ``agent`` with every action, then ``[]`` where there are unlabelled commands.
+
+Where several commands offer the chosen action in one module (nondeterminism an mdp/smg action
+does not resolve), one of those enabled is taken uniformly: a randomised scheduler the agent does
+not control, which samples one of the model's choices. A state with no enabled choice keeps its
+value (PRISM's deadlock self-loop).
+
+Randomness comes in as uniforms in [0, 1), ``(N, n_uniforms)``, so a caller decides how it is
+drawn (the envs draw it from counter-based streams, identical for one env and a vector of them).
+
+>>> from scmgc.verify.examples import rps2
+>>> k = Kernel(rps2(), {"k": 1})
+>>> k.agents, k.agent_actions
+(('player1', 'player2'), (('r1', 'p1', 's1'), ('r2', 'p2', 's2')))
+>>> S = np.repeat(k.initial_states(), 2, axis=0)
+>>> k.enabled(S)[0].astype(int).tolist()
+[[1, 1, 1], [1, 1, 1]]
+>>> k.step(S, np.array([[0, 1], [2, 1]]), np.zeros((2, k.n_uniforms))).states.tolist()  # win: player 2, 1
+[[2], [1]]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+
+from scmgc.diagnostics import Diagnostic, SpecError
+from scmgc.ir.expr import Expr
+from scmgc.ir.game import Game, RewardStructure
+from scmgc.verify.compile import ExprCompiler, Scalar, constant_values
+from scmgc.verify.errors import Unsupported
+from scmgc.verify.explore import PROB_TOLERANCE, _command_name, _describe, _Explorer
+
+#: The action name of an mdp/smg agent's unlabelled commands.
+TAU = "[]"
+IDLE = -1
+#: ``Step.label`` of a state where nothing fired (its deadlock self-loop).
+NOTHING_FIRED = -2
+#: Rejection-sampling attempts per round when drawing initial states from an ``init`` predicate.
+INIT_ATTEMPTS = 64
+INIT_ROUNDS = 64
+
+
+@dataclass(frozen=True, eq=False)
+class Step:
+    """Successors of a batch: ``states`` (N, n_vars); ``label`` the action taken (mdp/smg: an
+    index into ``Kernel.action_names``, -1 unlabelled; csg: -1), ``NOTHING_FIRED`` where no
+    command fired."""
+
+    states: np.ndarray
+    label: np.ndarray
+
+
+class Kernel:
+    """Enabled actions and sampled successors of ``game`` (undefined constants from ``constants``)."""
+
+    def __init__(self, game: Game, constants: Mapping[str, Scalar] | None = None):
+        prepared = _Explorer(game, constant_values(game, constants))
+        self.game = game
+        self.model_type = game.model_type
+        self._x = prepared
+        c = prepared.compiler
+        #: The compiler of state expressions (no property-only labels such as ``init``).
+        self.compiler = ExprCompiler(c.columns, c.constants, c.formulas, c.labels, None, c.undefined, c.booleans)
+        self.constants = dict(prepared.constants)
+        self.variables: tuple[str, ...] = prepared.names
+        self.lows, self.highs = prepared.lows, prepared.highs
+        self.action_names: tuple[str, ...] = prepared.action_names
+        self.n_modules = len(game.modules)
+        self._reward_items: dict[str, list] = {}
+        #: Per module two uniforms: one picks among its offering commands, one the update.
+        self.n_uniforms = 2 * max(1, self.n_modules)
+        if self.model_type == "csg":
+            self._prepare_csg(prepared)
+        else:
+            self._prepare_product(prepared)
+
+    # --- agents and actions ---
+
+    def _prepare_csg(self, x: _Explorer) -> None:
+        self.agents = tuple(p.name for p in self.game.players)
+        self.agent_actions: tuple[tuple[str, ...], ...] = x.player_actions
+        self._enablers = x.enablers  # agent -> action -> commands whose guard enables it
+        owner = {a: (pi, ai) for pi, acts in enumerate(x.player_actions) for ai, a in enumerate(acts)}
+        self._requires = [tuple(owner[a] for a in c.actions) for _, c in x.commands]
+
+    def _prepare_product(self, x: _Explorer) -> None:
+        g = self.game
+        if self.model_type == "mdp":
+            owned = [(list(self.action_names), list(x.unlabelled))]
+            self.agents = ("agent",)
+        else:
+            unowned = [a for a, p in zip(self.action_names, x.action_player) if p < 0]
+            if unowned:
+                raise Unsupported(f"action `{unowned[0]}` of this smg belongs to no player, so no agent can choose it")
+            owned = []
+            for pi, p in enumerate(g.players):
+                acts = [a for a, ap in zip(self.action_names, x.action_player) if ap == pi]
+                owned.append((acts, [ci for ci in x.unlabelled if x.cmd_player[ci] == pi]))
+            self.agents = tuple(p.name for p in g.players)
+        self.agent_actions = tuple(tuple(acts) + ((TAU,) if tau else ()) for acts, tau in owned)
+        index = {a: i for i, a in enumerate(self.action_names)}
+        #: agent -> action -> (global action index or -1 for TAU, per module the offering commands)
+        self._offers: list[list[tuple[int, list[list[int]]]]] = []
+        for acts, tau in owned:
+            row = [(index[a], x.sync[index[a]]) for a in acts]
+            if tau:
+                row.append((-1, [tau]))  # unlabelled commands interleave: one pool, pick one
+            self._offers.append(row)
+
+    @property
+    def n_agents(self) -> int:
+        return len(self.agents)
+
+    @property
+    def max_actions(self) -> int:
+        return max((len(a) for a in self.agent_actions), default=0)
+
+    # --- states ---
+
+    def initial_states(self) -> np.ndarray:
+        """The initial state (no ``init`` predicate), as one row."""
+        if self.game.init is not None:
+            raise SpecError("this model's initial states are an `init ... endinit` predicate; draw them with "
+                            "Kernel.sample_initial")
+        row = [lo if v.init is None else int(self.compiler.evaluate(v.init))
+               for v, lo in zip(self.game.all_variables(), self.lows.tolist())]
+        S = np.array([row], dtype=np.int64)
+        self._check_range(S, None, "the initial state")
+        return S
+
+    def sample_initial(self, draw) -> np.ndarray:
+        """One initial state per stream: ``draw(round)`` returns uniforms ``(N, INIT_ATTEMPTS, n_vars)``
+        for that round. Without an ``init`` predicate every stream gets the initial state; with one,
+        a state uniform over those satisfying it (rejection sampling from the variables' ranges)."""
+        if self.game.init is None:
+            S = self.initial_states()
+            u = draw(0)
+            return np.repeat(S, len(u), axis=0)
+        init = self.compiler.compile(self.game.init)
+        span = (self.highs - self.lows + 1).astype(float)
+        out: np.ndarray | None = None
+        todo: np.ndarray | None = None
+        for r in range(INIT_ROUNDS):
+            u = draw(r)
+            n = len(u)
+            if out is None:
+                out = np.zeros((n, len(self.variables)), np.int64)
+                todo = np.ones(n, bool)
+            cand = (self.lows + np.floor(u * span)).astype(np.int64)  # (N, attempts, n_vars)
+            flat = cand.reshape(-1, cand.shape[-1])
+            ok = np.broadcast_to(np.asarray(init(flat), dtype=bool), (len(flat),)).reshape(cand.shape[:2])
+            hit = ok.any(axis=1) & todo
+            first = np.argmax(ok, axis=1)
+            out[hit] = cand[hit, first[hit]]
+            todo &= ~hit
+            if not todo.any():
+                return out
+        raise Unsupported(f"no state satisfying the init predicate was found in {INIT_ROUNDS * INIT_ATTEMPTS} "
+                          f"uniform draws from the variables' ranges; the env cannot sample this model's initial "
+                          f"states (narrow the ranges or give variables initial values)")
+
+    def state_dict(self, row: np.ndarray) -> dict[str, int | bool]:
+        """One state as ``{variable: value}`` (booleans as bools)."""
+        return {n: bool(v) if n in self.compiler.booleans else int(v) for n, v in zip(self.variables, row.tolist())}
+
+    def evaluate(self, e: Expr, S: np.ndarray) -> np.ndarray:
+        """A state expression (variables, constants, formulas, labels) in every row of ``S``."""
+        return np.broadcast_to(np.asarray(self.compiler.compile(e)(S)), (len(S),))
+
+    # --- enabled actions ---
+
+    def enabled(self, S: np.ndarray) -> np.ndarray:
+        """``(N, n_agents, max_actions)`` bool: which of its actions each agent may choose."""
+        n = len(S)
+        out = np.zeros((n, self.n_agents, self.max_actions), bool)
+        guards = _Guards(self._x.guards, S)
+        if self.model_type == "csg":
+            for pi, per_action in enumerate(self._enablers):
+                for ai, cmds in enumerate(per_action):
+                    for ci in cmds:
+                        out[:, pi, ai] |= guards[ci]
+            return out
+        for pi, offers in enumerate(self._offers):
+            for ai, (g, modules) in enumerate(offers):
+                if g < 0:  # unlabelled: any one of them
+                    on = np.zeros(n, bool)
+                    for ci in modules[0]:
+                        on |= guards[ci]
+                else:  # synchronised: every module with the action offers an enabled command
+                    on = np.ones(n, bool)
+                    for cmds in modules:
+                        any_cmd = np.zeros(n, bool)
+                        for ci in cmds:
+                            any_cmd |= guards[ci]
+                        on &= any_cmd
+                out[:, pi, ai] = on
+        return out
+
+    @staticmethod
+    def legal(joint: np.ndarray, enabled: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``joint`` made a choice of the model: an agent with nothing enabled is idle; one that
+        chose a disabled action takes its first enabled one. Returns (joint, replaced (N, agents))."""
+        joint = np.asarray(joint, dtype=np.int64)
+        has = enabled.any(axis=2)
+        if not enabled.shape[2]:
+            return np.full(joint.shape, IDLE, np.int64), np.zeros(joint.shape, bool)
+        inside = (joint >= 0) & (joint < enabled.shape[2])
+        picked = np.take_along_axis(enabled, np.where(inside, joint, 0)[:, :, None], axis=2)[:, :, 0]
+        ok = inside & picked
+        fixed = np.where(has, np.where(ok, joint, np.argmax(enabled, axis=2)), IDLE)
+        return fixed, has & ~ok
+
+    # --- successors ---
+
+    def step(self, S: np.ndarray, joint: np.ndarray, uniforms: np.ndarray) -> Step:
+        """Successors of ``S`` under ``joint`` ((N, n_agents), a legal choice: see :meth:`legal`),
+        sampled with ``uniforms`` ((N, n_uniforms) in [0, 1))."""
+        S = np.asarray(S, dtype=np.int64)
+        joint = np.asarray(joint, dtype=np.int64)
+        if self.model_type == "csg":
+            fired, label = self._fire_csg(S, joint, uniforms), np.full(len(S), -1, np.int64)
+        else:
+            fired, label = self._fire_product(S, joint, uniforms)
+        nothing = np.ones(len(S), bool)
+        for _, rows in fired:
+            nothing[rows] = False
+        label[nothing] = NOTHING_FIRED
+        return Step(self._apply(S, fired, uniforms), label)
+
+    def _fire_csg(self, S: np.ndarray, joint: np.ndarray, uniforms: np.ndarray) -> list[tuple[int, np.ndarray]]:
+        """The commands the chosen joint actions fire: (command, rows) pairs."""
+        n = len(S)
+        module_of = self._x.cmd_module
+        picked = np.full((n, max(1, self.n_modules)), -1, np.int64)
+        fired = []
+        for ci, requires in enumerate(self._requires):
+            chosen = np.ones(n, bool)
+            for pi, ai in requires:
+                chosen &= joint[:, pi] == ai
+            rows = np.flatnonzero(chosen)
+            if not len(rows):
+                continue
+            rows = rows[_as_bool(self._x.guards[ci](S[rows]), len(rows))]
+            if not len(rows):
+                continue
+            m = module_of[ci]
+            clash = picked[rows, m] >= 0
+            if clash.any():
+                other, j = int(picked[rows[clash][0], m]), int(rows[clash][0])
+                names = [self.agent_actions[pi][a] for pi, a in enumerate(joint[j].tolist()) if a >= 0]
+                raise SpecError(Diagnostic(
+                    f"in state {_describe(self.game, self.variables, S[j])} both {_command_name(*self._x.commands[other])} "
+                    f"and {_command_name(*self._x.commands[ci])} fire for joint action [{','.join(sorted(names))}]; "
+                    f"a csg module may have only one", self._x.commands[ci][1].span))
+            picked[rows, m] = ci
+            fired.append((ci, rows))
+        return fired
+
+    def _fire_product(self, S: np.ndarray, joint: np.ndarray, uniforms: np.ndarray):
+        """mdp/smg: the deciding agent's action, one offering command per synchronising module."""
+        n = len(S)
+        label = np.full(n, -1, np.int64)
+        acting = joint >= 0
+        if (acting.sum(axis=1) > 1).any():
+            j = int(np.flatnonzero(acting.sum(axis=1) > 1)[0])
+            raise SpecError(Diagnostic(f"in state {_describe(self.game, self.variables, S[j])} several agents choose; "
+                                       f"in an {self.model_type} one agent decides each state"))
+        fired = []
+        for pi, offers in enumerate(self._offers):
+            for ai, (g, modules) in enumerate(offers):
+                rows = np.flatnonzero(joint[:, pi] == ai)
+                if not len(rows):
+                    continue
+                label[rows] = g
+                for mi, cmds in enumerate(modules):
+                    if g < 0:
+                        col = 0
+                    else:
+                        col = self._x.cmd_module[cmds[0]]
+                    X = S[rows]
+                    on = np.stack([_as_bool(self._x.guards[ci](X), len(rows)) for ci in cmds], axis=1)
+                    count = on.sum(axis=1)
+                    live = count > 0
+                    nth = np.floor(uniforms[rows, 2 * col] * count).astype(np.int64)
+                    which = np.argmax(np.cumsum(on, axis=1) > nth[:, None], axis=1)
+                    for k, ci in enumerate(cmds):
+                        sel = rows[live & (which == k)]
+                        if len(sel):
+                            fired.append((ci, sel))
+        return fired, label
+
+    def _apply(self, S: np.ndarray, fired: list[tuple[int, np.ndarray]], uniforms: np.ndarray) -> np.ndarray:
+        """Each fired command's update, drawn from its distribution, applied to a copy of ``S``."""
+        Y = S.copy()
+        written = np.zeros(S.shape, bool)
+        x = self._x
+        for ci, rows in fired:
+            cols = sorted(x.writes[ci])
+            if cols and written[np.ix_(rows, cols)].any():
+                j = int(rows[written[np.ix_(rows, cols)].any(axis=1)][0])
+                raise SpecError(Diagnostic(
+                    f"{_command_name(*x.commands[ci])} writes a variable another command firing with it also writes "
+                    f"(state {_describe(self.game, self.variables, S[j])})", x.commands[ci][1].span))
+            X = S[rows]
+            k = len(rows)
+            probs = np.stack([np.broadcast_to(np.asarray(p(X), dtype=float), (k,)) for p, _ in x.updates[ci]], axis=1)
+            self._check_distribution(ci, probs, X)
+            cum = np.cumsum(probs, axis=1)
+            u = uniforms[rows, 2 * x.cmd_module[ci] + 1] * cum[:, -1]
+            choice = np.minimum((cum <= u[:, None]).sum(axis=1), probs.shape[1] - 1)
+            for ui, (_, assigns) in enumerate(x.updates[ci]):
+                sub = np.flatnonzero(choice == ui)
+                if not len(sub) or not assigns:
+                    continue
+                Xs, target = X[sub], rows[sub]
+                for col, f in assigns:
+                    Y[target, col] = x._as_column(np.broadcast_to(np.asarray(f(Xs)), (len(sub),)), col, ci, Xs)
+            written[np.ix_(rows, cols)] = True
+        changed = written.any(axis=1)
+        self._check_range(Y[changed], S[changed], None, fired)
+        return Y
+
+    def _check_distribution(self, ci: int, probs: np.ndarray, X: np.ndarray) -> None:
+        bad = (probs < 0).any(axis=1) | ~np.isfinite(probs).all(axis=1) | (np.abs(probs.sum(axis=1) - 1) > PROB_TOLERANCE)
+        if bad.any():
+            j = int(np.flatnonzero(bad)[0])
+            raise SpecError(Diagnostic(
+                f"the probabilities of {_command_name(*self._x.commands[ci])} are {probs[j].tolist()} in state "
+                f"{_describe(self.game, self.variables, X[j])}; they must be non-negative and sum to 1",
+                self._x.commands[ci][1].span))
+
+    def _check_range(self, Y: np.ndarray, X: np.ndarray | None, what: str | None, fired=()) -> None:
+        out = (Y < self.lows) | (Y > self.highs)
+        if not out.any():
+            return
+        j, col = (int(a[0]) for a in np.nonzero(out))
+        rng = f"[{self.lows[col]}..{self.highs[col]}]"
+        name = self.variables[col]
+        if what is not None:
+            raise SpecError(Diagnostic(f"{what} gives `{name}` the value {Y[j, col]}, outside its range {rng}"))
+        ci = next((c for c, _ in fired if col in self._x.writes[c]), fired[0][0])
+        raise SpecError(Diagnostic(
+            f"{_command_name(*self._x.commands[ci])} sets `{name}` to {Y[j, col]}, outside its range {rng}, in state "
+            f"{_describe(self.game, self.variables, X[j])}", self._x.commands[ci][1].span,
+            hint="guard the command so the update stays in range, or widen the range"))
+
+    # --- rewards ---
+
+    def reward(self, rs: RewardStructure, S: np.ndarray, joint: np.ndarray, label: np.ndarray) -> np.ndarray:
+        """``rs`` earned by one step from ``S``: the state rewards of ``S`` plus the transition
+        rewards of the joint action taken (csg: ``joint``; mdp/smg: the step's ``label``), as the
+        verifier reads them (:mod:`scmgc.verify.properties`)."""
+        n = len(S)
+        total = np.zeros(n)
+        if rs.name not in self._reward_items:
+            self._reward_items[rs.name] = [(self.compiler.compile(i.guard), self.compiler.compile(i.value), i.actions)
+                                           for i in rs.items]
+        for guard_f, value_f, actions in self._reward_items[rs.name]:
+            guard = _as_bool(guard_f(S), n)
+            if actions is not None:
+                guard = guard & self._labelled(actions, joint, label)
+            if guard.any():
+                total += np.where(guard, np.broadcast_to(np.asarray(value_f(S), dtype=float), (n,)), 0.0)
+        return total
+
+    def _labelled(self, actions: tuple[str, ...], joint: np.ndarray, label: np.ndarray) -> np.ndarray:
+        if self.model_type != "csg":
+            if not actions:
+                return label == -1
+            if len(actions) > 1:
+                raise SpecError(Diagnostic(f"joint action [{','.join(actions)}] in a reward of a {self.model_type}"))
+            return label == (self.action_names.index(actions[0]) if actions[0] in self.action_names else -3)
+        if not actions:
+            raise Unsupported("transition rewards on unlabelled transitions `[]` of a csg are not supported")
+        match = np.ones(len(joint), bool)
+        for a in actions:
+            owner = next((i for i, acts in enumerate(self.agent_actions) if a in acts), None)
+            if owner is None:
+                return np.zeros(len(joint), bool)
+            match &= joint[:, owner] == self.agent_actions[owner].index(a)
+        return match
+
+
+class _Guards:
+    """Guard values of a batch, each computed on first use."""
+
+    def __init__(self, guards, S: np.ndarray):
+        self._guards, self._S, self._values = guards, S, {}
+
+    def __getitem__(self, ci: int) -> np.ndarray:
+        if ci not in self._values:
+            self._values[ci] = _as_bool(self._guards[ci](self._S), len(self._S))
+        return self._values[ci]
+
+
+def _as_bool(value, n: int) -> np.ndarray:
+    return np.broadcast_to(np.asarray(value, dtype=bool), (n,))
