@@ -131,6 +131,7 @@ def test_rewards_follow_the_verifier_on_joint_labels():
     k = Kernel(game, {"k": 1})
     S = np.zeros((9, 1), np.int64)
     joint = np.array([[a, b] for a in range(3) for b in range(3)])
-    r = k.reward(game.rewards[0], S, joint, np.full(9, -1))
+    r = k.transition_reward(game.rewards[0], S, joint, np.full(9, -1))
+    assert not k.state_reward(game.rewards[0], S).any()
     # rock, paper, scissors against rock, paper, scissors: player 1's utility
     assert r.tolist() == [0, -1, 1, 1, 0, -1, -1, 1, 0]

@@ -47,7 +47,7 @@ from scmgc.ir.expr import Expr
 from scmgc.ir.game import Game, RewardStructure
 from scmgc.verify.compile import ExprCompiler, Scalar, constant_values
 from scmgc.verify.errors import Unsupported
-from scmgc.verify.explore import PROB_TOLERANCE, _command_name, _describe, _Explorer
+from scmgc.verify.explore import PROB_TOLERANCE, _command_name, _conjuncts, _describe, _Explorer
 
 #: The action name of an mdp/smg agent's unlabelled commands.
 TAU = "[]"
@@ -150,13 +150,15 @@ class Kernel:
     def sample_initial(self, draw) -> np.ndarray:
         """One initial state per stream: ``draw(round)`` returns uniforms ``(N, INIT_ATTEMPTS, n_vars)``
         for that round. Without an ``init`` predicate every stream gets the initial state; with one,
-        a state uniform over those satisfying it (rejection sampling from the variables' ranges)."""
+        a state uniform over those satisfying it (rejection sampling from the values its one-variable
+        conjuncts allow)."""
         if self.game.init is None:
             S = self.initial_states()
             u = draw(0)
             return np.repeat(S, len(u), axis=0)
         init = self.compiler.compile(self.game.init)
-        span = (self.highs - self.lows + 1).astype(float)
+        values = self._init_values()
+        sizes = np.array([len(v) for v in values], dtype=float)
         out: np.ndarray | None = None
         todo: np.ndarray | None = None
         for r in range(INIT_ROUNDS):
@@ -165,7 +167,8 @@ class Kernel:
             if out is None:
                 out = np.zeros((n, len(self.variables)), np.int64)
                 todo = np.ones(n, bool)
-            cand = (self.lows + np.floor(u * span)).astype(np.int64)  # (N, attempts, n_vars)
+            pick = np.minimum(np.floor(u * sizes).astype(np.int64), (sizes - 1).astype(np.int64))
+            cand = np.stack([values[i][pick[..., i]] for i in range(len(values))], axis=-1)  # (N, attempts, n_vars)
             flat = cand.reshape(-1, cand.shape[-1])
             ok = np.broadcast_to(np.asarray(init(flat), dtype=bool), (len(flat),)).reshape(cand.shape[:2])
             hit = ok.any(axis=1) & todo
@@ -177,6 +180,23 @@ class Kernel:
         raise Unsupported(f"no state satisfying the init predicate was found in {INIT_ROUNDS * INIT_ATTEMPTS} "
                           f"uniform draws from the variables' ranges; the env cannot sample this model's initial "
                           f"states (narrow the ranges or give variables initial values)")
+
+    def _init_values(self) -> list[np.ndarray]:
+        """Per variable, the values the ``init`` predicate's one-variable conjuncts allow (the
+        candidates rejection sampling draws from; the whole predicate is checked after)."""
+        values = [np.arange(lo, hi + 1, dtype=np.int64) for lo, hi in zip(self.lows.tolist(), self.highs.tolist())]
+        column = {n: i for i, n in enumerate(self.variables)}
+        for c in _conjuncts(self.game.init):
+            reads = self._x._reads(c)
+            if len(reads) != 1:
+                continue
+            i = column[next(iter(reads))]
+            rows = np.repeat(self.lows[None, :], len(values[i]), axis=0)
+            rows[:, i] = values[i]
+            values[i] = values[i][_as_bool(self.compiler.compile(c)(rows), len(rows))]
+            if not len(values[i]):
+                raise SpecError(Diagnostic("no state satisfies the init predicate"))
+        return values
 
     def state_dict(self, row: np.ndarray) -> dict[str, int | bool]:
         """One state as ``{variable: value}`` (booleans as bools)."""
@@ -365,19 +385,29 @@ class Kernel:
 
     # --- rewards ---
 
-    def reward(self, rs: RewardStructure, S: np.ndarray, joint: np.ndarray, label: np.ndarray) -> np.ndarray:
-        """``rs`` earned by one step from ``S``: the state rewards of ``S`` plus the transition
-        rewards of the joint action taken (csg: ``joint``; mdp/smg: the step's ``label``), as the
-        verifier reads them (:mod:`scmgc.verify.properties`)."""
+    def state_reward(self, rs: RewardStructure, S: np.ndarray) -> np.ndarray:
+        """The state rewards of ``rs`` in every state of ``S`` (items without actions)."""
+        return self._reward_sum(rs, S, lambda actions: actions is None)
+
+    def transition_reward(self, rs: RewardStructure, S: np.ndarray, joint: np.ndarray, label: np.ndarray) -> np.ndarray:
+        """The transition rewards of ``rs`` for the joint action taken in ``S`` (csg: ``joint``;
+        mdp/smg: the step's ``label``), matched as the verifier matches them
+        (:mod:`scmgc.verify.properties`: ``[a1,b2]`` when those players chose those actions)."""
+        return self._reward_sum(rs, S, lambda actions: None if actions is None else self._labelled(actions, joint, label))
+
+    def _reward_sum(self, rs: RewardStructure, S: np.ndarray, applies) -> np.ndarray:
         n = len(S)
         total = np.zeros(n)
         if rs.name not in self._reward_items:
             self._reward_items[rs.name] = [(self.compiler.compile(i.guard), self.compiler.compile(i.value), i.actions)
                                            for i in rs.items]
         for guard_f, value_f, actions in self._reward_items[rs.name]:
+            match = applies(actions)
+            if match is None or match is False:
+                continue
             guard = _as_bool(guard_f(S), n)
-            if actions is not None:
-                guard = guard & self._labelled(actions, joint, label)
+            if match is not True:
+                guard = guard & match
             if guard.any():
                 total += np.where(guard, np.broadcast_to(np.asarray(value_f(S), dtype=float), (n,)), 0.0)
         return total
