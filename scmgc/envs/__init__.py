@@ -3,6 +3,7 @@
 - the **model env** (:mod:`scmgc.envs.model_env`): the game IR itself, for every spec and any
   PRISM-games model (:func:`from_prism`);
 - the **warehouse env** (:mod:`scmgc.envs.warehouse`): the concrete warehouse the model abstracts;
+- :class:`Shielded`: either env with the verified shield's action masks, enforcing on request.
 
 :func:`make_env` builds either from a spec file.
 """
@@ -13,6 +14,7 @@ from pathlib import Path
 
 from scmgc.diagnostics import SpecError
 from scmgc.envs.model_env import ModelEnv, ModelParallelEnv, ModelVectorEnv, from_prism, model_env  # noqa: F401
+from scmgc.envs.shielded import Shielded, ShieldedVector  # noqa: F401
 
 KINDS = ("warehouse", "model")
 

@@ -158,16 +158,60 @@ class Shield:
         """A joint action's action names (``idle`` for -1)."""
         return tuple(self.player_actions[i][a] if a >= 0 else "idle" for i, a in enumerate(joint))
 
-    def masks(self, state: StateLike) -> list[np.ndarray]:
-        """Per player, a boolean mask over its actions: allowed where some safe joint action has it."""
-        allowed = self.allowed_joint(state)
-        out = []
-        for i, acts in enumerate(self.player_actions):
-            mask = np.zeros(len(acts), dtype=bool)
-            chosen = allowed[:, i]
-            mask[chosen[chosen >= 0]] = True
-            out.append(mask)
-        return out
+    def indices(self, states: np.ndarray) -> np.ndarray:
+        """The region row of each state of ``states`` ((N, n_vars), the shield's variable order), -1 outside."""
+        S = np.asarray(states, dtype=np.int64)
+        if S.ndim != 2 or S.shape[1] != len(self.variables):
+            raise ShieldError(f"states are an (N, {len(self.variables)}) array ({', '.join(self.variables)}), "
+                              f"not of shape {S.shape}")
+        inside = ((S >= self.lows) & (S <= self.highs)).all(axis=1)
+        codes = self._codes(np.where(inside[:, None], S, self.lows))
+        region = self._region_codes
+        k = np.minimum(np.searchsorted(region, codes), max(0, len(region) - 1))
+        found = inside & (region[k] == codes) if len(region) else np.zeros(len(S), bool)
+        return np.where(found, k, -1)
+
+    def _allowed_rows(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For region rows ``k`` (-1: none), the rows of ``joint`` they allow, flat, and whose each is."""
+        counts = np.where(k >= 0, np.diff(self.offsets)[np.maximum(k, 0)], 0)
+        owner = np.repeat(np.arange(len(k)), counts)
+        starts = np.repeat(self.offsets[np.maximum(k, 0)] - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
+        return starts + np.arange(counts.sum()), owner
+
+    def masks(self, states: StateLike | np.ndarray) -> list[np.ndarray] | np.ndarray:
+        """Which actions some safe joint action gives each player.
+
+        A batch ``states`` ((N, n_vars) array) gives an (N, n_players, max_actions) bool array
+        (False beyond a player's actions and everywhere outside the region); one state gives a
+        list with one mask per player."""
+        if isinstance(states, np.ndarray) and states.ndim == 2:
+            rows, owner = self._allowed_rows(self.indices(states))
+            width = max((len(a) for a in self.player_actions), default=0)
+            out = np.zeros((len(states), len(self.players), width), bool)
+            for i in range(len(self.players)):
+                a = self.joint[rows, i]
+                on = a >= 0
+                out[owner[on], i, a[on]] = True
+            return out
+        batch = self.masks(self.vector(states)[None, :])[0]
+        return [batch[i, :len(acts)].copy() for i, acts in enumerate(self.player_actions)]
+
+    def closest(self, states: np.ndarray, requested: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Batched :meth:`fix`: per state the safe joint action changing the fewest players of
+        ``requested`` ((N, n_players) action indices). Returns (joint, inside): states outside the
+        region (``inside`` False) keep ``requested``."""
+        requested = np.asarray(requested, dtype=np.int64)
+        k = self.indices(states)
+        rows, owner = self._allowed_rows(k)
+        out = requested.copy()
+        if not len(rows):
+            return out, k >= 0
+        changed = (self.joint[rows] != requested[owner]).sum(axis=1)
+        # the first row of each state's minimum: sort by (state, changes, row order)
+        order = np.lexsort((np.arange(len(rows)), changed, owner))
+        first = order[np.concatenate([[True], owner[order][1:] != owner[order][:-1]])]
+        out[owner[first]] = self.joint[rows[first]]
+        return out, k >= 0
 
     def encode_joint(self, joint: JointLike) -> np.ndarray:
         out = []
