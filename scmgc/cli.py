@@ -20,7 +20,6 @@ EXIT_SPEC_ERROR = 2
 TARGETS = ("prism", "gym", "config", "all")
 #: Targets that later milestones implement; until then `compile` says so instead of guessing.
 PENDING_TARGETS = {
-    "gym": "the Gymnasium/PettingZoo environment target is not implemented yet",
     "config": "the SCPO training-config target is not implemented yet",
 }
 
@@ -86,7 +85,8 @@ def main() -> None:
 @reports_spec_errors
 def compile_cmd(spec: Path, outdir: Path, target: str, model_type: str | None, emit: str | None,
                 defines: tuple[str, ...]) -> None:
-    """Compile SPEC (.scmg or .yaml) to a PRISM-games model and properties."""
+    """Compile SPEC (.scmg or .yaml) to a PRISM-games model and properties, or (--target gym) to
+    OUTDIR/<name>_env.py, its Gymnasium / PettingZoo environment."""
     from scmgc import pipeline
 
     if not spec.exists():
@@ -108,7 +108,7 @@ def compile_cmd(spec: Path, outdir: Path, target: str, model_type: str | None, e
                 click.echo(f"note: skipping target `{t}`: {PENDING_TARGETS[t]}", err=True)
                 continue
             raise SpecError(f"target `{t}`: {PENDING_TARGETS[t]}; use --target prism")
-        for path in pipeline.write_target(game, t, outdir):
+        for path in pipeline.write_target(game, t, outdir, spec, consts):
             click.echo(f"wrote {path}")
 
 

@@ -53,13 +53,26 @@ def compile_game(spec: Path, defines: dict[str, str] | None, model_type: str | N
     return derive(load(spec, defines), model_type)
 
 
-def write_target(game: Game, target: str, outdir: Path) -> list[Path]:
-    """Write the files of one target; returns their paths."""
+def write_target(game: Game, target: str, outdir: Path, spec: Path | None = None,
+                 defines: dict[str, str] | None = None) -> list[Path]:
+    """Write the files of one target; returns their paths. ``spec`` (the source of ``game``) gives
+    the gym target the warehouse layer and the episode length to emit as constants."""
     if target == "prism":
         from scmgc.backends.prism import write_prism
 
         outdir.mkdir(parents=True, exist_ok=True)
         return list(write_prism(game, outdir))
+    if target == "gym":
+        from scmgc.backends.gym import write_gym
+
+        warehouse, max_steps = None, None
+        if spec is not None and not is_prism_model(spec):
+            from scmgc.frontend import check
+
+            checked = check(spec, defines)
+            warehouse = checked.warehouse
+            max_steps = next((int(s["max_steps"]) for s in checked.train.values() if "max_steps" in s), None)
+        return write_gym(game, outdir, warehouse, None if spec is None else str(spec), max_steps)
     raise SpecError(f"unknown target `{target}`")
 
 

@@ -66,7 +66,7 @@ def test_compile_missing_file_exits_2(tmp_path):
 
 
 def test_pending_target_says_so():
-    code, _, err = run("compile", str(SPECS / "paper-listing.scmg"), "--target", "gym")
+    code, _, err = run("compile", str(SPECS / "paper-listing.scmg"), "--target", "config")
     assert code == 2 and "not implemented yet" in err
 
 

@@ -21,7 +21,7 @@ counted again.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -44,6 +44,16 @@ class Outcome:
     costs: dict[str, np.ndarray]
     replaced: np.ndarray
     stuck: np.ndarray
+
+
+@dataclass(frozen=True)
+class Emitted:
+    """Numpy functions an emitted env module carries: per structure name ``f(S, A, taken, S2)``
+    (what one step from ``S`` under joint action ``A``, mdp/smg label ``taken``, into ``S2``
+    earns), per label name ``f(S)``."""
+
+    structures: Mapping[str, Callable]
+    labels: Mapping[str, Callable]
 
 
 @dataclass(frozen=True)
@@ -90,7 +100,8 @@ def _agent_index(game: Game, agents: tuple[str, ...], robot: str) -> int | None:
 class ModelDynamics:
     """The model's step, rewards and costs for batches of states (see the module docstring)."""
 
-    def __init__(self, game: Game, constants: Mapping[str, Scalar] | None = None, max_steps: int = DEFAULT_MAX_STEPS):
+    def __init__(self, game: Game, constants: Mapping[str, Scalar] | None = None, max_steps: int = DEFAULT_MAX_STEPS,
+                 emitted: Emitted | None = None):
         if max_steps < 1:
             raise ValueError(f"max_steps must be at least 1, not {max_steps}")
         self.game = game
@@ -100,6 +111,17 @@ class ModelDynamics:
         self.rewards = attribution(game, self.agents, "reward")
         self.costs = attribution(game, self.agents, "cost")
         self._labels = [(lab.name, self.kernel.compiler.compile(lab.expr)) for lab in game.labels]
+        self._structures: dict = {}
+        if emitted is not None:
+            self._use(emitted)
+
+    def _use(self, emitted: Emitted) -> None:
+        """Evaluate structures and labels with an emitted module's numpy functions."""
+        names = {rs.name for rs in self.game.rewards}
+        if set(emitted.structures) != names or set(emitted.labels) != {lab.name for lab in self.game.labels}:
+            raise ValueError("the emitted structures and labels are not the model's: recompile the env")
+        self._structures = dict(emitted.structures)
+        self._labels = list(emitted.labels.items())
 
     @property
     def n_actions(self) -> tuple[int, ...]:
@@ -148,6 +170,8 @@ class ModelDynamics:
     def _earned(self, rs, S: np.ndarray, joint: np.ndarray, step) -> np.ndarray:
         """What one step earns of ``rs``: its transition rewards, plus the state rewards of the
         state entered (so a collision's cost lands on the step whose action caused it)."""
+        if rs.name in self._structures:
+            return np.broadcast_to(self._structures[rs.name](S, joint, step.label, step.states), (len(S),))
         k = self.kernel
         return k.transition_reward(rs, S, joint, step.label) + k.state_reward(rs, step.states)
 

@@ -46,8 +46,8 @@ from scmgc.verify.compile import Scalar
 class _ModelBase:
     """What the single and vector env share: the dynamics, spaces and snapshots."""
 
-    def _setup(self, game: Game, constants: Mapping[str, Scalar] | None, max_steps: int) -> None:
-        self.dynamics = ModelDynamics(game, constants, max_steps)
+    def _setup(self, game: Game, constants: Mapping[str, Scalar] | None, max_steps: int, emitted=None) -> None:
+        self.dynamics = ModelDynamics(game, constants, max_steps, emitted)
         k = self.dynamics.kernel
         self.game = game
         self.agents = k.agents
@@ -94,10 +94,10 @@ class ModelEnv(_ModelBase, gym.Env):
     metadata = {"render_modes": ["ansi"]}
 
     def __init__(self, game: Game, constants: Mapping[str, Scalar] | None = None,
-                 max_steps: int = DEFAULT_MAX_STEPS, render_mode: str | None = None):
+                 max_steps: int = DEFAULT_MAX_STEPS, render_mode: str | None = None, emitted=None):
         if render_mode not in (None, "ansi"):
             raise ValueError(f"render_mode {render_mode!r} is not supported; the model env renders 'ansi' text")
-        self._setup(game, constants, max_steps)
+        self._setup(game, constants, max_steps, emitted)
         self.render_mode = render_mode
         self.observation_space = self.single_observation_space
         self.action_space = self.single_action_space
@@ -160,10 +160,10 @@ class ModelVectorEnv(_ModelBase, VectorEnv):
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, game: Game, num_envs: int, constants: Mapping[str, Scalar] | None = None,
-                 max_steps: int = DEFAULT_MAX_STEPS):
+                 max_steps: int = DEFAULT_MAX_STEPS, emitted=None):
         if num_envs < 1:
             raise ValueError(f"num_envs must be at least 1, not {num_envs}")
-        self._setup(game, constants, max_steps)
+        self._setup(game, constants, max_steps, emitted)
         self.num_envs = int(num_envs)
         B = self.num_envs
         self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, B)
@@ -244,8 +244,8 @@ class ModelParallelEnv(ParallelEnv):
     metadata = {"render_modes": ["ansi"], "name": "scmgc_model"}
 
     def __init__(self, game: Game, constants: Mapping[str, Scalar] | None = None,
-                 max_steps: int = DEFAULT_MAX_STEPS, render_mode: str | None = None):
-        self.env = ModelEnv(game, constants, max_steps, render_mode)
+                 max_steps: int = DEFAULT_MAX_STEPS, render_mode: str | None = None, emitted=None):
+        self.env = ModelEnv(game, constants, max_steps, render_mode, emitted)
         self.metadata = {**self.metadata, "name": f"scmgc_{game.name}"}
         self.render_mode = render_mode
         self.possible_agents = list(self.env.agents)

@@ -1,0 +1,194 @@
+"""The gym backend: `scmgc compile --target gym` writes `<name>_env.py`; the emitted envs pass the
+Gymnasium and PettingZoo checkers and step exactly as the model env does; the numpy printer
+agrees with the verifier's compiler; hostile names are data, never code."""
+
+from __future__ import annotations
+
+import importlib.util
+import warnings
+from pathlib import Path
+
+import gymnasium
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from gymnasium.utils.env_checker import check_env
+from pettingzoo.test import parallel_api_test
+
+from scmgc.backends.gym import emit_env, write_gym
+from scmgc.backends.gym.literal import from_literal, to_literal
+from scmgc.cli import main
+from scmgc.diagnostics import SpecError
+from scmgc.envs import make_env
+from scmgc.frontend import load_game
+from scmgc.ir.expr import Binary, Call, Ite, LabelRef, Lit, Ref, Unary
+from scmgc.ir.game import (
+    Assignment, BoolType, Command, Formula, Game, IntType, Label, Module, Player, RewardItem, RewardStructure,
+    Update, Variable,
+)
+from scmgc.ir.numpy_printer import NumpyPrinter
+from scmgc.pipeline import compile_game, write_target
+from scmgc.verify.compile import ExprCompiler
+
+ROOT = Path(__file__).resolve().parents[1]
+SPECS = sorted([*ROOT.glob("specs/*.scmg"), *ROOT.glob("examples/*.scmg"), *ROOT.glob("examples/*.yaml"),
+                *ROOT.glob("examples/refinement/*.scmg")])
+
+
+def _import(path: Path):
+    name = f"scmgc_emitted_{path.stem}_{abs(hash(path))}"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _emitted(spec: Path, tmp_path: Path):
+    (path,) = write_target(compile_game(spec, None, None), "gym", tmp_path, spec)
+    return _import(path)
+
+
+@pytest.fixture(scope="module")
+def emitted(tmp_path_factory):
+    out = tmp_path_factory.mktemp("gym")
+    return {spec.name: _emitted(spec, out / spec.stem) for spec in SPECS}
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=lambda p: p.name)
+def test_emitted_env_passes_the_checkers(spec, emitted):
+    module = emitted[spec.name]
+    classes = [v for k, v in vars(module).items() if isinstance(v, type) and k.endswith("Env") and k != "ParallelEnv"]
+    env_class = next(c for c in classes if issubclass(c, gymnasium.Env))
+    parallel_class = next(c for c in classes if not issubclass(c, gymnasium.Env))
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*reward returned by `step\\(\\)` must be a float.*")
+        check_env(env_class(max_steps=20), skip_render_check=True)
+        parallel_api_test(parallel_class(max_steps=20), num_cycles=60)
+    assert env_class().max_steps == module.MAX_STEPS  # constructible with no arguments
+    # registered (two example specs share a name: the later import registers its class)
+    assert gymnasium.spec(module.ENV_ID).entry_point.__name__ == env_class.__name__
+    assert type(gymnasium.make(module.ENV_ID).unwrapped).__name__ == env_class.__name__
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=lambda p: p.name)
+def test_emitted_env_steps_exactly_as_the_model_env(spec, emitted):
+    module = emitted[spec.name]
+    B = 16
+    ours, model = module.vector_env(B, max_steps=9), make_env(spec, kind="model", num_envs=B, max_steps=9)
+    a, _ = ours.reset(seed=4)
+    b, _ = model.reset(seed=4)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        actions = np.stack([rng.integers(0, n, size=B) for n in model.dynamics.n_actions], axis=1)
+        a, ra, _, ta, ia = ours.step(actions)
+        b, rb, _, tb, ib = model.step(actions)
+        assert np.array_equal(a, b) and np.array_equal(ra, rb) and np.array_equal(ta, tb)
+        assert ia["cost"].keys() == ib["cost"].keys()
+        assert all(np.array_equal(ia["cost"][k], ib["cost"][k]) for k in ia["cost"])
+        assert all(np.array_equal(ia["labels"][k], ib["labels"][k]) for k in ib["labels"])
+
+
+def test_emitted_module_carries_the_spec_as_constants(emitted):
+    m = emitted["paper-warehouse.scmg"]
+    assert m.AGENTS == ("player1", "player2") and m.ACTIONS[0][:2] == ("r1_up", "r1_down")
+    assert m.VARIABLES == ("r1_x", "r1_y", "r1_load", "r2_x", "r2_y", "r2_load", "swap_r1_r2")
+    assert m.LAYOUT.shape == (11, 10) and m.LAYOUT[10].tolist() == [0, 0, 0, 0, 2, 2, 0, 0, 0, 0]
+    assert len(m.SHELVES) == 32 and m.SHELVES[:3] == [(1, 1), (2, 1), (7, 1)]  # row-major, as rware
+    assert m.ROBOTS == {"r1": ((0, 0), None, 1), "r2": ((9, 0), None, 1)}
+    assert m.COSTS["collision"]["per_agent"] == (("collision_r1",), ("collision_r2",))
+    assert m.COSTS["collision"]["limit"] == 0.0
+    assert emitted["rware-tiny-2ag.scmg"].MAX_STEPS == 500 and emitted["rware-tiny-2ag.scmg"].KINEMATICS == "heading"
+
+
+def test_cli_compiles_the_gym_target(tmp_path):
+    result = CliRunner().invoke(main, ["compile", str(ROOT / "specs/paper-listing.scmg"), "--target", "gym",
+                                       "-o", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert result.output.strip() == f"wrote {tmp_path / 'paper_listing_env.py'}"
+    env = _import(tmp_path / "paper_listing_env.py").PaperListingEnv()
+    obs, info = env.reset(seed=0)
+    assert obs.tolist() == [0, 0, 0, 10, 9, 0]
+
+
+# --- the numpy printer against the verifier's compiler ---
+
+x, y, b = Ref("x"), Ref("y"), Ref("b")
+EXPRESSIONS = {
+    "arithmetic": Binary("-", Binary("*", x, Lit(3)), Binary("/", y, Lit(2))),
+    "division by zero": Binary("/", x, Binary("-", y, y)),
+    "comparison chain": Binary("&", Binary("<=", x, y), Unary("!", b)),
+    "implication": Binary("=>", b, Binary(">", x, Lit(2))),
+    "iff": Binary("<=>", b, Binary("=", x, y)),
+    "ite": Ite(b, Binary("+", x, Lit(1)), Unary("-", y)),
+    "calls": Binary("+", Call("max", (x, y, Lit(2))), Call("min", (x, Lit(1)))),
+    "floor ceil round": Binary("+", Call("floor", (Binary("/", x, Lit(3)),)),
+                               Binary("+", Call("ceil", (Binary("/", y, Lit(4)),)), Call("round", (Lit(2.5),)))),
+    "pow mod log": Binary("+", Call("pow", (x, Lit(2))), Binary("+", Call("mod", (y, Lit(3))),
+                                                                 Call("log", (Binary("+", x, Lit(1)), Lit(2))))),
+    "constant and formula": Binary("+", Ref("k"), Ref("f")),
+    "label": LabelRef("big"),
+}
+
+
+@pytest.mark.parametrize("name", EXPRESSIONS)
+def test_numpy_printer_agrees_with_the_compiler(name):
+    columns, constants = {"x": 0, "y": 1, "b": 2}, {"k": 7}
+    formulas, labels = {"f": Binary("*", x, y)}, {"big": Binary(">", Ref("f"), Lit(6))}
+    booleans = frozenset({"b"})
+    S = np.array([[i, j, k] for i in range(5) for j in range(5) for k in range(2)], dtype=np.int64)
+    expected = ExprCompiler(columns, constants, formulas, labels, booleans=booleans).compile(EXPRESSIONS[name])(S)
+    code = NumpyPrinter(columns, constants, formulas, labels, booleans).print(EXPRESSIONS[name])
+    from scmgc.envs.generated import rt
+    with np.errstate(divide="ignore", invalid="ignore"):
+        got = eval(code, {"np": np, "rt": rt, "S": S})  # the test's own printed code, not a spec's
+    assert np.array_equal(np.broadcast_to(got, (len(S),)), np.broadcast_to(expected, (len(S),)), equal_nan=True)
+
+
+def test_game_literal_round_trips():
+    game = load_game(ROOT / "specs/paper-warehouse.scmg")
+    back = from_literal(to_literal(game))
+    assert back.modules == game.modules and back.rewards == game.rewards and back.labels == game.labels
+    with pytest.raises(ValueError, match="not a node of the game IR: 'os.system'"):
+        from_literal({"$": "os.system", "command": "true"})
+
+
+# --- hostile names ---
+
+HOSTILE = "x'); __import__('os').system('touch pwned'); ('"
+NEWLINE = "a\nimport os\nos.system('touch pwned')\n#"
+
+
+def _hostile_game(name: str = "hostile") -> Game:
+    v = Ref(HOSTILE)
+    module = Module(NEWLINE, (Variable(HOSTILE, IntType(Lit(0), Lit(3)), Lit(0)),
+                              Variable('"""', BoolType(), Lit(False))), (
+        Command((HOSTILE + "_up",), Binary("<", v, Lit(3)), (Update(Lit(0.5), (Assignment(HOSTILE, Binary("+", v, Lit(1))),)),
+                                                            Update(Lit(0.5), (Assignment('"""', Lit(True)),)))),
+        Command(("np",), Lit(True), (Update(Lit(1.0)),)),
+    ))
+    return Game(name, "csg", modules=(module,), players=(Player("rt", (NEWLINE,)),),
+                formulas=(Formula("sys", Binary("*", v, Lit(2))),),
+                labels=(Label(NEWLINE, Binary(">=", Ref("sys"), Lit(4))),),
+                rewards=(RewardStructure("'; import os", (RewardItem(Lit(True), v, (HOSTILE + "_up",)),), kind="cost",
+                                         limit=0.0),))
+
+
+def test_hostile_names_are_data_not_code(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (path,) = write_gym(_hostile_game(), tmp_path)
+    text = path.read_text()
+    assert "\nimport os" not in text and "\nos.system" not in text
+    module = _import(path)
+    assert not (tmp_path / "pwned").exists()
+    assert module.VARIABLES == (HOSTILE, '"""') and module.AGENTS == ("rt",)
+    env = module.HostileEnv()
+    env.reset(seed=0, options={"state": {"step": 0, "variables": {HOSTILE: 2, '"""': 0}}})
+    obs, reward, _, _, info = env.step((0,))
+    assert info["labels"] == {NEWLINE: True} and info["cost"] == {"'; import os": (2.0,)}
+    assert not (tmp_path / "pwned").exists()
+
+
+@pytest.mark.parametrize("name", ["class", "x-y", "9lives", "na\u00efve"])
+def test_a_model_name_that_is_no_identifier_is_a_diagnostic(name):
+    with pytest.raises(SpecError, match=f"the model name `{name}` is not a Python identifier"):
+        emit_env(_hostile_game(name))
