@@ -31,6 +31,8 @@ from scmgc.verify.kernel import INIT_ATTEMPTS, NOTHING_FIRED, Kernel
 from scmgc.envs import streams
 
 DEFAULT_MAX_STEPS = 500
+#: Most single states whose masks are remembered.
+MASK_CACHE = 1 << 16
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,6 +114,7 @@ class ModelDynamics:
         self.costs = attribution(game, self.agents, "cost")
         self._labels = [(lab.name, self.kernel.compiler.compile(lab.expr)) for lab in game.labels]
         self._structures: dict = {}
+        self._mask_cache: dict[bytes, np.ndarray] = {}
         if emitted is not None:
             self._use(emitted)
 
@@ -139,7 +142,19 @@ class ModelDynamics:
         return self.kernel.sample_initial(draw)
 
     def masks(self, S: np.ndarray) -> np.ndarray:
-        """``(N, agents, max_actions)``: the actions each agent has enabled."""
+        """``(N, agents, max_actions)``: the actions each agent has enabled (one state's are
+        remembered: a single env revisits few states, and evaluating every guard is its cost)."""
+        if len(S) == 1:
+            key = S[0].tobytes()
+            cached = self._mask_cache.get(key)
+            if cached is None:
+                if len(self._mask_cache) >= MASK_CACHE:
+                    self._mask_cache.clear()
+                cached = self._mask_cache[key] = self._masks(S)
+            return cached.copy()
+        return self._masks(S)
+
+    def _masks(self, S: np.ndarray) -> np.ndarray:
         m = self.kernel.enabled(S)
         width = max(self.n_actions)
         if m.shape[2] < width:

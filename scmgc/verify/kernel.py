@@ -100,7 +100,12 @@ class Kernel:
         self.agent_actions: tuple[tuple[str, ...], ...] = x.player_actions
         self._enablers = x.enablers  # agent -> action -> commands whose guard enables it
         owner = {a: (pi, ai) for pi, acts in enumerate(x.player_actions) for ai, a in enumerate(acts)}
-        self._requires = [tuple(owner[a] for a in c.actions) for _, c in x.commands]
+        #: players a command's label names -> their actions in it -> the commands with that label
+        self._labels: dict[tuple[int, ...], dict[tuple[int, ...], list[int]]] = {}
+        for ci, (_, c) in enumerate(x.commands):
+            req = sorted(owner[a] for a in c.actions)
+            players, acts = tuple(p for p, _ in req), tuple(a for _, a in req)
+            self._labels.setdefault(players, {}).setdefault(acts, []).append(ci)
 
     def _prepare_product(self, x: _Explorer) -> None:
         g = self.game
@@ -272,28 +277,30 @@ class Kernel:
         module_of = self._x.cmd_module
         picked = np.full((n, max(1, self.n_modules)), -1, np.int64)
         fired = []
-        for ci, requires in enumerate(self._requires):
-            chosen = np.ones(n, bool)
-            for pi, ai in requires:
-                chosen &= joint[:, pi] == ai
-            rows = np.flatnonzero(chosen)
-            if not len(rows):
-                continue
-            rows = rows[_as_bool(self._x.guards[ci](S[rows]), len(rows))]
-            if not len(rows):
-                continue
-            m = module_of[ci]
-            clash = picked[rows, m] >= 0
-            if clash.any():
-                other, j = int(picked[rows[clash][0], m]), int(rows[clash][0])
-                names = [self.agent_actions[pi][a] for pi, a in enumerate(joint[j].tolist()) if a >= 0]
-                raise SpecError(Diagnostic(
-                    f"in state {_describe(self.game, self.variables, S[j])} both {_command_name(*self._x.commands[other])} "
-                    f"and {_command_name(*self._x.commands[ci])} fire for joint action [{','.join(sorted(names))}]; "
-                    f"a csg module may have only one", self._x.commands[ci][1].span))
-            picked[rows, m] = ci
-            fired.append((ci, rows))
+        for players, by_actions in self._labels.items():
+            for acts, rows in _groups(joint[:, list(players)]):
+                cmds = by_actions.get(acts)
+                if not cmds:
+                    continue
+                X = S[rows]
+                for ci in cmds:
+                    on = rows[_as_bool(self._x.guards[ci](X), len(rows))]
+                    if not len(on):
+                        continue
+                    m = module_of[ci]
+                    clash = picked[on, m] >= 0
+                    if clash.any():
+                        self._clash(S, joint, int(on[clash][0]), int(picked[on[clash][0], m]), ci)
+                    picked[on, m] = ci
+                    fired.append((ci, on))
         return fired
+
+    def _clash(self, S: np.ndarray, joint: np.ndarray, j: int, other: int, ci: int):
+        names = [self.agent_actions[pi][a] for pi, a in enumerate(joint[j].tolist()) if a >= 0]
+        raise SpecError(Diagnostic(
+            f"in state {_describe(self.game, self.variables, S[j])} both {_command_name(*self._x.commands[other])} "
+            f"and {_command_name(*self._x.commands[ci])} fire for joint action [{','.join(sorted(names))}]; "
+            f"a csg module may have only one", self._x.commands[ci][1].span))
 
     def _fire_product(self, S: np.ndarray, joint: np.ndarray, uniforms: np.ndarray):
         """mdp/smg: the deciding agent's action, one offering command per synchronising module."""
@@ -335,8 +342,9 @@ class Kernel:
         x = self._x
         for ci, rows in fired:
             cols = sorted(x.writes[ci])
-            if cols and written[np.ix_(rows, cols)].any():
-                j = int(rows[written[np.ix_(rows, cols)].any(axis=1)][0])
+            already = written[rows][:, cols].any(axis=1) if cols else None
+            if already is not None and already.any():
+                j = int(rows[already][0])
                 raise SpecError(Diagnostic(
                     f"{_command_name(*x.commands[ci])} writes a variable another command firing with it also writes "
                     f"(state {_describe(self.game, self.variables, S[j])})", x.commands[ci][1].span))
@@ -354,7 +362,8 @@ class Kernel:
                 Xs, target = X[sub], rows[sub]
                 for col, f in assigns:
                     Y[target, col] = x._as_column(np.broadcast_to(np.asarray(f(Xs)), (len(sub),)), col, ci, Xs)
-            written[np.ix_(rows, cols)] = True
+            if cols:
+                written[rows[:, None], cols] = True
         changed = written.any(axis=1)
         self._check_range(Y[changed], S[changed], None, fired)
         return Y
@@ -440,6 +449,17 @@ class _Guards:
         if ci not in self._values:
             self._values[ci] = _as_bool(self._guards[ci](self._S), len(self._S))
         return self._values[ci]
+
+
+def _groups(keys: np.ndarray):
+    """``(key tuple, rows)`` for each distinct row of ``keys`` (N, k)."""
+    if len(keys) == 1:
+        return [(tuple(keys[0].tolist()), np.zeros(1, np.int64))]
+    uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    order = np.argsort(inverse, kind="stable")
+    bounds = np.cumsum(np.bincount(inverse, minlength=len(uniq)))[:-1]
+    return [(tuple(u), rows) for u, rows in zip(uniq.tolist(), np.split(order, bounds))]
 
 
 def _as_bool(value, n: int) -> np.ndarray:
