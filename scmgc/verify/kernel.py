@@ -313,10 +313,10 @@ class Kernel:
                                        f"in an {self.model_type} one agent decides each state"))
         fired = []
         for pi, offers in enumerate(self._offers):
-            for ai, (g, modules) in enumerate(offers):
-                rows = np.flatnonzero(joint[:, pi] == ai)
-                if not len(rows):
+            for (ai,), rows in _groups(joint[:, [pi]]):
+                if ai < 0:
                     continue
+                g, modules = offers[ai]
                 label[rows] = g
                 for mi, cmds in enumerate(modules):
                     if g < 0:
