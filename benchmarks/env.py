@@ -1,0 +1,174 @@
+"""Benchmark the environments: steps per second under random actions.
+
+Rows, all in one run:
+
+- **model env vs Storm's simulator** on the paper's ``mdp`` target (``specs/paper-warehouse.scmg``
+  derived by ``to-mdp``): the single model env, the vector model env at B = 256 and 1024, and
+  stormpy's sparse simulator on the model Storm built from the emitted PRISM file (the build is
+  timed separately: the simulator needs the explicit model, the model env does not), and
+  stormpy's program-level simulator;
+- the model env on the ``csg`` targets of the paper's spec, ``rware-tiny-2ag`` and
+  ``rware-small-4ag`` (single, B = 256, 1024);
+- **rware** itself (``rware-tiny-2ag-v2``, ``rware-small-4ag-v2``, random actions), the baseline
+  the warehouse env is measured against;
+- the **warehouse env** rows come from ``benchmarks/env_warehouse.py`` (the warehouse env's own
+  module) when it is present: its ``warehouse_rows(seconds)`` returns rows of the same shape.
+
+A step of B copies counts B env-steps; agent-steps multiply by the agents. Each row runs for
+``--seconds`` (default 3) after a warm-up.
+
+Usage::
+
+    python benchmarks/env.py                 # every row, ~1-2 minutes
+    python benchmarks/env.py --seconds 1 --json out.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import platform
+import random
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+SPECS = REPO / "specs"
+sys.path.insert(0, str(REPO))
+
+from scmgc.envs import make_env  # noqa: E402
+
+
+def _timed(step, seconds: float, per_call: int) -> float:
+    """Env-steps per second of ``step`` (``per_call`` env-steps a call), after a warm-up."""
+    for _ in range(3):
+        step()
+    calls, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        step()
+        calls += 1
+    return calls * per_call / (time.perf_counter() - start)
+
+
+def model_rows(spec: Path, model_type: str | None, seconds: float) -> list[dict]:
+    rows = []
+    env = make_env(spec, kind="model", model_type=model_type)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    sizes = env.dynamics.n_actions
+    agents = len(env.agents)
+
+    def single():
+        _, _, _, truncated, _ = env.step(tuple(int(rng.integers(n)) for n in sizes))
+        if truncated:
+            env.reset()
+    label = f"{spec.stem} ({model_type or 'csg'})"
+    rows.append(_row(label, "model env", 1, agents, _timed(single, seconds, 1)))
+    for B in (256, 1024):
+        vec = make_env(spec, kind="model", num_envs=B, model_type=model_type)
+        vec.reset(seed=0)
+        actions = [np.stack([rng.integers(0, n, size=B) for n in sizes], axis=1) for _ in range(16)]
+        it = iter(range(1 << 60))
+        rows.append(_row(label, "model vector env", B, agents,
+                         _timed(lambda: vec.step(actions[next(it) % 16]), seconds, B)))
+    return rows
+
+
+def storm_rows(spec: Path, seconds: float) -> list[dict]:
+    try:
+        import stormpy
+        import stormpy.simulator
+    except ImportError:
+        return [_row(f"{spec.stem} (mdp)", "Storm simulator", 1, 1, None, note="stormpy not installed")]
+    from scmgc.backends.prism import write_prism
+    from scmgc.pipeline import compile_game
+
+    game = compile_game(spec, None, "mdp")
+    with tempfile.TemporaryDirectory(prefix="scmgc-bench-") as tmp:
+        model_path, _ = write_prism(game, Path(tmp))
+        program = stormpy.parse_prism_program(str(model_path))
+    start = time.perf_counter()
+    model = stormpy.build_model(program)
+    build_s = time.perf_counter() - start
+    rows = []
+    for name, target in (("Storm sparse simulator", model), ("Storm program simulator", program)):
+        sim = stormpy.simulator.create_simulator(target, seed=0)
+        sim.restart()
+        rng = random.Random(0)
+
+        def step():
+            acts = list(sim.available_actions())
+            sim.step(rng.choice(acts))
+        note = f"after a {build_s:.1f} s build of {model.nr_states} states" if target is model else ""
+        rows.append(_row(f"{spec.stem} (mdp)", name, 1, 1, _timed(step, seconds, 1), note=note))
+    return rows
+
+
+def rware_rows(seconds: float) -> list[dict]:
+    try:
+        import gymnasium
+        import rware  # noqa: F401 (registers the rware envs)
+    except ImportError:
+        return [_row("rware", "rware", 1, 0, None, note="rware not installed")]
+    rows = []
+    for env_id, agents in (("rware-tiny-2ag-v2", 2), ("rware-small-4ag-v2", 4)):
+        env = gymnasium.make(env_id).unwrapped
+        env.reset(seed=0)
+        space = env.action_space
+
+        def step():
+            _, _, done, truncated, _ = env.step(space.sample())
+            if all(done) if isinstance(done, (list, tuple)) else done or truncated:
+                env.reset()
+        rows.append(_row(env_id, "rware", 1, agents, _timed(step, seconds, 1)))
+    return rows
+
+
+def warehouse_rows(seconds: float) -> list[dict]:
+    path = REPO / "benchmarks" / "env_warehouse.py"
+    if not path.exists():
+        return [_row("tiny-2ag / small-4ag", "warehouse env", 1, 0, None,
+                     note="benchmarks/env_warehouse.py is not in this tree")]
+    spec = importlib.util.spec_from_file_location("env_warehouse", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return list(module.warehouse_rows(seconds))
+
+
+def _row(model: str, env: str, copies: int, agents: int, steps_s: float | None, note: str = "") -> dict:
+    return {"model": model, "env": env, "copies": copies, "agents": agents, "steps_s": steps_s,
+            "agent_steps_s": None if steps_s is None else steps_s * agents, "note": note}
+
+
+def _print(rows: list[dict]) -> None:
+    print(f"{'model':32} {'env':26} {'B':>5} {'env-steps/s':>13} {'agent-steps/s':>14}  note")
+    for r in rows:
+        fmt = (lambda v: f"{v:,.0f}" if v is not None else "-")
+        print(f"{r['model']:32} {r['env']:26} {r['copies']:>5} {fmt(r['steps_s']):>13} "
+              f"{fmt(r['agent_steps_s']):>14}  {r['note']}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=3.0, help="measuring time per row")
+    parser.add_argument("--json", type=Path, default=None, help="also write the rows as JSON")
+    args = parser.parse_args(argv)
+    print(f"# {platform.processor() or platform.machine()}, python {platform.python_version()}, numpy {np.__version__}")
+    paper = SPECS / "paper-warehouse.scmg"
+    rows = model_rows(paper, "mdp", args.seconds) + storm_rows(paper, args.seconds)
+    for spec in (paper, SPECS / "rware-tiny-2ag.scmg", SPECS / "rware-small-4ag.scmg"):
+        rows += model_rows(spec, None, args.seconds)
+    rows += rware_rows(args.seconds) + warehouse_rows(args.seconds)
+    _print(rows)
+    if args.json is not None:
+        args.json.write_text(json.dumps(rows, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
