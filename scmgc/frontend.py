@@ -14,6 +14,7 @@ from scmgc.diagnostics import DiagnosticBag, SpecError
 from scmgc.ir.game import Game
 from scmgc.syntax import ast as A
 from scmgc.syntax.includes import resolve_includes
+from scmgc.syntax.limits import check_file_size
 from scmgc.syntax.parser import parse_text
 
 _SPECS = Path(__file__).resolve().parent.parent / "specs"
@@ -21,6 +22,7 @@ YAML_SUFFIXES = (".yaml", ".yml")
 
 
 def read_source(path: Path) -> str:
+    check_file_size(path)
     try:
         return path.read_text(encoding="utf-8")
     except FileNotFoundError:

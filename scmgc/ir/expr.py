@@ -212,6 +212,20 @@ def substitute(e: Expr, mapping: dict[str, Expr]) -> Expr:
     return transform(e, lambda n: mapping.get(n.name) if isinstance(n, Ref) else None)
 
 
+def depth(e: Expr) -> int:
+    """How many levels ``e`` nests (1 for a leaf), computed without recursion.
+
+    >>> depth(Unary("!", Binary("&", Ref("a"), Ref("b"))))
+    3
+    """
+    best, stack = 0, [(e, 1)]
+    while stack:
+        node, d = stack.pop()
+        best = max(best, d)
+        stack.extend((c, d + 1) for c in node.children())
+    return best
+
+
 def free_names(e: Expr) -> set[str]:
     """Names referenced by ``e`` (variables, constants, formulas)."""
     return {n.name for n in e.walk() if isinstance(n, Ref)}

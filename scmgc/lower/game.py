@@ -9,8 +9,10 @@ warehouse layer the same way (or with joint commands where it mentions other rob
 from __future__ import annotations
 
 from dataclasses import replace
+from graphlib import TopologicalSorter
 
-from scmgc.ir.expr import Expr, Lit, conj, neg
+from scmgc.diagnostics import SpecError
+from scmgc.ir.expr import Expr, Lit, conj, depth, neg
 from scmgc.ir.game import (
     Assignment, BoolType, Command, Formula, Game, IntType, Label, Module, Player, RewardItem, RewardStructure,
     Update, Variable,
@@ -19,6 +21,9 @@ from scmgc.ir.props import Property
 from scmgc.lower.expand import inline_labels, quote_labels, warehouse_expr
 from scmgc.sema.check import CheckedSpec
 from scmgc.syntax import ast as A
+
+#: The deepest a label may be once the labels it uses are inlined (later stages recurse on it).
+MAX_INLINED_DEPTH = 200
 
 
 def lower_spec(spec: CheckedSpec) -> Game:
@@ -96,19 +101,19 @@ def _apply_forbids(m: Module, forbids: tuple[A.ForbidDecl, ...], wh) -> Module:
 
 def _labels(spec: CheckedSpec) -> tuple[Label, ...]:
     """Labels in order, each with label names inside it inlined and warehouse forms expanded."""
-    done: dict[str, Expr] = {}
     pending = {lab.name: lab for lab in spec.labels}
-
-    def lower(name: str) -> Expr:
-        if name not in done:
-            lab = pending[name]
-            deps = {n.name for n in A.name_refs(lab.expr) if n.name in pending}
-            for d in deps - {name}:
-                lower(d)
-            done[name] = warehouse_expr(inline_labels(lab.expr, done), spec.warehouse)
-        return done[name]
-
-    return tuple(Label(lab.name, lower(lab.name), lab.span) for lab in spec.labels)
+    # Dependencies first, without recursion: a chain of a thousand labels is still a chain.
+    order = TopologicalSorter({name: {n.name for n in A.name_refs(lab.expr) if n.name in pending} - {name}
+                               for name, lab in pending.items()}).static_order()
+    done: dict[str, Expr] = {}
+    for name in order:
+        lab = pending[name]
+        done[name] = warehouse_expr(inline_labels(lab.expr, done), spec.warehouse)
+        if depth(done[name]) > MAX_INLINED_DEPTH:
+            raise SpecError(f"label `{name}` nests more than {MAX_INLINED_DEPTH} levels deep once the labels it "
+                            "uses are inlined", lab.span,
+                            hint="PRISM labels cannot refer to labels, so scmgc inlines them; use fewer layers")
+    return tuple(Label(lab.name, done[lab.name], lab.span) for lab in spec.labels)
 
 
 def _rewards_block(b: A.RewardsBlock) -> RewardStructure:

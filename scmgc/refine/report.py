@@ -8,6 +8,7 @@ from pathlib import Path
 
 from scmgc.backends.prism import emit_prism
 from scmgc.refine.loop import Iteration, ModelSummary, RefineResult
+from scmgc.syntax.includes import relocated
 from scmgc.verify.results import format_value
 
 
@@ -79,7 +80,9 @@ def write_refined(result: RefineResult, output: Path) -> list[Path]:
     (``<stem>.prism``, ``<stem>.props``); returns the paths written."""
     output = Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
-    output.write_text(result.refined_text, encoding="utf-8")
+    # Includes are relative to the file that includes them: a spec written elsewhere names them anew.
+    text = relocated(result.refined_text, str(result.spec), Path(result.spec).parent, output.parent)
+    output.write_text(text, encoding="utf-8")
     paths = [output]
     if result.game is not None:
         model, props = emit_prism(result.game)

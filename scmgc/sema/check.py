@@ -17,6 +17,7 @@ from scmgc.ir.game import MODEL_TYPES, Constant
 from scmgc.ir import props as P
 from scmgc.sema import generic as G
 from scmgc.sema.evaluate import Value, evaluate
+from scmgc.sema.reserved import check_reserved_names
 from scmgc.sema.types import Checker, Scope, Symbol, Where
 from scmgc.sema.warehouse import build_warehouse, default_players, has_warehouse
 from scmgc.syntax import ast as A
@@ -58,6 +59,7 @@ def check_spec(spec: A.Spec, defines: dict[str, str] | None = None) -> CheckedSp
     modules, renamed_from = G.expand_renamings(spec, bag)
     scope = Scope(warehouse=has_warehouse(spec))
     _declare(spec, modules, scope, constants, bag)
+    check_reserved_names(spec, modules, bag)
     checker = Checker(scope, bag)
     _formula_types(spec, checker, bag)
 

@@ -50,3 +50,31 @@ def resolve_includes(spec: A.Spec, path: Path, read: Reader, bag: DiagnosticBag,
         included.append(str(target))
         included.extend(sub.includes)
     return replace(spec, items=tuple(items), includes=tuple(included))
+
+
+def relocated(text: str, file: str, source_dir: Path, target_dir: Path) -> str:
+    """``text`` (a ``.scmg`` spec read from ``source_dir``) with each ``include`` path rewritten
+    so that it names the same file when the text is written into ``target_dir``; the rest of the
+    text is kept byte for byte.
+
+    >>> print(relocated('scmg s\\ninclude "parts/a.scmg"\\n', "s.scmg", Path("/w/examples"), Path("/w/out/refine")), end="")
+    scmg s
+    include "../../examples/parts/a.scmg"
+    """
+    import os
+
+    from scmgc.syntax.parser import parse_text
+
+    source_dir, target_dir = Path(os.path.abspath(source_dir)), Path(os.path.abspath(target_dir))
+    if source_dir == target_dir:
+        return text
+    lines = text.splitlines(keepends=True)
+    for item in parse_text(text, file).of_type(A.IncludeDecl):
+        try:
+            new = Path(os.path.relpath(source_dir / item.path, target_dir)).as_posix()
+        except ValueError:  # another drive: only an absolute path reaches it
+            new = (source_dir / item.path).as_posix()
+        i = item.span.line - 1
+        head, quoted, tail = lines[i].partition(f'"{item.path}"')
+        lines[i] = f'{head}"{new}"{tail}'
+    return "".join(lines)

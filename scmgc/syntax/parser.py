@@ -23,6 +23,7 @@ from scmgc.grammar_files import grammar_text
 from scmgc.ir import props as P
 from scmgc.ir.expr import Binary, Call, Expr, Ite, LabelRef, Lit, Ref, Unary
 from scmgc.syntax import ast as A
+from scmgc.syntax.limits import MAX_EXPR_DEPTH, balance_chains, deepest_beyond, node_position
 
 PRISM_INT_MAX = 2**31 - 1
 START_SYMBOLS = ("start", "expr_only", "prop_only", "command_only", "reward_item_only")
@@ -183,6 +184,9 @@ class _ToAst(Transformer):
         param = rest.pop(0)[1] if rest and isinstance(rest[0], tuple) else None
         scope = str(rest[2]) if len(rest) > 2 else None
         return A.RewardDecl(name, param, rest[0], rest[1], scope, span=self._span(meta))
+
+    def reward_scope(self, meta, children):
+        return str(children[0])
 
     def discount(self, meta, children):
         return A.DiscountDecl(children[0], span=self._span(meta))
@@ -540,12 +544,25 @@ def parse_text(text: str, file: str = "<spec>", start: str = "start", line: int 
         tree = lark_parser().parse(text, start=start)
     except UnexpectedInput as err:
         raise SpecError(syntax_diagnostic(err, text, where.span, start)) from None
+    tree = _bounded_depth(balance_chains(tree), where)
     try:
         return _ToAst(where, text).transform(tree)
     except VisitError as err:  # a handler failed on a tree the grammar allowed: a front-end bug
         if isinstance(err.orig_exc, SpecError):
             raise err.orig_exc from None
         raise
+
+
+def _bounded_depth(tree, where: _Offset):
+    """``tree``, or a :class:`SpecError` at the first node nested more than
+    :data:`~scmgc.syntax.limits.MAX_EXPR_DEPTH` levels deep."""
+    deep = deepest_beyond(tree)
+    if deep is None:
+        return tree
+    line, column, _ = node_position(deep) or (1, 1, 0)
+    raise SpecError(f"expression nested more than {MAX_EXPR_DEPTH} levels deep", where.span(line, column),
+                    hint="scmgc refuses deeper nesting; simplify the expression (`!!e` is `e`, "
+                         "a long `|` or `&` chain needs no parentheses)")
 
 
 def parse_expression(text: str, file: str = "<expr>", line: int = 1, column: int = 1) -> Expr:

@@ -20,6 +20,7 @@ from scmgc.diagnostics import SOURCES, DiagnosticBag, Span, SpecError, did_you_m
 from scmgc.ir.expr import Expr, Lit
 from scmgc.syntax import ast as A
 from scmgc.syntax.parser import parse_text
+from scmgc.syntax.yaml_limits import MAX_YAML_DEPTH, check_expansion
 
 
 class _Reader:
@@ -101,17 +102,47 @@ class _Reader:
 Handler = Callable[[_Reader, Node, Node], list[A.Item]]
 
 
+class _CountingLoader(yaml.SafeLoader):
+    """A safe composer that counts the aliases it resolves and refuses nesting deeper than
+    :data:`~scmgc.syntax.yaml_limits.MAX_YAML_DEPTH` (it composes recursively)."""
+
+    aliases = 0
+    depth = 0
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            self.aliases += 1
+        self.depth += 1
+        try:
+            if self.depth > MAX_YAML_DEPTH:
+                mark = self.peek_event().start_mark
+                raise SpecError(f"the YAML spec nests more than {MAX_YAML_DEPTH} levels deep",
+                                Span(self.name, mark.line + 1, mark.column + 1),
+                                hint="a spec needs a few levels of nesting, not dozens")
+            return super().compose_node(parent, index)
+        finally:
+            self.depth -= 1
+
+
 def parse_yaml(text: str, file: str = "<spec.yaml>") -> A.Spec:
     """The AST of a YAML spec; raises :class:`SpecError` with every problem found."""
     SOURCES.add(file, text)
+    loader = None
     try:
-        root = yaml.compose(text)
+        loader = _CountingLoader(text)
+        loader.name = file
+        root = loader.get_single_node()
     except yaml.MarkedYAMLError as err:
         mark = err.problem_mark or err.context_mark
         span = Span(file, mark.line + 1, mark.column + 1) if mark else None
         raise SpecError(f"YAML syntax error: {err.problem or err.context}", span) from None
     except yaml.YAMLError as err:
         raise SpecError(f"YAML error: {err}", Span(file, 1, 1)) from None
+    finally:
+        if loader is not None:
+            loader.dispose()
+    if root is not None:
+        check_expansion(root, file, loader.aliases)
     bag = DiagnosticBag()
     r = _Reader(file, bag)
     name = None

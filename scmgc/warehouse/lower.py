@@ -415,8 +415,10 @@ def _can_idle(wh: Warehouse, module: Module, forbids: dict[tuple[str, str], Expr
     lay = wh.layout
     capacity = next(r.capacity for r in wh.robots if r.name == robot)
     moves = {d: (move_sources(lay, d), shelf_entries(lay, d)) for d in STEPS}
+    # Only whether the load is 0, between, or full matters below: three loads stand for all of
+    # them, so a capacity of 2**31 - 1 costs what a capacity of 2 does.
     for cell in lay.cells():
-        for load in range(capacity + 1):
+        for load in sorted({0, min(1, capacity), capacity}):
             movable = any(cell in src and (load == 0 or cell not in entries) for src, entries in moves.values())
             loadable = cell in lay.shelves and load < capacity
             unloadable = load > 0 and (cell in lay.shelves or cell in lay.goals)
