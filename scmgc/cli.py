@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import functools
 import sys
+import warnings
 from pathlib import Path
 from typing import Callable
 
 import click
 
 from scmgc import __version__
-from scmgc.diagnostics import SOURCES, SpecError
+from scmgc.diagnostics import SOURCES, SpecError, SpecWarning
 
 EXIT_SPEC_ERROR = 2
 TARGETS = ("prism", "gym", "config", "all")
@@ -67,10 +68,19 @@ define_option = click.option(
 )
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Spec warnings as diagnostics on stderr (``file:line:col: warning: ...``); others as Python shows them."""
+    if isinstance(message, SpecWarning):
+        click.echo(message.diagnostic.render(SOURCES), err=True)
+    else:
+        click.echo(warnings.formatwarning(message, category, filename, lineno, line).rstrip(), err=True)
+
+
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="scmgc")
 def main() -> None:
     """scmgc: compile, verify and refine safety-constrained Markov games of multi-robot warehouses."""
+    warnings.showwarning = _show_warning
 
 
 @main.command("compile")
@@ -79,7 +89,8 @@ def main() -> None:
               show_default=True, help="Directory for the emitted files.")
 @click.option("--target", type=click.Choice(TARGETS), default="prism", show_default=True)
 @click.option("--model-type", type=click.Choice(("csg", "mdp", "smg")), default=None,
-              help="PRISM-games model type (default: csg, the faithful simultaneous-move game).")
+              help="PRISM-games model type (default: the spec's `targets`, the first into OUTDIR, the others "
+                   "into OUTDIR/<type>/; csg when it declares none).")
 @click.option("--emit", type=click.Choice(("ast", "ir")), default=None,
               help="Print the AST or the game IR to stdout instead of writing files.")
 @define_option
@@ -95,11 +106,10 @@ def compile_cmd(spec: Path, outdir: Path, target: str, model_type: str | None, e
     if emit == "ast":
         click.echo(pipeline.dump_ast(spec))
         return
-    game = pipeline.compile_game(spec, consts, model_type)
     if emit == "ir":
         from scmgc.ir.dump import dump_game
 
-        click.echo(dump_game(game), nl=False)
+        click.echo(dump_game(pipeline.compile_game(spec, consts, model_type)), nl=False)
         return
     targets = ("prism", "gym", "config") if target == "all" else (target,)
     for t in targets:
@@ -108,7 +118,7 @@ def compile_cmd(spec: Path, outdir: Path, target: str, model_type: str | None, e
                 click.echo(f"note: skipping target `{t}`: {PENDING_TARGETS[t]}", err=True)
                 continue
             raise SpecError(f"target `{t}`: {PENDING_TARGETS[t]}; use --target prism")
-        for path in pipeline.write_target(game, t, outdir):
+        for path in pipeline.compile_targets(spec, consts, model_type, t, outdir):
             click.echo(f"wrote {path}")
 
 

@@ -111,6 +111,22 @@ class DiagnosticBag:
             raise SpecError(tuple(self.items))
 
 
+class SpecWarning(UserWarning):
+    """A spec that is valid but most likely not what its author meant, issued with Python's
+    :mod:`warnings` (so library callers filter or record it as any warning); the CLI renders
+    its diagnostic like an error's, as ``file:line:col: warning: ...``."""
+
+    def __init__(self, diagnostic: Diagnostic):
+        self.diagnostic = diagnostic
+        super().__init__(diagnostic.render())
+
+
+def warn(diagnostic: Diagnostic) -> None:
+    import warnings
+
+    warnings.warn(SpecWarning(diagnostic), stacklevel=2)
+
+
 class SpecError(Exception):
     """Bad input: one or more diagnostics. Rendered by the CLI, which then exits with status 2."""
 

@@ -50,7 +50,31 @@ def derive(game: Game, model_type: str | None) -> Game:
 
 
 def compile_game(spec: Path, defines: dict[str, str] | None, model_type: str | None) -> Game:
-    return derive(load(spec, defines), model_type)
+    """The game of ``spec`` as ``model_type`` (default: the first model type the spec declares)."""
+    return derive(load(spec, defines), model_types(spec, model_type)[0])
+
+
+def model_types(spec: Path, model_type: str | None) -> tuple[str, ...]:
+    """The model types to compile ``spec`` for: ``model_type`` when given, else those the spec's
+    ``targets`` declares (a PRISM model file: its own type)."""
+    if model_type is not None:
+        return (model_type,)
+    if is_prism_model(spec):
+        return (None,)
+    from scmgc.frontend import declared_model_types
+
+    return declared_model_types(spec)
+
+
+def compile_targets(spec: Path, defines: dict[str, str] | None, model_type: str | None, target: str,
+                    outdir: Path) -> list[Path]:
+    """``scmgc compile``: the first model type into ``outdir``, each further declared one into
+    ``outdir/<model type>/`` (as ``pipeline`` lays them out); returns the paths written."""
+    base = load(spec, defines)
+    written: list[Path] = []
+    for i, mt in enumerate(model_types(spec, model_type)):
+        written += write_target(derive(base, mt), target, outdir if i == 0 else outdir / mt)
+    return written
 
 
 def write_target(game: Game, target: str, outdir: Path) -> list[Path]:

@@ -45,8 +45,12 @@ def small_spec(tmp_path):
 def test_compile_writes_model_and_properties(tmp_path):
     code, out, err = run("compile", str(SPECS / "paper-warehouse.scmg"), "-o", str(tmp_path))
     assert code == 0, err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["paper_warehouse.prism", "paper_warehouse.props"]
+    # The spec declares `targets csg, mdp, smg`: the first into the folder, the others below it.
+    assert sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*.prop*")) == [
+        "mdp/paper_warehouse.props", "paper_warehouse.props", "smg/paper_warehouse.props"]
     assert "\ncsg\n" in (tmp_path / "paper_warehouse.prism").read_text()
+    assert "\nmdp\n" in (tmp_path / "mdp" / "paper_warehouse.prism").read_text()
+    assert "\nsmg\n" in (tmp_path / "smg" / "paper_warehouse.prism").read_text()
 
 
 def test_compile_bad_spec_renders_diagnostics_and_exits_2(tmp_path):

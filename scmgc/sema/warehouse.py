@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from scmgc.diagnostics import DiagnosticBag, Span, SpecError, did_you_mean
+from scmgc.diagnostics import DiagnosticBag, Span, SpecError, did_you_mean, warn
 from scmgc.ir.expr import Call, Expr, Ref
 from scmgc.sema.evaluate import Value, evaluate
 from scmgc.sema.types import Checker, Where
@@ -16,6 +16,7 @@ from scmgc.warehouse.model import (
     ACTIONS, BUILTIN_PREDICATES, Abstraction, Coord, CostSpec, Forbid, Layout, Requests, RewardSpec, Robot,
     Warehouse,
 )
+from scmgc.warehouse.reachability import layout_warnings
 
 HEADINGS = ("up", "down", "left", "right")
 REWARD_SCOPES = ("individual", "global", "two_stage")
@@ -94,6 +95,8 @@ def build_warehouse(spec: A.Spec, checker: Checker, values: dict[str, Value], ba
     kinematics = _kinematics(spec, bag)
     robots = _robots(spec, layout, ctx)
     names = [r.name for r in robots]
+    for diagnostic in layout_warnings(layout, tuple(robots)):
+        warn(diagnostic)
     return Warehouse(
         layout=layout, robots=tuple(robots), kinematics=kinematics,
         players=_players(spec, names, bag), requests=_requests(spec, layout, ctx),
@@ -174,20 +177,35 @@ def _layout(decl: A.LayoutGrid | A.LayoutParametric, ctx: _Ctx) -> Layout | None
 
 def _checked_zones(zones: dict[str, tuple[list[Coord], Span | None]], layout: Layout,
                    bag: DiagnosticBag) -> dict[str, list[Coord]]:
+    """The zones' cells, each bad zone reported once per kind of mistake (not once per cell)."""
     out: dict[str, list[Coord]] = {}
     for name, (cells, span) in zones.items():
-        good = []
-        for c in cells:
-            if not L.in_grid(layout, c):
-                bag.error(f"zone `{name}`: cell {c} lies outside the {layout.width}x{layout.height} grid", span,
-                          hint=f"x ranges over 0..{layout.width - 1}, y over 0..{layout.height - 1}", code="zone")
-            elif c in layout.walls:
-                bag.error(f"zone `{name}`: cell {c} is a wall", span, code="zone")
-            else:
-                good.append(c)
+        outside = [c for c in cells if not L.in_grid(layout, c)]
+        walls = [c for c in cells if L.in_grid(layout, c) and c in layout.walls]
+        if outside:
+            bag.error(f"zone `{name}`: {_some_cells(outside, 'lies', 'lie')} outside the "
+                      f"{layout.width}x{layout.height} grid", span,
+                      hint=f"x ranges over 0..{layout.width - 1}, y over 0..{layout.height - 1}", code="zone")
+        if walls:
+            bag.error(f"zone `{name}`: {_some_cells(walls, 'is a wall', 'are walls')}", span, code="zone")
+        good = [c for c in cells if c not in outside and c not in walls]
         if good:
             out[name] = good
     return out
+
+
+def _some_cells(cells: list[Coord], one: str, many: str) -> str:
+    """``cell (5, 2) lies`` / ``3 cells, (5, 2), (6, 2), (7, 2), lie`` / ``12 cells, (5, 2) ... (9, 4), lie``.
+
+    >>> _some_cells([(5, 2), (6, 2)], "lies", "lie")
+    '2 cells, (5, 2), (6, 2), lie'
+    >>> _some_cells([(x, 0) for x in range(5, 12)], "is a wall", "are walls")
+    '7 cells, (5, 0), (6, 0) ... (11, 0), are walls'
+    """
+    if len(cells) == 1:
+        return f"cell {cells[0]} {one}"
+    shown = ", ".join(map(str, cells)) if len(cells) <= 3 else f"{cells[0]}, {cells[1]} ... {cells[-1]}"
+    return f"{len(cells)} cells, {shown}, {many}"
 
 
 def _with_zones(decl, layout: Layout, zones: dict[str, list[Coord]], ctx: _Ctx) -> Layout:

@@ -214,7 +214,18 @@ def syntax_diagnostic(err: UnexpectedInput, text: str, span_of: Callable[..., Sp
         return Diagnostic(f"unexpected character `{char}`", span, hint=_char_hint(char, text, err.pos_in_stream),
                           code="syntax")
     found = _found(err)
+    reserved = _reserved_property_name(text, line)
+    if reserved is not None:
+        word, col = reserved
+        return Diagnostic(f"`{word}` is a reserved word of the spec language and cannot name a property",
+                          span_of(line, col), hint=f'rename it (`{word}_1`) or quote it: `"{word}":`', code="reserved")
     previous = _previous_word(text, err)
+    if previous is not None and previous[0] in TEMPORAL and isinstance(err, UnexpectedToken):
+        word, (ln, col) = previous
+        return Diagnostic(f"`{word}` cannot follow another temporal operator: an rPATL path has one temporal "
+                          "operator over state formulas", span_of(ln, col),
+                          hint='nest a P operator for the inner path, e.g. `Pmax=? [ X (Pmax>0 [ X "a" ]) ]`',
+                          code="syntax")
     if previous is not None and previous[0] in ("any", "all"):
         return Diagnostic(QUANTIFIER_MESSAGE, span, hint=QUANTIFIER_HINT, code="syntax")
     if previous is not None and previous[0] in DECLARATION_KEYWORDS and isinstance(err, UnexpectedToken):
@@ -274,6 +285,31 @@ def _classify(err: UnexpectedInput) -> str | None:
 DECLARATION_KEYWORDS = ("const", "label", "formula", "robot", "layout", "zone", "player", "cost", "reward",
                         "property", "safety", "functional", "module", "global", "rewards", "include",
                         "forbid", "train", "targets", "kinematics", "shelves", "requests", "discount")
+
+
+#: The temporal operators of rPATL paths (a second one reads as a name, so the error is late).
+TEMPORAL = ("X", "F", "G", "U")
+
+
+def spec_keywords() -> frozenset[str]:
+    """The words the spec grammar reserves (its keyword terminals), e.g. ``P``, ``min``, ``any``."""
+    from scmgc.syntax.parser import lark_parser
+
+    return frozenset(t.pattern.value for t in lark_parser().terminals
+                     if t.pattern.type == "str" and t.pattern.value.isidentifier())
+
+
+def _reserved_property_name(text: str, line: int) -> tuple[str, int] | None:
+    """(word, column) when line ``line`` declares a property named by a keyword (``property P:``)."""
+    import re
+
+    lines = text.splitlines()
+    if not 1 <= line <= len(lines):
+        return None
+    match = re.match(r"\s*(?:property|safety|functional)\s+([A-Za-z_][A-Za-z0-9_]*)\s*:(?!\s*:)", lines[line - 1])
+    if match is None or match.group(1) not in spec_keywords():
+        return None
+    return match.group(1), match.start(1) + 1
 
 
 def _previous_word(text: str, err: UnexpectedInput) -> tuple[str, tuple[int, int]] | None:

@@ -1,0 +1,137 @@
+"""The language as docs/language.md and docs/warehouse.md document it: the forms they promise
+parse, the mistakes they name are named, and layouts that cannot mean what was meant warn."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from scmgc.cli import main
+from scmgc.diagnostics import SpecError, SpecWarning
+from scmgc.frontend import check, load_game
+from scmgc.syntax import ast as A
+from scmgc.syntax.parser import parse_text
+
+GRID = '''scmg t
+layout small = """
+  .....
+  .x.x.
+  ..g..
+"""
+robot r1 at (0, 0)
+robot r2 at (4, 2)
+'''
+
+
+@pytest.mark.parametrize("line, scope", [
+    ("reward d(r) = delivered(r) : 1 global", "global"),
+    ("reward d(r) = delivered(r) : 1 global;", "global"),
+    ("reward d(r) = delivered(r) : 1 global  // the team's", "global"),
+    ("reward d(r) = delivered(r) : 1 individual", "individual"),
+    ("reward d(r) = delivered(r) : 1", None),
+])
+def test_reward_scopes_parse_global_included(line: str, scope: str | None) -> None:
+    spec = parse_text(GRID + line + "\n", "t.scmg")
+    (reward,) = spec.of_type(A.RewardDecl)
+    assert reward.scope == scope
+
+
+def test_a_reward_without_scope_may_precede_a_global_declaration() -> None:
+    spec = parse_text("scmg t\nreward d = delivered(r1) : 1\nglobal g : [0..1];\n", "t.scmg")
+    assert [type(i).__name__ for i in spec.items] == ["RewardDecl", "GlobalDecl"]
+    assert spec.items[0].scope is None and spec.items[1].variable.name == "g"
+
+
+@pytest.mark.parametrize("scope", ["global", "individual", "two_stage"])
+def test_a_reward_scope_reaches_the_checked_warehouse(tmp_path: Path, scope: str) -> None:
+    spec = tmp_path / "t.scmg"
+    spec.write_text(GRID + f"reward d(r) = delivered(r) : 1 {scope}\n", encoding="utf-8")
+    (reward,) = check(spec).warehouse.rewards
+    assert (reward.name, reward.scope) == ("d", scope)
+
+
+def _errors(text: str) -> list[tuple[int, int, str, str]]:
+    with pytest.raises(SpecError) as info:
+        parse_text(text, "t.scmg")
+    return [(d.span.line, d.span.column, d.message, d.hint or "") for d in info.value.diagnostics]
+
+
+@pytest.mark.parametrize("name", ["P", "R", "Pmax", "min", "true", "any", "all"])
+def test_a_keyword_as_property_name_is_named_as_such(name: str) -> None:
+    (err,) = _errors(GRID + f"property {name}: <<r1, r2>> Pmax=? [F r1.x = 3]\n")
+    assert err[:3] == (9, 10, f"`{name}` is a reserved word of the spec language and cannot name a property")
+    assert f'"{name}":' in err[3]
+    quoted = parse_text(GRID + f'property "{name}": <<r1, r2>> Pmax=? [F r1.x = 3]\n', "t.scmg")
+    assert quoted.of_type(A.PropertyDecl)[0].name == name
+
+
+@pytest.mark.parametrize("path, column, op", [("X X \"a\"", 34, "X"), ("F F \"a\"", 34, "F"), ("G X \"a\"", 34, "X")])
+def test_two_temporal_operators_in_one_path_are_named(path: str, column: int, op: str) -> None:
+    (err,) = _errors(GRID + f'label a = r1.x = 1\nproperty p: <<r1, r2>> Pmax=? [{path}]\n')
+    assert err[:3] == (10, column, f"`{op}` cannot follow another temporal operator: an rPATL path has one "
+                                   "temporal operator over state formulas")
+
+
+def test_a_zone_past_the_grid_is_one_error_per_zone(tmp_path: Path) -> None:
+    spec = tmp_path / "z.scmg"
+    spec.write_text(GRID.replace("robot r1 at (0, 0)", "zone big = (3, 0)..(12, 8)\nzone w = [(0, 0), (9, 9)]\n"
+                                 "robot r1 at (0, 0)"), encoding="utf-8")
+    with pytest.raises(SpecError) as info:
+        load_game(spec)
+    assert [d.message for d in info.value.diagnostics] == [
+        "zone `big`: 84 cells, (3, 3), (3, 4) ... (12, 8), lie outside the 5x3 grid",
+        "zone `w`: cell (9, 9) lies outside the 5x3 grid",
+    ]
+
+
+def _compile(tmp_path: Path, text: str, *args: str) -> list[str]:
+    spec = tmp_path / "t.scmg"
+    spec.write_text(text, encoding="utf-8")
+    result = CliRunner().invoke(main, ["compile", str(spec), "-o", str(tmp_path / "out"), *args])
+    assert result.exit_code == 0, result.output
+    return [line.removeprefix("wrote ").replace(str(tmp_path / "out"), "out") for line in result.output.splitlines()]
+
+
+@pytest.mark.parametrize("targets, args, written, first_type", [
+    ("targets mdp\n", (), ["out/t.prism", "out/t.props"], "mdp"),
+    ("targets smg, csg\n", (), ["out/t.prism", "out/t.props", "out/csg/t.prism", "out/csg/t.props"], "smg"),
+    ("", (), ["out/t.prism", "out/t.props"], "csg"),
+    ("targets mdp\n", ("--model-type", "csg"), ["out/t.prism", "out/t.props"], "csg"),
+])
+def test_compile_writes_the_declared_targets(tmp_path: Path, targets: str, args: tuple, written: list[str],
+                                             first_type: str) -> None:
+    text = GRID.replace("layout small", targets + "layout small")
+    assert _compile(tmp_path, text, *args) == written
+    assert (tmp_path / "out" / "t.prism").read_text(encoding="utf-8").splitlines()[0] == \
+        f"// t: PRISM-games {first_type} model, generated by scmgc"
+
+
+@pytest.mark.parametrize("layout, robots, messages", [
+    ("parametric(shelf_columns=1, column_height=2, shelf_rows=1)", "robot r1 at (0, 0)\n",
+     ["the layout has no shelf cells: no robot can load, so every carry property is 0"]),
+    ('"""\n  ..#g\n  ..#x\n"""', "robot r1 at (0, 0)\n",
+     ["goal (3, 0) cannot be reached from any robot start: walls cut it off",
+      "shelf (3, 1) cannot be reached from any robot start: walls cut it off"]),
+    # A robot on the far side reaches them: no warning.
+    ('"""\n  ..#g\n  ..#x\n"""', "robot r1 at (0, 0)\nrobot r2 at (3, 1)\n", []),
+    ('"""\n  .....\n  .x.x.\n  ..g..\n"""', "robot r1 at random\n", []),
+])
+def test_layouts_that_cannot_carry_warn(tmp_path: Path, layout: str, robots: str, messages: list[str]) -> None:
+    spec = tmp_path / "w.scmg"
+    spec.write_text(f"scmg w\nlayout l = {layout}\n{robots}", encoding="utf-8")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        load_game(spec)
+    assert [w.message.diagnostic.message for w in caught if isinstance(w.message, SpecWarning)] == messages
+
+
+def test_the_cli_renders_a_warning_as_a_diagnostic(tmp_path: Path) -> None:
+    spec = tmp_path / "w.scmg"
+    spec.write_text("scmg w\nlayout l = parametric(shelf_columns=1, column_height=2, shelf_rows=1)\n"
+                    "robot r1 at (0, 0)\n", encoding="utf-8")
+    result = CliRunner().invoke(main, ["compile", str(spec), "-o", str(tmp_path / "out")])
+    assert result.exit_code == 0
+    assert f"{spec}:2:1: warning: the layout has no shelf cells" in result.stderr
