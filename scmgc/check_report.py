@@ -89,7 +89,8 @@ class CheckReport:
                 lines.append(f"  unsupported ({r.name or r.text}): {r.unsupported}")
         for r in self.rows:
             if r.witness is not None:
-                lines.append(f"\nwitness for {r.name or r.text}: a path of {r.witness.length} steps into a violating state")
+                steps = "1 step" if r.witness.length == 1 else f"{r.witness.length} steps"
+                lines.append(f"\nwitness for {r.name or r.text}: a path of {steps} into a violating state")
                 lines.append(r.witness.to_table())
         return "\n".join(lines)
 

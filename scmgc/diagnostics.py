@@ -143,6 +143,17 @@ class SpecError(Exception):
         return "\n".join(d.render(sources) for d in self.diagnostics)
 
 
+def spec_value(value: object) -> str:
+    """A value as the spec language writes it, for messages: ``true``/``false``, not Python's.
+
+    >>> spec_value(True), spec_value(2.5), spec_value(3)
+    ('true', '2.5', '3')
+    """
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)
+
+
 def did_you_mean(name: str, candidates: Iterable[str]) -> str | None:
     """A hint naming the closest candidate, e.g. ``did you mean `player2`?``, or None."""
     close = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.6)

@@ -124,6 +124,7 @@ def load_for_check(model: Path, props: Path | None, defines: dict[str, str]) -> 
         if props is not None:
             raise SpecError("a spec carries its own properties; give a PROPS file only with a PRISM model")
         return load(model, defines), (), None
+    from scmgc.check_expectations import expectations
     from scmgc.diagnostics import DiagnosticBag
     from scmgc.prism_import import define_constants, load_model, read_properties
 
@@ -142,8 +143,11 @@ def load_for_check(model: Path, props: Path | None, defines: dict[str, str]) -> 
         raise SpecError(f"cannot read properties file `{props}`: {err.strerror}") from None
     prop_defines = {k: v for k, v in defines.items() if game.constant(k) is None}
     read = read_properties(text, game, str(props), prop_defines, on_unsupported="collect")
+    expected = expectations(text, defines)
+    properties = tuple(replace(p, expect=expected[i]) if p.expect is None and i in expected else p
+                       for i, p in zip(read.indices, read.properties))
     game = replace(game, constants=game.constants + read.constants, labels=game.labels + read.labels,
-                   properties=game.properties + read.properties)
+                   properties=game.properties + properties)
     return game, read.skipped, props
 
 
@@ -244,6 +248,8 @@ def _witness(explored, result):
     if not isinstance(f, ProbOp) or not isinstance(f.path, (Eventually, Globally, Until)):
         return None
     if f.bound is not None:
+        if result.value is not False:
+            return None  # the bound holds (only `expect false` failed): no path violates it
         too_high = f.bound.op in ("<", "<=")
     elif prop.expect is not None and not isinstance(result.value, bool):
         too_high = result.value > prop.expect

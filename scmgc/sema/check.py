@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from scmgc.diagnostics import DiagnosticBag, Span, SpecError, did_you_mean
+from scmgc.diagnostics import DiagnosticBag, Span, SpecError, did_you_mean, spec_value
 from scmgc.ir.expr import Expr, Lit, Ref
 from scmgc.ir.game import MODEL_TYPES, Constant
 from scmgc.ir import props as P
@@ -188,10 +188,10 @@ def _constants(spec: A.Spec, defines: dict[str, str], bag: DiagnosticBag) -> tup
             continue
         ctype = d.type or ("bool" if isinstance(value, bool) else "int" if isinstance(value, int) else "double")
         if ctype == "int" and (isinstance(value, bool) or not isinstance(value, int)):
-            bag.error(f"constant `{d.name}` is declared int, but its value is {value!r}", d.span, code="type")
+            bag.error(f"constant `{d.name}` is declared int, but its value is {spec_value(value)}", d.span, code="type")
             continue
         if ctype == "bool" and not isinstance(value, bool):
-            bag.error(f"constant `{d.name}` is declared bool, but its value is {value!r}", d.span, code="type")
+            bag.error(f"constant `{d.name}` is declared bool, but its value is {spec_value(value)}", d.span, code="type")
             continue
         if isinstance(value, float) and not math.isfinite(value):
             bag.error(f"constant `{d.name}` is not a finite number", d.span, code="range")
@@ -201,7 +201,7 @@ def _constants(spec: A.Spec, defines: dict[str, str], bag: DiagnosticBag) -> tup
             continue
         if ctype == "double":
             if isinstance(value, bool):
-                bag.error(f"constant `{d.name}` is declared double, but its value is {value!r}", d.span, code="type")
+                bag.error(f"constant `{d.name}` is declared double, but its value is {spec_value(value)}", d.span, code="type")
                 continue
             value = float(value)
         values[d.name] = value

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from scmgc.diagnostics import DiagnosticBag, Span, SpecError, did_you_mean, warn
+from scmgc.diagnostics import DiagnosticBag, Span, SpecError, did_you_mean, spec_value, warn
 from scmgc.ir.expr import Call, Expr, Ref
 from scmgc.sema.evaluate import Value, evaluate
 from scmgc.sema.types import Checker, Where
@@ -39,7 +39,7 @@ class _Ctx:
                            err.diagnostics[0].span or getattr(e, "span", None), code="not-constant")
             return None
         if not isinstance(v, int) or isinstance(v, bool):
-            self.bag.error(f"the {what} must be an integer, not {v!r}", getattr(e, "span", None), code="type")
+            self.bag.error(f"the {what} must be an integer, not {spec_value(v)}", getattr(e, "span", None), code="type")
             return None
         if least is not None and v < least:
             self.bag.error(f"the {what} must be at least {least}, not {v}", getattr(e, "span", None), code="range")
@@ -54,7 +54,7 @@ class _Ctx:
                            err.diagnostics[0].span or getattr(e, "span", None), code="not-constant")
             return None
         if isinstance(v, bool) or not isinstance(v, (int, float)):
-            self.bag.error(f"the {what} must be a number, not {v!r}", getattr(e, "span", None), code="type")
+            self.bag.error(f"the {what} must be a number, not {spec_value(v)}", getattr(e, "span", None), code="type")
             return None
         return float(v)
 

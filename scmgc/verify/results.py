@@ -55,12 +55,26 @@ class CheckResult:
         return "\n".join(lines)
 
 
+#: Decimals a value is shown with. Value iteration stops when one sweep changes no value by more
+#: than 1e-10 relative (``solve_mdp.EPSILON``), which bounds the last step, not the error: digits
+#: past the ninth decimal are noise, and `3.36e-11` or `0.9999999998` are 0 and 1 to the engine.
+SHOWN_DECIMALS = 9
+
+
 def format_value(value: float | bool | None) -> str:
+    """A value as the tables show it: to :data:`SHOWN_DECIMALS` decimals (JSON keeps every digit).
+
+    >>> [format_value(v) for v in (3.36e-11, 0.9999999998, 5 / 9, 24828.0, True, None, -1e-12)]
+    ['0', '1', '0.555555556', '24828', 'true', 'none', '0']
+    """
     if isinstance(value, bool) or value is None:
         return str(value).lower()
     if math.isinf(value):
         return "Infinity" if value > 0 else "-Infinity"
-    return f"{value:.10g}"
+    if abs(value) >= 1e9:
+        return f"{value:.10g}"
+    text = f"{round(value, SHOWN_DECIMALS) + 0.0:.{SHOWN_DECIMALS}f}".rstrip("0").rstrip(".")
+    return "0" if text == "-0" else text
 
 
 def make_result(prop: Property, value: float | bool | None, time_s: float, unsupported: str | None = None) -> PropertyResult:

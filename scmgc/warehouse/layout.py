@@ -20,7 +20,7 @@ from typing import Iterable
 
 import networkx as nx
 
-from scmgc.diagnostics import Diagnostic, DiagnosticBag, Span, SpecError
+from scmgc.diagnostics import Diagnostic, DiagnosticBag, Span, SpecError, spec_value
 from scmgc.warehouse.model import Coord, Layout
 
 CORRIDOR, SHELF, GOAL, WALL = ".", "x", "g", "#"
@@ -100,7 +100,7 @@ def parametric(shelf_columns: int, column_height: int, shelf_rows: int,
     for name, value, least in (("shelf_columns", shelf_columns, 1), ("column_height", column_height, 1),
                                ("shelf_rows", shelf_rows, 1)):
         if not isinstance(value, int) or isinstance(value, bool) or value < least:
-            bag.error(f"`{name}` must be a positive integer, not {value!r}", span)
+            bag.error(f"`{name}` must be a positive integer, not {spec_value(value)}", span)
     if not bag.errors and shelf_columns % 2 == 0:
         bag.error(f"`shelf_columns` must be odd (rware's generator needs a middle column), not {shelf_columns}",
                   span, hint=f"use {shelf_columns - 1} or {shelf_columns + 1}")
