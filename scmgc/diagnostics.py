@@ -111,6 +111,22 @@ class DiagnosticBag:
             raise SpecError(tuple(self.items))
 
 
+class SpecWarning(UserWarning):
+    """A spec that is valid but most likely not what its author meant, issued with Python's
+    :mod:`warnings` (so library callers filter or record it as any warning); the CLI renders
+    its diagnostic like an error's, as ``file:line:col: warning: ...``."""
+
+    def __init__(self, diagnostic: Diagnostic):
+        self.diagnostic = diagnostic
+        super().__init__(diagnostic.render())
+
+
+def warn(diagnostic: Diagnostic) -> None:
+    import warnings
+
+    warnings.warn(SpecWarning(diagnostic), stacklevel=2)
+
+
 class SpecError(Exception):
     """Bad input: one or more diagnostics. Rendered by the CLI, which then exits with status 2."""
 
@@ -125,6 +141,17 @@ class SpecError(Exception):
 
     def render(self, sources: SourceCache | None = SOURCES) -> str:
         return "\n".join(d.render(sources) for d in self.diagnostics)
+
+
+def spec_value(value: object) -> str:
+    """A value as the spec language writes it, for messages: ``true``/``false``, not Python's.
+
+    >>> spec_value(True), spec_value(2.5), spec_value(3)
+    ('true', '2.5', '3')
+    """
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)
 
 
 def did_you_mean(name: str, candidates: Iterable[str]) -> str | None:

@@ -50,7 +50,33 @@ def derive(game: Game, model_type: str | None) -> Game:
 
 
 def compile_game(spec: Path, defines: dict[str, str] | None, model_type: str | None) -> Game:
-    return derive(load(spec, defines), model_type)
+    """The game of ``spec`` as ``model_type`` (default: the first model type the spec declares)."""
+    return derive(load(spec, defines), model_types(spec, model_type)[0])
+
+
+def model_types(spec: Path, model_type: str | None) -> tuple[str, ...]:
+    """The model types to compile ``spec`` for: ``model_type`` when given, else those the spec's
+    ``targets`` declares (a PRISM model file: its own type)."""
+    if model_type is not None:
+        return (model_type,)
+    if is_prism_model(spec):
+        return (None,)
+    from scmgc.frontend import declared_model_types
+
+    return declared_model_types(spec)
+
+
+def compile_targets(spec: Path, defines: dict[str, str] | None, model_type: str | None, target: str,
+                    outdir: Path) -> list[Path]:
+    """``scmgc compile``: the first model type into ``outdir``, each further declared one into
+    ``outdir/<model type>/`` (as ``pipeline`` lays them out); returns the paths written. The gym
+    target is one env module, built from the first model type."""
+    base = load(spec, defines)
+    written: list[Path] = []
+    types = model_types(spec, model_type)
+    for i, mt in enumerate(types[:1] if target == "gym" else types):
+        written += write_target(derive(base, mt), target, outdir if i == 0 else outdir / mt, spec, defines)
+    return written
 
 
 def write_target(game: Game, target: str, outdir: Path, spec: Path | None = None,
@@ -113,6 +139,7 @@ def load_for_check(model: Path, props: Path | None, defines: dict[str, str]) -> 
         if props is not None:
             raise SpecError("a spec carries its own properties; give a PROPS file only with a PRISM model")
         return load(model, defines), (), None
+    from scmgc.check_expectations import expectations
     from scmgc.diagnostics import DiagnosticBag
     from scmgc.prism_import import define_constants, load_model, read_properties
 
@@ -131,8 +158,11 @@ def load_for_check(model: Path, props: Path | None, defines: dict[str, str]) -> 
         raise SpecError(f"cannot read properties file `{props}`: {err.strerror}") from None
     prop_defines = {k: v for k, v in defines.items() if game.constant(k) is None}
     read = read_properties(text, game, str(props), prop_defines, on_unsupported="collect")
+    expected = expectations(text, defines)
+    properties = tuple(replace(p, expect=expected[i]) if p.expect is None and i in expected else p
+                       for i, p in zip(read.indices, read.properties))
     game = replace(game, constants=game.constants + read.constants, labels=game.labels + read.labels,
-                   properties=game.properties + read.properties)
+                   properties=game.properties + properties)
     return game, read.skipped, props
 
 
@@ -235,6 +265,8 @@ def _witness(explored, result):
     if not isinstance(f, ProbOp) or not isinstance(f.path, (Eventually, Globally, Until)):
         return None
     if f.bound is not None:
+        if result.value is not False:
+            return None  # the bound holds (only `expect false` failed): no path violates it
         too_high = f.bound.op in ("<", "<=")
     elif prop.expect is not None and not isinstance(result.value, bool):
         too_high = result.value > prop.expect

@@ -11,12 +11,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from scmgc.diagnostics import DiagnosticBag, Span, SpecError, did_you_mean
+from scmgc.diagnostics import DiagnosticBag, Span, SpecError, did_you_mean, spec_value
 from scmgc.ir.expr import Expr, Lit, Ref
 from scmgc.ir.game import MODEL_TYPES, Constant
 from scmgc.ir import props as P
 from scmgc.sema import generic as G
 from scmgc.sema.evaluate import Value, evaluate
+from scmgc.sema.reserved import check_reserved_names
 from scmgc.sema.types import Checker, Scope, Symbol, Where
 from scmgc.sema.warehouse import build_warehouse, default_players, has_warehouse
 from scmgc.syntax import ast as A
@@ -58,6 +59,7 @@ def check_spec(spec: A.Spec, defines: dict[str, str] | None = None) -> CheckedSp
     modules, renamed_from = G.expand_renamings(spec, bag)
     scope = Scope(warehouse=has_warehouse(spec))
     _declare(spec, modules, scope, constants, bag)
+    check_reserved_names(spec, modules, bag)
     checker = Checker(scope, bag)
     _formula_types(spec, checker, bag)
 
@@ -186,10 +188,10 @@ def _constants(spec: A.Spec, defines: dict[str, str], bag: DiagnosticBag) -> tup
             continue
         ctype = d.type or ("bool" if isinstance(value, bool) else "int" if isinstance(value, int) else "double")
         if ctype == "int" and (isinstance(value, bool) or not isinstance(value, int)):
-            bag.error(f"constant `{d.name}` is declared int, but its value is {value!r}", d.span, code="type")
+            bag.error(f"constant `{d.name}` is declared int, but its value is {spec_value(value)}", d.span, code="type")
             continue
         if ctype == "bool" and not isinstance(value, bool):
-            bag.error(f"constant `{d.name}` is declared bool, but its value is {value!r}", d.span, code="type")
+            bag.error(f"constant `{d.name}` is declared bool, but its value is {spec_value(value)}", d.span, code="type")
             continue
         if isinstance(value, float) and not math.isfinite(value):
             bag.error(f"constant `{d.name}` is not a finite number", d.span, code="range")
@@ -199,7 +201,7 @@ def _constants(spec: A.Spec, defines: dict[str, str], bag: DiagnosticBag) -> tup
             continue
         if ctype == "double":
             if isinstance(value, bool):
-                bag.error(f"constant `{d.name}` is declared double, but its value is {value!r}", d.span, code="type")
+                bag.error(f"constant `{d.name}` is declared double, but its value is {spec_value(value)}", d.span, code="type")
                 continue
             value = float(value)
         values[d.name] = value
