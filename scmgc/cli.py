@@ -212,5 +212,18 @@ def pipeline_cmd(spec: Path, outdir: Path, defines: tuple[str, ...]) -> None:
     sys.exit(pipeline.run_main_job(spec, parse_defines(defines), outdir, click.echo))
 
 
+@main.command("fmt")
+@click.argument("specs", nargs=-1, required=True, type=click.Path(dir_okay=False, allow_dash=True, path_type=Path))
+@click.option("--check", is_flag=True, help="Change nothing; exit 1 if a file would be reformatted.")
+@click.option("--diff", is_flag=True, help="Print a unified diff instead of rewriting the files.")
+@reports_spec_errors
+def fmt_cmd(specs: tuple[Path, ...], check: bool, diff: bool) -> None:
+    """Rewrite each SPEC in the canonical layout (`-`: standard input to standard output); see
+    docs/editors.md for the rules. YAML specs are left alone."""
+    from scmgc.syntax.format_files import format_paths
+
+    sys.exit(format_paths(specs, check=check, diff=diff, echo=click.echo))
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -1,0 +1,151 @@
+"""`scmgc fmt`: the layout rules on a fixture table, idempotence and unchanged meaning on every
+bundled spec (the PRISM text compiled before and after formatting is identical), and on fuzzed
+specs; the CLI's in-place, --check, --diff, stdin and YAML behaviour."""
+
+from __future__ import annotations
+
+import importlib.util
+import random
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+from hypothesis import HealthCheck, given, settings
+
+from scmgc.backends.prism import emit_prism
+from scmgc.cli import main
+from scmgc.diagnostics import SpecError
+from scmgc.frontend import load_game
+from scmgc.syntax.format import format_checked, format_text
+from scmgc.syntax.parser import parse_text
+from scmgc.syntax.tokens import tokenize
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _fuzz_strategies():
+    # The front end's fuzz strategies (mutations of the bundled specs), shared rather than copied.
+    spec = importlib.util.spec_from_file_location("fuzz_frontend", ROOT / "tests/test_fuzz_frontend.py")
+    module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
+    spec.loader.exec_module(module)  # type: ignore[union-attr]
+    return module.TEXTS, module.mutated
+
+
+TEXTS, mutated = _fuzz_strategies()
+BUNDLED = sorted((ROOT / "specs").glob("*.scmg")) + sorted((ROOT / "examples").rglob("*.scmg"))
+
+CASES = {
+    "indent top level": ("scmg m\n   const n = 1\n\tlabel a = n > 0\n", "scmg m\nconst n = 1\nlabel a = n > 0\n"),
+    "blank lines": ("\n\nscmg m\n\n\n\nconst n = 1\n\n\n", "scmg m\n\nconst n = 1\n"),
+    "comma and semicolon": ("scmg m\nconst int n = 1 ;\nplayer p = r1 ,r2,   r3\n",
+                            "scmg m\nconst int n = 1;\nplayer p = r1, r2, r3\n"),
+    "trailing space, no final newline": ("scmg m  \nconst n = 1   // c  ", "scmg m\nconst n = 1   // c\n"),
+    "module body": ("module a\nx : bool init false ;\n      [go] !x -> (x'=true);\n endmodule\n",
+                    "module a\n  x : bool init false;\n  [go] !x -> (x'=true);\nendmodule\n"),
+    "continuation kept": ("label a = x\n         | y\n", "label a = x\n         | y\n"),
+    "statement continuation in a module": ("module a\n[go] x\n      -> (x'=true);\nendmodule\n",
+                                           "module a\n  [go] x\n      -> (x'=true);\nendmodule\n"),
+    "player block": ("player p1\nrobot1, [a]\nendplayer\n", "player p1\n  robot1, [a]\nendplayer\n"),
+    "expect aligned": ("property a: P=? [F x] expect 1\nsafety bb: P=? [F x & y]    expect 0\n",
+                       "property a: P=? [F x]     expect 1\nsafety bb: P=? [F x & y]  expect 0\n"),
+    "expect column kept": ("property a: P=? [F x]      expect 1\nproperty b: P=? [F y]      expect 0\n",
+                           "property a: P=? [F x]      expect 1\nproperty b: P=? [F y]      expect 0\n"),
+    "groups split by a comment": ("property a: P=? [F x] expect 1\n// c\nproperty bbbb: P=? [F y] expect 0\n",
+                                  "property a: P=? [F x] expect 1\n// c\nproperty bbbb: P=? [F y] expect 0\n"),
+    "grid untouched": ('layout g = """\n  ..  \n\n\n  .g ;\n"""\n', 'layout g = """\n  ..  \n\n\n  .g ;\n"""\n'),
+    "block comment untouched": ("/* a ,\n\n\n   b ; */\nconst n = 1\n", "/* a ,\n\n\n   b ; */\nconst n = 1\n"),
+    "strings untouched": ('label "a ,b" = true ;\n', 'label "a ,b" = true;\n'),
+}
+
+
+@pytest.mark.parametrize("source, expected", CASES.values(), ids=CASES.keys())
+def test_layout_rules(source: str, expected: str) -> None:
+    assert format_text(source) == expected
+    assert format_text(expected) == expected
+
+
+def _comments(text: str) -> list[str]:
+    """Comments and grids, the text the formatter must keep (a comment's trailing spaces aside)."""
+    return [t.text.rstrip() if t.kind == "comment" else t.text
+            for t in tokenize(text) if t.kind in ("comment", "block_comment", "grid")]
+
+
+def _perturbed(text: str, seed: int) -> str:
+    """``text`` with whitespace the formatter removes: trailing spaces, runs of blank lines,
+    spaces before `,` and `;` (outside strings, grids and comments)."""
+    rng = random.Random(seed)
+    out: list[str] = []
+    for tok in tokenize(text):
+        if tok.kind == "op" and tok.text in (",", ";") and rng.random() < 0.5:
+            out.append(" ")
+        if tok.kind == "newline" and rng.random() < 0.3:
+            out.append(rng.choice(["  ", "\t"]))
+        if tok.kind == "newline" and out and out[-1] == "\n":  # a blank line: make it several
+            out.append("\n\n")
+        out.append(tok.text)
+    return "".join(out)
+
+
+@pytest.mark.parametrize("path", BUNDLED, ids=lambda p: str(p.relative_to(ROOT)))
+def test_bundled_specs_are_canonical_and_survive_a_round_trip(path: Path, tmp_path: Path) -> None:
+    text = path.read_text(encoding="utf-8")
+    assert format_checked(text, str(path)) == text  # the bundled specs are the canonical layout
+    messy = _perturbed(text, seed=len(text))
+    assert messy != text
+    assert format_checked(messy, str(path)) == text
+    assert _comments(format_text(messy)) == _comments(text)
+
+
+@pytest.mark.parametrize("name", ["specs/paper-warehouse.scmg", "specs/paper-listing.scmg", "examples/forbid-zones.scmg"])
+def test_prism_output_is_identical_after_formatting(name: str, tmp_path: Path) -> None:
+    # The PRISM text names source lines in comments, so both runs compile the same file name.
+    shutil.copytree(ROOT / Path(name).parent, tmp_path, dirs_exist_ok=True)
+    copy = tmp_path / Path(name).name
+    original = copy.read_text(encoding="utf-8")
+    before = emit_prism(load_game(copy))
+    copy.write_text(format_text(_perturbed(original, seed=7)), encoding="utf-8")
+    assert emit_prism(load_game(copy)) == before
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], database=None)
+@given(mutated(TEXTS))
+def test_fuzzed_specs_format_idempotently_without_changing_the_ast(text: str) -> None:
+    try:
+        before = parse_text(text, "fuzz.scmg")
+    except SpecError:
+        with pytest.raises(SpecError):
+            format_checked(text, "fuzz.scmg")
+        return
+    once = format_checked(text, "fuzz.scmg")  # asserts the AST is unchanged
+    assert parse_text(once, "fuzz.scmg") == before
+    assert format_text(once) == once
+    assert _comments(once) == _comments(text)
+
+
+def test_cli_rewrites_in_place_checks_and_diffs(tmp_path: Path) -> None:
+    spec = tmp_path / "m.scmg"
+    spec.write_text("scmg m\n  const n = 1 ;\n", encoding="utf-8")
+    runner = CliRunner()
+    checked = runner.invoke(main, ["fmt", "--check", str(spec)])
+    assert checked.exit_code == 1 and f"would reformat {spec}" in checked.output
+    diffed = runner.invoke(main, ["fmt", "--diff", str(spec)])
+    assert diffed.exit_code == 0 and "-  const n = 1 ;\n+const n = 1;\n" in diffed.output
+    assert spec.read_text() == "scmg m\n  const n = 1 ;\n"  # --check and --diff change nothing
+    assert runner.invoke(main, ["fmt", str(spec)]).exit_code == 0
+    assert spec.read_text() == "scmg m\nconst n = 1;\n"
+    assert runner.invoke(main, ["fmt", "--check", str(spec)]).exit_code == 0
+
+
+def test_cli_stdin_yaml_and_syntax_errors(tmp_path: Path) -> None:
+    runner = CliRunner()
+    piped = runner.invoke(main, ["fmt", "-"], input="scmg m\n\n\nlabel a = true ;\n")
+    assert piped.exit_code == 0 and piped.output == "scmg m\n\nlabel a = true;\n"
+    yaml = runner.invoke(main, ["fmt", str(ROOT / "examples/paper-warehouse.yaml")])
+    assert yaml.exit_code == 0 and "a YAML spec; left alone" in yaml.output
+    bad = tmp_path / "bad.scmg"
+    bad.write_text("scmg m\nlabel a = x == 1\n", encoding="utf-8")
+    broken = runner.invoke(main, ["fmt", str(bad)])
+    assert broken.exit_code == 2 and f"{bad}:2:14: error: equality is written with a single `=`" in broken.output
+    assert bad.read_text() == "scmg m\nlabel a = x == 1\n"
