@@ -225,5 +225,13 @@ def fmt_cmd(specs: tuple[Path, ...], check: bool, diff: bool) -> None:
     sys.exit(format_paths(specs, check=check, diff=diff, echo=click.echo))
 
 
+@main.command("lsp")
+def lsp_cmd() -> None:
+    """Run the language server on standard input and output (for editors; docs/editors.md)."""
+    from scmgc.lsp.server import serve
+
+    serve()
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

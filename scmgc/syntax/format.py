@@ -31,16 +31,10 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from scmgc.diagnostics import SpecError
-from scmgc.syntax.tokens import Token, tokenize
+from scmgc.syntax.tokens import BRACKETS, ITEM_KEYWORDS, Token, block_closer, bracket_change, tokenize
 
 INDENT = "  "
-ITEM_KEYWORDS = frozenset(
-    "scmg const targets include layout zone robot kinematics player shelves requests cost reward discount "
-    "label formula property safety functional model forbid train module global init rewards".split()
-)
 PROPERTY_TAGS = frozenset(("property", "safety", "functional"))
-BLOCK_CLOSERS = {"module": "endmodule", "player": "endplayer", "rewards": "endrewards", "init": "endinit"}
-OPENERS = {"(": 1, "[": 1, "{": 1, "<<": 1, ")": -1, "]": -1, "}": -1, ">>": -1}
 
 
 @dataclass
@@ -93,16 +87,6 @@ def _respace(tokens: list[Token]) -> str:
     return "".join(out)
 
 
-def _is_block_opener(code: list[Token]) -> str | None:
-    """``module m`` / ``player p`` / ``rewards "r"`` / ``init`` starting a multi-line block."""
-    if not code or code[0].text not in BLOCK_CLOSERS:
-        return None
-    if code[0].text in ("module", "player") and len(code) > 2 and code[2].text == "=":
-        return None  # `module m2 = m1 [...] endmodule`, `player p = r1, r2`: not blocks
-    closer = BLOCK_CLOSERS[code[0].text]
-    return None if any(t.text == closer for t in code) else closer
-
-
 def format_text(text: str) -> str:
     """``text`` in the canonical layout (see the module docstring)."""
     out: list[str] = []
@@ -115,7 +99,7 @@ def format_text(text: str) -> str:
             verbatim.add(len(out))
             tail = line.tail
             out.append(line.text if tail is None else line.text[:tail] + line.text[tail:].rstrip())
-            depth += sum(OPENERS.get(t.text, 0) for t in _code(line.tokens) if t.kind == "op")
+            depth += bracket_change(_code(line.tokens))
             continue
         code = _code(line.tokens)
         body = _respace(line.tokens)
@@ -133,11 +117,11 @@ def format_text(text: str) -> str:
             indent = ""
         out.append(indent + body)
         if block is None and depth == 0:
-            block = _is_block_opener(code)
+            block = block_closer(code)
             statement_open = False
         elif block is not None and code:
             statement_open = code[-1].text != ";" and block != "endplayer"
-        depth = max(0, depth + sum(OPENERS.get(t.text, 0) for t in code if t.kind == "op"))
+        depth = max(0, depth + bracket_change(code))
     return _finish(_align_expects(out, verbatim), verbatim)
 
 
@@ -171,7 +155,7 @@ def _expect_at(code: list[Token]) -> int | None:
     """The offset of the property's ``expect`` keyword (outside brackets), or None."""
     depth = 0
     for tok in code:
-        depth += OPENERS.get(tok.text, 0) if tok.kind == "op" else 0
+        depth += BRACKETS.get(tok.text, 0) if tok.kind == "op" else 0
         if depth == 0 and tok.kind == "name" and tok.text == "expect":
             return tok.offset
     return None

@@ -36,6 +36,15 @@ KEYWORDS = frozenset(
     "property safety functional expect module endmodule global init endinit endplayer rewards endrewards "
     "any all true false and or not min max".split()
 )
+#: The words that start a top-level declaration.
+ITEM_KEYWORDS = frozenset(
+    "scmg const targets include layout zone robot kinematics player shelves requests cost reward discount "
+    "label formula property safety functional model forbid train module global init rewards".split()
+)
+#: Blocks that span lines, by opening keyword: the keyword that closes them.
+BLOCK_CLOSERS = {"module": "endmodule", "player": "endplayer", "rewards": "endrewards", "init": "endinit"}
+#: Bracket depth change of each bracket token.
+BRACKETS = {"(": 1, "[": 1, "{": 1, "<<": 1, ")": -1, "]": -1, "}": -1, ">>": -1}
 #: rPATL operator words.
 OPERATORS = frozenset("P Pmin Pmax R Rmin Rmax X U F G C I".split())
 
@@ -80,3 +89,22 @@ def tokenize(text: str) -> list[Token]:
 def significant(tokens: list[Token]) -> list[Token]:
     """The tokens the parser sees (no whitespace, no comments)."""
     return [t for t in tokens if t.kind not in ("space", "newline", "comment", "block_comment")]
+
+
+def block_closer(code: list[Token]) -> str | None:
+    """The closing keyword when ``code`` (a line's significant tokens) opens a multi-line
+    ``module``/``player``/``rewards``/``init`` block, else None.
+
+    >>> block_closer(significant(tokenize("module robot1"))), block_closer(significant(tokenize("player p = r1")))
+    ('endmodule', None)
+    """
+    if not code or code[0].text not in BLOCK_CLOSERS:
+        return None
+    if code[0].text in ("module", "player") and len(code) > 2 and code[2].text == "=":
+        return None  # `module m2 = m1 [...] endmodule`, `player p = r1, r2`: not blocks
+    closer = BLOCK_CLOSERS[code[0].text]
+    return None if any(t.text == closer for t in code) else closer
+
+
+def bracket_change(code: list[Token]) -> int:
+    return sum(BRACKETS.get(t.text, 0) for t in code if t.kind == "op")

@@ -1,0 +1,108 @@
+"""One document's analysis, as the language server keeps it: the front end run on the editor's
+text (not the file on disk), includes resolved against the other open documents, every
+diagnostic of parsing and semantic checking, and (lazily) the name index.
+
+The front end is the CLI's: the same :class:`Diagnostic` values, so the same messages, spans
+and hints. Parsing is incremental (:mod:`scmgc.lsp.incremental`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from scmgc.diagnostics import Diagnostic, DiagnosticBag, SpecError
+from scmgc.frontend import YAML_SUFFIXES, read_source
+from scmgc.lsp.incremental import IncrementalParser
+from scmgc.lsp.index import Index, build_index
+from scmgc.syntax import ast as A
+from scmgc.syntax.includes import resolve_includes
+from scmgc.syntax.parser import parse_text
+
+#: The text of an open document by path, or None (then the file on disk is read).
+Overlay = Callable[[str], "str | None"]
+
+
+@dataclass
+class Analysis:
+    path: str
+    text: str
+    diagnostics: list[Diagnostic]
+    spec: A.Spec | None  # includes spliced in; None when the text does not parse
+    #: What the index is built from: ``spec``, or when the text does not parse, its declarations that do.
+    partial: A.Spec | None = None
+    checked: object | None = None  # scmgc.sema.check.CheckedSpec when every check passed
+    texts: dict[str, str] = field(default_factory=dict)  # this file and every file it includes
+    _index: Index | None = None
+
+    @property
+    def index(self) -> Index | None:
+        source = self.spec if self.spec is not None else self.partial
+        if self._index is None and source is not None:
+            self._index = build_index(source, self.texts)
+        return self._index
+
+    def diagnostics_by_file(self) -> dict[str, list[Diagnostic]]:
+        out: dict[str, list[Diagnostic]] = {path: [] for path in self.texts} | {self.path: []}
+        for d in self.diagnostics:
+            out.setdefault(d.span.file if d.span is not None else self.path, []).append(d)
+        return out
+
+
+class Analyzer:
+    """Analyses documents as they change; keeps one incremental parser per document."""
+
+    def __init__(self, overlay: Overlay = lambda path: None):
+        self.overlay = overlay
+        self._parsers: dict[str, IncrementalParser] = {}
+
+    def analyse(self, path: str, text: str) -> Analysis:
+        if Path(path).suffix in YAML_SUFFIXES:
+            return self._analyse_yaml(path, text)
+        parser = self._parsers.setdefault(path, IncrementalParser(path))
+        texts = {path: text}
+        try:
+            spec = parser.parse(text)
+        except SpecError as err:
+            partial = self._with_includes(parser.parse_tolerant(text), path, texts, DiagnosticBag())
+            return Analysis(path, text, list(err.diagnostics), None, partial, texts=texts)
+        bag = DiagnosticBag()
+        spec = self._with_includes(spec, path, texts, bag)
+        return self._checked(Analysis(path, text, list(bag.items), spec, texts=texts))
+
+    def _with_includes(self, spec: A.Spec, path: str, texts: dict[str, str], bag: DiagnosticBag) -> A.Spec:
+        return resolve_includes(spec, Path(path), lambda p: self._parse_included(p, texts), bag)
+
+    def forget(self, path: str) -> None:
+        self._parsers.pop(path, None)
+
+    def _parse_included(self, path: Path, texts: dict[str, str]) -> A.Spec:
+        text = self.overlay(str(path))
+        if text is None:
+            text = read_source(path)
+        texts[str(path)] = text
+        return parse_text(text, str(path))
+
+    def _analyse_yaml(self, path: str, text: str) -> Analysis:
+        from scmgc.syntax.yaml_form import parse_yaml
+
+        try:
+            spec = parse_yaml(text, path)
+        except SpecError as err:
+            return Analysis(path, text, list(err.diagnostics), None, texts={path: text})
+        # The index reads .scmg tokens; a YAML document gets diagnostics only.
+        return self._checked(Analysis(path, text, [], None, texts={path: text}), spec)
+
+    @staticmethod
+    def _checked(analysis: Analysis, spec: A.Spec | None = None) -> Analysis:
+        from scmgc.sema.check import check_spec
+
+        spec = spec if spec is not None else analysis.spec
+        if any(d.severity.value == "error" for d in analysis.diagnostics):
+            return analysis
+        try:
+            analysis.checked = check_spec(spec, {})  # type: ignore[arg-type]
+        except SpecError as err:
+            analysis.diagnostics.extend(err.diagnostics)
+        return analysis

@@ -1,0 +1,363 @@
+"""``scmgc lsp``: the language server (pygls, stdio).
+
+Each open document is analysed on open and on every change (:mod:`scmgc.lsp.analysis`) and its
+diagnostics published; documents that include a changed one are analysed again. After an
+analysis without errors, a fast check runs in a child process (:mod:`scmgc.lsp.expect_check`)
+and a failed ``expect`` is published as a warning; the next edit kills it, a time cap stops it,
+and ``initializationOptions`` / ``scmg`` settings ``{"expectCheck": false}`` turn it off.
+The requests read the document's index: the last one that parsed when the text does not.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+import threading
+
+from lsprotocol import types as T
+from pygls.lsp.server import LanguageServer
+from pygls.uris import from_fs_path, to_fs_path
+
+from scmgc import __version__
+from scmgc.diagnostics import Diagnostic, Severity, Span, SpecError
+from scmgc.lsp.analysis import Analysis, Analyzer
+from scmgc.lsp.index import Index
+from scmgc.lsp.completion import complete
+from scmgc.lsp.convert import lsp_diagnostic, occurrence_range, span_range
+from scmgc.lsp.docs import word_doc
+from scmgc.lsp.hover import definition_markdown
+from scmgc.lsp.semantic import LEGEND, semantic_tokens
+from scmgc.syntax.format import format_checked
+
+COMPLETION_KINDS = {
+    "keyword": T.CompletionItemKind.Keyword, "predicate": T.CompletionItemKind.Function,
+    "operator": T.CompletionItemKind.Operator, "constant": T.CompletionItemKind.Constant,
+    "variable": T.CompletionItemKind.Variable, "formula": T.CompletionItemKind.Function,
+    "label": T.CompletionItemKind.Constant, "player": T.CompletionItemKind.Class,
+    "robot": T.CompletionItemKind.Struct, "zone": T.CompletionItemKind.EnumMember,
+    "cost": T.CompletionItemKind.Event, "reward": T.CompletionItemKind.Event,
+    "module": T.CompletionItemKind.Module, "property": T.CompletionItemKind.Property,
+    "layout": T.CompletionItemKind.Value,
+}
+SYMBOL_KINDS = {
+    "robot": T.SymbolKind.Struct, "player": T.SymbolKind.Class, "cost": T.SymbolKind.Event,
+    "reward": T.SymbolKind.Event, "label": T.SymbolKind.Boolean, "formula": T.SymbolKind.Function,
+    "property": T.SymbolKind.Property, "constant": T.SymbolKind.Constant, "zone": T.SymbolKind.EnumMember,
+    "module": T.SymbolKind.Module, "layout": T.SymbolKind.Namespace, "variable": T.SymbolKind.Variable,
+}
+NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+WORD_AT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*|<<")
+EXPECT_CHECK_TIMEOUT_S = 20.0
+
+
+class ScmgServer(LanguageServer):
+    def __init__(self) -> None:
+        super().__init__("scmgc", __version__)
+        self.analyses: dict[str, Analysis] = {}
+        self.analyzer = Analyzer(self._open_text)
+        self.expect_check = True
+        self.expect_timeout = EXPECT_CHECK_TIMEOUT_S
+        self._checks: dict[str, subprocess.Popen] = {}
+        self._last_index: dict[str, Index] = {}
+        self._lock = threading.Lock()
+
+    # --- documents ---
+
+    def _open_text(self, path: str) -> str | None:
+        for doc in list(self.workspace.text_documents.values()):
+            if doc.path == path:
+                return doc.source
+        return None
+
+    def refresh(self, uri: str) -> None:
+        doc = self.workspace.get_text_document(uri)
+        path = doc.path
+        self._analyse(path, doc.source)
+        for other in list(self.analyses.values()):  # documents that include this one
+            if other.path != path and path in other.texts:
+                text = self._open_text(other.path)
+                if text is not None:
+                    self._analyse(other.path, text)
+
+    def _analyse(self, path: str, text: str) -> None:
+        analysis = self.analyzer.analyse(path, text)
+        self.analyses[path] = analysis
+        self.publish(analysis)
+        self._start_expect_check(analysis)
+
+    def publish(self, analysis: Analysis, extra: list[Diagnostic] = ()) -> None:  # type: ignore[assignment]
+        for path, diagnostics in analysis.diagnostics_by_file().items():
+            if path != analysis.path and path in self.analyses and self.analyses[path] is not analysis:
+                if not diagnostics:
+                    continue  # the included file's own analysis speaks for it
+            lines = analysis.texts.get(path, "").splitlines()
+            items = [lsp_diagnostic(d, lines) for d in list(diagnostics) + [e for e in extra if _file(e) == path]]
+            self.text_document_publish_diagnostics(T.PublishDiagnosticsParams(from_fs_path(path), items))
+
+    def close(self, uri: str) -> None:
+        path = to_fs_path(uri)
+        self._kill_check(path)
+        self.analyses.pop(path, None)
+        self.analyzer.forget(path)
+        self.text_document_publish_diagnostics(T.PublishDiagnosticsParams(uri, []))
+
+    # --- the fast check of `expect` ---
+
+    def _kill_check(self, path: str) -> None:
+        with self._lock:
+            proc = self._checks.pop(path, None)
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+
+    def _start_expect_check(self, analysis: Analysis) -> None:
+        self._kill_check(analysis.path)  # cancelled by the next edit
+        if not self.expect_check or analysis.checked is None or not analysis.path.endswith(".scmg"):
+            return
+        if not any(getattr(p, "expect", None) is not None for p in analysis.checked.properties):  # type: ignore[attr-defined]
+            return
+        proc = subprocess.Popen([sys.executable, "-m", "scmgc.lsp.expect_check"], stdin=subprocess.PIPE,
+                                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        with self._lock:
+            self._checks[analysis.path] = proc
+        threading.Thread(target=self._finish_expect_check, args=(analysis, proc), daemon=True).start()
+
+    def _finish_expect_check(self, analysis: Analysis, proc: subprocess.Popen) -> None:
+        try:
+            out, _ = proc.communicate(json.dumps({"path": analysis.path, "text": analysis.text}),
+                                      timeout=self.expect_timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            return
+        with self._lock:
+            if self._checks.get(analysis.path) is not proc or self.analyses.get(analysis.path) is not analysis:
+                return  # a newer edit superseded this check
+            self._checks.pop(analysis.path, None)
+        try:
+            failed = json.loads(out).get("failed", [])
+        except ValueError:
+            return
+        warnings = [
+            Diagnostic(f"property `{f['name']}` does not meet its expectation: the embedded engine computes "
+                       f"{f['value']}, the spec expects {f['expected']}", Span(*f["span"]), Severity.WARNING,
+                       hint="`scmgc check` shows the witness; fix the spec or the expect value", code="expect")
+            for f in failed
+        ]
+        self.publish(analysis, warnings)
+
+    # --- requests ---
+
+    def last_index(self, analysis: Analysis | None) -> Index | None:
+        """The analysis's index, or while the text does not parse, the last one that did."""
+        if analysis is None:
+            return None
+        if analysis.index is not None:
+            self._last_index[analysis.path] = analysis.index
+            return analysis.index
+        return self._last_index.get(analysis.path)
+
+    def analysis_for(self, uri: str) -> Analysis | None:
+        """The analysis whose index covers the document: an open document that includes it
+        (it sees the names both define), else its own."""
+        path = to_fs_path(uri)
+        own = self.analyses.get(path)
+        for other in self.analyses.values():
+            if other.path != path and path in other.texts and other.index is not None:
+                return other
+        return own
+
+
+def _file(d: Diagnostic) -> str | None:
+    return d.span.file if d.span is not None else None
+
+
+server = ScmgServer()
+
+
+@server.feature(T.INITIALIZE)
+def initialize(ls: ScmgServer, params: T.InitializeParams) -> None:
+    _configure(ls, params.initialization_options)
+
+
+@server.feature(T.WORKSPACE_DID_CHANGE_CONFIGURATION)
+def did_change_configuration(ls: ScmgServer, params: T.DidChangeConfigurationParams) -> None:
+    settings = params.settings
+    _configure(ls, settings.get("scmg", settings) if isinstance(settings, dict) else None)
+
+
+def _configure(ls: ScmgServer, options: object) -> None:
+    if isinstance(options, dict):
+        ls.expect_check = bool(options.get("expectCheck", ls.expect_check))
+        ls.expect_timeout = float(options.get("expectCheckTimeout", ls.expect_timeout))
+
+
+@server.feature(T.TEXT_DOCUMENT_DID_OPEN)
+def did_open(ls: ScmgServer, params: T.DidOpenTextDocumentParams) -> None:
+    ls.refresh(params.text_document.uri)
+
+
+@server.feature(T.TEXT_DOCUMENT_DID_CHANGE)
+def did_change(ls: ScmgServer, params: T.DidChangeTextDocumentParams) -> None:
+    ls.refresh(params.text_document.uri)
+
+
+@server.feature(T.TEXT_DOCUMENT_DID_CLOSE)
+def did_close(ls: ScmgServer, params: T.DidCloseTextDocumentParams) -> None:
+    ls.close(params.text_document.uri)
+
+
+def _occurrence(ls: ScmgServer, uri: str, pos: T.Position):
+    analysis = ls.analysis_for(uri)
+    if analysis is None or analysis.index is None:
+        return None, None
+    return analysis, analysis.index.at(to_fs_path(uri), pos.line + 1, pos.character + 1)
+
+
+@server.feature(T.TEXT_DOCUMENT_HOVER)
+def hover(ls: ScmgServer, params: T.HoverParams) -> T.Hover | None:
+    analysis, occ = _occurrence(ls, params.text_document.uri, params.position)
+    if occ is not None:
+        text = definition_markdown(analysis.index.definitions[occ.name], analysis)  # type: ignore[union-attr]
+        return T.Hover(T.MarkupContent(T.MarkupKind.Markdown, text), occurrence_range(occ))
+    lines = ls.workspace.get_text_document(params.text_document.uri).lines
+    line = lines[params.position.line] if params.position.line < len(lines) else ""
+    for m in WORD_AT.finditer(line):
+        if m.start() <= params.position.character <= m.end():
+            doc = word_doc(m.group())
+            if doc:
+                rng = T.Range(T.Position(params.position.line, m.start()), T.Position(params.position.line, m.end()))
+                return T.Hover(T.MarkupContent(T.MarkupKind.Markdown, doc), rng)
+    return None
+
+
+@server.feature(T.TEXT_DOCUMENT_COMPLETION, T.CompletionOptions(trigger_characters=["<", ",", "(", " "]))
+def completion(ls: ScmgServer, params: T.CompletionParams) -> T.CompletionList:
+    doc = ls.workspace.get_text_document(params.text_document.uri)
+    lines = doc.lines
+    line = lines[params.position.line] if params.position.line < len(lines) else ""
+    analysis = ls.analysis_for(params.text_document.uri)
+    index = ls.last_index(analysis)
+    items = [
+        T.CompletionItem(c.label, kind=COMPLETION_KINDS.get(c.kind), detail=c.detail,
+                         documentation=T.MarkupContent(T.MarkupKind.Markdown, c.documentation) if c.documentation else None,
+                         insert_text=c.insert_text)
+        for c in complete(line[: params.position.character], index)
+    ]
+    return T.CompletionList(is_incomplete=False, items=items)
+
+
+@server.feature(T.TEXT_DOCUMENT_DEFINITION)
+def definition(ls: ScmgServer, params: T.DefinitionParams) -> T.Location | None:
+    analysis, occ = _occurrence(ls, params.text_document.uri, params.position)
+    if occ is None:
+        return None
+    at = analysis.index.definitions[occ.name].at  # type: ignore[union-attr]
+    return T.Location(from_fs_path(at.file), occurrence_range(at))
+
+
+@server.feature(T.TEXT_DOCUMENT_REFERENCES)
+def references(ls: ScmgServer, params: T.ReferenceParams) -> list[T.Location]:
+    analysis, occ = _occurrence(ls, params.text_document.uri, params.position)
+    if occ is None:
+        return []
+    return [T.Location(from_fs_path(o.file), occurrence_range(o)) for o in analysis.index.occurrences_of(occ.name)  # type: ignore[union-attr]
+            if params.context.include_declaration or not o.is_definition]
+
+
+@server.feature(T.TEXT_DOCUMENT_PREPARE_RENAME)
+def prepare_rename(ls: ScmgServer, params: T.PrepareRenameParams) -> T.Range | None:
+    _, occ = _occurrence(ls, params.text_document.uri, params.position)
+    return None if occ is None else occurrence_range(occ)
+
+
+@server.feature(T.TEXT_DOCUMENT_RENAME)
+def rename(ls: ScmgServer, params: T.RenameParams) -> T.WorkspaceEdit | None:
+    analysis, occ = _occurrence(ls, params.text_document.uri, params.position)
+    if occ is None:
+        return None
+    if not NAME.match(params.new_name):
+        raise ValueError(f"`{params.new_name}` is not a name: a letter or `_`, then letters, digits or `_`")
+    if params.new_name in analysis.index.definitions:  # type: ignore[union-attr]
+        raise ValueError(f"`{params.new_name}` is already declared")
+    changes: dict[str, list[T.TextEdit]] = {}
+    for o in analysis.index.occurrences_of(occ.name):  # type: ignore[union-attr]
+        changes.setdefault(from_fs_path(o.file), []).append(T.TextEdit(occurrence_range(o), params.new_name))
+    return T.WorkspaceEdit(changes=changes)
+
+
+@server.feature(T.TEXT_DOCUMENT_DOCUMENT_SYMBOL)
+def document_symbols(ls: ScmgServer, params: T.DocumentSymbolParams) -> list[T.DocumentSymbol]:
+    path = to_fs_path(params.text_document.uri)
+    analysis = ls.analyses.get(path)
+    if analysis is None or analysis.index is None:
+        return []
+    lines = analysis.text.splitlines()
+    return [
+        T.DocumentSymbol(d.name, SYMBOL_KINDS[d.kind], span_range(d.item.span, lines), occurrence_range(d.at),  # type: ignore[attr-defined]
+                         detail=d.kind)
+        for d in analysis.index.outline() if d.at.file == path
+    ]
+
+
+@server.feature(T.TEXT_DOCUMENT_FORMATTING)
+def formatting(ls: ScmgServer, params: T.DocumentFormattingParams) -> list[T.TextEdit] | None:
+    doc = ls.workspace.get_text_document(params.text_document.uri)
+    if not doc.path.endswith(".scmg"):
+        return None
+    try:
+        formatted = format_checked(doc.source, doc.path)
+    except SpecError:
+        return None  # text that does not parse is not formatted; its diagnostics say why
+    if formatted == doc.source:
+        return []
+    end = T.Position(len(doc.lines), 0)
+    return [T.TextEdit(T.Range(T.Position(0, 0), end), formatted)]
+
+
+@server.feature(T.TEXT_DOCUMENT_SEMANTIC_TOKENS_FULL, LEGEND)
+def semantic_tokens_full(ls: ScmgServer, params: T.SemanticTokensParams) -> T.SemanticTokens:
+    path = to_fs_path(params.text_document.uri)
+    analysis = ls.analysis_for(params.text_document.uri)
+    index = ls.last_index(analysis)
+    doc = ls.workspace.get_text_document(params.text_document.uri)
+    return T.SemanticTokens(data=semantic_tokens(doc.source, path, index))
+
+
+_NAMED = re.compile(r"`([^`]+)`")
+
+
+@server.feature(T.TEXT_DOCUMENT_CODE_ACTION,
+                T.CodeActionOptions(code_action_kinds=[T.CodeActionKind.QuickFix]))
+def code_action(ls: ScmgServer, params: T.CodeActionParams) -> list[T.CodeAction]:
+    doc = ls.workspace.get_text_document(params.text_document.uri)
+    actions = []
+    for d in params.context.diagnostics:
+        fix = d.data.get("fix") if isinstance(d.data, dict) else None
+        wrong = _NAMED.search(d.message)
+        if not fix or wrong is None:
+            continue
+        rng = _name_in_range(doc.lines, d.range, wrong.group(1))
+        if rng is None:
+            continue
+        edit = T.WorkspaceEdit(changes={params.text_document.uri: [T.TextEdit(rng, fix)]})
+        actions.append(T.CodeAction(f"Replace `{wrong.group(1)}` with `{fix}`", kind=T.CodeActionKind.QuickFix,
+                                    diagnostics=[d], edit=edit, is_preferred=True))
+    return actions
+
+
+def _name_in_range(lines: list[str], rng: T.Range, name: str) -> T.Range | None:
+    """Where ``name`` is written inside ``rng`` (a diagnostic may cover a whole operator)."""
+    pattern = re.compile(rf"(?<![A-Za-z0-9_]){re.escape(name)}(?![A-Za-z0-9_])")
+    for n in range(rng.start.line, min(rng.end.line, len(lines) - 1) + 1):
+        line = lines[n]
+        lo = rng.start.character if n == rng.start.line else 0
+        hi = rng.end.character if n == rng.end.line else len(line)
+        m = pattern.search(line, lo, max(hi, lo))
+        if m:
+            return T.Range(T.Position(n, m.start()), T.Position(n, m.end()))
+    return None
+
+
+def serve() -> None:
+    server.start_io()

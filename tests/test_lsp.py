@@ -1,0 +1,212 @@
+"""`scmgc lsp` driven over stdio JSON-RPC as an editor drives it: one real server process for the
+module, each test opening its own documents (copies of the bundled specs, broken on purpose)."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from scmgc.diagnostics import SpecError
+from scmgc.lsp.client import LspClient
+from scmgc.syntax.format import format_text
+from scmgc.syntax.parser import parse_text
+
+ROOT = Path(__file__).resolve().parent.parent
+WAREHOUSE = (ROOT / "specs/paper-warehouse.scmg").read_text(encoding="utf-8")
+
+
+@pytest.fixture(scope="module")
+def lsp(tmp_path_factory):
+    root = tmp_path_factory.mktemp("workspace")
+    shutil.copytree(ROOT / "examples", root / "examples")
+    client = LspClient(cwd=ROOT)
+    client.capabilities = client.initialize(root, {"expectCheck": False})["capabilities"]
+    client.root = root
+    yield client
+    client.close()
+
+
+def open_doc(lsp, name: str, text: str) -> tuple[str, list[dict]]:
+    """Open ``name`` (under the workspace) with ``text``; its uri and first diagnostics."""
+    path = lsp.root / name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text, encoding="utf-8")
+    uri = path.as_uri()
+    lsp.notify("textDocument/didOpen", {"textDocument": {"uri": uri, "languageId": "scmg", "version": 1, "text": text}})
+    return uri, diagnostics_of(lsp, uri)
+
+
+def diagnostics_of(lsp, uri: str) -> list[dict]:
+    return lsp.wait_notification("textDocument/publishDiagnostics", where=lambda p: p["uri"] == uri)["diagnostics"]
+
+
+def change(lsp, uri: str, text: str, version: int = 2) -> list[dict]:
+    lsp.notify("textDocument/didChange", {"textDocument": {"uri": uri, "version": version},
+                                          "contentChanges": [{"text": text}]})
+    return diagnostics_of(lsp, uri)
+
+
+def at(uri: str, line: int, character: int) -> dict:
+    """Request params for 1-based ``line`` and 0-based ``character``."""
+    return {"textDocument": {"uri": uri}, "position": {"line": line - 1, "character": character}}
+
+
+def rng(line: int, start: int, end: int, end_line: int | None = None) -> dict:
+    """An LSP range from 1-based lines and 0-based characters."""
+    return {"start": {"line": line - 1, "character": start}, "end": {"line": (end_line or line) - 1, "character": end}}
+
+
+def test_capabilities(lsp):
+    caps = lsp.capabilities
+    for provider in ("hoverProvider", "completionProvider", "definitionProvider", "referencesProvider",
+                     "renameProvider", "documentSymbolProvider", "documentFormattingProvider",
+                     "semanticTokensProvider", "codeActionProvider"):
+        assert caps.get(provider), provider
+
+
+def test_syntax_error_then_fix(lsp):
+    broken = "scmg m\nconst n = 1\nlabel a = n == 1\n"
+    uri, diags = open_doc(lsp, "broken.scmg", broken)
+    with pytest.raises(SpecError) as cli:
+        parse_text(broken, str(lsp.root / "broken.scmg"))
+    expected = cli.value.diagnostics[0]
+    assert [(d["range"], d["message"], d["severity"]) for d in diags] == [
+        (rng(3, 13, 14), f"{expected.message}\nhint: {expected.hint}", 1)]
+    assert diags[0]["message"].startswith("equality is written with a single `=`")
+    assert change(lsp, uri, "scmg m\nconst n = 1\nlabel a = n = 1\n") == []
+
+
+def test_semantic_error_and_its_code_action(lsp):
+    text = WAREHOUSE.replace("functional P1: <<player1, player2>>", "functional P1: <<player1, playr2>>")
+    uri, diags = open_doc(lsp, "typo.scmg", text)
+    assert [(d["message"], d["range"]) for d in diags] == [
+        ("unknown player `playr2`\nhint: did you mean `player2`?", rng(41, 15, 58))]
+    actions = lsp.request("textDocument/codeAction", {"textDocument": {"uri": uri}, "range": diags[0]["range"],
+                                                      "context": {"diagnostics": diags}})
+    assert [(a["title"], a["edit"]["changes"][uri]) for a in actions] == [
+        ("Replace `playr2` with `player2`", [{"range": rng(41, 26, 32), "newText": "player2"}])]
+
+
+def test_names_resolve_across_includes_and_errors_point_into_the_included_file(lsp):
+    text = (ROOT / "examples/forbid-zones.scmg").read_text(encoding="utf-8").replace("any_at_goal]", "any_at_gaol]")
+    uri, diags = open_doc(lsp, "examples/zones-typo.scmg", text)
+    assert [(d["message"], d["range"]) for d in diags] == [
+        ("unknown name `any_at_gaol`\nhint: did you mean `any_at_goal`?", rng(18, 37, 48))]
+    part = lsp.root / "examples/parts/broken-part.scmg"
+    part.write_text("// a part\nlabel oops = nothing_here\n", encoding="utf-8")
+    main = "scmg with_part\ninclude \"parts/broken-part.scmg\"\n"
+    lsp.notify("textDocument/didOpen", {"textDocument": {"uri": (lsp.root / "examples/with-part.scmg").as_uri(),
+                                                         "languageId": "scmg", "version": 1, "text": main}})
+    in_part = diagnostics_of(lsp, part.as_uri())
+    assert [(d["message"].splitlines()[0], d["range"]) for d in in_part] == [("unknown name `nothing_here`", rng(2, 13, 25))]
+
+
+def test_hover(lsp):
+    uri, _ = open_doc(lsp, "hover.scmg", WAREHOUSE)
+    robot = lsp.request("textDocument/hover", at(uri, 45, len("safety S1: <<player1, player2>> Pmax=? [F ")))
+    assert "**cost** `collision`" in robot["contents"]["value"] and "cost collision limit 0" in robot["contents"]["value"]
+    r1 = lsp.request("textDocument/hover", at(uri, 23, 7))["contents"]["value"]
+    assert "starts at `(0, 0)`, capacity 1" in r1 and "kinematics: `absolute`" in r1
+    label = lsp.request("textDocument/hover", at(uri, 41, 52))["contents"]["value"]
+    assert "label reach_target = any r: at(r, goal) and carrying(r)" in label
+    predicate = lsp.request("textDocument/hover", at(uri, 37, 29))["contents"]["value"]
+    assert predicate.startswith("`at(robot, zone)`: r stands on a cell of the zone")
+    keyword = lsp.request("textDocument/hover", at(uri, 33, 2))["contents"]["value"]
+    assert keyword.startswith("`cost NAME[(r)] [= condition] limit c`")
+    operator = lsp.request("textDocument/hover", at(uri, 41, 36))["contents"]["value"]
+    assert operator.startswith("`Pmax=? [path]`")
+
+
+def labels(items) -> list[str]:
+    return [i["label"] for i in items["items"]]
+
+
+def test_completion_in_a_coalition_and_a_zone_argument(lsp):
+    text = WAREHOUSE + "label near = at(r1, \nproperty q: <<pl\n"
+    uri, _ = open_doc(lsp, "complete.scmg", text)
+    lines = text.splitlines()
+    in_call = lsp.request("textDocument/completion", at(uri, len(lines) - 1, len("label near = at(r1, ")))
+    assert labels(in_call) == ["goal", "shelf", "corridor"]
+    in_coalition = lsp.request("textDocument/completion", at(uri, len(lines), len("property q: <<pl")))
+    assert labels(in_coalition) == ["player1", "player2"]
+    robot_arg = lsp.request("textDocument/completion", at(uri, len(lines) - 1, len("label near = at(")))
+    assert labels(robot_arg) == ["r1", "r2"]
+    anywhere = labels(lsp.request("textDocument/completion", at(uri, 38, 0)))
+    assert {"reach_target", "safe", "collision", "r1", "same_cell", "Pmax", "label", "robot"} <= set(anywhere)
+
+
+def test_definition_and_references_across_includes(lsp):
+    main = (ROOT / "examples/forbid-zones.scmg").read_text(encoding="utf-8")
+    uri, _ = open_doc(lsp, "examples/forbid-zones.scmg", main)
+    target = lsp.request("textDocument/definition", at(uri, 18, 45))
+    common = (lsp.root / "examples/parts/forbid-zones-common.scmg").as_uri()
+    assert target == {"uri": common, "range": rng(4, 6, 17)}
+    refs = lsp.request("textDocument/references", {**at(uri, 12, 7), "context": {"includeDeclaration": True}})
+    assert sorted((r["range"]["start"]["line"] + 1, r["range"]["start"]["character"]) for r in refs) == [
+        (12, 6), (15, 7), (15, 20), (15, 36), (16, 28), (18, 18), (19, 23)]
+    assert all(r["uri"] == uri for r in refs)
+
+
+def test_references_of_a_cost_and_rename_of_a_player(lsp):
+    uri, _ = open_doc(lsp, "rename.scmg", WAREHOUSE)
+    refs = lsp.request("textDocument/references", {**at(uri, 33, 6), "context": {"includeDeclaration": False}})
+    assert [(r["range"]["start"]["line"] + 1, r["range"]["start"]["character"]) for r in refs] == [
+        (38, 14), (42, 39), (45, 42), (48, 60)]  # `!collision`, R{"collision"}, [F collision], cost_limit
+    edit = lsp.request("textDocument/rename", {**at(uri, 41, 20), "newName": "alpha"})  # in <<player1, ...>>
+    edits = edit["changes"][uri]
+    assert sorted((e["range"]["start"]["line"] + 1, e["range"]["start"]["character"]) for e in edits) == [
+        (26, 7), (41, 17), (42, 17), (43, 17), (45, 13)]
+    lines = WAREHOUSE.splitlines()
+    for e in edits:
+        n, a, b = e["range"]["start"]["line"], e["range"]["start"]["character"], e["range"]["end"]["character"]
+        assert lines[n][a:b] == "player1" and e["newText"] == "alpha"
+        lines[n] = lines[n][:a] + "alpha" + lines[n][b:]
+    renamed = "\n".join(lines) + "\n"
+    assert renamed == WAREHOUSE.replace("player1", "alpha")
+    assert change(lsp, uri, renamed) == []
+    with pytest.raises(RuntimeError, match="already declared"):
+        lsp.request("textDocument/rename", {**at(uri, 26, 8), "newName": "player2"})
+
+
+def test_document_symbols_formatting_and_semantic_tokens(lsp):
+    messy = WAREHOUSE.replace("robot r2 at (9, 0)", "   robot r2 at (9, 0)  ").replace("kinematics absolute", "\n\n\nkinematics absolute")
+    uri, _ = open_doc(lsp, "outline.scmg", messy)
+    symbols = lsp.request("textDocument/documentSymbol", {"textDocument": {"uri": uri}})
+    assert [(s["name"], s["detail"]) for s in symbols] == [
+        ("tiny", "layout"), ("r1", "robot"), ("r2", "robot"), ("player1", "player"), ("player2", "player"),
+        ("collision", "cost"), ("delivery", "reward"), ("reach_target", "label"), ("safe", "label"),
+        ("P1", "property"), ("P2", "property"), ("P3", "property"), ("S1", "property")]
+    edits = lsp.request("textDocument/formatting", {"textDocument": {"uri": uri}, "options": {"tabSize": 2, "insertSpaces": True}})
+    assert len(edits) == 1 and edits[0]["newText"] == format_text(messy) == WAREHOUSE
+    data = lsp.request("textDocument/semanticTokens/full", {"textDocument": {"uri": uri}})["data"]
+    legend = lsp.capabilities["semanticTokensProvider"]["legend"]["tokenTypes"]
+    line = col = 0
+    decoded = []
+    for i in range(0, len(data), 5):
+        line += data[i]
+        col = data[i + 1] if data[i] else col + data[i + 1]
+        decoded.append((line, col, data[i + 2], legend[data[i + 3]]))
+    assert (0, 0, len(messy.splitlines()[0]), "comment") in decoded
+    lines = messy.splitlines()
+    n = next(i for i, text in enumerate(lines) if text.startswith("label safe"))
+    assert (n, 0, 5, "keyword") in decoded and (n, 6, 4, "macro") in decoded and (n, 14, 9, "event") in decoded
+
+
+def test_expect_check_warns_when_an_expectation_fails(tmp_path):
+    shutil.copytree(ROOT / "examples", tmp_path / "examples")
+    client = LspClient(cwd=ROOT)
+    try:
+        client.initialize(tmp_path, {"expectCheck": True, "expectCheckTimeout": 120})
+        path = tmp_path / "examples/forbid-zones.scmg"
+        text = path.read_text(encoding="utf-8").replace("[F any_at_goal] expect 1.0", "[F any_at_goal] expect 0.5")
+        uri = path.as_uri()
+        client.notify("textDocument/didOpen", {"textDocument": {"uri": uri, "languageId": "scmg", "version": 1, "text": text}})
+        assert diagnostics_of(client, uri) == []  # syntax and semantics: clean
+        warned = diagnostics_of(client, uri)  # then the fast check's result
+        assert [(d["severity"], d["range"]["start"], d["message"].splitlines()[0]) for d in warned] == [
+            (2, {"line": 17, "character": 0},
+             "property `reach` does not meet its expectation: the embedded engine computes 1.0, the spec expects 0.5")]
+    finally:
+        client.close()
