@@ -1,39 +1,24 @@
 """`scmgc fmt`: the layout rules on a fixture table, idempotence and unchanged meaning on every
-bundled spec (the PRISM text compiled before and after formatting is identical), and on fuzzed
-specs; the CLI's in-place, --check, --diff, stdin and YAML behaviour."""
+bundled spec (the PRISM text compiled before and after formatting is identical); the CLI's
+in-place, --check, --diff, stdin and YAML behaviour. Fuzzed specs: tests/test_lsp_fuzz.py."""
 
 from __future__ import annotations
 
-import importlib.util
 import random
-import re
 import shutil
 from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
-from hypothesis import HealthCheck, given, settings
 
 from scmgc.backends.prism import emit_prism
 from scmgc.cli import main
-from scmgc.diagnostics import SpecError
 from scmgc.frontend import load_game
 from scmgc.syntax.format import format_checked, format_text
-from scmgc.syntax.parser import parse_text
 from scmgc.syntax.tokens import tokenize
 
 ROOT = Path(__file__).resolve().parent.parent
 
-
-def _fuzz_strategies():
-    # The front end's fuzz strategies (mutations of the bundled specs), shared rather than copied.
-    spec = importlib.util.spec_from_file_location("fuzz_frontend", ROOT / "tests/test_fuzz_frontend.py")
-    module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
-    spec.loader.exec_module(module)  # type: ignore[union-attr]
-    return module.TEXTS, module.mutated
-
-
-TEXTS, mutated = _fuzz_strategies()
 BUNDLED = sorted((ROOT / "specs").glob("*.scmg")) + sorted((ROOT / "examples").rglob("*.scmg"))
 
 CASES = {
@@ -107,21 +92,6 @@ def test_prism_output_is_identical_after_formatting(name: str, tmp_path: Path) -
     before = emit_prism(load_game(copy))
     copy.write_text(format_text(_perturbed(original, seed=7)), encoding="utf-8")
     assert emit_prism(load_game(copy)) == before
-
-
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], database=None)
-@given(mutated(TEXTS))
-def test_fuzzed_specs_format_idempotently_without_changing_the_ast(text: str) -> None:
-    try:
-        before = parse_text(text, "fuzz.scmg")
-    except SpecError:
-        with pytest.raises(SpecError):
-            format_checked(text, "fuzz.scmg")
-        return
-    once = format_checked(text, "fuzz.scmg")  # asserts the AST is unchanged
-    assert parse_text(once, "fuzz.scmg") == before
-    assert format_text(once) == once
-    assert _comments(once) == _comments(text)
 
 
 def test_cli_rewrites_in_place_checks_and_diffs(tmp_path: Path) -> None:

@@ -79,17 +79,17 @@ class IncrementalParser:
 
     def __init__(self, file: str):
         self.file = file
-        self._cache: dict[tuple[str, int, int], A.Spec] = {}
+        #: chunk (text, column) -> (the line it was parsed at, its AST)
+        self._cache: dict[tuple[str, int], tuple[int, A.Spec]] = {}
         self.parsed_chunks = 0  # how many chunks the last call parsed (the rest came from the cache)
 
     def parse(self, text: str) -> A.Spec:
         SOURCES.add(self.file, text)
-        cache: dict[tuple[str, int, int], A.Spec] = {}
+        cache: dict[tuple[str, int], tuple[int, A.Spec]] = {}
         parts: list[A.Spec] = []
         self.parsed_chunks = 0
         for n, chunk in enumerate(chunks(text)):
-            key = (chunk.text, chunk.line, chunk.column)
-            part = self._cache.get(key)
+            part = self._cached(chunk)
             if part is None:
                 self.parsed_chunks += 1
                 try:
@@ -98,24 +98,31 @@ class IncrementalParser:
                     self._raise_from(text, chunk)
             if n and part.name is not None:  # a second header: only a whole parse says what is wrong
                 return self._whole(text)
-            cache[key] = part
+            cache[(chunk.text, chunk.column)] = (chunk.line, part)
             parts.append(part)
         self._cache = cache
         return _joined(parts, self.file)
+
+    def _cached(self, chunk: Chunk) -> A.Spec | None:
+        """The chunk's AST from an earlier parse, its spans moved to where the chunk is now."""
+        hit = self._cache.get((chunk.text, chunk.column))
+        if hit is None:
+            return None
+        line, part = hit
+        return part if line == chunk.line else shifted(part, chunk.line - line)
 
     def parse_tolerant(self, text: str) -> A.Spec:
         """The declarations of every chunk that parses, the others left out: what completion and
         navigation can use while the text is mid-edit. (Not for checking: it is not the text.)"""
         parts = []
         for chunk in chunks(text):
-            key = (chunk.text, chunk.line, chunk.column)
-            part = self._cache.get(key)
+            part = self._cached(chunk)
             if part is None:
                 try:
                     part = parse_text(chunk.text, self.file, "start", chunk.line, chunk.column)
                 except SpecError:
                     continue
-                self._cache[key] = part
+                self._cache[(chunk.text, chunk.column)] = (chunk.line, part)
             parts.append(part)
         SOURCES.add(self.file, text)
         return _joined(parts, self.file)
@@ -129,6 +136,29 @@ class IncrementalParser:
         spec = parse_text(text, self.file)
         self._cache = {}
         return spec
+
+
+def shifted(node, lines: int):
+    """``node`` with every span ``lines`` lines further down (the chunk moved, its text did not).
+    Nodes are copied, not rebuilt (this runs on every node below an edit that added a line):
+    a copy with its spans moved is the value a fresh parse would give."""
+    cls = type(node)
+    if cls is tuple:
+        return tuple([shifted(x, lines) for x in node])
+    if cls is Span:
+        return Span(node.file, node.line + lines, node.column,
+                    None if node.end_line is None else node.end_line + lines, node.end_column)
+    if not hasattr(cls, "__dataclass_fields__"):
+        return node
+    out = object.__new__(cls)
+    state = out.__dict__
+    for name, value in node.__dict__.items():
+        kind = type(value)
+        state[name] = value if kind in _LEAVES else shifted(value, lines)
+    return out
+
+
+_LEAVES = frozenset((str, int, float, bool, type(None)))
 
 
 def _joined(parts: list[A.Spec], file: str) -> A.Spec:
