@@ -233,5 +233,19 @@ def lsp_cmd() -> None:
     serve()
 
 
+@main.command("schema")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Write the schema to this file instead of standard output.")
+def schema_cmd(output: Path | None) -> None:
+    """Print the JSON Schema of the YAML spec form (for yaml-language-server; docs/editors.md)."""
+    from scmgc.syntax.yaml_schema import schema_text
+
+    if output is None:
+        click.echo(schema_text(), nl=False)
+    else:
+        output.write_text(schema_text(), encoding="utf-8")
+        click.echo(f"wrote {output}")
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()
