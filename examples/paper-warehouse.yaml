@@ -1,4 +1,4 @@
-# yaml-language-server: $schema=../editors/scmg.schema.json
+# yaml-language-server: $schema=../editors/vscode/scmg.schema.json
 # The YAML form of specs/paper-warehouse.scmg: the same AST, one key per construct. Expressions
 # and properties are strings in the DSL's syntax; errors point at their line and column here.
 scmg: paper_warehouse_yaml

@@ -46,8 +46,8 @@ def test_rejected_by_the_schema_and_by_the_front_end(text: str, complaint: str) 
 
 
 def test_committed_schema_is_the_commands_output_and_the_example_names_it() -> None:
-    committed = ROOT / "editors/scmg.schema.json"
+    committed = ROOT / "editors/vscode/scmg.schema.json"
     assert committed.read_text(encoding="utf-8") == schema_text()
-    assert EXAMPLE.read_text(encoding="utf-8").splitlines()[0] == "# yaml-language-server: $schema=../editors/scmg.schema.json"
+    assert EXAMPLE.read_text(encoding="utf-8").splitlines()[0] == "# yaml-language-server: $schema=../editors/vscode/scmg.schema.json"
     result = CliRunner().invoke(main, ["schema"])
     assert result.exit_code == 0 and json.loads(result.output) == yaml_schema()

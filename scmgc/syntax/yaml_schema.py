@@ -4,8 +4,8 @@
 The schema knows the YAML structure: keys, which values are mappings, lists, names or numbers.
 Expressions and properties are strings in the DSL's syntax; the schema cannot check them, the
 front end does (``scmgc lsp`` on the file, or any command). ``scmgc schema`` prints it;
-``editors/scmg.schema.json`` is the copy the bundled YAML example's modeline names (a test keeps
-the two equal).
+``editors/vscode/scmg.schema.json`` is the committed copy, which the VS Code extension ships and
+the bundled YAML example's modeline names (a test keeps it equal to the command's output).
 
 >>> schema = yaml_schema()
 >>> sorted(schema["properties"]) == sorted(["scmg", *__import__("scmgc.syntax.yaml_form", fromlist=["x"]).HANDLERS])
