@@ -210,3 +210,12 @@ def test_expect_check_warns_when_an_expectation_fails(tmp_path):
              "property `reach` does not meet its expectation: the embedded engine computes 1.0, the spec expects 0.5")]
     finally:
         client.close()
+
+
+def test_definition_of_a_renamed_modules_variable(lsp):
+    uri, diags = open_doc(lsp, "listing.scmg", (ROOT / "specs/paper-listing.scmg").read_text(encoding="utf-8"))
+    assert diags == []
+    guard = lsp.request("textDocument/definition", at(uri, 36, 35))  # `r2_x` in robot1's [up1] guard
+    assert guard == {"uri": uri, "range": rng(45, 9, 13)}  # declared by `r1_x = r2_x` in robot2's renaming
+    variable = lsp.request("textDocument/definition", at(uri, 36, 14))  # `r1_y`
+    assert variable == {"uri": uri, "range": rng(33, 2, 6)}

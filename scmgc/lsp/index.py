@@ -94,10 +94,37 @@ def build_index(spec: A.Spec, texts: dict[str, str]) -> Index:
             index.definitions[name] = Definition(name, kind, node, at)
             index.occurrences.append(at)
         binders.extend(_binders(item))
+    for item in spec.of_type(A.RenamedModuleDecl):
+        _declare_renamed(item, index, by_position)
     for file, toks in index.tokens.items():
         index.occurrences.extend(_uses(file, toks, index.definitions, binders))
     index.occurrences.sort(key=lambda o: (o.file, o.line, o.column))
     return index
+
+
+def _declare_renamed(item: A.RenamedModuleDecl, index: Index, by_position) -> None:
+    """``module m2 = m1 [x1 = x2, ...]`` declares m2's variables: each ``x2`` renaming a variable."""
+    span = item.span
+    if span is None or span.file not in index.tokens:
+        return
+    toks = index.tokens[span.file]
+    start = by_position[span.file].get((span.line, span.column))
+    if start is None:
+        return
+    code = []
+    for tok in toks[start:]:
+        if tok.kind not in ("space", "newline", "comment", "block_comment"):
+            code.append(tok)
+        if tok.text == "endmodule":
+            break
+    renames = dict(item.renames)
+    for old, eq, new in zip(code, code[1:], code[2:]):
+        if eq.text != "=" or renames.get(old.text) != new.text or new.text in index.definitions:
+            continue
+        if index.definitions.get(old.text) is not None and index.definitions[old.text].kind == "variable":
+            at = Occurrence(new.text, span.file, new.line, new.column, new.column + len(new.text), True)
+            index.definitions[new.text] = Definition(new.text, "variable", item, at)
+            index.occurrences.append(at)
 
 
 def _declared(item: object):
