@@ -142,20 +142,24 @@ def shifted(node, lines: int):
     """``node`` with every span ``lines`` lines further down (the chunk moved, its text did not).
     Nodes are copied, not rebuilt (this runs on every node below an edit that added a line):
     a copy with its spans moved is the value a fresh parse would give."""
-    cls = type(node)
-    if cls is tuple:
-        return tuple([shifted(x, lines) for x in node])
-    if cls is Span:
-        return Span(node.file, node.line + lines, node.column,
-                    None if node.end_line is None else node.end_line + lines, node.end_column)
-    if not hasattr(cls, "__dataclass_fields__"):
-        return node
-    out = object.__new__(cls)
-    state = out.__dict__
-    for name, value in node.__dict__.items():
-        kind = type(value)
-        state[name] = value if kind in _LEAVES else shifted(value, lines)
-    return out
+    new, leaves = object.__new__, _LEAVES
+
+    def move(n):
+        cls = type(n)
+        if cls in leaves:
+            return n
+        if cls is tuple:
+            return tuple([move(x) for x in n])
+        if cls is Span:
+            end = n.end_line
+            return Span(n.file, n.line + lines, n.column, None if end is None else end + lines, n.end_column)
+        if not hasattr(cls, "__dataclass_fields__"):
+            return n
+        out = new(cls)
+        out.__dict__.update({k: v if type(v) in leaves else move(v) for k, v in n.__dict__.items()})
+        return out
+
+    return move(node)
 
 
 _LEAVES = frozenset((str, int, float, bool, type(None)))
