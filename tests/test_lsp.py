@@ -219,3 +219,17 @@ def test_definition_of_a_renamed_modules_variable(lsp):
     assert guard == {"uri": uri, "range": rng(45, 9, 13)}  # declared by `r1_x = r2_x` in robot2's renaming
     variable = lsp.request("textDocument/definition", at(uri, 36, 14))  # `r1_y`
     assert variable == {"uri": uri, "range": rng(33, 2, 6)}
+
+
+def test_a_part_opened_beside_its_spec_is_answered_by_the_spec(lsp):
+    main = "scmg parts_demo\ninclude \"parts/forbid-zones-common.scmg\"\n" + \
+        'layout small = """\n  ..g\n"""\nrobot r1 at (0, 0)\nproperty p: <<r1>> Pmax=? [F any_at_goal]\n'
+    main_uri, diags = open_doc(lsp, "examples/parts-demo.scmg", main)
+    assert diags == []
+    part = lsp.root / "examples/parts/forbid-zones-common.scmg"
+    lsp.notify("textDocument/didOpen", {"textDocument": {"uri": part.as_uri(), "languageId": "scmg", "version": 1,
+                                                         "text": part.read_text(encoding="utf-8")}})
+    assert diagnostics_of(lsp, part.as_uri()) == []  # no "the spec has no `scmg NAME` header"
+    refs = lsp.request("textDocument/references", {**at(part.as_uri(), 4, 8), "context": {"includeDeclaration": True}})
+    assert (True, 7) in {(r["uri"] == main_uri, r["range"]["start"]["line"] + 1) for r in refs}
+    assert (part.as_uri(), 3) in {(r["uri"], r["range"]["start"]["line"]) for r in refs}  # the declaration

@@ -87,11 +87,28 @@ class ScmgServer(LanguageServer):
         self.publish(analysis)
         self._start_expect_check(analysis)
 
+    def includers(self, path: str) -> list[Analysis]:
+        """The analyses of open documents that include ``path`` (they see the names both define)."""
+        return [a for a in self.analyses.values() if a.path != path and path in a.texts]
+
+    def includer(self, path: str) -> Analysis | None:
+        return next(iter(self.includers(path)), None)
+
+    def occurrences(self, uri: str, name: str) -> list:
+        """Every place ``name`` is written, seen from each open spec that includes the document
+        (a part may be shared by several specs), or from the document itself."""
+        path = to_fs_path(uri)
+        seen: dict = {}
+        for analysis in self.includers(path) or [self.analyses.get(path)]:
+            if analysis is not None and analysis.index is not None:
+                for o in analysis.index.occurrences_of(name):
+                    seen.setdefault((o.file, o.line, o.column), o)
+        return sorted(seen.values(), key=lambda o: (o.file, o.line, o.column))
+
     def publish(self, analysis: Analysis, extra: list[Diagnostic] = ()) -> None:  # type: ignore[assignment]
         for path, diagnostics in analysis.diagnostics_by_file().items():
-            if path != analysis.path and path in self.analyses and self.analyses[path] is not analysis:
-                if not diagnostics:
-                    continue  # the included file's own analysis speaks for it
+            if path == analysis.path and self.includer(path) is not None:
+                continue  # a part of an open spec: the spec's analysis speaks for it (no "no header" noise)
             lines = analysis.texts.get(path, "").splitlines()
             items = [lsp_diagnostic(d, lines) for d in list(diagnostics) + [e for e in extra if _file(e) == path]]
             self.text_document_publish_diagnostics(T.PublishDiagnosticsParams(from_fs_path(path), items))
@@ -158,14 +175,9 @@ class ScmgServer(LanguageServer):
         return self._last_index.get(analysis.path)
 
     def analysis_for(self, uri: str) -> Analysis | None:
-        """The analysis whose index covers the document: an open document that includes it
-        (it sees the names both define), else its own."""
+        """The analysis whose index covers the document: an open document that includes it, else its own."""
         path = to_fs_path(uri)
-        own = self.analyses.get(path)
-        for other in self.analyses.values():
-            if other.path != path and path in other.texts and other.index is not None:
-                return other
-        return own
+        return self.includer(path) or self.analyses.get(path)
 
 
 def _file(d: Diagnostic) -> str | None:
@@ -261,7 +273,7 @@ def references(ls: ScmgServer, params: T.ReferenceParams) -> list[T.Location]:
     analysis, occ = _occurrence(ls, params.text_document.uri, params.position)
     if occ is None:
         return []
-    return [T.Location(from_fs_path(o.file), occurrence_range(o)) for o in analysis.index.occurrences_of(occ.name)  # type: ignore[union-attr]
+    return [T.Location(from_fs_path(o.file), occurrence_range(o)) for o in ls.occurrences(params.text_document.uri, occ.name)
             if params.context.include_declaration or not o.is_definition]
 
 
@@ -281,7 +293,7 @@ def rename(ls: ScmgServer, params: T.RenameParams) -> T.WorkspaceEdit | None:
     if params.new_name in analysis.index.definitions:  # type: ignore[union-attr]
         raise ValueError(f"`{params.new_name}` is already declared")
     changes: dict[str, list[T.TextEdit]] = {}
-    for o in analysis.index.occurrences_of(occ.name):  # type: ignore[union-attr]
+    for o in ls.occurrences(params.text_document.uri, occ.name):
         changes.setdefault(from_fs_path(o.file), []).append(T.TextEdit(occurrence_range(o), params.new_name))
     return T.WorkspaceEdit(changes=changes)
 
