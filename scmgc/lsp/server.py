@@ -10,6 +10,7 @@ The requests read the document's index: the last one that parsed when the text d
 
 from __future__ import annotations
 
+import asyncio
 import json
 import re
 import subprocess
@@ -75,11 +76,10 @@ class ScmgServer(LanguageServer):
         doc = self.workspace.get_text_document(uri)
         path = doc.path
         self._analyse(path, doc.source)
-        for other in list(self.analyses.values()):  # documents that include this one
-            if other.path != path and path in other.texts:
-                text = self._open_text(other.path)
-                if text is not None:
-                    self._analyse(other.path, text)
+        for other in self.includers(path):  # their diagnostics and names depend on this text
+            text = self._open_text(other.path)
+            if text is not None:
+                self._analyse(other.path, text)
 
     def _analyse(self, path: str, text: str) -> None:
         analysis = self.analyzer.analyse(path, text)
@@ -138,9 +138,13 @@ class ScmgServer(LanguageServer):
                                 stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
         with self._lock:
             self._checks[analysis.path] = proc
-        threading.Thread(target=self._finish_expect_check, args=(analysis, proc), daemon=True).start()
+        try:  # the handlers run on the event loop; the answer is sent from it, not from the thread
+            deliver = asyncio.get_running_loop().call_soon_threadsafe
+        except RuntimeError:
+            deliver = _call
+        threading.Thread(target=self._finish_expect_check, args=(analysis, proc, deliver), daemon=True).start()
 
-    def _finish_expect_check(self, analysis: Analysis, proc: subprocess.Popen) -> None:
+    def _finish_expect_check(self, analysis: Analysis, proc: subprocess.Popen, deliver) -> None:
         try:
             out, _ = proc.communicate(json.dumps({"path": analysis.path, "text": analysis.text}),
                                       timeout=self.expect_timeout)
@@ -161,7 +165,11 @@ class ScmgServer(LanguageServer):
                        hint="`scmgc check` shows the witness; fix the spec or the expect value", code="expect")
             for f in failed
         ]
-        self.publish(analysis, warnings)
+        deliver(self._publish_if_current, analysis, warnings)
+
+    def _publish_if_current(self, analysis: Analysis, warnings: list[Diagnostic]) -> None:
+        if self.analyses.get(analysis.path) is analysis:  # no edit came in meanwhile
+            self.publish(analysis, warnings)
 
     # --- requests ---
 
@@ -178,6 +186,10 @@ class ScmgServer(LanguageServer):
         """The analysis whose index covers the document: an open document that includes it, else its own."""
         path = to_fs_path(uri)
         return self.includer(path) or self.analyses.get(path)
+
+
+def _call(fn, *args) -> None:
+    fn(*args)
 
 
 def _file(d: Diagnostic) -> str | None:
