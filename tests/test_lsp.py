@@ -105,8 +105,8 @@ def test_names_resolve_across_includes_and_errors_point_into_the_included_file(l
 
 def test_hover(lsp):
     uri, _ = open_doc(lsp, "hover.scmg", WAREHOUSE)
-    robot = lsp.request("textDocument/hover", at(uri, 45, len("safety S1: <<player1, player2>> Pmax=? [F ")))
-    assert "**cost** `collision`" in robot["contents"]["value"] and "cost collision limit 0" in robot["contents"]["value"]
+    cost = lsp.request("textDocument/hover", at(uri, 45, len("safety S1: <<player1, player2>> Pmax=? [F ")))["contents"]["value"]
+    assert "**cost** `collision`" in cost and "cost collision limit 0" in cost and "limit: `0.0`" in cost
     r1 = lsp.request("textDocument/hover", at(uri, 23, 7))["contents"]["value"]
     assert "starts at `(0, 0)`, capacity 1" in r1 and "kinematics: `absolute`" in r1
     label = lsp.request("textDocument/hover", at(uri, 41, 52))["contents"]["value"]
@@ -124,15 +124,19 @@ def labels(items) -> list[str]:
 
 
 def test_completion_in_a_coalition_and_a_zone_argument(lsp):
-    text = WAREHOUSE + "label near = at(r1, \nproperty q: <<pl\n"
+    text = WAREHOUSE + "label near = at(r1, \nproperty q: <<pl\nlabel anywhere = any r: at(r, \n"
     uri, _ = open_doc(lsp, "complete.scmg", text)
     lines = text.splitlines()
-    in_call = lsp.request("textDocument/completion", at(uri, len(lines) - 1, len("label near = at(r1, ")))
+    in_call = lsp.request("textDocument/completion", at(uri, len(lines) - 2, len("label near = at(r1, ")))
     assert labels(in_call) == ["goal", "shelf", "corridor"]
-    in_coalition = lsp.request("textDocument/completion", at(uri, len(lines), len("property q: <<pl")))
+    in_coalition = lsp.request("textDocument/completion", at(uri, len(lines) - 1, len("property q: <<pl")))
     assert labels(in_coalition) == ["player1", "player2"]
-    robot_arg = lsp.request("textDocument/completion", at(uri, len(lines) - 1, len("label near = at(")))
+    robot_arg = lsp.request("textDocument/completion", at(uri, len(lines) - 2, len("label near = at(")))
     assert labels(robot_arg) == ["r1", "r2"]
+    quantified = lsp.request("textDocument/completion", at(uri, len(lines), len("label anywhere = any r: at(r, ")))
+    assert labels(quantified) == ["goal", "shelf", "corridor"]
+    bound = lsp.request("textDocument/completion", at(uri, len(lines), len("label anywhere = any r: at(")))
+    assert labels(bound) == ["r", "r1", "r2"]
     anywhere = labels(lsp.request("textDocument/completion", at(uri, 38, 0)))
     assert {"reach_target", "safe", "collision", "r1", "same_cell", "Pmax", "label", "robot"} <= set(anywhere)
 

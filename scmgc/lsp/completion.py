@@ -15,6 +15,7 @@ need not parse: one is usually mid-word); the names come from the last index tha
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 from scmgc.lsp.docs import KEYWORD_DOCS, OPERATOR_DOCS, predicate_signature, word_doc
@@ -22,6 +23,10 @@ from scmgc.lsp.index import Index
 from scmgc.sema.types import BUILTIN_ZONES
 from scmgc.syntax.tokens import KEYWORDS, significant, tokenize
 from scmgc.warehouse.model import BUILTIN_PREDICATES
+
+
+#: Robot variables bound on the line: `any r:`, `all r:`, `cost c(r)`, `reward d(r)`.
+_BOUND = re.compile(r"\b(?:any|all)\s+([A-Za-z_]\w*)\s*:|\b(?:cost|reward)\s+\w+\s*\(\s*([A-Za-z_]\w*)\s*\)")
 
 
 @dataclass(frozen=True)
@@ -75,7 +80,9 @@ def complete(prefix: str, index: Index | None) -> list[Completion]:
             return names("zone") + [Completion(z, "zone", "built-in zone") for z in BUILTIN_ZONES]
         if kind in ("robot", "robots"):
             extra = [Completion(w, "keyword", KEYWORD_DOCS[w]) for w in ("others", "all")] if kind == "robots" else []
-            return names("robot") + extra
+            bound = [Completion(v, "robot", "bound robot variable")
+                 for v in dict.fromkeys(m.group(1) or m.group(2) for m in _BOUND.finditer(prefix))]
+            return bound + names("robot") + extra
         return names("constant", "variable", "formula")
     out = [Completion(d.name, d.kind, d.kind) for d in defs]
     out += [Completion(p, "predicate", predicate_signature(p), word_doc(p), f"{p}(") for p in BUILTIN_PREDICATES]

@@ -34,6 +34,10 @@ def definition_markdown(d: Definition, analysis: Analysis) -> str:
             facts.append(f"starts at `{robot.start}`, capacity {robot.capacity}"
                          + (f", facing `{robot.facing}`" if robot.facing else ""))
         facts.append(f"kinematics: `{warehouse.kinematics}`")
+    if d.kind == "cost" and warehouse is not None:
+        cost = next((c for c in warehouse.costs if c.name == d.name), None)
+        if cost is not None:
+            facts.append(f"limit: `{cost.limit}`" + (f", charged to each robot `{cost.param}`" if cost.param else ""))
     if d.kind == "variable" and isinstance(d.item, A.VarDecl) and d.item.type == "bool":
         facts.append("type: `bool`")
     where = f"{d.at.file.rsplit('/', 1)[-1]}:{d.at.line}"

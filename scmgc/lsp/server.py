@@ -261,6 +261,8 @@ def completion(ls: ScmgServer, params: T.CompletionParams) -> T.CompletionList:
     lines = doc.lines
     line = lines[params.position.line] if params.position.line < len(lines) else ""
     analysis = ls.analysis_for(params.text_document.uri)
+    if not doc.path.endswith(".scmg"):
+        return T.CompletionList(is_incomplete=False, items=[])  # YAML: the schema's completion
     index = ls.last_index(analysis)
     items = [
         T.CompletionItem(c.label, kind=COMPLETION_KINDS.get(c.kind), detail=c.detail,
@@ -345,6 +347,8 @@ def semantic_tokens_full(ls: ScmgServer, params: T.SemanticTokensParams) -> T.Se
     analysis = ls.analysis_for(params.text_document.uri)
     index = ls.last_index(analysis)
     doc = ls.workspace.get_text_document(params.text_document.uri)
+    if not path.endswith(".scmg"):
+        return T.SemanticTokens(data=[])  # YAML keeps its own highlighting
     return T.SemanticTokens(data=semantic_tokens(doc.source, path, index))
 
 
