@@ -2,7 +2,7 @@
 ``benchmarks/lsp.py`` drive the real ``scmgc lsp`` process with it.
 
 >>> frame({"jsonrpc": "2.0", "id": 1, "method": "shutdown"})
-b'Content-Length: 47\\r\\n\\r\\n{"jsonrpc": "2.0", "id": 1, "method": "shutdown"}'
+b'Content-Length: 49\\r\\n\\r\\n{"jsonrpc": "2.0", "id": 1, "method": "shutdown"}'
 """
 
 from __future__ import annotations
