@@ -222,5 +222,40 @@ def pipeline_cmd(spec: Path, outdir: Path, defines: tuple[str, ...]) -> None:
     sys.exit(pipeline.run_main_job(spec, parse_defines(defines), outdir, click.echo))
 
 
+@main.command("fmt")
+@click.argument("specs", nargs=-1, required=True, type=click.Path(dir_okay=False, allow_dash=True, path_type=Path))
+@click.option("--check", is_flag=True, help="Change nothing; exit 1 if a file would be reformatted.")
+@click.option("--diff", is_flag=True, help="Print a unified diff instead of rewriting the files.")
+@reports_spec_errors
+def fmt_cmd(specs: tuple[Path, ...], check: bool, diff: bool) -> None:
+    """Rewrite each SPEC in the canonical layout (`-`: standard input to standard output); see
+    docs/editors.md for the rules. YAML specs are left alone."""
+    from scmgc.syntax.format_files import format_paths
+
+    sys.exit(format_paths(specs, check=check, diff=diff, echo=click.echo))
+
+
+@main.command("lsp")
+def lsp_cmd() -> None:
+    """Run the language server on standard input and output (for editors; docs/editors.md)."""
+    from scmgc.lsp.server import serve
+
+    serve()
+
+
+@main.command("schema")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Write the schema to this file instead of standard output.")
+def schema_cmd(output: Path | None) -> None:
+    """Print the JSON Schema of the YAML spec form (for yaml-language-server; docs/editors.md)."""
+    from scmgc.syntax.yaml_schema import schema_text
+
+    if output is None:
+        click.echo(schema_text(), nl=False)
+    else:
+        output.write_text(schema_text(), encoding="utf-8")
+        click.echo(f"wrote {output}")
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()
