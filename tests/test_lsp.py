@@ -211,7 +211,7 @@ def test_expect_check_warns_when_an_expectation_fails(tmp_path):
         warned = diagnostics_of(client, uri)  # then the fast check's result
         assert [(d["severity"], d["range"]["start"], d["message"].splitlines()[0]) for d in warned] == [
             (2, {"line": 17, "character": 0},
-             "property `reach` does not meet its expectation: the embedded engine computes 1.0, the spec expects 0.5")]
+             "property `reach` does not meet its expectation: the embedded engine computes 1, the spec expects 0.5")]
     finally:
         client.close()
 

@@ -19,7 +19,7 @@ def failed_expectations(path: str, text: str) -> list[dict]:
     from scmgc.ir.validate import validate_or_raise
     from scmgc.lower.game import lower_spec
     from scmgc.sema.check import check_spec
-    from scmgc.engines.result import json_value
+    from scmgc.verify.results import format_value
     from scmgc.syntax.ast import PropertyDecl
     from scmgc.syntax.includes import resolve_includes
     from scmgc.syntax.parser import parse_text
@@ -34,7 +34,7 @@ def failed_expectations(path: str, text: str) -> list[dict]:
         if result.satisfied is not False or decl is None or decl.expect is None or decl.span is None:
             continue
         s = decl.span
-        out.append({"name": decl.name, "value": json_value(result.value), "expected": decl.expect,
+        out.append({"name": decl.name, "value": format_value(result.value), "expected": decl.expect,
                     "span": [s.file, s.line, s.column, s.end_line, s.end_column]})
     return out
 

@@ -18,15 +18,19 @@ class ValueRange:
     its default for a numeric property of a model with several initial states is
     ``filter(range, prop, "init")``. ``filter(min|max|first|state, ...)`` picks one value.
 
+    Shown as ``[lo, hi]``, or as one value when both ends show the same (every initial state has
+    it, to the shown precision; the JSON keeps both ends).
+
     >>> str(ValueRange(0.0, 1.0)), str(ValueRange(0.5, 0.5))
-    ('[0, 1]', '[0.5, 0.5]')
+    ('[0, 1]', '0.5')
     """
 
     lo: float
     hi: float
 
     def __str__(self) -> str:
-        return f"[{format_value(self.lo)}, {format_value(self.hi)}]"
+        lo, hi = format_value(self.lo), format_value(self.hi)
+        return lo if lo == hi else f"[{lo}, {hi}]"
 
 
 Value = float | bool | ValueRange | None
