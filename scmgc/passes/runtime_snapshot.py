@@ -1,14 +1,23 @@
 """Runtime models: instantiate a game from a snapshot of the running system (the paper's
 "modeling at runtime"), and bound its properties to the next k steps ("verification at runtime").
 
-A snapshot is JSON::
+A snapshot is JSON, either the model's own form::
 
     {"robots": {"r1": {"x": 4, "y": 10, "load": 0, "heading": "up"}, ...},
      "variables": {"any_model_variable": 3}}
 
+or, as is, what the warehouse env's ``snapshot()`` writes (docs/environment-warehouse.md)::
+
+    {"step": 12, "robots": {"r1": {"x": 4, "y": 10, "heading": "up", "carrying": 3}, ...},
+     "shelves": [[1, 1], ...], "requests": [3, 7]}
+
 Robot attributes map to the warehouse lowering's variables (``r1_x``, ``r1_y``, ``r1_load``,
-``r1_dir``); ``variables`` sets any variable by name. Variables the snapshot does not mention
-keep their initial values. Neither function is a registered pass: both take an argument.
+``r1_dir``; ``carrying`` gives ``r1_load``: 0 for null, else 1); ``variables`` sets any variable
+by name. What the model drops is ignored: ``step``, ``shelves``, ``requests``, which shelf a robot
+carries, and ``heading`` where the model has no ``r_dir`` (absolute kinematics). Variables the
+snapshot does not mention keep their initial values; in a model whose initial states are a
+predicate (robots starting at random), a snapshot that fixes every robot replaces the predicate,
+the swap monitors starting false. Neither function is a registered pass: both take an argument.
 """
 
 from __future__ import annotations
@@ -24,7 +33,17 @@ from scmgc.ir.game import BoolType, Game, Variable
 from scmgc.ir.props import CumulativeReward, Eventually, Globally, Until
 
 HEADINGS = {"up": 0, "down": 1, "left": 2, "right": 3}
-ROBOT_ATTRIBUTES = {"x": "{robot}_x", "y": "{robot}_y", "load": "{robot}_load", "heading": "{robot}_dir"}
+ROBOT_ATTRIBUTES = {"x": "{robot}_x", "y": "{robot}_y", "load": "{robot}_load", "heading": "{robot}_dir",
+                    "carrying": "{robot}_load"}
+#: Keys of a warehouse env snapshot that no model keeps.
+ENV_ONLY_KEYS = ("step", "shelves", "requests")
+
+
+class Assignment(dict):
+    """``{variable: value}`` from a snapshot; ``optional`` names the variables a model may lack
+    (a heading under absolute kinematics), which are then dropped rather than errors."""
+
+    optional: frozenset[str] = frozenset()
 
 
 def load_snapshot(path: Path) -> dict[str, int | bool]:
@@ -38,44 +57,47 @@ def load_snapshot(path: Path) -> dict[str, int | bool]:
     return snapshot_assignment(data, str(path))
 
 
-def snapshot_assignment(data: Any, where: str = "snapshot") -> dict[str, int | bool]:
-    """``{"robots": ..., "variables": ...}`` → ``{variable: value}``.
+def snapshot_assignment(data: Any, where: str = "snapshot") -> Assignment:
+    """``{"robots": ..., "variables": ...}`` (or an env snapshot) → ``{variable: value}``.
 
     >>> snapshot_assignment({"robots": {"r1": {"x": 2, "heading": "left"}}, "variables": {"t": 1}})
     {'r1_x': 2, 'r1_dir': 2, 't': 1}
+    >>> snapshot_assignment({"step": 4, "robots": {"r1": {"x": 2, "y": 0, "heading": "up", "carrying": 7}},
+    ...                      "shelves": [[2, 0]], "requests": [0]})
+    {'r1_x': 2, 'r1_y': 0, 'r1_dir': 0, 'r1_load': 1}
     """
-    if not isinstance(data, dict) or set(data) - {"robots", "variables"}:
-        raise SpecError(f'{where}: a snapshot is an object with keys "robots" and/or "variables"')
-    out: dict[str, int | bool] = {}
+    if not isinstance(data, dict) or set(data) - {"robots", "variables", *ENV_ONLY_KEYS}:
+        raise SpecError(f'{where}: a snapshot is an object with keys "robots" and/or "variables" '
+                        f'(or a warehouse env snapshot: "step", "robots", "shelves", "requests")')
+    out = Assignment()
+    optional: set[str] = set()
     for robot, attrs in (data.get("robots") or {}).items():
         if not isinstance(attrs, dict):
             raise SpecError(f"{where}: robot `{robot}` must map attributes (x, y, load, heading) to values")
         for attr, value in attrs.items():
             if attr not in ROBOT_ATTRIBUTES:
                 raise SpecError(f"{where}: robot `{robot}` has no attribute `{attr}`",
-                                hint=did_you_mean(attr, ROBOT_ATTRIBUTES) or "attributes: x, y, load, heading")
+                                hint=did_you_mean(attr, ROBOT_ATTRIBUTES) or "attributes: x, y, load, heading, carrying")
             if attr == "heading" and isinstance(value, str):
                 if value not in HEADINGS:
                     raise SpecError(f"{where}: unknown heading `{value}` of robot `{robot}`",
                                     hint="one of up, down, left, right")
                 value = HEADINGS[value]
+                optional.add(ROBOT_ATTRIBUTES[attr].format(robot=robot))
+            if attr == "carrying":
+                if "load" in attrs:
+                    continue  # an explicit load says more than whether a shelf is carried
+                value = int(value is not None)
             out[ROBOT_ATTRIBUTES[attr].format(robot=robot)] = value
     out.update(data.get("variables") or {})
+    out.optional = frozenset(optional)
     return out
 
 
 def instantiate(game: Game, assignment: dict[str, int | bool]) -> Game:
-    """``game`` started in the snapshot's state: each named variable's ``init`` replaced."""
-    known = {v.name for v in game.all_variables()}
-    bag = DiagnosticBag()
-    for name, value in assignment.items():
-        if name not in known:
-            bag.error(f"snapshot sets `{name}`, which is not a variable of the model", hint=did_you_mean(name, known))
-        elif not isinstance(value, (int, bool)):
-            bag.error(f"snapshot value of `{name}` must be an integer or a boolean, not {value!r}")
-    bag.raise_if_errors()
-    if game.init is not None:
-        raise SpecError("cannot instantiate a snapshot in a model with an `init ... endinit` predicate")
+    """``game`` started in the snapshot's state: each named variable's ``init`` replaced (an
+    ``init`` predicate replaced too, when the snapshot fixes every variable but swap monitors)."""
+    assignment = complete_assignment(game, assignment)
 
     def set_init(v: Variable) -> Variable:
         if v.name not in assignment:
@@ -85,9 +107,40 @@ def instantiate(game: Game, assignment: dict[str, int | bool]) -> Game:
 
     return replace(
         game,
+        init=None,
         globals=tuple(set_init(v) for v in game.globals),
         modules=tuple(replace(m, variables=tuple(set_init(v) for v in m.variables)) for m in game.modules),
     )
+
+
+def complete_assignment(game: Game, assignment: dict[str, int | bool]) -> dict[str, int | bool]:
+    """``assignment`` checked against ``game``'s variables: optional names the game lacks
+    dropped; for a game with an ``init`` predicate, swap monitors default to false and every
+    other variable must be given."""
+    optional = getattr(assignment, "optional", frozenset())
+    variables = game.all_variables()
+    known = {v.name for v in variables}
+    bag = DiagnosticBag()
+    out: dict[str, int | bool] = {}
+    for name, value in assignment.items():
+        if name not in known:
+            if name not in optional:
+                bag.error(f"snapshot sets `{name}`, which is not a variable of the model", hint=did_you_mean(name, known))
+        elif not isinstance(value, (int, bool)):
+            bag.error(f"snapshot value of `{name}` must be an integer or a boolean, not {value!r}")
+        else:
+            out[name] = value
+    bag.raise_if_errors()
+    if game.init is not None:
+        for v in variables:
+            if v.name not in out and v.name.startswith("swap_") and isinstance(v.type, BoolType):
+                out[v.name] = False
+        missing = [v.name for v in variables if v.name not in out]
+        if missing:
+            raise SpecError(f"the model's initial states are an `init` predicate; a snapshot must then give every "
+                            f"variable, but it leaves out {', '.join(missing)}",
+                            hint="give every robot's x, y, load (and heading), e.g. a warehouse env's snapshot()")
+    return out
 
 
 def bound_horizon(game: Game, horizon: int) -> Game:

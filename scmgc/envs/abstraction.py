@@ -1,0 +1,54 @@
+"""The abstraction: a warehouse env state (a snapshot) → the verification model's state.
+
+The spec's ``model { keep ...; drop ... }`` decides what the model tracks; the lowering
+(:mod:`scmgc.warehouse.lower`) has one variable per kept part of each robot: ``r_x``, ``r_y``,
+``r_load`` and, under heading kinematics, ``r_dir``. Everything else a snapshot holds is dropped:
+``step``, ``shelves`` (where shelves stand, which one a robot carries: only *whether* it carries
+one is kept) and ``requests``; so is ``heading`` where the model has no ``r_dir`` (absolute
+kinematics). The swap monitors ``swap_a_b`` say whether the step *into* the state was a swap; a
+snapshot does not know, so they are false unless given. This one function serves the shield
+wrapper, the runtime checks (``scmgc check SPEC --init SNAPSHOT``) and the fidelity tests.
+
+>>> from scmgc.warehouse.layout import parse_grid
+>>> from scmgc.warehouse.lower import lower_warehouse
+>>> from scmgc.warehouse.model import Robot, Warehouse
+>>> wh = Warehouse(parse_grid("...\\n.x.\\n.g."), (Robot("r1", (0, 0)), Robot("r2", (2, 0))))
+>>> game = lower_warehouse(wh).game("w")
+>>> model_state(game, {"step": 3, "robots": {"r1": {"x": 1, "y": 1, "heading": "up", "carrying": 0},
+...                                         "r2": {"x": 2, "y": 2, "heading": "left", "carrying": None}},
+...                    "shelves": [[1, 1]], "requests": [0]})
+{'r1_x': 1, 'r1_y': 1, 'r1_load': 1, 'r2_x': 2, 'r2_y': 2, 'r2_load': 0, 'swap_r1_r2': False}
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from scmgc.diagnostics import SpecError
+from scmgc.ir.game import BoolType, Game
+from scmgc.passes.runtime_snapshot import complete_assignment, snapshot_assignment
+
+
+def model_state(game: Game, snapshot: Mapping[str, Any], swaps: Mapping[str, bool] | None = None,
+                where: str = "snapshot") -> dict[str, int | bool]:
+    """Every variable of ``game``, in the explorer's order, for the env state ``snapshot``;
+    ``swaps`` gives monitor flags (``{"swap_r1_r2": True}``) where the last step was a swap.
+    The reading of a snapshot is :func:`scmgc.passes.runtime_snapshot.snapshot_assignment`'s,
+    the one ``scmgc check --init`` uses."""
+    assignment = snapshot_assignment(dict(snapshot), where)
+    for v in game.all_variables():
+        if v.name.startswith("swap_") and isinstance(v.type, BoolType):
+            assignment[v.name] = bool((swaps or {}).get(v.name, False))
+    values = complete_assignment(game, assignment)
+    missing = [v.name for v in game.all_variables() if v.name not in values]
+    if missing:
+        raise SpecError(f"{where}: the snapshot does not determine the model's variables {', '.join(missing)}",
+                        hint="a warehouse snapshot gives every robot of the spec")
+    return {v.name: values[v.name] for v in game.all_variables()}
+
+
+def model_vectors(game: Game, snapshots: Sequence[Mapping[str, Any]]) -> np.ndarray:
+    """``(N, n_vars)`` int64 model states of ``snapshots``, columns in the explorer's variable order."""
+    return np.array([[int(v) for v in model_state(game, s).values()] for s in snapshots], dtype=np.int64)

@@ -1,0 +1,124 @@
+"""rware's observations of B copies at once: the flattened vector element for element, the
+dict form, and the image layers.
+
+Flattened, per robot (``rware.warehouse.Warehouse._get_default_obs`` with ``msg_bits = 0``)::
+
+    [x, y, carrying, up, down, left, right, on_highway]                     the robot itself
+    then for each cell of the (2r+1)^2 square around it, row by row:
+    [has_agent, up, down, left, right, has_shelf, shelf_requested]         (no robot: 0, 1, 0, 0, 0)
+
+Cells outside the grid read as empty (rware pads with zeros). The image form is rware's
+``ImageLayer`` default (shelves, requests, agents, goals, accessible), rotated into the robot's
+heading as rware's ``image_observation_directional`` does.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+
+from scmgc.envs.warehouse.core import State
+from scmgc.envs.warehouse.settings import Tables
+
+SELF_BITS, CELL_BITS = 8, 7
+IMAGE_LAYERS = ("shelves", "requests", "agents", "goals", "accessible")
+ONE_HOT = np.eye(4, dtype=np.float32)
+NO_ROBOT = np.array([0, 1, 0, 0, 0], dtype=np.float32)  # rware writes "up" for an empty cell
+ROBOT_LOOK = np.concatenate([np.ones((4, 1), dtype=np.float32), ONE_HOT], axis=1)
+
+
+class Observer:
+    def __init__(self, tables: Tables, n_robots: int, kind: str):
+        self.t, self.n, self.kind = tables, n_robots, kind
+        side = 2 * tables.pad + 1
+        self.side, self.cells = side, side * side
+        self.size = SELF_BITS + CELL_BITS * self.cells
+        # np.rot90 of rware's image per heading (up: none, down: 180, left: k=3, right: k=1)
+        square = np.arange(self.cells).reshape(side, side)
+        self.rotated = np.stack([tables.window[np.rot90(square, k).reshape(-1)] for k in (0, 2, 3, 1)])
+        inside = np.zeros(tables.padded_size, dtype=bool)
+        inside[tables.padded] = True
+        self.inside = inside
+        goals = np.zeros(tables.padded_size, dtype=np.float32)
+        goals[tables.padded[tables.goals]] = 1
+        self.goal_layer = goals
+
+    # --- spaces ------------------------------------------------------------------------------------
+
+    def space(self) -> spaces.Space:
+        """One robot's observation space (rware's: an unbounded float32 box for the flattened form)."""
+        if self.kind == "flattened":
+            return spaces.Box(-np.inf, np.inf, (self.size,), np.float32)
+        if self.kind == "image":
+            return spaces.Box(0.0, 1.0, (len(IMAGE_LAYERS), self.side, self.side), np.float32)
+        top = max(self.t.width, self.t.height)
+        c = self.cells
+        return spaces.Dict({
+            "self": spaces.Dict({
+                "location": spaces.Box(0, top, (2,), np.int32),
+                "carrying_shelf": spaces.MultiBinary(1),
+                "direction": spaces.Discrete(4),
+                "on_highway": spaces.MultiBinary(1),
+            }),
+            "sensors": spaces.Dict({
+                "has_agent": spaces.MultiBinary(c),
+                "direction": spaces.MultiDiscrete(np.full(c, 4)),
+                "has_shelf": spaces.MultiBinary(c),
+                "shelf_requested": spaces.MultiBinary(c),
+            }),
+        })
+
+    # --- observations -------------------------------------------------------------------------------
+
+    def observe(self, s: State, agents: np.ndarray, shelves: np.ndarray):
+        """Observations of every robot of every copy: an array (B, n, ...) or a dict of them."""
+        if self.kind == "image":
+            return self._image(s, agents, shelves)
+        B, n = s.pos.shape
+        rows = np.arange(B)[:, None, None]
+        requested = np.zeros((B, s.shelf_pos.shape[1] + 1), dtype=bool)
+        requested[np.arange(B)[:, None], s.requests + 1] = True
+        win = self.t.padded[s.pos][..., None] + self.t.window  # (B, n, cells)
+        agent_at, shelf_at = agents[rows, win], shelves[rows, win]
+        carrying = s.load > 0
+        on_highway = self.t.highway[s.pos]
+        if self.kind == "dict":
+            heading_ext = np.concatenate([np.zeros((B, 1), dtype=np.int64), s.heading], axis=1)
+            return {
+                "self": {"location": np.stack([s.pos % self.t.width, s.pos // self.t.width], axis=-1).astype(np.int32),
+                         "carrying_shelf": carrying[..., None].astype(np.int8),
+                         "direction": s.heading.copy(), "on_highway": on_highway[..., None].astype(np.int8)},
+                "sensors": {"has_agent": (agent_at > 0).astype(np.int8), "direction": heading_ext[rows, agent_at],
+                            "has_shelf": (shelf_at > 0).astype(np.int8),
+                            "shelf_requested": requested[rows, shelf_at].astype(np.int8)},
+            }
+        # per copy, what each robot id (0: none) and shelf id (0: none) looks like to a sensor
+        robot_look = np.empty((B, n + 1, 5), dtype=np.float32)
+        robot_look[:, 0] = NO_ROBOT
+        robot_look[:, 1:] = ROBOT_LOOK[s.heading]
+        shelf_look = np.empty((B, s.shelf_pos.shape[1] + 1, 2), dtype=np.float32)
+        shelf_look[..., 0] = 1
+        shelf_look[:, 0, 0] = 0
+        shelf_look[..., 1] = requested
+        obs = np.empty((B, n, self.size), dtype=np.float32)
+        obs[..., 0] = s.pos % self.t.width
+        obs[..., 1] = s.pos // self.t.width
+        obs[..., 2] = carrying
+        obs[..., 3:7] = ONE_HOT[s.heading]
+        obs[..., 7] = on_highway
+        cells = obs[..., SELF_BITS:].reshape(B, n, self.cells, CELL_BITS)
+        base = np.arange(B)[:, None, None]
+        cells[..., :5] = np.take(robot_look.reshape(-1, 5), agent_at + base * (n + 1), axis=0)
+        cells[..., 5:] = np.take(shelf_look.reshape(-1, 2), shelf_at + base * shelf_look.shape[1], axis=0)
+        return obs
+
+    def _image(self, s: State, agents: np.ndarray, shelves: np.ndarray) -> np.ndarray:
+        B = len(s.pos)
+        rows = np.arange(B)[:, None]
+        requests = np.zeros_like(shelves, dtype=np.float32)
+        requests[rows, self.t.padded[np.take_along_axis(s.shelf_pos, s.requests, axis=1)]] = 1
+        layers = np.stack([shelves > 0, requests > 0, agents > 0, np.broadcast_to(self.goal_layer > 0, shelves.shape),
+                           self.inside & (agents == 0)], axis=1).astype(np.float32)  # (B, L, padded)
+        win = self.t.padded[s.pos][..., None] + self.rotated[s.heading]  # (B, n, cells)
+        out = layers[np.arange(B)[:, None, None, None], np.arange(len(IMAGE_LAYERS))[None, None, :, None], win[:, :, None, :]]
+        return out.reshape(B, self.n, len(IMAGE_LAYERS), self.side, self.side)

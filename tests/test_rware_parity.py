@@ -1,0 +1,115 @@
+"""rware parity: the heading-kinematics warehouse env against rware 2.0.0 itself.
+
+From rware's own states converted to snapshots, random joint actions are applied to rware and to
+the env in lockstep (B rware instances beside one vector env of B copies); robots, headings,
+loads, shelf positions, rewards, done and the flattened observations must be equal at every
+step. The only thing re-synchronised is the request queue after a delivery (rware draws the
+replacement from its own random generator). Deliveries are rare under random actions, so they
+are also driven on purpose, under all three reward types.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scmgc.envs.warehouse import make_warehouse_env
+
+import rware.warehouse as rw  # the `rware` extra (README's set-up): a test dependency
+
+ROOT = Path(__file__).resolve().parent.parent
+HEADINGS = ("up", "down", "left", "right")
+REWARD_TYPES = {"individual": rw.RewardType.INDIVIDUAL, "global": rw.RewardType.GLOBAL,
+                "two_stage": rw.RewardType.TWO_STAGE}
+
+
+def rware_env(shelf_rows: int, agents: int, reward_type: str = "individual") -> "rw.Warehouse":
+    """rware's registered rware-{tiny,small}-{agents}ag-v2 task."""
+    return rw.Warehouse(3, 8, shelf_rows, agents, 0, 1, agents, None, 500, REWARD_TYPES[reward_type])
+
+
+def snapshot_of(env: "rw.Warehouse") -> dict:
+    """rware's state as an scmgc warehouse snapshot."""
+    return {"step": env._cur_steps,
+            "robots": {f"r{i + 1}": {"x": int(a.x), "y": int(a.y), "heading": HEADINGS[a.dir.value],
+                                     "carrying": None if a.carrying_shelf is None else a.carrying_shelf.id - 1}
+                       for i, a in enumerate(env.agents)},
+            "shelves": [[int(s.x), int(s.y)] for s in env.shelfs],
+            "requests": [s.id - 1 for s in env.request_queue]}
+
+
+# 20 copies each: 12,000 + 8,000 = 20,000 joint actions (benchmarks/env_warehouse.py --parity runs longer)
+@pytest.mark.parametrize("spec, shelf_rows, agents, steps", [("rware-tiny-2ag", 1, 2, 600), ("rware-small-4ag", 2, 4, 400)])
+def test_random_joint_actions_match_rware(spec, shelf_rows, agents, steps):
+    B, episode = 20, 200  # episodes end at rware's max_steps
+    rwares = [rware_env(shelf_rows, agents) for _ in range(B)]
+    vec = make_warehouse_env(ROOT / "specs" / f"{spec}.scmg", num_envs=B)
+    rng = np.random.default_rng(7)
+    dones = deliveries = 0
+    vec.reset(seed=0)
+    for k in range(steps):
+        if k % episode == 0:  # fresh rware states, 250 steps before rware's 500-step limit
+            for b, env in enumerate(rwares):
+                env.reset(seed=1000 * k + b)
+                env._cur_steps = 500 - episode
+            vec.reset(options={"state": [snapshot_of(env) for env in rwares]})
+        actions = rng.integers(0, 5, (B, agents))
+        queues = [[s.id for s in env.request_queue] for env in rwares]
+        expected = [env.step(list(map(int, a))) for env, a in zip(rwares, actions)]
+        obs, rewards, terminated, truncated, _ = vec.step(actions)
+        changed = [b for b, env in enumerate(rwares) if [s.id for s in env.request_queue] != queues[b]]
+        for b in changed:  # re-synchronise only the request queues rware redrew
+            obs = vec.set_requests(b, [s.id - 1 for s in rwares[b].request_queue])
+        assert [vec.snapshot(b) for b in range(B)] == [snapshot_of(env) for env in rwares], k
+        assert rewards.tolist() == [[float(r) for r in e[1]] for e in expected], k
+        assert truncated.tolist() == [e[2] for e in expected] and not terminated.any(), k
+        assert np.array_equal(obs, np.array([e[0] for e in expected])), k
+        dones += int(truncated.sum())
+        deliveries += len(changed)
+    assert dones == B * (steps // episode)  # every episode ended exactly when rware said done
+
+
+def _carrying_requested_shelf_above_goal(env: "rw.Warehouse") -> None:
+    """rware state: robot 1 carries the shelf from (2, 8), requested, in the cell above the first
+    goal, facing it; robot 2 waits beside the second goal."""
+    env.reset(seed=3)
+    gx, gy = env.goals[0]
+    shelf = next(s for s in env.shelfs if (s.x, s.y) == (2, 8))
+    env.request_queue = [shelf] + [s for s in env.request_queue if s is not shelf][:1]
+    a1, a2 = env.agents
+    a1.x, a1.y, a1.dir, a1.carrying_shelf = gx, gy - 1, rw.Direction.DOWN, shelf
+    shelf.x, shelf.y = gx, gy - 1
+    a2.x, a2.y, a2.dir, a2.carrying_shelf = env.goals[1][0] + 1, gy, rw.Direction.UP, None
+    env._recalc_grid()
+
+
+# robot 1: onto the goal (delivery), turn round, up, left along row 9, up into (2, 8), put down
+DELIVERY_SCRIPT = [(1, 0), (2, 0), (2, 0), (1, 0), (2, 0), (1, 0), (1, 0), (3, 0), (1, 0), (4, 0)]
+
+
+@pytest.mark.parametrize("reward_type", ["individual", "global", "two_stage"])
+def test_deliveries_and_rewards_match_rware(reward_type):
+    """Robot 1 drives a requested shelf onto a goal (a delivery: reward, queue replaced), then
+    back up the column and puts it down (rware's two-stage return reward)."""
+    env = rware_env(1, 2, reward_type)
+    _carrying_requested_shelf_above_goal(env)
+    ours = make_warehouse_env(ROOT / "specs" / "rware-tiny-2ag.scmg", reward_type=reward_type)
+    ours.reset(seed=0, options={"state": snapshot_of(env)})
+    total = np.zeros(2)
+    redrawn = 0
+    for k, actions in enumerate(DELIVERY_SCRIPT):
+        queue = [s.id for s in env.request_queue]
+        r_obs, r_rewards, r_done, _, _ = env.step(list(actions))
+        obs, rewards, terminated, truncated, _ = ours.step(actions)
+        if [s.id for s in env.request_queue] != queue:
+            redrawn += 1
+            obs = ours.set_requests(snapshot_of(env)["requests"])
+        assert ours.snapshot() == snapshot_of(env), k
+        assert list(rewards) == [float(r) for r in r_rewards], k
+        assert all(np.array_equal(a, b) for a, b in zip(obs, r_obs)), k
+        total += rewards
+    assert redrawn == 1 and ours.snapshot()["robots"]["r1"] == {"x": 2, "y": 8, "heading": "up", "carrying": None}
+    # individual: robot 1 earns the delivery; global: both; two-stage: half on delivery, half on return
+    assert total.tolist() == {"individual": [1.0, 0.0], "global": [1.0, 1.0], "two_stage": [1.0, 0.0]}[reward_type]
