@@ -1,0 +1,140 @@
+"""Fidelity of the warehouse env to the verified model: random rollouts, every env state mapped by
+the spec's abstraction (scmgc.envs.abstraction.model_state), are runs of the explored game.
+
+This is the over-approximation that makes "verified" mean something (docs/warehouse.md,
+soundness): under absolute kinematics every env transition is a model transition (swap monitors
+included) and the env offers exactly the model's enabled actions; under heading kinematics a
+step that rware's resolver leaves alone is the model's step under the actions as the model reads
+them (``info["model_actions"]``), and a step where it cancelled a move is one where the model
+reaches a collision state, which the env's collision cost reports.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scmgc.envs.abstraction import model_state
+from scmgc.envs.warehouse import make_warehouse_env
+from scmgc.frontend import load_game
+from scmgc.ir.expr import Ref
+from scmgc.verify.explore import explore
+
+ROOT = Path(__file__).resolve().parent.parent
+
+HEADING_SPEC = '''
+scmg fidelity_heading
+layout small = """
+  .....
+  .x.x.
+  .x.x.
+  ..g..
+"""
+kinematics heading
+robot r1 at random
+robot r2 at random
+requests 2 uniform
+cost collision limit 0
+reward delivery(r) = delivered(r) : 1 individual
+model { keep position, heading, load; drop requests, shelves }
+'''
+
+
+class Model:
+    """The explored game with lookups by state and joint action."""
+
+    def __init__(self, spec: Path):
+        self.game = load_game(spec)
+        self.explored = ex = explore(self.game)
+        self.index = {tuple(row): i for i, row in enumerate(ex.states.tolist())}
+        self.collision = ex.evaluate(Ref("collision"))
+        self.names = list(ex.variables)
+
+    def row(self, values: dict) -> tuple:
+        return tuple(int(values[n]) for n in self.names)
+
+    def successors(self, state: dict, joint: tuple[int, ...]) -> dict[tuple, float]:
+        """``{successor: probability}`` of the joint action (per player: index or -1 idle)."""
+        ex = self.explored
+        s = self.index[self.row(state)]
+        for c in range(ex.choice_offsets[s], ex.choice_offsets[s + 1]):
+            if tuple(ex.choice_joint[c]) == joint:
+                lo, hi = ex.trans_offsets[c], ex.trans_offsets[c + 1]
+                return {tuple(ex.states[t].tolist()): float(p) for t, p in zip(ex.targets[lo:hi], ex.probs[lo:hi])}
+        raise AssertionError(f"the model has no joint action {joint} in {state}")
+
+    def enabled(self, state: dict) -> set[tuple[int, ...]]:
+        ex = self.explored
+        s = self.index[self.row(state)]
+        return {tuple(ex.choice_joint[c]) for c in range(ex.choice_offsets[s], ex.choice_offsets[s + 1])}
+
+    def holds_collision(self, row: tuple) -> bool:
+        return bool(self.collision[self.index[row]])
+
+
+def swaps_of(before: dict, after: dict) -> dict[str, bool]:
+    """The model's swap monitors after an absolute-kinematics step (the env resolves nothing)."""
+    r = list(before["robots"])
+    cell = {k: {n: (a["x"], a["y"]) for n, a in s["robots"].items()} for k, s in (("b", before), ("a", after))}
+    return {f"swap_{p}_{q}": cell["a"][p] == cell["b"][q] and cell["a"][q] == cell["b"][p] and cell["b"][p] != cell["b"][q]
+            for i, p in enumerate(r) for q in r[i + 1:]}
+
+
+def test_paper_case_study_rollouts_are_model_runs():
+    spec = ROOT / "specs" / "paper-warehouse.scmg"
+    model = Model(spec)
+    env = make_warehouse_env(spec)
+    rng = np.random.default_rng(0)
+    transitions = collisions = loads = 0
+    for episode in range(30):
+        env.reset(seed=episode)
+        snap = env.snapshot()
+        state = model_state(model.game, snap)
+        assert model.index[model.row(state)] in set(model.explored.initial.tolist())
+        mask = env.sim.action_mask()[0]
+        for _ in range(60):
+            # the env offers exactly the model's enabled joint actions (a robot without any idles)
+            offered = [np.flatnonzero(m).tolist() or [-1] for m in mask]
+            assert model.enabled(state) == {(a, b) for a in offered[0] for b in offered[1]}
+            joint = tuple(int(rng.choice(o)) for o in offered)
+            _, _, _, _, info = env.step(tuple(max(a, 0) for a in joint))
+            after = env.snapshot()
+            next_state = model_state(model.game, after, swaps_of(snap, after))
+            assert model.successors(state, joint) == {model.row(next_state): 1.0}
+            collided = model.holds_collision(model.row(next_state))
+            assert info["cost"]["collision"] == ((1.0, 1.0) if collided else (0.0, 0.0))
+            collisions += collided
+            loads += joint[0] == 4 or joint[1] == 4
+            transitions += 1
+            snap, state, mask = after, next_state, info["action_mask"]
+    # seeded: a fixed count, and collisions do occur under random play (the env does not resolve them)
+    assert transitions == 1800 and collisions > 0 and loads > 0
+
+
+def test_heading_rollouts_are_model_runs(tmp_path):
+    spec = tmp_path / "fidelity.scmg"
+    spec.write_text(HEADING_SPEC)
+    model = Model(spec)
+    env = make_warehouse_env(spec)
+    rng = np.random.default_rng(1)
+    clean = conflicts = relabelled = 0
+    for episode in range(30):
+        env.reset(seed=episode)
+        state = model_state(model.game, env.snapshot())
+        for _ in range(60):
+            actions = tuple(int(a) for a in rng.integers(0, 5, 2))
+            _, _, _, _, info = env.step(actions)
+            read_as = info["model_actions"]
+            relabelled += read_as != actions
+            next_state = model_state(model.game, env.snapshot())
+            (target, p), = model.successors(state, read_as).items()  # the heading model is deterministic
+            if sum(info["cost"]["collision"]) == 0:
+                assert target == model.row(next_state) and not model.holds_collision(target)
+                clean += 1
+            else:  # rware cancelled a move the model makes: the model collides
+                assert model.holds_collision(target)
+                conflicts += 1
+            state = next_state
+    assert clean + conflicts == 1800 and conflicts > 0 and relabelled > 0
