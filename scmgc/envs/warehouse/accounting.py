@@ -62,6 +62,7 @@ class Accounting:
         self.costs = {c.name: [self._term(c.expr, {c.param: r} if c.param else {}) for r in self.robots]
                       for c in wh.costs}
         self.rewards = [self._reward(r, reward_type) for r in (wh.rewards or (DELIVERY,))]
+        self.plain = self._plain(wh, reward_type)
 
     # --- compiling ---------------------------------------------------------------------------------
 
@@ -91,6 +92,42 @@ class Accounting:
         conds = [self._term(spec.condition, bind(r)) for r in self.robots]
         values = [self._term(spec.value, bind(r)) for r in self.robots]
         return scope, conds, values
+
+    def _plain(self, wh: Warehouse, reward_type: str | None):
+        """For the single env's fast path: the costs, if each is the built-in per-robot
+        ``collision``, and the rewards, if each is ``delivered(r) : number``; else None."""
+        def is_call(e: Expr, func: str, param: str | None, *rest: str) -> bool:
+            return (isinstance(e, Call) and e.func == func and param is not None
+                    and [getattr(a, "name", None) for a in e.args] == [param, *rest])
+
+        if not all(is_call(c.expr, "collision", c.param, "others") for c in wh.costs):
+            return None
+        rewards = []
+        for r in wh.rewards or (DELIVERY,):
+            if not (is_call(r.condition, "delivered", r.param) and isinstance(r.value, Lit)):
+                return None
+            rewards.append((reward_type or r.scope, float(r.value.value)))
+        return [c.name for c in wh.costs], rewards
+
+    def evaluate_one(self, before: list[int], intended: list[int], delivered: list[float], returned: list[float]):
+        """:meth:`evaluate` for one copy in plain Python, when :attr:`plain` holds (else None)."""
+        if self.plain is None:
+            return None
+        cost_names, reward_specs = self.plain
+        n = len(before)
+        collided = tuple(float(any(intended[i] == intended[j] or (intended[i] == before[j] and intended[j] == before[i]
+                                                                  and intended[i] != before[i])
+                                   for j in range(n) if j != i)) for i in range(n))
+        rewards = [0.0] * n
+        for scope, worth in reward_specs:
+            if scope == "global":
+                total = worth * sum(delivered)
+                rewards = [r + total for r in rewards]
+            elif scope == "two_stage":
+                rewards = [r + 0.5 * worth * (d + b) for r, d, b in zip(rewards, delivered, returned)]
+            else:
+                rewards = [r + worth * d for r, d in zip(rewards, delivered)]
+        return tuple(rewards), {name: collided for name in cost_names}
 
     # --- evaluating --------------------------------------------------------------------------------
 

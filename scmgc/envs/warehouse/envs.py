@@ -34,25 +34,12 @@ from pettingzoo import ParallelEnv
 
 from scmgc.envs.warehouse import rng
 from scmgc.envs.warehouse.render import render_rgb
-from scmgc.envs.warehouse.sim import Simulator
+from scmgc.envs.warehouse.sim import Simulator, per_robot
 from scmgc.warehouse.model import Warehouse
 
 
 def _first_seed(rng: np.random.Generator) -> int:
     return int(rng.integers(0, 2**62))
-
-
-def _per_robot(obs: Any, b: int, n: int) -> tuple:
-    """Copy ``b``'s observation split per robot: arrays, or dicts of arrays."""
-    if isinstance(obs, dict):
-        return tuple(_pick(obs, b, i) for i in range(n))
-    return tuple(obs[b, i] for i in range(n))
-
-
-def _pick(tree: Any, b: int, i: int) -> Any:
-    if isinstance(tree, dict):
-        return {k: _pick(v, b, i) for k, v in tree.items()}
-    return tree[b, i]
 
 
 class _Models:
@@ -99,14 +86,12 @@ class WarehouseEnv(gym.Env):
         else:
             seeds = self.sim.state.seeds
         obs = self.sim.reset(seeds, (options or {}).get("state"))
-        return _per_robot(obs, 0, len(self.robots)), {"action_mask": self.sim.action_mask()[0]}
+        return per_robot(obs, 0, len(self.robots)), {"action_mask": self.sim.action_mask()[0]}
 
     def step(self, actions):
-        out = self.sim.step(np.asarray(actions).reshape(1, -1))
-        info = {"cost": {k: tuple(float(x) for x in v[0]) for k, v in out.costs.items()}, "action_mask": out.action_mask[0],
-                "model_actions": tuple(int(a) for a in out.model_actions[0])}
-        return (_per_robot(out.obs, 0, len(self.robots)), tuple(float(x) for x in out.rewards[0]), False,
-                bool(out.truncated[0]), info)
+        obs, rewards, costs, truncated, mask, model_actions = self.sim.step_one(actions)
+        info = {"cost": costs, "action_mask": mask, "model_actions": model_actions}
+        return tuple(obs), rewards, False, truncated, info
 
     def snapshot(self) -> dict[str, Any]:
         """The full state as JSON-able data (see :mod:`scmgc.envs.warehouse.snapshot`)."""
@@ -116,7 +101,7 @@ class WarehouseEnv(gym.Env):
         """Replace the request queue (e.g. to follow another simulator's random draw); returns
         the observations under the new queue."""
         self.sim.set_requests(0, requests)
-        return _per_robot(self.sim.observe(), 0, len(self.robots))
+        return per_robot(self.sim.observe(), 0, len(self.robots))
 
     def model_state(self) -> dict[str, int | bool]:
         """The verification model's variables for the current state (the spec's abstraction)."""

@@ -13,6 +13,7 @@ from scmgc.diagnostics import Diagnostic, SpecError
 from scmgc.envs.warehouse.accounting import Accounting
 from scmgc.envs.warehouse.core import Dynamics, State
 from scmgc.envs.warehouse.observe import Observer
+from scmgc.envs.warehouse.scalar import ScalarHeading
 from scmgc.envs.warehouse.settings import Settings, build_tables, load_warehouse, settings_for
 from scmgc.envs.warehouse.snapshot import from_snapshot, to_snapshot
 from scmgc.warehouse.model import ACTIONS, Warehouse
@@ -28,6 +29,19 @@ class Outcome:
     truncated: np.ndarray        # (B,)
     action_mask: np.ndarray      # (B, n, n_actions)
     model_actions: np.ndarray    # (B, n): the actions as the verification model reads them
+
+
+def per_robot(obs: Any, b: int, n: int) -> tuple:
+    """Copy ``b``'s observation split per robot: arrays, or dicts of arrays."""
+    if isinstance(obs, dict):
+        return tuple(_pick(obs, b, i) for i in range(n))
+    return tuple(obs[b, i] for i in range(n))
+
+
+def _pick(tree: Any, b: int, i: int) -> Any:
+    if isinstance(tree, dict):
+        return {k: _pick(v, b, i) for k, v in tree.items()}
+    return tree[b, i]
 
 
 class Simulator:
@@ -48,6 +62,8 @@ class Simulator:
         self.dynamics = Dynamics(wh, self.tables, queue, requestable)
         self.observer = Observer(self.tables, len(wh.robots), self.settings.observation)
         self.accounting = Accounting(wh, self.settings.reward_type)
+        self.scalar = ScalarHeading(self.dynamics) if wh.kinematics == "heading" else None
+        self._all_enabled = np.ones((len(self.robots), len(self.actions)), dtype=np.int8)  # heading: rware offers all
         self.state: State | None = None
 
     # --- state -------------------------------------------------------------------------------------
@@ -110,6 +126,32 @@ class Simulator:
         if st.max_inactivity_steps:
             truncated |= s.inactive >= st.max_inactivity_steps
         return Outcome(self.observe(), rewards, costs, truncated, self.dynamics.action_mask(s), events.actions)
+
+    def step_one(self, actions) -> tuple:
+        """:meth:`step` of a single copy, as the single env returns it: per-robot observations,
+        rewards, costs (name -> per-robot tuple), truncated, action mask, the model's actions.
+        Heading kinematics runs :mod:`.scalar` (the same step in plain Python)."""
+        acts = [int(a) for a in np.asarray(actions).reshape(-1)]
+        if self.scalar is None or len(acts) != len(self.robots) or not all(0 <= a < len(self.actions) for a in acts):
+            out = self.step(np.array([acts]))
+            return (per_robot(out.obs, 0, len(self.robots)), tuple(out.rewards[0].tolist()), {k: tuple(v[0].tolist()) for k, v in out.costs.items()},
+                    bool(out.truncated[0]), out.action_mask[0], tuple(out.model_actions[0].tolist()))
+        s = self.state
+        if self.accounting.plain is None:
+            self.accounting.remember(s)
+        ev = self.scalar.step(s, acts)
+        plain = self.accounting.evaluate_one(ev.before[0], ev.intended[0], ev.delivered[0], ev.returned[0])
+        if plain is None:
+            for name in ev.__dataclass_fields__:
+                setattr(ev, name, np.array(getattr(ev, name)))
+            rewards_b, costs_b = self.accounting.evaluate(s, ev, self.tables.width)
+            plain = tuple(rewards_b[0].tolist()), {k: tuple(v[0].tolist()) for k, v in costs_b.items()}
+        st = self.settings
+        truncated = bool((st.max_steps and s.step[0] >= st.max_steps)
+                         or (st.max_inactivity_steps and s.inactive[0] >= st.max_inactivity_steps))
+        flat = self.settings.observation == "flattened"
+        obs = tuple(self.scalar.observe(s)) if flat else per_robot(self.observe(), 0, len(self.robots))
+        return obs, plain[0], plain[1], truncated, self._all_enabled.copy(), tuple(ev.actions[0])
 
     def action_mask(self) -> np.ndarray:
         return self.dynamics.action_mask(self.state)
