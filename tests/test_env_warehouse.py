@@ -269,3 +269,25 @@ def test_check_accepts_snapshots_as_written(tmp_path, spec, robots, expected):
     report = check_model(spec, snapshot=path, horizon=3)
     values = {row.name: row.value for row in report.rows}
     assert {k: values[k] for k in expected} == expected
+
+
+@pytest.mark.parametrize("spec, reward_type", [(SMALL, None), (TINY, "global"), (TINY, "two_stage")])
+def test_plain_accounting_equals_the_lowerings_reading(spec, reward_type):
+    """The direct collision / delivery arithmetic the envs use for plain specs gives what the
+    general path (expand_predicates + ExprCompiler over the model's variables) gives."""
+    vec = make_warehouse_env(spec, num_envs=64, reward_type=reward_type)
+    acc = vec.sim.accounting
+    assert acc.plain is not None
+    vec.reset(seed=2)
+    rng = np.random.default_rng(3)
+    seen = 0.0
+    for _ in range(30):
+        s = vec.sim.state
+        acc.remember(s)
+        events = vec.sim.dynamics.step(s, rng.integers(0, 5, (64, len(vec.robots))))
+        events.delivered[:5, 0] = 1.0  # deliveries are rare under random play: exercise the rewards too
+        general, plain = acc.evaluate(s, events, vec.sim.tables.width), acc.evaluate_plain(events)
+        np.testing.assert_array_equal(general[0], plain[0])
+        np.testing.assert_array_equal(general[1]["collision"], plain[1]["collision"])
+        seen += plain[1]["collision"].sum()
+    assert seen > 0

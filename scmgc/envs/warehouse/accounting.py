@@ -153,6 +153,27 @@ class Accounting:
         """Record the loads and headings at the start of a step (transition terms read them)."""
         self._load_before, self._heading_before = s.load.copy(), s.heading.copy()
 
+    def evaluate_plain(self, ev: StepEvents) -> tuple[np.ndarray, dict[str, np.ndarray]] | None:
+        """:meth:`evaluate` when :attr:`plain` holds, straight from positions (else None)."""
+        if self.plain is None:
+            return None
+        cost_names, reward_specs = self.plain
+        n = ev.before.shape[1]
+        others = ~np.eye(n, dtype=bool)
+        same = ev.intended[:, :, None] == ev.intended[:, None, :]
+        swap = ((ev.intended[:, :, None] == ev.before[:, None, :]) & (ev.intended[:, None, :] == ev.before[:, :, None])
+                & (ev.intended != ev.before)[:, :, None])
+        collided = ((same | swap) & others).any(axis=2).astype(np.float64)
+        rewards = np.zeros(ev.before.shape)
+        for scope, worth in reward_specs:
+            if scope == "global":
+                rewards += worth * ev.delivered.sum(axis=1, keepdims=True)
+            elif scope == "two_stage":
+                rewards += 0.5 * worth * (ev.delivered + ev.returned)
+            else:
+                rewards += worth * ev.delivered
+        return rewards, {name: collided.copy() for name in cost_names}
+
     def evaluate(self, s: State, ev: StepEvents, width: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Rewards (B, n) and costs {name: (B, n)} of the step just taken."""
         start, after = self._matrices(s, ev, width)

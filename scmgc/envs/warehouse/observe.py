@@ -23,8 +23,9 @@ from scmgc.envs.warehouse.settings import Tables
 SELF_BITS, CELL_BITS = 8, 7
 IMAGE_LAYERS = ("shelves", "requests", "agents", "goals", "accessible")
 ONE_HOT = np.eye(4, dtype=np.float32)
-NO_ROBOT = np.array([0, 1, 0, 0, 0], dtype=np.float32)  # rware writes "up" for an empty cell
-ROBOT_LOOK = np.concatenate([np.ones((4, 1), dtype=np.float32), ONE_HOT], axis=1)
+#: The 7 sensor values of each look (robot code * 3 + shelf code); rware writes "up" for no robot.
+LOOKS = np.array([[r > 0, *(ONE_HOT[max(r - 1, 0)]), sh > 0, sh == 2] for r in range(5) for sh in range(3)],
+                 dtype=np.float32)
 
 
 class Observer:
@@ -79,7 +80,8 @@ class Observer:
         requested = np.zeros((B, s.shelf_pos.shape[1] + 1), dtype=bool)
         requested[np.arange(B)[:, None], s.requests + 1] = True
         win = self.t.padded[s.pos][..., None] + self.t.window  # (B, n, cells)
-        agent_at, shelf_at = agents[rows, win], shelves[rows, win]
+        flat = win + (np.arange(B) * self.t.padded_size)[:, None, None]
+        agent_at, shelf_at = agents.reshape(-1).take(flat), shelves.reshape(-1).take(flat)
         carrying = s.load > 0
         on_highway = self.t.highway[s.pos]
         if self.kind == "dict":
@@ -92,25 +94,19 @@ class Observer:
                             "has_shelf": (shelf_at > 0).astype(np.int8),
                             "shelf_requested": requested[rows, shelf_at].astype(np.int8)},
             }
-        # per copy, what each robot id (0: none) and shelf id (0: none) looks like to a sensor
-        robot_look = np.empty((B, n + 1, 5), dtype=np.float32)
-        robot_look[:, 0] = NO_ROBOT
-        robot_look[:, 1:] = ROBOT_LOOK[s.heading]
-        shelf_look = np.empty((B, s.shelf_pos.shape[1] + 1, 2), dtype=np.float32)
-        shelf_look[..., 0] = 1
-        shelf_look[:, 0, 0] = 0
-        shelf_look[..., 1] = requested
-        obs = np.empty((B, n, self.size), dtype=np.float32)
-        obs[..., 0] = s.pos % self.t.width
-        obs[..., 1] = s.pos // self.t.width
-        obs[..., 2] = carrying
-        obs[..., 3:7] = ONE_HOT[s.heading]
-        obs[..., 7] = on_highway
-        cells = obs[..., SELF_BITS:].reshape(B, n, self.cells, CELL_BITS)
-        base = np.arange(B)[:, None, None]
-        cells[..., :5] = np.take(robot_look.reshape(-1, 5), agent_at + base * (n + 1), axis=0)
-        cells[..., 5:] = np.take(shelf_look.reshape(-1, 2), shelf_at + base * shelf_look.shape[1], axis=0)
-        return obs
+        # what a sensor sees in a cell is one of 15 looks: (no robot | a robot facing up, down,
+        # left, right) x (no shelf | a shelf | a requested shelf)
+        robot_code = np.concatenate([np.zeros((B, 1), dtype=np.int64), s.heading + 1], axis=1)
+        shelf_code = np.concatenate([np.zeros((B, 1), dtype=np.int64), 1 + requested[:, 1:]], axis=1)
+        code = (robot_code.reshape(-1).take(agent_at + (np.arange(B) * (n + 1))[:, None, None]) * 3
+                + shelf_code.reshape(-1).take(shelf_at + (np.arange(B) * shelf_code.shape[1])[:, None, None]))
+        self_part = np.empty((B, n, SELF_BITS), dtype=np.float32)
+        self_part[..., 0] = s.pos % self.t.width
+        self_part[..., 1] = s.pos // self.t.width
+        self_part[..., 2] = carrying
+        self_part[..., 3:7] = ONE_HOT[s.heading]
+        self_part[..., 7] = on_highway
+        return np.concatenate([self_part, LOOKS.take(code, axis=0).reshape(B, n, -1)], axis=2)
 
     def _image(self, s: State, agents: np.ndarray, shelves: np.ndarray) -> np.ndarray:
         B = len(s.pos)

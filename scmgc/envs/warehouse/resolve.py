@@ -36,6 +36,17 @@ def resolve(starts: np.ndarray, targets: np.ndarray, width: int = 1 << 16) -> np
     """Which robots' moves rware commits: ``starts``/``targets`` are (B, n) cell ids (distinct
     starts per copy; a robot that stays has target = start); ``width`` decodes cell ids into the
     ``(x, y)`` tuples rware's graph uses (``id = y * width + x``), needed only for exact ties."""
+    # most copies' robots meet no other robot: all their moves commit
+    meets = ((targets[:, :, None] == starts[:, None, :]) & (targets != starts)[:, :, None]).any(axis=2)
+    shares = (targets[:, :, None] == targets[:, None, :]).sum(axis=2) > 1
+    conflict = (meets | shares).any(axis=1)
+    committed = np.ones(starts.shape, dtype=bool)
+    if conflict.any():
+        committed[conflict] = _resolve_conflicts(starts[conflict], targets[conflict], width)
+    return committed
+
+
+def _resolve_conflicts(starts: np.ndarray, targets: np.ndarray, width: int) -> np.ndarray:
     B, n = starts.shape
     agents = np.arange(n)
     same = targets[:, :, None] == starts[:, None, :]          # [b, i, j]: i targets j's cell

@@ -116,9 +116,10 @@ class Simulator:
         if actions.min(initial=0) < 0 or actions.max(initial=0) >= len(self.actions):
             raise ValueError(f"actions must lie in 0..{len(self.actions) - 1} ({', '.join(self.actions)}), "
                              f"got {actions.tolist()}")
-        self.accounting.remember(s)
+        if self.accounting.plain is None:
+            self.accounting.remember(s)
         events = self.dynamics.step(s, actions)
-        rewards, costs = self.accounting.evaluate(s, events, self.tables.width)
+        rewards, costs = self.accounting.evaluate_plain(events) or self.accounting.evaluate(s, events, self.tables.width)
         st = self.settings
         truncated = np.zeros(len(s.pos), dtype=bool)
         if st.max_steps:
