@@ -291,3 +291,20 @@ def test_plain_accounting_equals_the_lowerings_reading(spec, reward_type):
         np.testing.assert_array_equal(general[1]["collision"], plain[1]["collision"])
         seen += plain[1]["collision"].sum()
     assert seen > 0
+
+
+def test_runtime_shield_from_a_snapshot_masks_the_env_state(tmp_path):
+    """`scmgc shield --init` reads snapshot() output; the shield, asked about env.model_state(),
+    forbids the joint move into one cell and allows the others."""
+    from scmgc.shield import write_shield
+
+    env = make_warehouse_env(TINY)
+    env.reset(seed=0)
+    env.reset(options={"state": state([(3, 0, "right", None), (5, 0, "left", None)], env=env)})
+    path = tmp_path / "snapshot.json"
+    path.write_text(json.dumps(env.snapshot()))
+    shield = write_shield(TINY, tmp_path / "shield.npz", horizon=2, init=path)
+    here = env.model_state()
+    assert shield.index(here) is not None
+    assert not shield.is_safe(here, (1, 1))  # both forward: both into (4, 0)
+    assert shield.is_safe(here, (1, 0)) and shield.is_safe(here, (0, 1)) and shield.is_safe(here, (0, 0))
