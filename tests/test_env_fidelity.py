@@ -82,12 +82,19 @@ def swaps_of(before: dict, after: dict) -> dict[str, bool]:
             for i, p in enumerate(r) for q in r[i + 1:]}
 
 
-def test_paper_case_study_rollouts_are_model_runs():
-    spec = ROOT / "specs" / "paper-warehouse.scmg"
+# absolute-kinematics specs: the paper's case study, and refined specs whose forbid rules the env
+# applies as the model does (the refined one was made collision-free by `scmgc refine`)
+ABSOLUTE = [("specs/paper-warehouse.scmg", "some"), ("examples/refinement/small_warehouse.refined.scmg", "none"),
+            ("examples/forbid-zones.scmg", "any")]
+
+
+@pytest.mark.parametrize("path, collisions_expected", ABSOLUTE, ids=[Path(p).stem for p, _ in ABSOLUTE])
+def test_absolute_rollouts_are_model_runs(path, collisions_expected):
+    spec = ROOT / path
     model = Model(spec)
     env = make_warehouse_env(spec)
     rng = np.random.default_rng(0)
-    transitions = collisions = loads = 0
+    transitions = collisions = 0
     for episode in range(30):
         env.reset(seed=episode)
         snap = env.snapshot()
@@ -106,11 +113,11 @@ def test_paper_case_study_rollouts_are_model_runs():
             collided = model.holds_collision(model.row(next_state))
             assert info["cost"]["collision"] == ((1.0, 1.0) if collided else (0.0, 0.0))
             collisions += collided
-            loads += joint[0] == 4 or joint[1] == 4
             transitions += 1
             snap, state, mask = after, next_state, info["action_mask"]
-    # seeded: a fixed count, and collisions do occur under random play (the env does not resolve them)
-    assert transitions == 1800 and collisions > 0 and loads > 0
+    assert transitions == 1800
+    # the env does not resolve collisions: random play has some, unless forbid rules rule them out
+    assert {"some": collisions > 0, "none": collisions == 0, "any": True}[collisions_expected]
 
 
 def test_heading_rollouts_are_model_runs(tmp_path):

@@ -66,6 +66,10 @@ class Accounting:
 
     # --- compiling ---------------------------------------------------------------------------------
 
+    def term(self, e: Expr, bindings: dict[str, str]) -> _Term:
+        """``e`` expanded for ``bindings`` and compiled over :meth:`matrix` columns."""
+        return self._term(e, bindings)
+
     def _term(self, e: Expr, bindings: dict[str, str]) -> _Term:
         def concrete(n: Expr) -> Expr | None:
             if isinstance(n, Call) and n.func == "delivered" and len(n.args) == 1 and isinstance(n.args[0], Ref):
@@ -131,18 +135,27 @@ class Accounting:
 
     # --- evaluating --------------------------------------------------------------------------------
 
+    def matrix(self, pos: np.ndarray, load: np.ndarray, heading: np.ndarray, actions: np.ndarray | None,
+               width: int, delivered: np.ndarray | None = None) -> np.ndarray:
+        """The column matrix (B, columns) of robots at ``pos`` (swap monitors false)."""
+        B, n = pos.shape
+        M = np.zeros((B, len(self.columns)), dtype=np.int64)
+        M[:, 0:4 * n:4] = pos % width
+        M[:, 1:4 * n:4] = pos // width
+        M[:, 2:4 * n:4] = load
+        M[:, 3:4 * n:4] = heading
+        acts = 4 * n + len(self.pairs)
+        if actions is not None:
+            M[:, acts:acts + n] = actions
+        if delivered is not None:
+            M[:, acts + n:] = delivered
+        return M
+
     def _matrices(self, s: State, ev: StepEvents, width: int) -> tuple[np.ndarray, np.ndarray]:
-        """Column matrices (B, columns) for the start of the step and for the model's successor."""
-        B, n = s.pos.shape
-        start = np.zeros((B, len(self.columns)), dtype=np.int64)
-        after = np.zeros_like(start)
-        for M, pos in ((start, ev.before), (after, ev.intended)):
-            M[:, 0:4 * n:4] = pos % width
-            M[:, 1:4 * n:4] = pos // width
-            M[:, 2:4 * n:4] = s.load if M is after else self._load_before
-            M[:, 3:4 * n:4] = s.heading if M is after else self._heading_before
-            M[:, 4 * n + len(self.pairs):4 * n + len(self.pairs) + n] = ev.actions
-            M[:, 4 * n + len(self.pairs) + n:] = ev.delivered
+        """Column matrices for the start of the step and for the model's successor."""
+        n = s.pos.shape[1]
+        start = self.matrix(ev.before, self._load_before, self._heading_before, ev.actions, width, ev.delivered)
+        after = self.matrix(ev.intended, s.load, s.heading, ev.actions, width, ev.delivered)
         for k, (a, b) in enumerate(self.pairs):
             i, j = self.robots.index(a), self.robots.index(b)
             after[:, 4 * n + k] = ((ev.intended[:, i] == ev.before[:, j]) & (ev.intended[:, j] == ev.before[:, i])

@@ -135,16 +135,17 @@ class Dynamics:
 
     # --- step ------------------------------------------------------------------------------------
 
-    def step(self, s: State, actions: np.ndarray) -> tuple[np.ndarray, StepEvents]:
+    def step(self, s: State, actions: np.ndarray, cancel: np.ndarray | None = None) -> StepEvents:
         """Advance every copy of ``s`` (in place) by ``actions`` (B, n); returns what happened.
 
         ``events.actions`` are the actions as the model reads them: under heading kinematics a
         loaded ``forward`` into a standing shelf (rware cancels it) and a ``toggle_load`` with
         no shelf to lift (rware does nothing) are ``noop``, which has the same effect, so every
-        env step is a model step (docs/warehouse.md, soundness)."""
+        env step is a model step (docs/warehouse.md, soundness). ``cancel`` (B, n): actions a
+        forbid rule cancels (heading: read as noop; absolute: the robot stays)."""
         if self.t.kinematics == "heading":
-            return self._heading(s, actions)
-        return self._absolute(s, actions)
+            return self._heading(s, actions if cancel is None else np.where(cancel, NOOP, actions))
+        return self._absolute(s, actions, cancel)
 
     def _heading(self, s: State, actions: np.ndarray):
         t, B = self.t, len(s.pos)
@@ -209,13 +210,14 @@ class Dynamics:
         req[slot[hit]] = new
         s.requests[hit] = req
 
-    def _absolute(self, s: State, actions: np.ndarray):
+    def _absolute(self, s: State, actions: np.ndarray, cancel: np.ndarray | None):
         t, B = self.t, len(s.pos)
-        moving = actions < LOAD
+        allowed = True if cancel is None else ~cancel
+        moving = (actions < LOAD) & allowed
         target = t.moves[s.pos, np.minimum(actions, 3)]
         can_move = moving & (target >= 0) & ((s.load == 0) | ~t.shelf_cell[np.maximum(target, 0)])
-        can_load = (actions == LOAD) & t.shelf_cell[s.pos] & (s.load < self.capacity)
-        can_unload = (actions == UNLOAD) & (s.load > 0) & (t.shelf_cell[s.pos] | t.goal_cell[s.pos])
+        can_load = (actions == LOAD) & allowed & t.shelf_cell[s.pos] & (s.load < self.capacity)
+        can_unload = (actions == UNLOAD) & allowed & (s.load > 0) & (t.shelf_cell[s.pos] | t.goal_cell[s.pos])
         before = s.pos.copy()
         s.pos = np.where(can_move, target, s.pos)
         s.agent_grid = None  # robots may share cells: recomputed as rware's _recalc_grid would

@@ -12,6 +12,7 @@ import numpy as np
 from scmgc.diagnostics import Diagnostic, SpecError
 from scmgc.envs.warehouse.accounting import Accounting
 from scmgc.envs.warehouse.core import Dynamics, State
+from scmgc.envs.warehouse.forbids import Forbids
 from scmgc.envs.warehouse.observe import Observer
 from scmgc.envs.warehouse.scalar import ScalarHeading
 from scmgc.envs.warehouse.settings import Settings, build_tables, load_warehouse, settings_for
@@ -53,7 +54,7 @@ class Simulator:
         n_shelves = requests.shelves if requests and requests.shelves and wh.kinematics == "heading" else None
         self.tables = build_tables(wh, self.settings.sensor_range, n_shelves)
         requestable = requests.shelves if requests and requests.shelves else len(self.tables.shelf_home)
-        queue = self.settings.request_queue_size or (requests.size if requests else len(wh.robots))
+        queue = self.settings.request_queue_size or (requests.size if requests else min(len(wh.robots), requestable))
         if queue > requestable:
             raise SpecError(Diagnostic(f"a request queue of {queue} shelves, but only {requestable} shelves can be requested",
                                        hint="lower request_queue_size"))
@@ -62,7 +63,8 @@ class Simulator:
         self.dynamics = Dynamics(wh, self.tables, queue, requestable)
         self.observer = Observer(self.tables, len(wh.robots), self.settings.observation)
         self.accounting = Accounting(wh, self.settings.reward_type)
-        self.scalar = ScalarHeading(self.dynamics) if wh.kinematics == "heading" else None
+        self.forbids = Forbids(wh, self.accounting, self.tables.width)
+        self.scalar = ScalarHeading(self.dynamics) if wh.kinematics == "heading" and not self.forbids else None
         self._all_enabled = np.ones((len(self.robots), len(self.actions)), dtype=np.int8)  # heading: rware offers all
         self.state: State | None = None
 
@@ -118,7 +120,8 @@ class Simulator:
                              f"got {actions.tolist()}")
         if self.accounting.plain is None:
             self.accounting.remember(s)
-        events = self.dynamics.step(s, actions)
+        cancel = self.forbids.cancelled(s, actions) if self.forbids else None
+        events = self.dynamics.step(s, actions, cancel)
         rewards, costs = self.accounting.evaluate_plain(events) or self.accounting.evaluate(s, events, self.tables.width)
         st = self.settings
         truncated = np.zeros(len(s.pos), dtype=bool)
@@ -126,7 +129,7 @@ class Simulator:
             truncated |= s.step >= st.max_steps
         if st.max_inactivity_steps:
             truncated |= s.inactive >= st.max_inactivity_steps
-        return Outcome(self.observe(), rewards, costs, truncated, self.dynamics.action_mask(s), events.actions)
+        return Outcome(self.observe(), rewards, costs, truncated, self.action_mask(), events.actions)
 
     def step_one(self, actions) -> tuple:
         """:meth:`step` of a single copy, as the single env returns it: per-robot observations,
@@ -155,4 +158,8 @@ class Simulator:
         return obs, plain[0], plain[1], truncated, self._all_enabled.copy(), tuple(ev.actions[0])
 
     def action_mask(self) -> np.ndarray:
-        return self.dynamics.action_mask(self.state)
+        """(B, n, actions) int8: the kinematics' enabled actions less those forbid rules take away."""
+        mask = self.dynamics.action_mask(self.state)
+        if self.forbids:
+            mask[self.forbids.masked(self.state)] = 0
+        return mask
