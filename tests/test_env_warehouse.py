@@ -308,3 +308,19 @@ def test_runtime_shield_from_a_snapshot_masks_the_env_state(tmp_path):
     assert shield.index(here) is not None
     assert not shield.is_safe(here, (1, 1))  # both forward: both into (4, 0)
     assert shield.is_safe(here, (1, 0)) and shield.is_safe(here, (0, 1)) and shield.is_safe(here, (0, 0))
+
+
+def test_benchmark_rows_run():
+    """benchmarks/env_warehouse.py's warehouse_rows (what benchmarks/env.py calls), tiny sizes:
+    every column is there and every rate was measured (no timing is asserted)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("env_warehouse_bench", ROOT / "benchmarks" / "env_warehouse.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    rows = bench.warehouse_rows(steps=40, vector_steps=3, batch_sizes=(4,), repeats=1)
+    assert [r["spec"] for r in rows] == ["rware-tiny-2ag", "rware-small-4ag"]
+    for r in rows:
+        assert set(r) == {"spec", "agents", "rware_steps_s", "single_steps_s", "single_x", "vector4_agent_steps_s",
+                          "vector4_x"}
+        assert min(r["rware_steps_s"], r["single_steps_s"], r["vector4_agent_steps_s"]) > 0

@@ -23,27 +23,29 @@ class Forbids:
         names = [r.name for r in wh.robots]
         actions = ACTIONS[wh.kinematics]
         self.n, self.k = len(names), len(actions)
-        self.rules = [(names.index(f.robot), actions.index(f.action), accounting.term(f.when, {})) for f in wh.forbids]
+        rules = [(names.index(f.robot), actions.index(f.action), accounting.term(f.when, {})) for f in wh.forbids]
+        self.state_rules = [r for r in rules if not r[2].on_step]
+        self.step_rules = [r for r in rules if r[2].on_step]
 
     def __bool__(self) -> bool:
-        return bool(self.rules)
+        return bool(self.state_rules or self.step_rules)
 
-    def _holds(self, s: State, actions: np.ndarray | None, on_step: bool) -> np.ndarray:
-        """(B, n, k): where a rule of the kind (``does``-free or not) forbids the action."""
-        M = self.acc.matrix(s.pos, s.load, s.heading, actions, self.width)
+    def _holds(self, s: State, actions: np.ndarray | None, rules) -> np.ndarray:
+        """(B, n, k): where one of ``rules`` forbids the action."""
         out = np.zeros((len(s.pos), self.n, self.k), dtype=bool)
-        for robot, action, term in self.rules:
-            if term.on_step == on_step:
+        if rules:
+            M = self.acc.matrix(s.pos, s.load, s.heading, actions, self.width)
+            for robot, action, term in rules:
                 out[:, robot, action] |= np.broadcast_to(np.asarray(term.fn(M), dtype=bool), (len(s.pos),))
         return out
 
     def masked(self, s: State) -> np.ndarray:
         """(B, n, k) True where a state rule takes the action away."""
-        return self._holds(s, None, on_step=False)
+        return self._holds(s, None, self.state_rules)
 
-    def cancelled(self, s: State, actions: np.ndarray) -> np.ndarray:
-        """(B, n) True where the chosen action is forbidden (by a state rule, or a ``does`` rule
-        that holds for this joint action)."""
+    def cancelled(self, s: State, actions: np.ndarray, masked: np.ndarray) -> np.ndarray:
+        """(B, n) True where the chosen action is forbidden: by a state rule (``masked``, from
+        :meth:`masked` of ``s``), or by a ``does`` rule that holds for this joint action."""
         rows = np.arange(len(s.pos))[:, None]
-        forbidden = self.masked(s) | self._holds(s, actions, on_step=True)
+        forbidden = masked | self._holds(s, actions, self.step_rules)
         return forbidden[rows, np.arange(self.n), actions]

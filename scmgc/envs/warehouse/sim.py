@@ -67,6 +67,7 @@ class Simulator:
         self.scalar = ScalarHeading(self.dynamics) if wh.kinematics == "heading" and not self.forbids else None
         self._all_enabled = np.ones((len(self.robots), len(self.actions)), dtype=np.int8)  # heading: rware offers all
         self.state: State | None = None
+        self._forbidden_mask: np.ndarray | None = None
 
     # --- state -------------------------------------------------------------------------------------
 
@@ -83,6 +84,7 @@ class Simulator:
             self.state = from_snapshot(self.dynamics, snapshot, seeds)
         else:
             self.state = self.dynamics.reset(seeds)
+        self._forbidden_mask = None
         return self.observe()
 
     def reset_where(self, mask: np.ndarray) -> None:
@@ -94,6 +96,7 @@ class Simulator:
                 getattr(s, name)[mask] = getattr(fresh, name)
         if s.agent_grid is not None:
             self.dynamics.refresh_grids(s, np.flatnonzero(mask))
+        self._forbidden_mask = None
 
     def set_requests(self, b: int, requests: list[int]) -> None:
         """Replace copy ``b``'s request queue (distinct shelf indices), nothing else."""
@@ -120,7 +123,8 @@ class Simulator:
                              f"got {actions.tolist()}")
         if self.accounting.plain is None:
             self.accounting.remember(s)
-        cancel = self.forbids.cancelled(s, actions) if self.forbids else None
+        cancel = self.forbids.cancelled(s, actions, self._forbidden()) if self.forbids else None
+        self._forbidden_mask = None
         events = self.dynamics.step(s, actions, cancel)
         rewards, costs = self.accounting.evaluate_plain(events) or self.accounting.evaluate(s, events, self.tables.width)
         st = self.settings
@@ -161,5 +165,12 @@ class Simulator:
         """(B, n, actions) int8: the kinematics' enabled actions less those forbid rules take away."""
         mask = self.dynamics.action_mask(self.state)
         if self.forbids:
-            mask[self.forbids.masked(self.state)] = 0
+            mask[self._forbidden()] = 0
         return mask
+
+    def _forbidden(self) -> np.ndarray:
+        """What forbid rules take away in the current state (computed once per state: every
+        change of the state sets ``_forbidden_mask`` to None)."""
+        if self._forbidden_mask is None:
+            self._forbidden_mask = self.forbids.masked(self.state)
+        return self._forbidden_mask
