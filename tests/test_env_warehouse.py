@@ -206,9 +206,12 @@ def test_vector_env_equals_single_envs_seeded_alike(spec, observation):
     assert vec.sim.state.step.max() < 25  # episodes did restart
 
 
-def test_model_states_are_in_the_explorers_variable_order():
-    vec = make_warehouse_env(TINY, num_envs=3)
+@pytest.mark.parametrize("spec", [TINY, PAPER], ids=lambda p: p.stem)
+def test_model_states_are_in_the_explorers_variable_order(spec):
+    """The vector env's (B, n_vars) model states equal model_state of each copy's snapshot."""
+    vec = make_warehouse_env(spec, num_envs=3)
     vec.reset(seed=5)
+    vec.step(np.ones((3, len(vec.robots)), dtype=np.int64))
     states = vec.model_states()
     game = vec._models.game
     assert states.shape == (3, len(game.all_variables()))

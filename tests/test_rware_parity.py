@@ -71,6 +71,30 @@ def test_random_joint_actions_match_rware(spec, shelf_rows, agents, steps):
     assert dones == B * (steps // episode)  # every episode ended exactly when rware said done
 
 
+def test_single_env_matches_rware():
+    """The single env (plain-Python step, scalar.py) against rware on small-4ag, whose four robots
+    meet often enough to exercise the resolver: 2,000 random joint actions."""
+    env = rware_env(2, 4)
+    ours = make_warehouse_env(ROOT / "specs" / "rware-small-4ag.scmg")
+    rng = np.random.default_rng(11)
+    meetings = 0
+    for k in range(2000):
+        if k % 500 == 0:
+            env.reset(seed=k)
+            ours.reset(seed=0, options={"state": snapshot_of(env)})
+        actions = [int(a) for a in rng.integers(0, 5, 4)]
+        queue = [s.id for s in env.request_queue]
+        r_obs, r_rewards, r_done, _, _ = env.step(actions)
+        obs, rewards, terminated, truncated, info = ours.step(actions)
+        if [s.id for s in env.request_queue] != queue:
+            obs = ours.set_requests(snapshot_of(env)["requests"])
+        assert ours.snapshot() == snapshot_of(env), k
+        assert list(rewards) == [float(r) for r in r_rewards] and truncated == r_done, k
+        assert all(np.array_equal(a, b) for a, b in zip(obs, r_obs)), k
+        meetings += any(info["cost"]["collision"])
+    assert meetings == 16  # seeded: steps in which rware's resolver had a collision to prevent
+
+
 def _carrying_requested_shelf_above_goal(env: "rw.Warehouse") -> None:
     """rware state: robot 1 carries the shelf from (2, 8), requested, in the cell above the first
     goal, facing it; robot 2 waits beside the second goal."""

@@ -28,7 +28,7 @@ import numpy as np
 
 from scmgc.diagnostics import SpecError
 from scmgc.ir.game import BoolType, Game
-from scmgc.passes.runtime_snapshot import complete_assignment, snapshot_assignment
+from scmgc.passes.runtime_snapshot import ROBOT_ATTRIBUTES, complete_assignment, snapshot_assignment
 
 
 def model_state(game: Game, snapshot: Mapping[str, Any], swaps: Mapping[str, bool] | None = None,
@@ -49,6 +49,23 @@ def model_state(game: Game, snapshot: Mapping[str, Any], swaps: Mapping[str, boo
     return {v.name: values[v.name] for v in game.all_variables()}
 
 
-def model_vectors(game: Game, snapshots: Sequence[Mapping[str, Any]]) -> np.ndarray:
-    """``(N, n_vars)`` int64 model states of ``snapshots``, columns in the explorer's variable order."""
-    return np.array([[int(v) for v in model_state(game, s).values()] for s in snapshots], dtype=np.int64)
+def model_arrays(game: Game, robots: Sequence[str], robot_values: Mapping[str, np.ndarray]) -> np.ndarray:
+    """:func:`model_state` of N states at once: ``robot_values`` maps ``x``, ``y``, ``load``,
+    ``heading`` (codes) to (N, robots) arrays; returns (N, n_vars) int64 in the explorer's order
+    (swap monitors false). The variable names are runtime_snapshot's ``ROBOT_ATTRIBUTES``."""
+    columns: dict[str, np.ndarray] = {}
+    for attr, template in ROBOT_ATTRIBUTES.items():
+        if attr in robot_values:
+            for i, robot in enumerate(robots):
+                columns[template.format(robot=robot)] = robot_values[attr][:, i]
+    n = len(next(iter(robot_values.values())))
+    out = np.zeros((n, len(game.all_variables())), dtype=np.int64)
+    missing = []
+    for k, v in enumerate(game.all_variables()):
+        if v.name in columns:
+            out[:, k] = columns[v.name]
+        elif not (v.name.startswith("swap_") and isinstance(v.type, BoolType)):
+            missing.append(v.name)
+    if missing:
+        raise SpecError(f"the env's state does not determine the model's variables {', '.join(missing)}")
+    return out

@@ -176,9 +176,11 @@ class WarehouseVectorEnv(VectorEnv):
 
     def model_states(self) -> np.ndarray:
         """(B, n_vars) int64 model states, columns in the explorer's variable order."""
-        from scmgc.envs.abstraction import model_vectors
+        from scmgc.envs.abstraction import model_arrays
 
-        return model_vectors(self._models.game, [self.sim.snapshot(b) for b in range(self.num_envs)])
+        s, W = self.sim.state, self.sim.tables.width
+        return model_arrays(self._models.game, self.robots,
+                            {"x": s.pos % W, "y": s.pos // W, "load": s.load, "heading": s.heading})
 
     def render(self):
         return render_rgb(self.sim.tables, self.sim.state, 0)
