@@ -137,3 +137,32 @@ def test_deliveries_and_rewards_match_rware(reward_type):
     assert redrawn == 1 and ours.snapshot()["robots"]["r1"] == {"x": 2, "y": 8, "heading": "up", "carrying": None}
     # individual: robot 1 earns the delivery; global: both; two-stage: half on delivery, half on return
     assert total.tolist() == {"individual": [1.0, 0.0], "global": [1.0, 1.0], "two_stage": [1.0, 0.0]}[reward_type]
+
+
+def _same_dict_observation(theirs: dict, ours: dict) -> bool:
+    """rware's DICT observation (a tuple of per-cell dicts) against ours (a dict of arrays)."""
+    me, it = ours["self"], theirs["self"]
+    same = (list(it["location"]) == me["location"].tolist() and it["carrying_shelf"] == me["carrying_shelf"].tolist()
+            and it["direction"] == me["direction"] and it["on_highway"] == me["on_highway"].tolist())
+    for key in ("has_agent", "direction", "has_shelf", "shelf_requested"):
+        values = [c[key][0] if isinstance(c[key], list) else c[key] for c in theirs["sensors"]]
+        same &= values == ours["sensors"][key].tolist()
+    return same
+
+
+@pytest.mark.parametrize("observation", ["dict", "image"])
+def test_dict_and_image_observations_match_rware(observation):
+    kind = {"dict": rw.ObservationType.DICT, "image": rw.ObservationType.IMAGE}[observation]
+    env = rw.Warehouse(3, 8, 2, 4, 0, 1, 4, None, 500, rw.RewardType.INDIVIDUAL, observation_type=kind)
+    ours = make_warehouse_env(ROOT / "specs" / "rware-small-4ag.scmg", observation=observation)
+    env.reset(seed=1)
+    ours.reset(seed=0, options={"state": snapshot_of(env)})
+    rng = np.random.default_rng(5)
+    for k in range(300):
+        actions = [int(a) for a in rng.integers(0, 5, 4)]
+        r_obs, *_ = env.step(actions)
+        obs, *_ = ours.step(actions)
+        if observation == "dict":
+            assert all(_same_dict_observation(a, b) for a, b in zip(r_obs, obs)), k
+        else:
+            assert all(np.array_equal(a, b) for a, b in zip(r_obs, obs)), k

@@ -7,7 +7,7 @@ window), computed once per env.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -110,7 +110,7 @@ class Tables:
     pad: int                 # sensor range: the padded grids' border
     padded: np.ndarray       # (n_cells,) index of each cell in the padded grid
     window: np.ndarray       # (side * side,) offsets of the sensor square, row-major
-    padded_size: int = field(default=0)
+    padded_size: int         # cells of the padded grid
 
     @property
     def n_cells(self) -> int:
@@ -143,4 +143,4 @@ def build_tables(wh: Warehouse, sensor_range: int, n_shelves: int | None) -> Tab
     window = np.array([dy * PW + dx for dy in range(-r, r + 1) for dx in range(-r, r + 1)])
     return Tables(W, H, wh.kinematics, len(ACTIONS[wh.kinematics]), shelf, goal, wall, ~shelf & ~wall,
                   np.array([y * W + x for x, y in lay.goals]), home, rack_of, forward, moves, r, padded, window,
-                  padded_size=PW * (H + 2 * r))
+                  PW * (H + 2 * r))
