@@ -43,14 +43,21 @@ model { keep position, heading, load; drop requests, shelves }
 
 
 class Model:
-    """The explored game with lookups by state and joint action."""
+    """The explored game with lookups by state and by the env's joint actions (mapped to the
+    players' actions by label, ``env.action_labels``; -1: the robot idles)."""
 
-    def __init__(self, spec: Path):
+    def __init__(self, spec: Path, env):
         self.game = load_game(spec)
         self.explored = ex = explore(self.game)
         self.index = {tuple(row): i for i, row in enumerate(ex.states.tolist())}
         self.collision = ex.evaluate(Ref("collision"))
         self.names = list(ex.variables)
+        self.to_player = [[ex.player_actions[p].index(label) for label in labels]
+                          for p, labels in enumerate(env.action_labels)]
+        self.from_player = [{j: i for i, j in enumerate(m)} for m in self.to_player]
+
+    def _env_joint(self, joint) -> tuple[int, ...]:
+        return tuple(-1 if a < 0 else self.from_player[p][int(a)] for p, a in enumerate(joint))
 
     def row(self, values: dict) -> tuple:
         return tuple(int(values[n]) for n in self.names)
@@ -60,7 +67,7 @@ class Model:
         ex = self.explored
         s = self.index[self.row(state)]
         for c in range(ex.choice_offsets[s], ex.choice_offsets[s + 1]):
-            if tuple(ex.choice_joint[c]) == joint:
+            if self._env_joint(ex.choice_joint[c]) == tuple(joint):
                 lo, hi = ex.trans_offsets[c], ex.trans_offsets[c + 1]
                 return {tuple(ex.states[t].tolist()): float(p) for t, p in zip(ex.targets[lo:hi], ex.probs[lo:hi])}
         raise AssertionError(f"the model has no joint action {joint} in {state}")
@@ -68,7 +75,7 @@ class Model:
     def enabled(self, state: dict) -> set[tuple[int, ...]]:
         ex = self.explored
         s = self.index[self.row(state)]
-        return {tuple(ex.choice_joint[c]) for c in range(ex.choice_offsets[s], ex.choice_offsets[s + 1])}
+        return {self._env_joint(ex.choice_joint[c]) for c in range(ex.choice_offsets[s], ex.choice_offsets[s + 1])}
 
     def holds_collision(self, row: tuple) -> bool:
         return bool(self.collision[self.index[row]])
@@ -91,8 +98,8 @@ ABSOLUTE = [("specs/paper-warehouse.scmg", "some"), ("examples/refinement/small_
 @pytest.mark.parametrize("path, collisions_expected", ABSOLUTE, ids=[Path(p).stem for p, _ in ABSOLUTE])
 def test_absolute_rollouts_are_model_runs(path, collisions_expected):
     spec = ROOT / path
-    model = Model(spec)
     env = make_warehouse_env(spec)
+    model = Model(spec, env)
     rng = np.random.default_rng(0)
     transitions = collisions = 0
     for episode in range(30):
@@ -123,8 +130,8 @@ def test_absolute_rollouts_are_model_runs(path, collisions_expected):
 def test_heading_rollouts_are_model_runs(tmp_path):
     spec = tmp_path / "fidelity.scmg"
     spec.write_text(HEADING_SPEC)
-    model = Model(spec)
     env = make_warehouse_env(spec)
+    model = Model(spec, env)
     rng = np.random.default_rng(1)
     clean = conflicts = relabelled = 0
     for episode in range(30):

@@ -62,7 +62,24 @@ class _Models:
         return self._game
 
 
-class WarehouseEnv(gym.Env):
+class _Named:
+    """What the single, vector and PettingZoo envs share about names."""
+
+    sim: Simulator
+
+    @property
+    def robots(self) -> tuple[str, ...]:
+        """The agents: the spec's robots, in spec order (rware's agent order)."""
+        return self.sim.robots
+
+    @property
+    def action_labels(self) -> tuple[tuple[str, ...], ...]:
+        """Per robot, the model's action label of each action index (``r1_forward``): map env
+        actions to a player's actions in the explored game by these, not by position."""
+        return tuple(tuple(f"{r}_{a}" for a in self.sim.actions) for r in self.sim.robots)
+
+
+class WarehouseEnv(_Named, gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, spec: str | Path | Warehouse, **overrides: Any):
@@ -73,10 +90,6 @@ class WarehouseEnv(gym.Env):
         self.action_space = spaces.Tuple([spaces.Discrete(len(self.sim.actions))] * n)
         self._models = _Models(self.sim)
         self._seeded = False
-
-    @property
-    def robots(self) -> tuple[str, ...]:
-        return self.sim.robots
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -113,7 +126,7 @@ class WarehouseEnv(gym.Env):
         return render_rgb(self.sim.tables, self.sim.state, 0)
 
 
-class WarehouseVectorEnv(VectorEnv):
+class WarehouseVectorEnv(_Named, VectorEnv):
     metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, spec: str | Path | Warehouse, num_envs: int, **overrides: Any):
@@ -130,10 +143,6 @@ class WarehouseVectorEnv(VectorEnv):
         self._models = _Models(self.sim)
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._seeded = False
-
-    @property
-    def robots(self) -> tuple[str, ...]:
-        return self.sim.robots
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """All copies afresh (copy i seeded ``seed + i``), or from ``options={"state": [snapshot
