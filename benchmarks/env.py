@@ -137,7 +137,19 @@ def warehouse_rows(seconds: float) -> list[dict]:
     spec = importlib.util.spec_from_file_location("env_warehouse", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return list(module.warehouse_rows(seconds))
+    # env_warehouse times fixed step counts (interleaved with rware, best of 3); about ``seconds``.
+    steps, vector_steps = max(100, int(seconds * 5000)), max(5, int(seconds * 100))
+    rows = []
+    for r in module.warehouse_rows(steps, vector_steps, repeats=1 if seconds < 1 else 3):
+        n = r["agents"]
+        rows.append(_row(r["spec"], "warehouse env (single)", 1, n, r["single_steps_s"],
+                         note=f"{r['single_x']:.1f}x rware's {r['rware_steps_s']:,.0f} steps/s"))
+        for key in r:
+            if key.startswith("vector") and key.endswith("_agent_steps_s"):
+                copies = int(key[len("vector"):-len("_agent_steps_s")])
+                rows.append(_row(r["spec"], "warehouse env (vector)", copies, n, r[key] / n,
+                                 note=f"{r[f'vector{copies}_x']:.0f}x rware in agent-steps/s"))
+    return rows
 
 
 def _row(model: str, env: str, copies: int, agents: int, steps_s: float | None, note: str = "") -> dict:
