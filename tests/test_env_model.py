@@ -224,3 +224,17 @@ def test_model_env_of_a_derived_mdp_has_one_agent_choosing_joint_actions():
     obs, info = env.reset(seed=0)
     enabled = [a for a, on in zip(env.model_actions[0], info["action_mask"][0]) if on]
     assert enabled == ["r1_down__r2_down", "r1_down__r2_left", "r1_right__r2_down", "r1_right__r2_left"]
+
+
+def test_initial_states_of_an_init_predicate_are_drawn_uniformly_from_it():
+    game = load_game(ROOT / "specs" / "rware-tiny-2ag.scmg")
+    n = 20_000
+    vec = ModelVectorEnv(game, n)
+    obs, _ = vec.reset()  # unseeded: keys from the env's own generator
+    kernel = vec.dynamics.kernel
+    assert kernel.evaluate(game.init, obs).all()
+    starts = explore(game, depth=0)  # the explorer enumerates the 91,200 initial states
+    assert len(starts.initial) == 91_200
+    # robot 1's heading is uniform over 4 values among the initial states, so it must be here too
+    heading = obs[:, kernel.variables.index("r1_dir")]
+    assert chisquare(np.bincount(heading, minlength=4)).pvalue > 1e-3

@@ -174,13 +174,14 @@ class ModelVectorEnv(_ModelBase, VectorEnv):
         self._t = np.zeros(B, np.int64)
         self._mask = self.dynamics.masks(self._states)
         self._autoreset = np.zeros(B, bool)
+        self._started = False
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
         super().reset(seed=seed if isinstance(seed, int) or seed is None else None)
         B = self.num_envs
         if seed is None:
-            self._keys = streams.next_keys(self._keys) if getattr(self, "_started", False) else \
-                streams.seed_keys(self._np_random.integers(0, 2 ** 62, size=B))
+            self._keys = streams.next_keys(self._keys) if self._started else \
+                streams.seed_keys(self.np_random.integers(0, 2 ** 62, size=B))
         else:
             seeds = np.arange(seed, seed + B) if isinstance(seed, int) else np.asarray(seed, dtype=np.int64)
             if len(seeds) != B:
