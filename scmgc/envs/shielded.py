@@ -14,7 +14,7 @@ an (B, n_vars) array in the model's variable order) and the shield's safe joint 
 
 Env action ``a`` of agent ``i`` is the model action ``env.model_actions[i][a]`` where the env
 names them (the model env does; the warehouse env maps its action order), else the shield's own
-index ``a``; agents are the shield's players, in order.
+index ``a``; agents are the shield's players, one to one and in order.
 """
 
 from __future__ import annotations
@@ -123,7 +123,8 @@ class Shielded(_ShieldLogic, gym.Wrapper):
         self._env_mask = None if own is None else _stack_masks(own)[None]
         self._state = self._model_state()
         mask = self._masks(self._state)[0]
-        n = [space.n for space in self.env.action_space.spaces]
+        space = self.env.action_space
+        n = [int(s.n) for s in space.spaces] if hasattr(space, "spaces") else [int(k) for k in space.nvec]
         return {**info, "action_mask": tuple(mask[i, :k].astype(np.int8) for i, k in enumerate(n))}
 
     def reset(self, **kwargs):
