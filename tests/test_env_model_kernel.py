@@ -135,3 +135,23 @@ def test_rewards_follow_the_verifier_on_joint_labels():
     assert not k.state_reward(game.rewards[0], S).any()
     # rock, paper, scissors against rock, paper, scissors: player 1's utility
     assert r.tolist() == [0, -1, 1, 1, 0, -1, -1, 1, 0]
+
+
+def _counter(*commands: Command) -> Kernel:
+    module = Module("counter", (Variable("x", IntType(Lit(0), Lit(2)), Lit(0)),), commands)
+    return Kernel(Game("bad", "csg", modules=(module,), players=(Player("p", ("counter",)),)))
+
+
+def test_step_reports_probabilities_that_do_not_sum_to_one():
+    k = _counter(Command(("inc",), TRUE, (Update(Lit(0.5), (Assignment("x", Lit(1)),)), Update(Lit(0.4)))))
+    with pytest.raises(SpecError, match=r"probabilities of command \[inc\] true -> \.\.\. of module counter are "
+                                        r"\[0\.5, 0\.4\] in state \(x=0\); they must be non-negative and sum to 1"):
+        k.step(k.initial_states(), np.array([[0]]), np.zeros((1, k.n_uniforms)))
+
+
+def test_step_reports_two_commands_of_one_module_firing_together():
+    k = _counter(Command(("inc",), TRUE, (Update(Lit(1.0), (Assignment("x", Lit(1)),)),)),
+                 Command(("inc",), Binary("=", Ref("x"), Lit(0)), (Update(Lit(1.0), (Assignment("x", Lit(2)),)),)))
+    with pytest.raises(SpecError, match=r"both command \[inc\] true .* and command \[inc\] x = 0 .* fire for joint "
+                                        r"action \[inc\]; a csg module may have only one"):
+        k.step(k.initial_states(), np.array([[0]]), np.zeros((1, k.n_uniforms)))
