@@ -31,7 +31,7 @@ from scmgc.verify.kernel import INIT_ATTEMPTS, NOTHING_FIRED, Kernel
 from scmgc.envs import streams
 
 DEFAULT_MAX_STEPS = 500
-#: Most single states whose masks are remembered.
+#: Most entries a single env remembers per cache (masks, plans, state rewards of a state).
 MASK_CACHE = 1 << 16
 
 
@@ -115,6 +115,9 @@ class ModelDynamics:
         self._labels = [(lab.name, self.kernel.compiler.compile(lab.expr)) for lab in game.labels]
         self._structures: dict = {}
         self._mask_cache: dict[bytes, np.ndarray] = {}
+        self._plans: dict[bytes, tuple] = {}
+        self._entered: dict[bytes, dict[str, np.ndarray]] = {}
+        self._label_cache: dict[bytes, dict[str, np.ndarray]] = {}
         if emitted is not None:
             self._use(emitted)
 
@@ -145,13 +148,7 @@ class ModelDynamics:
         """``(N, agents, max_actions)``: the actions each agent has enabled (one state's are
         remembered: a single env revisits few states, and evaluating every guard is its cost)."""
         if len(S) == 1:
-            key = S[0].tobytes()
-            cached = self._mask_cache.get(key)
-            if cached is None:
-                if len(self._mask_cache) >= MASK_CACHE:
-                    self._mask_cache.clear()
-                cached = self._mask_cache[key] = self._masks(S)
-            return cached.copy()
+            return self._remembered(self._mask_cache, S[0], lambda: self._masks(S)).copy()
         return self._masks(S)
 
     def _masks(self, S: np.ndarray) -> np.ndarray:
@@ -163,33 +160,70 @@ class ModelDynamics:
 
     def step(self, S: np.ndarray, joint: np.ndarray, enabled: np.ndarray, keys: np.ndarray, t: np.ndarray) -> Outcome:
         """One step of every copy from ``S`` (``enabled``: its masks) at step ``t`` of its stream."""
-        joint, replaced = self.kernel.legal(joint, enabled[:, :, :max(1, self.kernel.max_actions)])
-        u = streams.uniforms(keys, t.astype(np.uint64) * np.uint64(self.kernel.n_uniforms), self.kernel.n_uniforms)
-        step = self.kernel.step(S, joint, u)
+        k = self.kernel
+        joint, replaced = k.legal(joint, enabled[:, :, :max(1, k.max_actions)])
+        u = streams.uniforms(keys, t.astype(np.uint64) * np.uint64(k.n_uniforms), k.n_uniforms)
+        if len(S) == 1 and k.model_type == "csg":
+            plan, moving = self._remembered_plan(S, joint)
+            step = k.draw(plan, u)
+            entered = self._remembered(self._entered, step.states, lambda: self._state_parts(step.states))
+        else:
+            step = k.step(S, joint, u)
+            moving, entered = self._moving_parts(S, joint, step.label), self._state_parts(step.states)
+        earned = {}
+        for name, fn in self._structures.items():
+            earned[name] = np.broadcast_to(fn(S, joint, step.label, step.states), (len(S),))
+        for name, part in moving.items():
+            earned[name] = part + entered[name]
         rewards = np.zeros((len(S), len(self.agents)))
         for g in self.rewards:
-            rewards += self._group(g, S, joint, step)
-        costs = {g.name: self._group(g, S, joint, step) for g in self.costs}
+            rewards += self._group(g, earned)
+        costs = {g.name: self._group(g, earned) for g in self.costs}
         return Outcome(step.states, rewards, costs, replaced, step.label == NOTHING_FIRED)
 
-    def _group(self, g: Group, S: np.ndarray, joint: np.ndarray, step) -> np.ndarray:
+    # What one step earns of a structure: its transition rewards ("moving": the joint action's in
+    # the state left), plus the state rewards of the state entered (so a collision's cost lands
+    # on the step whose action caused it). A single env remembers both per state (and joint action).
+
+    def _moving_parts(self, S: np.ndarray, joint: np.ndarray, label: np.ndarray) -> dict[str, np.ndarray]:
+        return {rs.name: self.kernel.transition_reward(rs, S, joint, label)
+                for rs in self.game.rewards if rs.name not in self._structures}
+
+    def _state_parts(self, S: np.ndarray) -> dict[str, np.ndarray]:
+        return {rs.name: self.kernel.state_reward(rs, S) for rs in self.game.rewards if rs.name not in self._structures}
+
+    def _remembered_plan(self, S: np.ndarray, joint: np.ndarray):
+        def make():
+            plan = self.kernel.plan(S.copy(), joint.copy())
+            return plan, self._moving_parts(S, joint, plan.label)
+        return self._remembered(self._plans, np.concatenate([S[0], joint[0]]), make)
+
+    @staticmethod
+    def _remembered(cache: dict, row: np.ndarray, make):
+        key = row.tobytes()
+        value = cache.get(key)
+        if value is None:
+            if len(cache) >= MASK_CACHE:
+                cache.clear()
+            value = cache[key] = make()
+        return value
+
+    def _group(self, g: Group, earned: dict[str, np.ndarray]) -> np.ndarray:
         """(N, agents): what each agent earns of group ``g`` in one step."""
         if g.shared is not None:
-            return np.repeat(self._earned(g.shared, S, joint, step)[:, None], len(self.agents), axis=1)
-        out = np.zeros((len(S), len(self.agents)))
+            return np.repeat(np.asarray(earned[g.shared.name])[:, None], len(self.agents), axis=1)
+        n = len(next(iter(earned.values())))
+        out = np.zeros((n, len(self.agents)))
         for i, structures in enumerate(g.per_agent):
             for rs in structures:
-                out[:, i] += self._earned(rs, S, joint, step)
+                out[:, i] += earned[rs.name]
         return out
 
-    def _earned(self, rs, S: np.ndarray, joint: np.ndarray, step) -> np.ndarray:
-        """What one step earns of ``rs``: its transition rewards, plus the state rewards of the
-        state entered (so a collision's cost lands on the step whose action caused it)."""
-        if rs.name in self._structures:
-            return np.broadcast_to(self._structures[rs.name](S, joint, step.label, step.states), (len(S),))
-        k = self.kernel
-        return k.transition_reward(rs, S, joint, step.label) + k.state_reward(rs, step.states)
-
     def labels(self, S: np.ndarray) -> dict[str, np.ndarray]:
-        """Each label's value in every state of ``S``."""
+        """Each label's value in every state of ``S`` (one state's are remembered)."""
+        if len(S) == 1:
+            return self._remembered(self._label_cache, S[0], lambda: self._label_values(S))
+        return self._label_values(S)
+
+    def _label_values(self, S: np.ndarray) -> dict[str, np.ndarray]:
         return {name: np.broadcast_to(np.asarray(f(S), dtype=bool), (len(S),)) for name, f in self._labels}

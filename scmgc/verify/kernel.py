@@ -60,6 +60,27 @@ INIT_ROUNDS = 64
 
 
 @dataclass(frozen=True, eq=False)
+class _Fired:
+    """One command firing in ``rows``: its module, cumulative update probabilities (k, updates),
+    and per update the values it assigns, ``(column, (k,) values)``."""
+
+    command: int
+    module: int
+    rows: np.ndarray
+    cum: np.ndarray
+    values: tuple[tuple[tuple[int, np.ndarray], ...], ...]
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """What fires in a batch of states (see :meth:`Kernel.plan`) and the step's label."""
+
+    states: np.ndarray
+    fired: tuple[_Fired, ...]
+    label: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
 class Step:
     """Successors of a batch: ``states`` (N, n_vars); ``label`` the action taken (mdp/smg: an
     index into ``Kernel.action_names``, -1 unlabelled; csg: -1), ``NOTHING_FIRED`` where no
@@ -262,16 +283,68 @@ class Kernel:
         S = np.asarray(S, dtype=np.int64)
         joint = np.asarray(joint, dtype=np.int64)
         if self.model_type == "csg":
-            fired, label = self._fire_csg(S, joint, uniforms), np.full(len(S), -1, np.int64)
-        else:
-            fired, label = self._fire_product(S, joint, uniforms)
+            return self.draw(self.plan(S, joint), uniforms)
+        fired, label = self._fire_product(S, joint, uniforms)
+        return self.draw(self._plan(S, fired, label), uniforms)
+
+    def plan(self, S: np.ndarray, joint: np.ndarray) -> Plan:
+        """csg: what ``joint`` fires in ``S`` and the distributions of those commands' updates,
+        before any draw (a single env reuses the plan of a state and joint action it revisits)."""
+        if self.model_type != "csg":
+            raise ValueError("only a csg's commands are fixed by the joint action alone")
+        return self._plan(S, self._fire_csg(S, joint), np.full(len(S), -1, np.int64))
+
+    def _plan(self, S: np.ndarray, fired: list[tuple[int, np.ndarray]], label: np.ndarray) -> Plan:
+        x = self._x
+        written = np.zeros(S.shape, bool)
+        resolved = []
+        for ci, rows in fired:
+            cols = sorted(x.writes[ci])
+            already = written[rows][:, cols].any(axis=1) if cols else None
+            if already is not None and already.any():
+                j = int(rows[already][0])
+                raise SpecError(Diagnostic(
+                    f"{_command_name(*x.commands[ci])} writes a variable another command firing with it also writes "
+                    f"(state {_describe(self.game, self.variables, S[j])})", x.commands[ci][1].span))
+            if cols:
+                written[rows[:, None], cols] = True
+            X = S[rows]
+            k = len(rows)
+            probs = np.stack([np.broadcast_to(np.asarray(p(X), dtype=float), (k,)) for p, _ in x.updates[ci]], axis=1)
+            self._check_distribution(ci, probs, X)
+            values = tuple(tuple((col, x._as_column(np.broadcast_to(np.asarray(f(X)), (k,)), col, ci, X))
+                                 for col, f in assigns) for _, assigns in x.updates[ci])
+            resolved.append(_Fired(ci, x.cmd_module[ci], rows, np.cumsum(probs, axis=1), values))
+        label = label.copy()
         nothing = np.ones(len(S), bool)
         for _, rows in fired:
             nothing[rows] = False
         label[nothing] = NOTHING_FIRED
-        return Step(self._apply(S, fired, uniforms), label)
+        return Plan(S, tuple(resolved), label)
 
-    def _fire_csg(self, S: np.ndarray, joint: np.ndarray, uniforms: np.ndarray) -> list[tuple[int, np.ndarray]]:
+    def draw(self, plan: Plan, uniforms: np.ndarray) -> Step:
+        """A successor of each state of ``plan``: each fired command's update drawn with its
+        module's uniform (column ``2 * module + 1``)."""
+        S = plan.states
+        Y = S.copy()
+        changed = np.zeros(len(S), bool)
+        for f in plan.fired:
+            u = uniforms[f.rows, 2 * f.module + 1] * f.cum[:, -1]
+            choice = np.minimum((f.cum <= u[:, None]).sum(axis=1), f.cum.shape[1] - 1)
+            for ui, assigns in enumerate(f.values):
+                if not assigns:
+                    continue
+                sel = choice == ui
+                if not sel.any():
+                    continue
+                target = f.rows[sel]
+                for col, v in assigns:
+                    Y[target, col] = v[sel]
+                changed[target] = True
+        self._check_range(Y[changed], S[changed], None, [(f.command, f.rows) for f in plan.fired])
+        return Step(Y, plan.label)
+
+    def _fire_csg(self, S: np.ndarray, joint: np.ndarray) -> list[tuple[int, np.ndarray]]:
         """The commands the chosen joint actions fire: (command, rows) pairs."""
         n = len(S)
         module_of = self._x.cmd_module
@@ -334,39 +407,6 @@ class Kernel:
                         if len(sel):
                             fired.append((ci, sel))
         return fired, label
-
-    def _apply(self, S: np.ndarray, fired: list[tuple[int, np.ndarray]], uniforms: np.ndarray) -> np.ndarray:
-        """Each fired command's update, drawn from its distribution, applied to a copy of ``S``."""
-        Y = S.copy()
-        written = np.zeros(S.shape, bool)
-        x = self._x
-        for ci, rows in fired:
-            cols = sorted(x.writes[ci])
-            already = written[rows][:, cols].any(axis=1) if cols else None
-            if already is not None and already.any():
-                j = int(rows[already][0])
-                raise SpecError(Diagnostic(
-                    f"{_command_name(*x.commands[ci])} writes a variable another command firing with it also writes "
-                    f"(state {_describe(self.game, self.variables, S[j])})", x.commands[ci][1].span))
-            X = S[rows]
-            k = len(rows)
-            probs = np.stack([np.broadcast_to(np.asarray(p(X), dtype=float), (k,)) for p, _ in x.updates[ci]], axis=1)
-            self._check_distribution(ci, probs, X)
-            cum = np.cumsum(probs, axis=1)
-            u = uniforms[rows, 2 * x.cmd_module[ci] + 1] * cum[:, -1]
-            choice = np.minimum((cum <= u[:, None]).sum(axis=1), probs.shape[1] - 1)
-            for ui, (_, assigns) in enumerate(x.updates[ci]):
-                sub = np.flatnonzero(choice == ui)
-                if not len(sub) or not assigns:
-                    continue
-                Xs, target = X[sub], rows[sub]
-                for col, f in assigns:
-                    Y[target, col] = x._as_column(np.broadcast_to(np.asarray(f(Xs)), (len(sub),)), col, ci, Xs)
-            if cols:
-                written[rows[:, None], cols] = True
-        changed = written.any(axis=1)
-        self._check_range(Y[changed], S[changed], None, fired)
-        return Y
 
     def _check_distribution(self, ci: int, probs: np.ndarray, X: np.ndarray) -> None:
         bad = (probs < 0).any(axis=1) | ~np.isfinite(probs).all(axis=1) | (np.abs(probs.sum(axis=1) - 1) > PROB_TOLERANCE)
