@@ -142,7 +142,7 @@ class ModelDynamics:
             block = INIT_ATTEMPTS * n_vars
             u = streams.uniforms(keys, np.full(len(keys), r * block), block, streams.INIT_SALT)
             return u.reshape(len(keys), INIT_ATTEMPTS, n_vars)
-        return self.kernel.sample_initial(draw)
+        return self.kernel.sample_initial(len(keys), draw)
 
     def masks(self, S: np.ndarray) -> np.ndarray:
         """``(N, agents, max_actions)``: the actions each agent has enabled (one state's are

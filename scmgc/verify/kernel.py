@@ -38,6 +38,7 @@ drawn (the envs draw it from counter-based streams, identical for one env and a 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Mapping
 
 import numpy as np
@@ -173,26 +174,19 @@ class Kernel:
         self._check_range(S, None, "the initial state")
         return S
 
-    def sample_initial(self, draw) -> np.ndarray:
-        """One initial state per stream: ``draw(round)`` returns uniforms ``(N, INIT_ATTEMPTS, n_vars)``
-        for that round. Without an ``init`` predicate every stream gets the initial state; with one,
-        a state uniform over those satisfying it (rejection sampling from the values its one-variable
-        conjuncts allow)."""
+    def sample_initial(self, n: int, draw) -> np.ndarray:
+        """``n`` initial states, one per random stream: ``draw(round)`` returns uniforms
+        ``(n, INIT_ATTEMPTS, n_vars)`` for that round. Without an ``init`` predicate every stream
+        gets the initial state; with one, a state uniform over those satisfying it (rejection
+        sampling from the values its one-variable conjuncts allow)."""
         if self.game.init is None:
-            S = self.initial_states()
-            u = draw(0)
-            return np.repeat(S, len(u), axis=0)
-        init = self.compiler.compile(self.game.init)
-        values = self._init_values()
+            return np.repeat(self.initial_states(), n, axis=0)
+        init, values = self._init
         sizes = np.array([len(v) for v in values], dtype=float)
-        out: np.ndarray | None = None
-        todo: np.ndarray | None = None
+        out = np.zeros((n, len(self.variables)), np.int64)
+        todo = np.ones(n, bool)
         for r in range(INIT_ROUNDS):
             u = draw(r)
-            n = len(u)
-            if out is None:
-                out = np.zeros((n, len(self.variables)), np.int64)
-                todo = np.ones(n, bool)
             pick = np.minimum(np.floor(u * sizes).astype(np.int64), (sizes - 1).astype(np.int64))
             cand = np.stack([values[i][pick[..., i]] for i in range(len(values))], axis=-1)  # (N, attempts, n_vars)
             flat = cand.reshape(-1, cand.shape[-1])
@@ -206,6 +200,11 @@ class Kernel:
         raise Unsupported(f"no state satisfying the init predicate was found in {INIT_ROUNDS * INIT_ATTEMPTS} "
                           f"uniform draws from the variables' ranges; the env cannot sample this model's initial "
                           f"states (narrow the ranges or give variables initial values)")
+
+    @cached_property
+    def _init(self):
+        """The compiled ``init`` predicate and :meth:`_init_values`."""
+        return self.compiler.compile(self.game.init), self._init_values()
 
     def _init_values(self) -> list[np.ndarray]:
         """Per variable, the values the ``init`` predicate's one-variable conjuncts allow (the
