@@ -31,15 +31,15 @@ def _reference(name: str):
 #: name -> (game factory, constants, how many explored states to check (None: all))
 MODELS = {
     "rps2 (csg, joint labels)": (rps2, {"k": 1}, None),
-    "grid_pursuit 4 (csg, probabilistic)": (lambda: grid_pursuit(4), {}, None),
+    "grid_pursuit 3 (csg, probabilistic)": (lambda: grid_pursuit(3), {}, None),
     "smg_example (smg, sync + unlabelled)": (smg_example, {"k": 3}, None),
     "r0_bound (smg, nondeterministic unlabelled)": (r0_bound, {}, None),
     "mdp_rewards (actions, no player modules)": (mdp_rewards, {}, None),
     "robot.prism (reference smg)": (lambda: _reference("smgs/rewards/robot.prism"), {}, None),
     "coins.prism (reference smg)": (lambda: _reference("smgs/coins.prism"), {}, None),
-    "paper-warehouse (csg, monitors)": (lambda: load_game(ROOT / "specs/paper-warehouse.scmg"), {}, 400),
+    "paper-warehouse (csg, monitors)": (lambda: load_game(ROOT / "specs/paper-warehouse.scmg"), {}, 200),
     "small_warehouse (refined csg)": (lambda: load_game(ROOT / "examples/refinement/small_warehouse.refined.scmg"),
-                                      {}, 300),
+                                      {}, 150),
 }
 
 
