@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 
 from scmgc.diagnostics import SpecError
@@ -37,8 +38,10 @@ def make_env(spec_path: str | Path, kind: str = "warehouse", num_envs: int | Non
 
         return model_env(compile_game(path, defines, model_type), None, num_envs, parallel, **overrides)
     try:
-        from scmgc.envs import warehouse
-    except ImportError:
+        warehouse = importlib.import_module("scmgc.envs.warehouse")
+    except ModuleNotFoundError as err:
+        if err.name != "scmgc.envs.warehouse":
+            raise
         raise SpecError("the warehouse env is not part of this build (scmgc.envs.warehouse is missing)",
                         hint='use kind="model" for the model env of the spec') from None
     spec = path
