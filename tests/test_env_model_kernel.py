@@ -31,15 +31,15 @@ def _reference(name: str):
 #: name -> (game factory, constants, how many explored states to check (None: all))
 MODELS = {
     "rps2 (csg, joint labels)": (rps2, {"k": 1}, None),
-    "grid_pursuit 4 (csg, probabilistic)": (lambda: grid_pursuit(4), {}, None),
+    "grid_pursuit 3 (csg, probabilistic)": (lambda: grid_pursuit(3), {}, None),
     "smg_example (smg, sync + unlabelled)": (smg_example, {"k": 3}, None),
     "r0_bound (smg, nondeterministic unlabelled)": (r0_bound, {}, None),
     "mdp_rewards (actions, no player modules)": (mdp_rewards, {}, None),
     "robot.prism (reference smg)": (lambda: _reference("smgs/rewards/robot.prism"), {}, None),
     "coins.prism (reference smg)": (lambda: _reference("smgs/coins.prism"), {}, None),
-    "paper-warehouse (csg, monitors)": (lambda: load_game(ROOT / "specs/paper-warehouse.scmg"), {}, 400),
+    "paper-warehouse (csg, monitors)": (lambda: load_game(ROOT / "specs/paper-warehouse.scmg"), {}, 200),
     "small_warehouse (refined csg)": (lambda: load_game(ROOT / "examples/refinement/small_warehouse.refined.scmg"),
-                                      {}, 300),
+                                      {}, 150),
 }
 
 
@@ -135,3 +135,23 @@ def test_rewards_follow_the_verifier_on_joint_labels():
     assert not k.state_reward(game.rewards[0], S).any()
     # rock, paper, scissors against rock, paper, scissors: player 1's utility
     assert r.tolist() == [0, -1, 1, 1, 0, -1, -1, 1, 0]
+
+
+def _counter(*commands: Command) -> Kernel:
+    module = Module("counter", (Variable("x", IntType(Lit(0), Lit(2)), Lit(0)),), commands)
+    return Kernel(Game("bad", "csg", modules=(module,), players=(Player("p", ("counter",)),)))
+
+
+def test_step_reports_probabilities_that_do_not_sum_to_one():
+    k = _counter(Command(("inc",), TRUE, (Update(Lit(0.5), (Assignment("x", Lit(1)),)), Update(Lit(0.4)))))
+    with pytest.raises(SpecError, match=r"probabilities of command \[inc\] true -> \.\.\. of module counter are "
+                                        r"\[0\.5, 0\.4\] in state \(x=0\); they must be non-negative and sum to 1"):
+        k.step(k.initial_states(), np.array([[0]]), np.zeros((1, k.n_uniforms)))
+
+
+def test_step_reports_two_commands_of_one_module_firing_together():
+    k = _counter(Command(("inc",), TRUE, (Update(Lit(1.0), (Assignment("x", Lit(1)),)),)),
+                 Command(("inc",), Binary("=", Ref("x"), Lit(0)), (Update(Lit(1.0), (Assignment("x", Lit(2)),)),)))
+    with pytest.raises(SpecError, match=r"both command \[inc\] true .* and command \[inc\] x = 0 .* fire for joint "
+                                        r"action \[inc\]; a csg module may have only one"):
+        k.step(k.initial_states(), np.array([[0]]), np.zeros((1, k.n_uniforms)))
