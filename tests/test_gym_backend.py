@@ -88,6 +88,34 @@ def test_emitted_env_steps_exactly_as_the_model_env(spec, emitted):
         assert all(np.array_equal(ia["labels"][k], ib["labels"][k]) for k in ib["labels"])
 
 
+@pytest.mark.parametrize("spec", ["paper-warehouse.scmg", "rware-tiny-2ag.scmg", "rware-small-4ag.scmg"])
+def test_emitted_warehouse_env_is_the_warehouse_env(spec, emitted):
+    from scmgc.backends.gym.emitter import class_stem
+    from scmgc.envs.warehouse import make_warehouse_env
+
+    module = emitted[spec]
+    stem = class_stem(module.NAME)
+    env_class, parallel_class = getattr(module, f"{stem}WarehouseEnv"), getattr(module, f"{stem}WarehouseParallelEnv")
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*(reward returned by `step\\(\\)` must be a float|infinity).*")
+        check_env(env_class(max_steps=20), skip_render_check=True)
+        parallel_api_test(parallel_class(max_steps=20), num_cycles=60)
+    assert type(gymnasium.make(module.WAREHOUSE_ENV_ID).unwrapped).__name__ == env_class.__name__
+    B = 8
+    ours, reference = module.warehouse_vector_env(B), make_warehouse_env(ROOT / "specs" / spec, num_envs=B,
+                                                                         max_steps=module.MAX_STEPS)
+    a, _ = ours.reset(seed=3)
+    b, _ = reference.reset(seed=3)
+    rng = np.random.default_rng(1)
+    n_agents = len(module.ROBOTS)
+    for _ in range(40):
+        actions = rng.integers(0, reference.single_action_space[0].n, size=(B, n_agents))
+        a, ra, _, ta, ia = ours.step(actions)
+        b, rb, _, tb, ib = reference.step(actions)
+        assert all(np.array_equal(x, y) for x, y in zip(a, b)) and np.array_equal(ra, rb) and np.array_equal(ta, tb)
+        assert all(np.array_equal(ia["cost"][k], ib["cost"][k]) for k in ib["cost"])
+
+
 def test_emitted_module_carries_the_spec_as_constants(emitted):
     m = emitted["paper-warehouse.scmg"]
     assert m.AGENTS == ("player1", "player2") and m.ACTIONS[0][:2] == ("r1_up", "r1_down")

@@ -3,7 +3,9 @@
 An emitted module holds the spec as constants (variables, agents, actions, costs, rewards, the
 warehouse layout), its cost, reward and label expressions as numpy functions, and the game IR as
 a literal (:mod:`scmgc.backends.gym.literal`) that the kernel steps. Its env classes are the
-model env (:mod:`scmgc.envs.model_env`) over that game, evaluating the emitted functions.
+model env (:mod:`scmgc.envs.model_env`) over that game, evaluating the emitted functions, and,
+for a warehouse spec, the warehouse env (:mod:`scmgc.envs.warehouse`) of the spec's warehouse
+layer, carried as a literal too.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 from scmgc.backends.gym.literal import from_literal
 from scmgc.envs.model_dynamics import Emitted
 from scmgc.envs.model_env import ModelEnv, ModelParallelEnv, ModelVectorEnv
+from scmgc.envs.warehouse import WarehouseEnv, WarehouseParallelEnv, WarehouseVectorEnv
 from scmgc.verify.compile import CALLS
 
 
@@ -79,6 +82,25 @@ class GeneratedParallelEnv(ModelParallelEnv):
 def vector_env(model: EmittedModel, num_envs: int, **settings) -> ModelVectorEnv:
     """B copies of an emitted module's env, stepped together."""
     return ModelVectorEnv(model.game, num_envs, None, emitted=model.emitted, **model.settings(settings))
+
+
+class GeneratedWarehouseEnv(WarehouseEnv):
+    """The warehouse env of an emitted module (its ``WAREHOUSE`` literal)."""
+
+    def __init__(self, warehouse_literal: dict, **settings):
+        super().__init__(from_literal(warehouse_literal), **settings)
+
+
+class GeneratedWarehouseParallelEnv(WarehouseParallelEnv):
+    """The warehouse ParallelEnv of an emitted module."""
+
+    def __init__(self, warehouse_literal: dict, **settings):
+        super().__init__(from_literal(warehouse_literal), **settings)
+
+
+def warehouse_vector_env(warehouse_literal: dict, num_envs: int, **settings) -> WarehouseVectorEnv:
+    """B copies of an emitted module's warehouse env, stepped together."""
+    return WarehouseVectorEnv(from_literal(warehouse_literal), num_envs, **settings)
 
 
 def register(env_id: str, entry_point) -> None:

@@ -62,7 +62,10 @@ def emit_env(game: Game, warehouse=None, source: str | None = None, max_steps: i
         structure_table=_table([(rs.name, s["function"]) for rs, s in zip(game.rewards, structures)]),
         label_table=_table([(lab.name, d["function"]) for lab, d in zip(game.labels, labels)]),
         game=pprint.pformat(to_literal(game), width=110, sort_dicts=False),
-        env_class=f"{stem}Env", parallel_class=f"{stem}ParallelEnv")
+        env_class=f"{stem}Env", parallel_class=f"{stem}ParallelEnv", stem=stem,
+        warehouse_env_id=f"scmgc/{game.name}-warehouse-v0",
+        warehouse_literal=None if warehouse is None else pprint.pformat(to_literal(warehouse), width=110,
+                                                                        sort_dicts=False))
 
 
 def _structure(kernel: Kernel, printer: NumpyPrinter, index: int, rs) -> dict:

@@ -20,11 +20,15 @@ from dataclasses import fields, is_dataclass
 
 from scmgc.ir import expr as E
 from scmgc.ir import game as G
+from scmgc.syntax.ast import Quantifier
+from scmgc.warehouse import model as W
 
 NODES = {cls.__name__: cls for cls in (
     E.Lit, E.Ref, E.LabelRef, E.Unary, E.Binary, E.Ite, E.Call,
     G.Constant, G.IntType, G.BoolType, G.Variable, G.Assignment, G.Update, G.Command, G.Module, G.Player,
     G.Formula, G.Label, G.RewardItem, G.RewardStructure, G.Game,
+    # The warehouse layer, for the warehouse env of a warehouse spec.
+    Quantifier, W.Layout, W.Robot, W.Requests, W.CostSpec, W.RewardSpec, W.Forbid, W.Abstraction, W.Warehouse,
 )}
 #: Fields not carried: positions in the source, and what only a model checker reads.
 SKIPPED = frozenset({"span", "origin", "properties"})
@@ -43,6 +47,8 @@ def to_literal(value):
         return out
     if isinstance(value, tuple):
         return tuple(to_literal(v) for v in value)
+    if isinstance(value, frozenset):  # sorted, so that the emitted text is reproducible
+        return {"$": "frozenset", "items": tuple(sorted(to_literal(v) for v in value))}
     if value is None or isinstance(value, (bool, int, float, str)):
         return value
     raise TypeError(f"no literal for a {type(value).__name__} in the game IR")
@@ -52,6 +58,8 @@ def from_literal(value):
     """The IR a :func:`to_literal` literal describes."""
     if isinstance(value, dict):
         name = value.get("$")
+        if name == "frozenset":
+            return frozenset(from_literal(v) for v in value["items"])
         if name not in NODES:
             raise ValueError(f"not a node of the game IR: {name!r}")
         return NODES[name](**{k: from_literal(v) for k, v in value.items() if k != "$"})
