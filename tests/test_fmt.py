@@ -32,6 +32,8 @@ CASES = {
     "continuation kept": ("label a = x\n         | y\n", "label a = x\n         | y\n"),
     "statement continuation in a module": ("module a\n[go] x\n      -> (x'=true);\nendmodule\n",
                                            "module a\n  [go] x\n      -> (x'=true);\nendmodule\n"),
+    "init continuing a variable": ("global g : [0..1]\ninit 0;\n  label a = g = 0\n", "global g : [0..1]\ninit 0;\nlabel a = g = 0\n"),
+    "init block": ("init\nx = 0\nendinit\n", "init\n  x = 0\nendinit\n"),
     "player block": ("player p1\nrobot1, [a]\nendplayer\n", "player p1\n  robot1, [a]\nendplayer\n"),
     "expect aligned": ("property a: P=? [F x] expect 1\nsafety bb: P=? [F x & y]    expect 0\n",
                        "property a: P=? [F x]     expect 1\nsafety bb: P=? [F x & y]  expect 0\n"),

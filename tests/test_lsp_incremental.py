@@ -60,6 +60,7 @@ EDITS = {
     "a new line": ("discount 0.99\n", "discount 0.99\n\nconst int extra = 3\n", 1),
     "a syntax error": ("label safe = !collision", "label safe = !collision &", None),
     "a second header": ("discount 0.99\n", "discount 0.99\nscmg again\n", None),
+    "a keyword continuing a declaration": ("discount 0.99\n", "discount 0.99\nglobal g : [0..1]\ninit 0;\n", None),
 }
 
 

@@ -1,13 +1,16 @@
 """Re-parsing a document as it is edited: only the top-level declarations whose text changed.
 
-A whole-file parse of a 2,000-line spec takes a few hundred milliseconds (Lark's LALR parser
-is pure Python); an edit usually touches one declaration. The text is cut into chunks at the
+A whole-file parse of a 2,000-line spec takes over a second here (Lark's LALR parser is pure
+Python); an edit usually touches one declaration. The text is cut into chunks at the
 tokens that start a top-level declaration (first on their line, outside brackets and blocks),
 each chunk is parsed on its own with its line and column offset, so spans are those of the
-whole file, and chunks are cached by (text, position). The result equals ``parse_text`` on the
+whole file, and chunks are cached by their text (moved, not re-parsed, when lines are added
+above them). The result equals ``parse_text`` on the
 whole text (a test compares ASTs and every span). When a chunk does not parse, the text from
 that chunk to the end is parsed in one piece, so the syntax error is the one the CLI reports
-(a chunk alone would end early, and an error at its end would read "unexpected end of input").
+(a chunk alone would end early, and an error at its end would read "unexpected end of input");
+if that text parses after all (a keyword that continued the declaration before it), the whole
+text is parsed.
 """
 
 from __future__ import annotations
@@ -58,7 +61,9 @@ def chunks(text: str) -> list[Chunk]:
                 starts.append(m.start("kw"))
             seen = True
             if keyword in BLOCK_CLOSERS and not _NOT_A_BLOCK.match(text, m.start()):
-                block = BLOCK_CLOSERS[keyword]
+                line_end = text.find("\n", m.end())
+                if not (keyword == "init" and text[m.end():None if line_end < 0 else line_end].rstrip().endswith(";")):
+                    block = BLOCK_CLOSERS[keyword]  # (`init 0;` continues a variable: no block)
         elif closer is not None:
             if closer == block and depth == 0:
                 block = None
@@ -95,7 +100,7 @@ class IncrementalParser:
                 try:
                     part = parse_text(chunk.text, self.file, "start", chunk.line, chunk.column)
                 except SpecError:
-                    self._raise_from(text, chunk)
+                    return self._from_failed_chunk(text, chunk)
             if n and part.name is not None:  # a second header: only a whole parse says what is wrong
                 return self._whole(text)
             cache[(chunk.text, chunk.column)] = (chunk.line, part)
@@ -127,10 +132,13 @@ class IncrementalParser:
         SOURCES.add(self.file, text)
         return _joined(parts, self.file)
 
-    def _raise_from(self, text: str, chunk: Chunk) -> None:
+    def _from_failed_chunk(self, text: str, chunk: Chunk) -> A.Spec:
+        """Raise the syntax error of the text from ``chunk`` to the end, parsed in one piece
+        (the CLI's error: LALR stops there, so this costs the distance to the error). If that
+        parses after all (the chunk's first keyword continued the declaration before it), the
+        whole text decides."""
         parse_text(text[chunk.offset:], self.file, "start", chunk.line, chunk.column)
-        self._whole(text)  # the rest parsed in one piece: the whole text decides
-        raise AssertionError("a chunk failed to parse but the whole text parsed")  # pragma: no cover
+        return self._whole(text)
 
     def _whole(self, text: str) -> A.Spec:
         spec = parse_text(text, self.file)

@@ -102,6 +102,8 @@ def block_closer(code: list[Token]) -> str | None:
         return None
     if code[0].text in ("module", "player") and len(code) > 2 and code[2].text == "=":
         return None  # `module m2 = m1 [...] endmodule`, `player p = r1, r2`: not blocks
+    if code[0].text == "init" and code[-1].text == ";":
+        return None  # `init 0;`: a variable's initial value continued from the line above
     closer = BLOCK_CLOSERS[code[0].text]
     return None if any(t.text == closer for t in code) else closer
 
