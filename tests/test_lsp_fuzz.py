@@ -1,6 +1,7 @@
 """The editor tooling on fuzzed specs (the front end's mutations of the bundled specs): the
 formatter is idempotent and keeps the AST and every comment; the incremental parse agrees with
-the whole-file parse, errors included."""
+the whole-file parse, errors included; the server's analysis, index, semantic tokens and
+completion never fail."""
 
 from __future__ import annotations
 
@@ -11,7 +12,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 from scmgc.diagnostics import SpecError
+from scmgc.lsp.analysis import Analyzer
+from scmgc.lsp.completion import complete
 from scmgc.lsp.incremental import IncrementalParser
+from scmgc.lsp.semantic import semantic_tokens
 from scmgc.syntax.format import format_checked, format_text
 from scmgc.syntax.parser import parse_text
 
@@ -51,3 +55,15 @@ def test_fuzzed_specs_format_idempotently_without_changing_the_ast(text: str) ->
 @given(mutated(TEXTS))
 def test_fuzzed_specs(text: str) -> None:
     assert outcome(IncrementalParser("doc.scmg").parse, text) == outcome(whole, text)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], database=None)
+@given(mutated(TEXTS))
+def test_fuzzed_specs_never_break_the_servers_analysis(text: str) -> None:
+    analysis = Analyzer().analyse("doc.scmg", text)
+    if analysis.spec is None:  # the text does not parse: the CLI's syntax error
+        assert (analysis.diagnostics[0].message, analysis.diagnostics[0].span) == outcome(whole, text)[1:3]
+    index = analysis.index
+    semantic_tokens(text, "doc.scmg", index)
+    for line in text.splitlines()[:40]:
+        complete(line, index)
