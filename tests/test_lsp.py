@@ -237,3 +237,24 @@ def test_a_part_opened_beside_its_spec_is_answered_by_the_spec(lsp):
     refs = lsp.request("textDocument/references", {**at(part.as_uri(), 4, 8), "context": {"includeDeclaration": True}})
     assert (True, 7) in {(r["uri"] == main_uri, r["range"]["start"]["line"] + 1) for r in refs}
     assert (part.as_uri(), 3) in {(r["uri"], r["range"]["start"]["line"]) for r in refs}  # the declaration
+
+
+def test_expect_check_is_off_by_a_setting_and_cancelled_by_the_next_edit():
+    from scmgc.lsp.analysis import Analyzer
+    from scmgc.lsp.server import ScmgServer
+
+    server = ScmgServer()
+    path = str(ROOT / "specs/paper-warehouse.scmg")  # seconds to check: still running at the next edit
+    analysis = Analyzer().analyse(path, WAREHOUSE)
+    assert analysis.checked is not None
+    server.expect_check = False
+    server._start_expect_check(analysis)
+    assert server._checks == {}  # off: no child started
+    server.expect_check = True
+    server._start_expect_check(analysis)
+    first = server._checks[path]
+    server._start_expect_check(Analyzer().analyse(path, WAREHOUSE))  # the next edit
+    assert first.wait(timeout=30) == -9  # killed, not finished
+    second = server._checks[path]
+    server._kill_check(path)
+    assert second.wait(timeout=30) == -9 and server._checks == {}
