@@ -79,9 +79,26 @@ def map_names(e: Expr, fn: Callable[[Ref | LabelRef], Expr | None]) -> Expr:
 
 
 def name_refs(e: Expr) -> list[Ref | LabelRef]:
-    """Every name reference in ``e`` (not the attribute part of ``r1.x``)."""
+    """Every name reference in ``e`` (not the attribute part of ``r1.x``), in the order
+    :func:`map_names` visits them; read without rebuilding the tree (sema calls this per
+    declaration, and the language server on every edit).
+
+    >>> from scmgc.ir.expr import Binary
+    >>> [r.name for r in name_refs(Binary("&", Ref("x"), Call("attr", (Ref("r"), Ref("x")))))]
+    ['x', 'r']
+    """
     out: list[Ref | LabelRef] = []
-    map_names(e, lambda n: out.append(n))  # type: ignore[func-returns-value]
+
+    def visit(n: Expr) -> None:
+        if isinstance(n, (Ref, LabelRef)):
+            out.append(n)
+        elif is_attribute(n):
+            visit(n.args[0])  # type: ignore[attr-defined]
+        else:
+            for kid in n.children():
+                visit(kid)
+
+    visit(e)
     return out
 
 
