@@ -244,6 +244,7 @@ def test_expect_check_is_off_by_a_setting_and_cancelled_by_the_next_edit():
     from scmgc.lsp.server import ScmgServer
 
     server = ScmgServer()
+    server.expect_delay = 0  # start at once (the server waits for typing to pause)
     path = str(ROOT / "specs/paper-warehouse.scmg")  # seconds to check: still running at the next edit
     analysis = Analyzer().analyse(path, WAREHOUSE)
     assert analysis.checked is not None

@@ -2,8 +2,9 @@
 
 Each open document is analysed on open and on every change (:mod:`scmgc.lsp.analysis`) and its
 diagnostics published; documents that include a changed one are analysed again. After an
-analysis without errors, a fast check runs in a child process (:mod:`scmgc.lsp.expect_check`)
-and a failed ``expect`` is published as a warning; the next edit kills it, a time cap stops it,
+analysis without errors, once typing pauses, a fast check runs in a child process
+(:mod:`scmgc.lsp.expect_check`) and a failed ``expect`` is published as a warning; the next edit
+cancels or kills it, a time cap stops it,
 and ``initializationOptions`` / ``scmg`` settings ``{"expectCheck": false}`` turn it off.
 The requests read the document's index: the last one that parsed when the text does not.
 """
@@ -51,6 +52,7 @@ SYMBOL_KINDS = {
 NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 WORD_AT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*|<<")
 EXPECT_CHECK_TIMEOUT_S = 20.0
+EXPECT_CHECK_DELAY_S = 0.5  # after the last edit
 
 
 class ScmgServer(LanguageServer):
@@ -60,7 +62,9 @@ class ScmgServer(LanguageServer):
         self.analyzer = Analyzer(self._open_text)
         self.expect_check = True
         self.expect_timeout = EXPECT_CHECK_TIMEOUT_S
+        self.expect_delay = EXPECT_CHECK_DELAY_S
         self._checks: dict[str, subprocess.Popen] = {}
+        self._timers: dict[str, threading.Timer] = {}
         self._last_index: dict[str, Index] = {}
         self._lock = threading.Lock()
 
@@ -125,23 +129,40 @@ class ScmgServer(LanguageServer):
     def _kill_check(self, path: str) -> None:
         with self._lock:
             proc = self._checks.pop(path, None)
+            timer = self._timers.pop(path, None)
+        if timer is not None:
+            timer.cancel()
         if proc is not None and proc.poll() is None:
             proc.kill()
 
     def _start_expect_check(self, analysis: Analysis) -> None:
-        self._kill_check(analysis.path)  # cancelled by the next edit
+        """Check ``analysis``'s expectations once typing pauses for ``expect_delay`` seconds
+        (a child per keystroke would cost a Python start-up each); the next edit cancels it."""
+        self._kill_check(analysis.path)
         if not self.expect_check or analysis.checked is None or not analysis.path.endswith(".scmg"):
             return
         if not any(getattr(p, "expect", None) is not None for p in analysis.checked.properties):  # type: ignore[attr-defined]
             return
-        proc = subprocess.Popen([sys.executable, "-m", "scmgc.lsp.expect_check"], stdin=subprocess.PIPE,
-                                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-        with self._lock:
-            self._checks[analysis.path] = proc
-        try:  # the handlers run on the event loop; the answer is sent from it, not from the thread
+        try:  # the handlers run on the event loop; the answer is sent from it, not from a thread
             deliver = asyncio.get_running_loop().call_soon_threadsafe
         except RuntimeError:
             deliver = _call
+        if self.expect_delay <= 0:
+            self._launch(analysis, deliver)
+            return
+        timer = threading.Timer(self.expect_delay, self._launch, (analysis, deliver, True))
+        with self._lock:
+            self._timers[analysis.path] = timer
+        timer.start()
+
+    def _launch(self, analysis: Analysis, deliver, only_if_current: bool = False) -> None:
+        with self._lock:
+            if only_if_current and self.analyses.get(analysis.path) is not analysis:
+                return
+            self._timers.pop(analysis.path, None)
+            proc = subprocess.Popen([sys.executable, "-m", "scmgc.lsp.expect_check"], stdin=subprocess.PIPE,
+                                    stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+            self._checks[analysis.path] = proc
         threading.Thread(target=self._finish_expect_check, args=(analysis, proc, deliver), daemon=True).start()
 
     def _finish_expect_check(self, analysis: Analysis, proc: subprocess.Popen, deliver) -> None:
