@@ -4,9 +4,9 @@ Each open document is analysed on open and on every change (:mod:`scmgc.lsp.anal
 diagnostics published; documents that include a changed one are analysed again. After an
 analysis without errors, once typing pauses, a fast check runs in a child process
 (:mod:`scmgc.lsp.expect_check`) and a failed ``expect`` is published as a warning; the next edit
-cancels or kills it, a time cap stops it,
-and ``initializationOptions`` / ``scmg`` settings ``{"expectCheck": false}`` turn it off.
-The requests read the document's index: the last one that parsed when the text does not.
+cancels or kills it, a time cap stops it, and ``initializationOptions`` / ``scmg`` settings
+``{"expectCheck": false}`` turn it off. The requests read the document's index, built from the
+declarations that parse.
 """
 
 from __future__ import annotations
