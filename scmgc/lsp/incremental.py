@@ -5,7 +5,7 @@ Python); an edit usually touches one declaration. The text is cut into chunks at
 tokens that start a top-level declaration (first on their line, outside brackets and blocks),
 each chunk is parsed on its own with its line and column offset, so spans are those of the
 whole file, and chunks are cached by their text (moved, not re-parsed, when lines are added
-above them). The result equals ``parse_text`` on the
+above them: unpickled from a copy with the spans moved). The result equals ``parse_text`` on the
 whole text (a test compares ASTs and every span). When a chunk does not parse, the text from
 that chunk to the end is parsed in one piece, so the syntax error is the one the CLI reports
 (a chunk alone would end early, and an error at its end would read "unexpected end of input");
@@ -16,6 +16,8 @@ text is parsed.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import io
+import pickle
 import re
 
 from scmgc.diagnostics import SOURCES, Span, SpecError
@@ -84,51 +86,49 @@ class IncrementalParser:
 
     def __init__(self, file: str):
         self.file = file
-        #: chunk (text, column) -> (the line it was parsed at, its AST)
-        self._cache: dict[tuple[str, int], tuple[int, A.Spec]] = {}
+        self._cache: dict[tuple[str, int], _Entry] = {}  # by chunk (text, column)
         self.parsed_chunks = 0  # how many chunks the last call parsed (the rest came from the cache)
 
     def parse(self, text: str) -> A.Spec:
         SOURCES.add(self.file, text)
-        cache: dict[tuple[str, int], tuple[int, A.Spec]] = {}
+        cache: dict[tuple[str, int], _Entry] = {}
         parts: list[A.Spec] = []
         self.parsed_chunks = 0
         for n, chunk in enumerate(chunks(text)):
-            part = self._cached(chunk)
-            if part is None:
+            entry = self._cached(chunk)
+            if entry is None:
                 self.parsed_chunks += 1
                 try:
-                    part = parse_text(chunk.text, self.file, "start", chunk.line, chunk.column)
+                    entry = _Entry.of(parse_text(chunk.text, self.file, "start", chunk.line, chunk.column), chunk.line)
                 except SpecError:
                     return self._from_failed_chunk(text, chunk)
-            if n and part.name is not None:  # a second header: only a whole parse says what is wrong
+            if n and entry.part.name is not None:  # a second header: only a whole parse says what is wrong
                 return self._whole(text)
-            cache[(chunk.text, chunk.column)] = (chunk.line, part)
-            parts.append(part)
+            cache[(chunk.text, chunk.column)] = entry
+            parts.append(entry.part)
         self._cache = cache
         return _joined(parts, self.file)
 
-    def _cached(self, chunk: Chunk) -> A.Spec | None:
+    def _cached(self, chunk: Chunk) -> _Entry | None:
         """The chunk's AST from an earlier parse, its spans moved to where the chunk is now."""
-        hit = self._cache.get((chunk.text, chunk.column))
-        if hit is None:
-            return None
-        line, part = hit
-        return part if line == chunk.line else shifted(part, chunk.line - line)
+        entry = self._cache.get((chunk.text, chunk.column))
+        if entry is None or entry.line == chunk.line:
+            return entry
+        return entry.moved_to(chunk.line)
 
     def parse_tolerant(self, text: str) -> A.Spec:
         """The declarations of every chunk that parses, the others left out: what completion and
         navigation can use while the text is mid-edit. (Not for checking: it is not the text.)"""
         parts = []
         for chunk in chunks(text):
-            part = self._cached(chunk)
-            if part is None:
+            entry = self._cached(chunk)
+            if entry is None:
                 try:
-                    part = parse_text(chunk.text, self.file, "start", chunk.line, chunk.column)
+                    entry = _Entry.of(parse_text(chunk.text, self.file, "start", chunk.line, chunk.column), chunk.line)
                 except SpecError:
                     continue
-                self._cache[(chunk.text, chunk.column)] = (chunk.line, part)
-            parts.append(part)
+                self._cache[(chunk.text, chunk.column)] = entry
+            parts.append(entry.part)
         SOURCES.add(self.file, text)
         return _joined(parts, self.file)
 
@@ -146,31 +146,46 @@ class IncrementalParser:
         return spec
 
 
-def shifted(node, lines: int):
-    """``node`` with every span ``lines`` lines further down (the chunk moved, its text did not).
-    Nodes are copied, not rebuilt (this runs on every node below an edit that added a line):
-    a copy with its spans moved is the value a fresh parse would give."""
-    new, leaves = object.__new__, _LEAVES
+@dataclass(frozen=True)
+class _Entry:
+    """A parsed chunk: its AST at ``line``, and a pickled copy (spans as persistent ids) made
+    at ``base``, from which an AST moved to any line is unpickled. Moving chunks is what a new
+    line costs, for every chunk below it; unpickling is C code calling back only per span,
+    about three times faster than walking the tree in Python."""
 
-    def move(n):
-        cls = type(n)
-        if cls in leaves:
-            return n
-        if cls is tuple:
-            return tuple([move(x) for x in n])
-        if cls is Span:
-            end = n.end_line
-            return Span(n.file, n.line + lines, n.column, None if end is None else end + lines, n.end_column)
-        if not hasattr(cls, "__dataclass_fields__"):
-            return n
-        out = new(cls)
-        out.__dict__.update({k: v if type(v) in leaves else move(v) for k, v in n.__dict__.items()})
-        return out
+    line: int
+    part: A.Spec
+    base: int
+    blob: bytes
 
-    return move(node)
+    @staticmethod
+    def of(part: A.Spec, line: int) -> "_Entry":
+        buffer = io.BytesIO()
+        _SpanPickler(buffer, protocol=pickle.HIGHEST_PROTOCOL).dump(part)
+        return _Entry(line, part, line, buffer.getvalue())
+
+    def moved_to(self, line: int) -> "_Entry":
+        unpickler = _SpanUnpickler(io.BytesIO(self.blob))
+        unpickler.lines = line - self.base
+        return _Entry(line, unpickler.load(), self.base, self.blob)
 
 
-_LEAVES = frozenset((str, int, float, bool, type(None)))
+class _SpanPickler(pickle.Pickler):
+    def persistent_id(self, obj):
+        if type(obj) is Span:
+            return (obj.file, obj.line, obj.column, obj.end_line, obj.end_column)
+        return None
+
+
+class _SpanUnpickler(pickle.Unpickler):
+    lines = 0
+
+    def persistent_load(self, pid):
+        file, line, column, end_line, end_column = pid
+        moved = object.__new__(Span)  # a frozen dataclass: its fields set as its __init__ would
+        moved.__dict__.update(file=file, line=line + self.lines, column=column, end_column=end_column,
+                              end_line=None if end_line is None else end_line + self.lines)
+        return moved
 
 
 def _joined(parts: list[A.Spec], file: str) -> A.Spec:
