@@ -85,11 +85,14 @@ def test_bundled_specs_are_canonical_and_survive_a_round_trip(path: Path, tmp_pa
     assert _comments(format_text(messy)) == _comments(text)
 
 
-@pytest.mark.parametrize("name", ["specs/paper-warehouse.scmg", "specs/paper-listing.scmg", "examples/forbid-zones.scmg"])
-def test_prism_output_is_identical_after_formatting(name: str, tmp_path: Path) -> None:
+COMPILABLE = [p for p in BUNDLED if p.parent.name != "parts"]  # a part has no header of its own
+
+
+@pytest.mark.parametrize("path", COMPILABLE, ids=lambda p: str(p.relative_to(ROOT)))
+def test_prism_output_is_identical_after_formatting(path: Path, tmp_path: Path) -> None:
     # The PRISM text names source lines in comments, so both runs compile the same file name.
-    shutil.copytree(ROOT / Path(name).parent, tmp_path, dirs_exist_ok=True)
-    copy = tmp_path / Path(name).name
+    shutil.copytree(path.parent, tmp_path, dirs_exist_ok=True)
+    copy = tmp_path / path.name
     original = copy.read_text(encoding="utf-8")
     before = emit_prism(load_game(copy))
     copy.write_text(format_text(_perturbed(original, seed=7)), encoding="utf-8")
