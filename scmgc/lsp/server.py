@@ -232,9 +232,14 @@ def did_change_configuration(ls: ScmgServer, params: T.DidChangeConfigurationPar
 
 
 def _configure(ls: ScmgServer, options: object) -> None:
-    if isinstance(options, dict):
-        ls.expect_check = bool(options.get("expectCheck", ls.expect_check))
-        ls.expect_timeout = float(options.get("expectCheckTimeout", ls.expect_timeout))
+    """``expectCheck`` (bool) and ``expectCheckTimeout`` (seconds); a value of another type is ignored."""
+    if not isinstance(options, dict):
+        return
+    if isinstance(options.get("expectCheck"), bool):
+        ls.expect_check = options["expectCheck"]
+    timeout = options.get("expectCheckTimeout")
+    if isinstance(timeout, (int, float)) and not isinstance(timeout, bool) and timeout > 0:
+        ls.expect_timeout = float(timeout)
 
 
 @server.feature(T.TEXT_DOCUMENT_DID_OPEN)
