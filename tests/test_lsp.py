@@ -259,3 +259,13 @@ def test_expect_check_is_off_by_a_setting_and_cancelled_by_the_next_edit():
     second = server._checks[path]
     server._kill_check(path)
     assert second.wait(timeout=30) == -9 and server._checks == {}
+
+
+def test_yaml_spec_diagnostics_and_quick_fix(lsp):
+    uri, diags = open_doc(lsp, "typo.yaml", "scmg: m\nrobotz: []\n")
+    assert [(d["message"], d["range"]) for d in diags] == [
+        ("unknown key `robotz`\nhint: did you mean `robots`?", rng(2, 0, 6))]
+    actions = lsp.request("textDocument/codeAction", {"textDocument": {"uri": uri}, "range": diags[0]["range"],
+                                                      "context": {"diagnostics": diags}})
+    assert [a["edit"]["changes"][uri] for a in actions] == [[{"range": rng(2, 0, 6), "newText": "robots"}]]
+    assert lsp.request("textDocument/semanticTokens/full", {"textDocument": {"uri": uri}})["data"] == []
