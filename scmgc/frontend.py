@@ -31,13 +31,17 @@ def read_source(path: Path) -> str:
         raise SpecError(f"cannot read spec file `{path}`: {err.strerror}") from None
 
 
-def _parse_one(path: Path) -> A.Spec:
-    text = read_source(path)
-    if path.suffix in YAML_SUFFIXES:
+def parse_source(text: str, path: str | Path) -> A.Spec:
+    """The AST of one file's ``text`` (syntax only, includes not resolved), DSL or YAML by suffix."""
+    if Path(path).suffix in YAML_SUFFIXES:
         from scmgc.syntax.yaml_form import parse_yaml
 
         return parse_yaml(text, str(path))
     return parse_text(text, str(path))
+
+
+def _parse_one(path: Path) -> A.Spec:
+    return parse_source(read_source(path), path)
 
 
 def parse_spec(path: str | Path) -> A.Spec:

@@ -13,12 +13,11 @@ from pathlib import Path
 from typing import Callable
 
 from scmgc.diagnostics import Diagnostic, DiagnosticBag, SpecError
-from scmgc.frontend import YAML_SUFFIXES, read_source
+from scmgc.frontend import YAML_SUFFIXES, parse_source, read_source
 from scmgc.lsp.incremental import IncrementalParser
 from scmgc.lsp.index import Index, build_index
 from scmgc.syntax import ast as A
 from scmgc.syntax.includes import resolve_includes
-from scmgc.syntax.parser import parse_text
 
 #: The text of an open document by path, or None (then the file on disk is read).
 Overlay = Callable[[str], "str | None"]
@@ -56,6 +55,7 @@ class Analyzer:
     def __init__(self, overlay: Overlay = lambda path: None):
         self.overlay = overlay
         self._parsers: dict[str, IncrementalParser] = {}
+        self._included: dict[str, tuple[str, A.Spec]] = {}  # path -> (text, AST) of included files
 
     def analyse(self, path: str, text: str) -> Analysis:
         if Path(path).suffix in YAML_SUFFIXES:
@@ -78,21 +78,26 @@ class Analyzer:
         self._parsers.pop(path, None)
 
     def _parse_included(self, path: Path, texts: dict[str, str]) -> A.Spec:
+        """An included file, from the editor if it is open there; parsed once per text."""
         text = self.overlay(str(path))
         if text is None:
             text = read_source(path)
         texts[str(path)] = text
-        return parse_text(text, str(path))
+        cached = self._included.get(str(path))
+        if cached is None or cached[0] != text:
+            cached = self._included[str(path)] = (text, parse_source(text, path))
+        return cached[1]
 
     def _analyse_yaml(self, path: str, text: str) -> Analysis:
-        from scmgc.syntax.yaml_form import parse_yaml
-
+        texts = {path: text}
         try:
-            spec = parse_yaml(text, path)
+            spec = parse_source(text, path)
         except SpecError as err:
-            return Analysis(path, text, list(err.diagnostics), None, texts={path: text})
+            return Analysis(path, text, list(err.diagnostics), None, texts=texts)
+        bag = DiagnosticBag()
+        spec = self._with_includes(spec, path, texts, bag)
         # The index reads .scmg tokens; a YAML document gets diagnostics only.
-        return self._checked(Analysis(path, text, [], None, texts={path: text}), spec)
+        return self._checked(Analysis(path, text, list(bag.items), None, texts=texts), spec)
 
     @staticmethod
     def _checked(analysis: Analysis, spec: A.Spec | None = None) -> Analysis:
