@@ -74,8 +74,9 @@ class Index:
 
 
 def build_index(spec: A.Spec, texts: dict[str, str]) -> Index:
-    """The index of ``spec`` (includes spliced in); ``texts`` holds each file's text by name."""
-    index = Index(tokens={file: tokenize(text) for file, text in texts.items()})
+    """The index of ``spec`` (includes spliced in); ``texts`` holds each file's text by name
+    (YAML files among them are not read: their names are inside YAML strings)."""
+    index = Index(tokens={file: tokenize(text) for file, text in texts.items() if not file.endswith((".yaml", ".yml"))})
     by_position = {file: {(t.line, t.column): i for i, t in enumerate(toks)} for file, toks in index.tokens.items()}
     binders: list[tuple[str, str, tuple[int, int], tuple[int, int]]] = []  # name, file, start, end
     for item in spec.items:
