@@ -227,7 +227,7 @@ def test_definition_of_a_renamed_modules_variable(lsp):
 
 def test_a_part_opened_beside_its_spec_is_answered_by_the_spec(lsp):
     main = "scmg parts_demo\ninclude \"parts/forbid-zones-common.scmg\"\n" + \
-        'layout small = """\n  ..g\n"""\nrobot r1 at (0, 0)\nproperty p: <<r1>> Pmax=? [F any_at_goal]\n'
+        'layout small = """\n  .xg\n"""\nrobot r1 at (0, 0)\nproperty p: <<r1>> Pmax=? [F any_at_goal]\n'
     main_uri, diags = open_doc(lsp, "examples/parts-demo.scmg", main)
     assert diags == []
     part = lsp.root / "examples/parts/forbid-zones-common.scmg"

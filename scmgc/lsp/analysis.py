@@ -8,6 +8,7 @@ and hints. Parsing is incremental (:mod:`scmgc.lsp.incremental`).
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -106,8 +107,18 @@ class Analyzer:
         spec = spec if spec is not None else analysis.spec
         if any(d.severity.value == "error" for d in analysis.diagnostics):
             return analysis
-        try:
-            analysis.checked = check_spec(spec, {})  # type: ignore[arg-type]
-        except SpecError as err:
-            analysis.diagnostics.extend(err.diagnostics)
+        with warnings.catch_warnings(record=True) as caught:  # the handlers run on one thread
+            warnings.simplefilter("always")
+            try:
+                analysis.checked = check_spec(spec, {})  # type: ignore[arg-type]
+            except SpecError as err:
+                analysis.diagnostics.extend(err.diagnostics)
+        analysis.diagnostics.extend(spec_warnings(caught))
         return analysis
+
+
+def spec_warnings(caught: list[warnings.WarningMessage]) -> list[Diagnostic]:
+    """The diagnostics of the spec warnings among ``caught``: a stage that finds a valid spec
+    most likely wrong issues a Python warning carrying its :class:`Diagnostic` (the CLI prints
+    it as ``file:line:col: warning: ...``); the editor shows it as a warning too."""
+    return [d for w in caught if isinstance(d := getattr(w.message, "diagnostic", None), Diagnostic)]
