@@ -43,6 +43,8 @@ CASES = {
                                   "property a: P=? [F x] expect 1\n// c\nproperty bbbb: P=? [F y] expect 0\n"),
     "grid untouched": ('layout g = """\n  ..  \n\n\n  .g ;\n"""\n', 'layout g = """\n  ..  \n\n\n  .g ;\n"""\n'),
     "block comment untouched": ("/* a ,\n\n\n   b ; */\nconst n = 1\n", "/* a ,\n\n\n   b ; */\nconst n = 1\n"),
+    "CRLF kept": ('scmg m\r\nconst n = 1 ;\r\nlayout g = """\r\n  .g\r\n"""\r\n',
+                  'scmg m\r\nconst n = 1;\r\nlayout g = """\r\n  .g\r\n"""\r\n'),
     "strings untouched": ('label "a ,b" = true ;\n', 'label "a ,b" = true;\n'),
 }
 

@@ -88,7 +88,15 @@ def _respace(tokens: list[Token]) -> str:
 
 
 def format_text(text: str) -> str:
-    """``text`` in the canonical layout (see the module docstring)."""
+    """``text`` in the canonical layout (see the module docstring), keeping its line endings
+    (a file whose first line ends in ``\\r\\n`` keeps ``\\r\\n`` throughout, as black does)."""
+    first = text.find("\n")
+    if first > 0 and text[first - 1] == "\r":
+        return _format_lf(text.replace("\r\n", "\n")).replace("\n", "\r\n")
+    return _format_lf(text)
+
+
+def _format_lf(text: str) -> str:
     out: list[str] = []
     verbatim: set[int] = set()
     depth = 0  # bracket depth at the start of the line
