@@ -13,7 +13,8 @@ the author's):
 - at most one blank line in a row, none at the start, one newline at the end;
 - the ``expect`` clauses of adjacent one-line properties share one column: the group's existing
   column if it clears every property by a space, else two spaces after the longest;
-- layout grids and block comments are left byte for byte; every comment is kept.
+- layout grids and block comments are left byte for byte; every comment is kept;
+- line endings are kept (CRLF files stay CRLF).
 
 >>> print(format_text("scmg m\\n\\n\\n   const int n = 3 ;\\nmodule a\\nx : bool ;\\n endmodule\\n"), end="")
 scmg m
