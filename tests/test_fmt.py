@@ -32,6 +32,8 @@ CASES = {
     "continuation kept": ("label a = x\n         | y\n", "label a = x\n         | y\n"),
     "statement continuation in a module": ("module a\n[go] x\n      -> (x'=true);\nendmodule\n",
                                            "module a\n  [go] x\n      -> (x'=true);\nendmodule\n"),
+    "init continuing a variable": ("global g : [0..1]\ninit 0;\n  label a = g = 0\n", "global g : [0..1]\ninit 0;\nlabel a = g = 0\n"),
+    "init block": ("init\nx = 0\nendinit\n", "init\n  x = 0\nendinit\n"),
     "player block": ("player p1\nrobot1, [a]\nendplayer\n", "player p1\n  robot1, [a]\nendplayer\n"),
     "expect aligned": ("property a: P=? [F x] expect 1\nsafety bb: P=? [F x & y]    expect 0\n",
                        "property a: P=? [F x]     expect 1\nsafety bb: P=? [F x & y]  expect 0\n"),
@@ -41,6 +43,8 @@ CASES = {
                                   "property a: P=? [F x] expect 1\n// c\nproperty bbbb: P=? [F y] expect 0\n"),
     "grid untouched": ('layout g = """\n  ..  \n\n\n  .g ;\n"""\n', 'layout g = """\n  ..  \n\n\n  .g ;\n"""\n'),
     "block comment untouched": ("/* a ,\n\n\n   b ; */\nconst n = 1\n", "/* a ,\n\n\n   b ; */\nconst n = 1\n"),
+    "CRLF kept": ('scmg m\r\nconst n = 1 ;\r\nlayout g = """\r\n  .g\r\n"""\r\n',
+                  'scmg m\r\nconst n = 1;\r\nlayout g = """\r\n  .g\r\n"""\r\n'),
     "strings untouched": ('label "a ,b" = true ;\n', 'label "a ,b" = true;\n'),
 }
 
@@ -83,11 +87,14 @@ def test_bundled_specs_are_canonical_and_survive_a_round_trip(path: Path, tmp_pa
     assert _comments(format_text(messy)) == _comments(text)
 
 
-@pytest.mark.parametrize("name", ["specs/paper-warehouse.scmg", "specs/paper-listing.scmg", "examples/forbid-zones.scmg"])
-def test_prism_output_is_identical_after_formatting(name: str, tmp_path: Path) -> None:
+COMPILABLE = [p for p in BUNDLED if p.parent.name != "parts"]  # a part has no header of its own
+
+
+@pytest.mark.parametrize("path", COMPILABLE, ids=lambda p: str(p.relative_to(ROOT)))
+def test_prism_output_is_identical_after_formatting(path: Path, tmp_path: Path) -> None:
     # The PRISM text names source lines in comments, so both runs compile the same file name.
-    shutil.copytree(ROOT / Path(name).parent, tmp_path, dirs_exist_ok=True)
-    copy = tmp_path / Path(name).name
+    shutil.copytree(path.parent, tmp_path, dirs_exist_ok=True)
+    copy = tmp_path / path.name
     original = copy.read_text(encoding="utf-8")
     before = emit_prism(load_game(copy))
     copy.write_text(format_text(_perturbed(original, seed=7)), encoding="utf-8")

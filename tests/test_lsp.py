@@ -227,7 +227,7 @@ def test_definition_of_a_renamed_modules_variable(lsp):
 
 def test_a_part_opened_beside_its_spec_is_answered_by_the_spec(lsp):
     main = "scmg parts_demo\ninclude \"parts/forbid-zones-common.scmg\"\n" + \
-        'layout small = """\n  ..g\n"""\nrobot r1 at (0, 0)\nproperty p: <<r1>> Pmax=? [F any_at_goal]\n'
+        'layout small = """\n  .xg\n"""\nrobot r1 at (0, 0)\nproperty p: <<r1>> Pmax=? [F any_at_goal]\n'
     main_uri, diags = open_doc(lsp, "examples/parts-demo.scmg", main)
     assert diags == []
     part = lsp.root / "examples/parts/forbid-zones-common.scmg"
@@ -237,3 +237,35 @@ def test_a_part_opened_beside_its_spec_is_answered_by_the_spec(lsp):
     refs = lsp.request("textDocument/references", {**at(part.as_uri(), 4, 8), "context": {"includeDeclaration": True}})
     assert (True, 7) in {(r["uri"] == main_uri, r["range"]["start"]["line"] + 1) for r in refs}
     assert (part.as_uri(), 3) in {(r["uri"], r["range"]["start"]["line"]) for r in refs}  # the declaration
+
+
+def test_expect_check_is_off_by_a_setting_and_cancelled_by_the_next_edit():
+    from scmgc.lsp.analysis import Analyzer
+    from scmgc.lsp.server import ScmgServer
+
+    server = ScmgServer()
+    server.expect_delay = 0  # start at once (the server waits for typing to pause)
+    path = str(ROOT / "specs/paper-warehouse.scmg")  # seconds to check: still running at the next edit
+    analysis = Analyzer().analyse(path, WAREHOUSE)
+    assert analysis.checked is not None
+    server.expect_check = False
+    server._start_expect_check(analysis)
+    assert server._checks == {}  # off: no child started
+    server.expect_check = True
+    server._start_expect_check(analysis)
+    first = server._checks[path]
+    server._start_expect_check(Analyzer().analyse(path, WAREHOUSE))  # the next edit
+    assert first.wait(timeout=30) == -9  # killed, not finished
+    second = server._checks[path]
+    server._kill_check(path)
+    assert second.wait(timeout=30) == -9 and server._checks == {}
+
+
+def test_yaml_spec_diagnostics_and_quick_fix(lsp):
+    uri, diags = open_doc(lsp, "typo.yaml", "scmg: m\nrobotz: []\n")
+    assert [(d["message"], d["range"]) for d in diags] == [
+        ("unknown key `robotz`\nhint: did you mean `robots`?", rng(2, 0, 6))]
+    actions = lsp.request("textDocument/codeAction", {"textDocument": {"uri": uri}, "range": diags[0]["range"],
+                                                      "context": {"diagnostics": diags}})
+    assert [a["edit"]["changes"][uri] for a in actions] == [[{"range": rng(2, 0, 6), "newText": "robots"}]]
+    assert lsp.request("textDocument/semanticTokens/full", {"textDocument": {"uri": uri}})["data"] == []

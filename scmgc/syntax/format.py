@@ -13,7 +13,8 @@ the author's):
 - at most one blank line in a row, none at the start, one newline at the end;
 - the ``expect`` clauses of adjacent one-line properties share one column: the group's existing
   column if it clears every property by a space, else two spaces after the longest;
-- layout grids and block comments are left byte for byte; every comment is kept.
+- layout grids and block comments are left byte for byte; every comment is kept;
+- line endings are kept (CRLF files stay CRLF).
 
 >>> print(format_text("scmg m\\n\\n\\n   const int n = 3 ;\\nmodule a\\nx : bool ;\\n endmodule\\n"), end="")
 scmg m
@@ -88,7 +89,15 @@ def _respace(tokens: list[Token]) -> str:
 
 
 def format_text(text: str) -> str:
-    """``text`` in the canonical layout (see the module docstring)."""
+    """``text`` in the canonical layout (see the module docstring), keeping its line endings
+    (a file whose first line ends in ``\\r\\n`` keeps ``\\r\\n`` throughout, as black does)."""
+    first = text.find("\n")
+    if first > 0 and text[first - 1] == "\r":
+        return _format_lf(text.replace("\r\n", "\n")).replace("\n", "\r\n")
+    return _format_lf(text)
+
+
+def _format_lf(text: str) -> str:
     out: list[str] = []
     verbatim: set[int] = set()
     depth = 0  # bracket depth at the start of the line
