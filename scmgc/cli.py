@@ -126,12 +126,17 @@ def compile_cmd(spec: Path, outdir: Path, target: str, model_type: str | None, e
               help="Write a memoryless strategy (randomised for CSGs) to FILE (.json or .csv).")
 @click.option("--strategy-property", default=None, metavar="NAME",
               help="The property the strategy is for (default: the first P or R property).")
+@click.option("--epsilon", type=float, default=None,
+              help="Value iteration stops at this relative difference between iterates (default 1e-10; "
+                   "PRISM-games: 1e-6). Embedded engine.")
+@click.option("--max-iters", type=int, default=None,
+              help="Most value-iteration steps per property before it is reported unsupported (default 100000).")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 @define_option
 @reports_spec_errors
 def check_cmd(model: Path, props: Path | None, engine: str, model_type: str | None, snapshot: Path | None,
-              horizon: int | None, strategy: Path | None, strategy_property: str | None, as_json: bool,
-              defines: tuple[str, ...]) -> None:
+              horizon: int | None, strategy: Path | None, strategy_property: str | None, epsilon: float | None,
+              max_iters: int | None, as_json: bool, defines: tuple[str, ...]) -> None:
     """Verify the properties of MODEL: a spec, or a PRISM-games model with its PROPS file.
 
     Exit status: 0 when every expected value and bound holds, 1 when one fails, 2 on bad input."""
@@ -143,7 +148,7 @@ def check_cmd(model: Path, props: Path | None, engine: str, model_type: str | No
         raise SpecError(f"model file `{model}` does not exist")
     report = pipeline.check_model(model, props, parse_defines(defines), engine=engine, model_type=model_type,
                                   snapshot=snapshot, horizon=horizon, strategy=strategy,
-                                  strategy_property=strategy_property)
+                                  strategy_property=strategy_property, epsilon=epsilon, max_iters=max_iters)
     click.echo(json.dumps(report.to_json(), indent=2) if as_json else report.table())
     if report.failed:
         sys.exit(1)

@@ -125,11 +125,13 @@ def load_for_check(model: Path, props: Path | None, defines: dict[str, str]) -> 
 
 def check_model(model: Path, props: Path | None = None, defines: dict[str, str] | None = None, *,
                 engine: str = "embedded", model_type: str | None = None, snapshot: Path | None = None,
-                horizon: int | None = None, strategy: Path | None = None, strategy_property: str | None = None):
+                horizon: int | None = None, strategy: Path | None = None, strategy_property: str | None = None,
+                epsilon: float | None = None, max_iters: int | None = None):
     """`scmgc check`: verify a spec's (or a PRISM model's) properties; returns a CheckReport.
 
     ``strategy``: also write a memoryless strategy for ``strategy_property`` (default: the first
-    P or R property) there (.json or .csv, see docs/strategies.md)."""
+    P or R property) there (.json or .csv, see docs/strategies.md). ``epsilon``, ``max_iters``:
+    the embedded engine's convergence criterion (default: :data:`scmgc.verify.solve_mdp.DEFAULT`)."""
     import tempfile
 
     from scmgc import check_report
@@ -138,6 +140,7 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
     defines = defines or {}
     if strategy is not None and engine != "embedded":
         raise SpecError(f"--export-strategy needs the embedded engine, not `{engine}`")
+    convergence = _convergence(engine, epsilon, max_iters)
     if engine == "storm" and model_type is None and not is_prism_model(model):
         model_type = "mdp"  # Storm reads no csg; the mdp target is the one it checks
     game, skipped, props = load_for_check(model, props, defines)
@@ -146,7 +149,7 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
         check_report.PropertyRow(None, s.text, None, None, None, s.reason, 0.0) for s in skipped
     )
     if engine == "embedded":
-        report = _check_embedded(game, strategy, strategy_property, _exploration_depth(game, horizon))
+        report = _check_embedded(game, strategy, strategy_property, _exploration_depth(game, horizon), convergence)
     else:
         from scmgc.engines import check_with_engine, read_properties_file
         from scmgc.ir.printer import print_property
@@ -167,6 +170,21 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
     return replace(report, rows=report.rows + skipped_rows)
 
 
+def _convergence(engine: str, epsilon: float | None, max_iters: int | None):
+    """The embedded engine's convergence criterion from ``--epsilon`` / ``--max-iters``."""
+    from scmgc.verify.solve_mdp import DEFAULT, Convergence
+
+    if epsilon is None and max_iters is None:
+        return DEFAULT
+    if engine != "embedded":
+        raise SpecError(f"--epsilon and --max-iters set the embedded engine's value iteration, not `{engine}`'s")
+    try:
+        return Convergence(DEFAULT.epsilon if epsilon is None else epsilon,
+                           DEFAULT.max_iters if max_iters is None else max_iters)
+    except ValueError as err:
+        raise SpecError(str(err), hint="e.g. --epsilon 1e-6 (PRISM-games' default) --max-iters 10000") from None
+
+
 def _exploration_depth(game: Game, horizon: int | None) -> int | None:
     """How deep to explore for ``--horizon k``: k steps suffice when every property is one
     k-bounded operator over state formulas (a nested operator would look past the horizon, and
@@ -184,7 +202,7 @@ def _exploration_depth(game: Game, horizon: int | None) -> int | None:
 
 
 def _check_embedded(game: Game, strategy: Path | None = None, strategy_property: str | None = None,
-                    depth: int | None = None):
+                    depth: int | None = None, convergence=None):
     """Explore once (``depth`` steps deep, or all), check every property, attach a witness to each
     failed safety-shaped one, and write the strategy asked for."""
     import time
@@ -199,7 +217,7 @@ def _check_embedded(game: Game, strategy: Path | None = None, strategy_property:
         from scmgc.verify.strategy import select_property, synthesize, write_strategy
 
         write_strategy(synthesize(explored, select_property(game.properties, strategy_property)), strategy)
-    results = tuple(check_explored(explored))
+    results = tuple(check_explored(explored, convergence=convergence) if convergence else check_explored(explored))
     report = check_report.from_embedded(CheckResult(model_stats(explored, time.perf_counter() - start), results))
     rows = tuple(
         replace(row, witness=_witness(explored, r)) if r.satisfied is False else row

@@ -173,3 +173,19 @@ def test_export_strategy(tmp_path):
 def test_export_strategy_refuses_bounded_objectives(small_spec, tmp_path):
     code, _, err = run("check", str(small_spec("1.0")), "--horizon", "2", "--export-strategy", str(tmp_path / "s.json"))
     assert code == 2 and "bounded objectives need a step counter" in err
+
+
+def test_check_epsilon_and_max_iters():
+    model = ROOT / "tests" / "fixtures" / "csg" / "grid_crossing.prism"
+    props = ROOT / "tests" / "fixtures" / "csg" / "grid_crossing.props"
+    code, out, _ = run("check", str(model), str(props), "--max-iters", "4", "--json")
+    rows = json.loads(out)["properties"]
+    assert code == 0
+    assert "did not converge in 4 iterations" in rows[0]["unsupported"]
+    assert rows[3]["value"] is not None  # a bounded U<=6 needs no convergence
+    code, out, _ = run("check", str(model), str(props), "--epsilon", "1e-6", "--json")
+    assert code == 0 and json.loads(out)["properties"][0]["value"] == pytest.approx(0.5459094681, abs=1e-5)
+    code, _, err = run("check", str(model), str(props), "--epsilon", "2")
+    assert code == 2 and "epsilon must lie strictly between 0 and 1, not 2.0" in err
+    code, _, err = run("check", str(model), str(props), "--engine", "storm", "--epsilon", "1e-6")
+    assert code == 2 and "--epsilon and --max-iters set the embedded engine" in err

@@ -11,6 +11,7 @@ from scmgc.ir.expr import Expr
 from scmgc.ir.game import Game
 from scmgc.ir.props import Property
 from scmgc.verify.compile import Scalar
+from scmgc.verify.solve_mdp import DEFAULT, Convergence
 from scmgc.verify.errors import Unsupported
 from scmgc.verify.explore import ExploredGame, explore
 from scmgc.verify.properties import Evaluator
@@ -18,21 +19,23 @@ from scmgc.verify.results import CheckResult, ModelStats, PropertyResult, make_r
 
 
 def check(game: Game, properties: Iterable[Property | Expr] | None = None,
-          constants: Mapping[str, Scalar] | None = None) -> CheckResult:
+          constants: Mapping[str, Scalar] | None = None, convergence: Convergence = DEFAULT) -> CheckResult:
     """Verify ``properties`` (default: the game's own) on ``game``.
 
     Undefined constants take their values from ``constants``. A property outside the supported
     fragment gets a result with ``unsupported`` set (never a value the engine cannot vouch for);
-    bad input (unknown names, a broken model) raises :class:`~scmgc.diagnostics.SpecError`."""
+    bad input (unknown names, a broken model) raises :class:`~scmgc.diagnostics.SpecError`.
+    ``convergence``: value iteration's epsilon and iteration limit."""
     start = time.perf_counter()
     explored = explore(game, constants)
     stats = model_stats(explored, time.perf_counter() - start)
-    return CheckResult(stats, tuple(check_explored(explored, properties)))
+    return CheckResult(stats, tuple(check_explored(explored, properties, convergence)))
 
 
-def check_explored(explored: ExploredGame, properties: Iterable[Property | Expr] | None = None) -> list[PropertyResult]:
+def check_explored(explored: ExploredGame, properties: Iterable[Property | Expr] | None = None,
+                   convergence: Convergence = DEFAULT) -> list[PropertyResult]:
     """Evaluate properties on an already explored game (e.g. one reused by refinement)."""
-    evaluator = Evaluator(explored)
+    evaluator = Evaluator(explored, convergence)
     props = explored.game.properties if properties is None else properties
     out = []
     for prop in props:

@@ -24,7 +24,7 @@ from scmgc.ir.expr import Expr, LabelRef
 from scmgc.ir import props as P
 from scmgc.ir.game import RewardStructure
 from scmgc.ir.printer import print_expr
-from scmgc.verify import solve_mdp as vi
+from scmgc.verify import csg_qualitative, solve_mdp as vi
 from scmgc.verify.compile import Compiled, ExprCompiler
 from scmgc.verify.errors import Unsupported
 from scmgc.verify.explore import UNLABELLED, ExploredGame
@@ -47,8 +47,9 @@ FILTERS: dict[str, Callable[[np.ndarray], float | bool]] = {
 class Evaluator:
     """Evaluates state formulas of one explored game; results are cached per formula."""
 
-    def __init__(self, game: ExploredGame):
+    def __init__(self, game: ExploredGame, convergence: vi.Convergence = vi.DEFAULT):
         self.game = game
+        self.convergence = convergence
         base = game.compiler
         self.compiler = ExprCompiler(base.columns, base.constants, base.formulas, base.labels,
                                      self._operator, base.undefined, base.booleans)
@@ -179,10 +180,11 @@ class Evaluator:
         if isinstance(opt, TurnBased):
             no = ~prob_positive(opt, target, allowed)
             yes = prob_one(opt, target, allowed)
-        else:
-            no = ~can_reach(self.game, target, allowed)
-            yes = target
-        return vi.until(opt, target, allowed, yes, no)
+        else:  # the side maximising the probability reaches
+            groups = opt.groups(rows_are_coalition=opt.maximise)
+            no = ~csg_qualitative.positive(self.game, groups, target, allowed)
+            yes = csg_qualitative.limit_sure(self.game, groups, target, allowed)  # value 1
+        return vi.until(opt, target, allowed, yes, no, self.convergence)
 
     # --- rewards ---
 
@@ -248,7 +250,7 @@ class Evaluator:
         if isinstance(obj, P.InstantReward):
             return vi.instant(opt, state, self._bound(obj.step))
         if not isinstance(opt, TurnBased):
-            return self._concurrent_reach_reward(opt, obj, per_choice)
+            return self._concurrent_reward(opt, obj, per_choice)
         nowhere = np.zeros(g.n_states, bool)
         if isinstance(obj, P.CumulativeReward):
             infinite = infinite_reward(opt, per_choice > 0, nowhere)
@@ -264,21 +266,52 @@ class Evaluator:
             return zero_reach_reward(opt, per_choice, target)
         raise Unsupported(f"reward objective `{_show(obj)}` is outside the supported fragment (F, Fc, F0, C, C<=k, I=k)")
 
-    def _concurrent_reach_reward(self, opt: Concurrent, obj: Expr, per_choice: np.ndarray) -> np.ndarray:
-        """``R[F phi]`` of a csg between a coalition and the others, where every strategy profile
-        reaches ``phi`` surely (then F, Fc and F0 coincide and the total is finite)."""
+    def _concurrent_reward(self, opt: Concurrent, obj: Expr, per_choice: np.ndarray) -> np.ndarray:
+        """Unbounded rewards of a csg between a coalition and the others, as PRISM-games reads
+        them. ``R[F phi]``: infinite where the reward-minimising side cannot reach phi almost
+        surely; elsewhere value iteration, started from the value with every zero reward
+        replaced by a small one (an upper bound) so that idling in a zero-reward cycle, which
+        never reaches phi, is not mistaken for a cost of 0. ``R[Fc phi]``, ``R[C]``: infinite
+        where the minimising side cannot make the play stay in zero-reward states (phi counts
+        as one) from some point on almost surely; elsewhere value iteration from 0."""
         g = self.game
-        unsupported = Unsupported(
-            "unbounded reward objectives of a csg whose coalition is neither everyone nor no one are supported "
-            "only for R[F phi] where every strategy profile reaches phi with probability 1")
-        if not isinstance(obj, P.ReachReward):
-            raise unsupported
-        target = self.truth(obj.target)
         everywhere = np.ones(g.n_states, bool)
-        if not prob_one(TurnBased.uniform(g, False), target, everywhere).all():
-            raise unsupported
-        return vi.total(opt, per_choice, target, np.zeros(g.n_states, bool), "a reachability reward of a csg",
-                        stopping=True)
+        minimiser = opt.groups(rows_are_coalition=not opt.maximise)
+        conv = self.convergence
+        if isinstance(obj, P.ReachReward) and obj.variant == "zero":
+            raise Unsupported("R[F0 ...] of a csg with a split coalition is not supported (nor by PRISM-games)")
+        if not isinstance(obj, (P.ReachReward, P.CumulativeReward)):
+            raise Unsupported(f"reward objective `{_show(obj)}` of a csg with a split coalition is outside the "
+                              "supported fragment (F, Fc, C, C<=k, I=k)")
+        target = self.truth(obj.target) if isinstance(obj, P.ReachReward) else ~everywhere
+        if (per_choice < 0).any():
+            if isinstance(obj, P.ReachReward) and prob_one(TurnBased.uniform(g, False), target, everywhere).all():
+                # every strategy profile reaches phi surely: one fixed point, any sign
+                return vi.total(opt, per_choice, target, ~everywhere, "a reachability reward of a csg",
+                                stopping=True, conv=conv)
+            raise Unsupported("unbounded rewards of a csg with negative values are supported only for R[F phi] "
+                              "where every strategy profile reaches phi")
+        if isinstance(obj, P.ReachReward) and obj.variant == "inf":
+            infinite = ~csg_qualitative.almost_sure(g, minimiser, target, everywhere)
+            positive = per_choice[~target[g.choice_state]]
+            upper = None
+            if (positive == 0).any() and (positive > 0).any():
+                small = min(positive[positive > 0].min(), 0.01 * positive.max())
+                upper = vi.total(opt, np.where(per_choice == 0, small, per_choice), target, infinite,
+                                 "an upper bound of a reachability reward", conv=conv)
+            return vi.total(opt, per_choice, target, infinite, "a reachability reward of a csg", conv=conv,
+                            start=upper)
+        cs = g.choice_state
+        if (np.logical_or.reduceat(per_choice > 0, g.choice_offsets[:-1])
+                != np.logical_and.reduceat(per_choice > 0, g.choice_offsets[:-1])).any():
+            raise Unsupported("R[C] / R[Fc] of a csg with a split coalition needs every joint action of a state to "
+                              "have a positive reward, or none (as PRISM-games requires)")
+        rewarded = np.zeros(g.n_states, bool)
+        rewarded[cs[per_choice > 0]] = True
+        stay = ~rewarded | target
+        infinite = ~csg_qualitative.almost_sure_eventually_always(g, minimiser, stay)
+        what = "the total reward C of a csg" if isinstance(obj, P.CumulativeReward) else "a reachability reward Fc"
+        return vi.total(opt, per_choice, target, infinite & ~target, what, conv=conv)
 
 
 def _show(e: Expr) -> str:

@@ -5,9 +5,9 @@ the state's owner (:class:`~scmgc.verify.solve_smg.TurnBased`: MDPs and turn-bas
 value of the state's matrix game (:class:`~scmgc.verify.solve_csg.Concurrent`). Everything here
 is written once against that interface.
 
-Convergence: iterate until ``|x' - x| <= EPSILON * max(|x'|, 0.01)`` in every state (relative
-difference, as PRISM, but 1e-10 instead of PRISM's 1e-6, so results are within 1e-5 of the exact
-value on slowly converging models too; absolute 1e-12 for values below 0.01). For turn-based games the result is then *polished*: the
+Convergence (:class:`Convergence`): iterate until ``|x' - x| <= epsilon * max(|x'|, 0.01)`` in
+every state (relative difference, as PRISM; absolute ``epsilon / 100`` for values below 0.01), at
+most ``max_iters`` times. For turn-based games the result is then *polished*: the
 optimal choices are fixed and the induced Markov chain is solved exactly by a sparse linear solve;
 the polished values replace the iterated ones only if they are a fixed point of the Bellman
 operator, so polishing can make a result exact but never wrong.
@@ -16,6 +16,7 @@ operator, so polishing can make a result exact but never wrong.
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -26,10 +27,29 @@ from scmgc.verify.errors import Unsupported
 from scmgc.verify.explore import ExploredGame
 
 EPSILON = 1e-10
-#: Below this magnitude the criterion is absolute (1e-12): tiny values need not settle relatively.
+#: Below this magnitude the criterion is absolute (epsilon / 100): tiny values need not settle relatively.
 ABSOLUTE_FLOOR = 1e-2
 MAX_ITERATIONS = 100_000
 POLISH_EVERY = 1_000
+
+
+@dataclass(frozen=True)
+class Convergence:
+    """When value iteration stops: relative difference ``epsilon`` between successive iterates
+    in every state, and at most ``max_iters`` iterations (then the property is unsupported:
+    "did not converge"). ``scmgc check --epsilon/--max-iters`` set them."""
+
+    epsilon: float = EPSILON
+    max_iters: int = MAX_ITERATIONS
+
+    def __post_init__(self):
+        if not 0 < self.epsilon < 1:
+            raise ValueError(f"epsilon must lie strictly between 0 and 1, not {self.epsilon}")
+        if self.max_iters < 1:
+            raise ValueError(f"max_iters must be at least 1, not {self.max_iters}")
+
+
+DEFAULT = Convergence()
 
 
 class Optimiser(Protocol):
@@ -38,32 +58,33 @@ class Optimiser(Protocol):
     def optimise(self, q: np.ndarray) -> np.ndarray: ...
 
 
-def converged(new: np.ndarray, old: np.ndarray) -> bool:
+def converged(new: np.ndarray, old: np.ndarray, epsilon: float = EPSILON) -> bool:
     finite = np.isfinite(new)
     if not np.array_equal(finite, np.isfinite(old)):
         return False
     diff = np.abs(new[finite] - old[finite])
-    return bool((diff <= EPSILON * np.maximum(np.abs(new[finite]), ABSOLUTE_FLOOR)).all())
+    return bool((diff <= epsilon * np.maximum(np.abs(new[finite]), ABSOLUTE_FLOOR)).all())
 
 
-def iterate(opt: Optimiser, step, x: np.ndarray, what: str, exact=None) -> np.ndarray:
+def iterate(opt: Optimiser, step, x: np.ndarray, what: str, exact=None, conv: Convergence = DEFAULT) -> np.ndarray:
     """Apply ``x <- step(x)`` until converged. Every ``POLISH_EVERY`` iterations ``exact(x)``
     (if given) may return the exact solution, which ends the iteration (policy iteration's
     shortcut on slowly converging models)."""
-    for i in range(1, MAX_ITERATIONS + 1):
+    for i in range(1, conv.max_iters + 1):
         new = step(x)
-        if converged(new, x):
+        if converged(new, x, conv.epsilon):
             return new
         x = new
         if exact is not None and i % POLISH_EVERY == 0:
             solved = exact(x)
             if solved is not None:
                 return solved
-    raise Unsupported(f"value iteration for {what} did not converge in {MAX_ITERATIONS} iterations"
+    raise Unsupported(f"value iteration for {what} did not converge in {conv.max_iters} iterations"
                       + (" (the value may be infinite)" if "reward" in what else ""))
 
 
-def until(opt: Optimiser, target: np.ndarray, allowed: np.ndarray, yes: np.ndarray, no: np.ndarray) -> np.ndarray:
+def until(opt: Optimiser, target: np.ndarray, allowed: np.ndarray, yes: np.ndarray, no: np.ndarray,
+          conv: Convergence = DEFAULT) -> np.ndarray:
     """Probability of ``allowed U target`` given the precomputed states of value 1 and 0."""
     P = opt.game.matrix
     maybe = ~(yes | no)
@@ -75,7 +96,7 @@ def until(opt: Optimiser, target: np.ndarray, allowed: np.ndarray, yes: np.ndarr
         out = opt.optimise(P @ v)
         return np.where(maybe, out, v)
     zero = np.zeros(opt.game.n_choices)
-    x = iterate(opt, step, x, "a probability", lambda v: polish(opt, v, maybe, zero, step))
+    x = iterate(opt, step, x, "a probability", lambda v: polish(opt, v, maybe, zero, step), conv)
     polished = polish(opt, x, maybe, zero, step)
     return x if polished is None else polished
 
@@ -112,13 +133,15 @@ def instant(opt: Optimiser, state_reward: np.ndarray, k: int) -> np.ndarray:
 
 
 def total(opt: Optimiser, choice_reward: np.ndarray, stop: np.ndarray, infinite: np.ndarray, what: str,
-          must_reach: bool = False, stopping: bool = False) -> np.ndarray:
+          must_reach: bool = False, stopping: bool = False, conv: Convergence = DEFAULT,
+          start: np.ndarray | None = None) -> np.ndarray:
     """Expected reward accumulated until a ``stop`` state (value 0); ``infinite`` states are known
     to have infinite value. Rewards must be non-negative (value iteration from 0 converges to the
     least fixed point, which is then the value). ``must_reach``: paths that never stop count as
     infinite (``R[F]``), which the least fixed point misses in zero-reward cycles (checked).
     ``stopping``: every strategy profile reaches ``stop`` surely, so the fixed point is unique and
-    rewards may be negative."""
+    rewards may be negative. ``start``: iterate from there instead of 0 (an upper bound, for a
+    descent to the value)."""
     P = opt.game.matrix
     g = opt.game
     if (choice_reward < 0).any() and not stopping:
@@ -136,9 +159,9 @@ def total(opt: Optimiser, choice_reward: np.ndarray, stop: np.ndarray, infinite:
 
     def exact(v):  # 0: no reward reachable (and maybe a 0-reward cycle), left out of the solve
         return polish(opt, v, ~fixed & np.isfinite(v) & (v > 0), rewards, step)
-    out = iterate(opt, step, x, what, exact)
+    out = iterate(opt, step, x if start is None else np.where(fixed, x, start), what, exact, conv)
     if must_reach and hasattr(opt, "best_choices") and not _proper(opt, choice_reward + P @ np.where(np.isfinite(out), out, 0.0), out, stop):
-        out = _from_above(opt, step, np.where(hits_inf, np.inf, choice_reward), stop, infinite, what)
+        out = _from_above(opt, step, np.where(hits_inf, np.inf, choice_reward), stop, infinite, what, conv)
     polished = exact(out)
     return out if polished is None else polished
 
@@ -156,7 +179,8 @@ def _proper(opt, q: np.ndarray, values: np.ndarray, stop: np.ndarray) -> bool:
     return bool((prob_one(reacher, stop, np.isfinite(values), eligible) | ~np.isfinite(values)).all())
 
 
-def _from_above(opt, step, rewards: np.ndarray, stop: np.ndarray, infinite: np.ndarray, what: str) -> np.ndarray:
+def _from_above(opt, step, rewards: np.ndarray, stop: np.ndarray, infinite: np.ndarray, what: str,
+                conv: Convergence = DEFAULT) -> np.ndarray:
     """``R[F]`` with zero-reward cycles: start from the value of a strategy that surely reaches
     ``stop`` (the minimiser moving down the attractor) and iterate downwards. Every iterate is the
     value of a strategy that reaches surely, and the limit is below all of them: the value."""
@@ -173,8 +197,8 @@ def _from_above(opt, step, rewards: np.ndarray, stop: np.ndarray, infinite: np.n
     def proper_step(v):
         q = rewards + P @ np.where(infinite, 0.0, v)
         return np.where(fixed, start, opt.optimise(np.where(banned, np.inf, q)))
-    upper = iterate(opt, proper_step, start, what)
-    return iterate(opt, step, upper, what)
+    upper = iterate(opt, proper_step, start, what, conv=conv)
+    return iterate(opt, step, upper, what, conv=conv)
 
 
 def polish(opt: Optimiser, x: np.ndarray, maybe: np.ndarray, choice_reward: np.ndarray, step) -> np.ndarray | None:

@@ -16,7 +16,7 @@ import scipy.sparse as sp
 
 from scmgc.verify.errors import Unsupported
 from scmgc.verify.explore import ExploredGame
-from scmgc.verify.solve_csg import solve_matrix_games
+from scmgc.verify.matrix_games import solve_matrix_games
 
 #: Probabilities below this are LP noise, not part of the strategy.
 MIN_PROBABILITY = 1e-9

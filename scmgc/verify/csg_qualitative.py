@@ -1,0 +1,137 @@
+"""Qualitative reachability in concurrent games, before any numerics (de Alfaro, Henzinger and
+Kupferman, "Concurrent reachability games", 1998; PRISM-games' ``CSGModelChecker.AF`` / ``G``).
+
+One side, the *reacher*, tries to reach ``target`` through ``allowed``; the other resists.
+Both may randomise, so a state's moves are a grid of choices (reacher's joint action x the
+other side's), given per matrix shape as ``(states, grid)`` pairs with the reacher on the rows
+(:meth:`scmgc.verify.solve_csg.Concurrent.groups`):
+
+- :func:`positive` — the reacher reaches with positive probability: it plays all its actions
+  uniformly, so a state joins when *every* column has *some* row that may hit the states
+  found so far. Elsewhere the other side keeps the play out forever: value 0 (prob0).
+- :func:`almost_sure` — probability 1: the greatest Z where, playing uniformly over the rows
+  that cannot leave Z whatever the column, the reacher keeps a positive chance of progress
+  against every column (nu Z. mu Y). There the value is 1 and needs no iteration (prob1).
+  States of value 1 outside it (limit-sure, not almost-sure, winning) are left to iteration.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from scmgc.verify.explore import ExploredGame
+
+Groups = list[tuple[np.ndarray, np.ndarray]]
+
+
+def _pattern(game: ExploredGame) -> sp.csr_matrix:
+    return sp.csr_matrix((np.ones(game.n_transitions, np.int32), game.targets, game.trans_offsets),
+                         shape=(game.n_choices, game.n_states))
+
+
+def _fixpoint(step, start: np.ndarray) -> np.ndarray:
+    """Iterate a monotone ``step`` on state sets from ``start`` until it is stable."""
+    x = start
+    while True:
+        new = step(x)
+        if np.array_equal(new, x):
+            return x
+        x = new
+
+
+def _per_group(groups: Groups, n: int, predicate) -> np.ndarray:
+    """The states whose (states, rows, columns) grid satisfies ``predicate(states, grid)``."""
+    out = np.zeros(n, bool)
+    for states, grid in groups:
+        out[states] = predicate(states, grid)
+    return out
+
+
+def positive(game: ExploredGame, groups: Groups, target: np.ndarray, allowed: np.ndarray) -> np.ndarray:
+    """States where the reacher (rows) reaches ``target`` via ``allowed`` with positive probability."""
+    pattern = _pattern(game)
+
+    def step(R):
+        hits = pattern @ R.astype(np.int32) > 0
+        return R | (allowed & _per_group(groups, game.n_states, lambda _, grid: hits[grid].any(axis=1).all(axis=1)))
+    return _fixpoint(step, target.copy())
+
+
+def almost_sure(game: ExploredGame, groups: Groups, target: np.ndarray, allowed: np.ndarray) -> np.ndarray:
+    """States where the reacher (rows) reaches ``target`` via ``allowed`` with probability 1."""
+    return _stay_and_progress(game, groups, target, allowed, _apre)
+
+
+def limit_sure(game: ExploredGame, groups: Groups, target: np.ndarray, allowed: np.ndarray) -> np.ndarray:
+    """States where the reacher (rows) reaches ``target`` via ``allowed`` with probability
+    arbitrarily close to 1: value 1, though no strategy may attain it (de Alfaro et al.'s
+    "hide-or-run"). nu Y. mu X. target | (allowed & Lpre(Y, X)), see :func:`_lpre`."""
+    return _stay_and_progress(game, groups, target, allowed, _lpre)
+
+
+def _stay_and_progress(game: ExploredGame, groups: Groups, target: np.ndarray, allowed: np.ndarray,
+                       pre) -> np.ndarray:
+    """nu Z. mu Y. target | (allowed & Z & pre(stays in Z, hits Y)), ``pre`` per group on the
+    (states, rows, columns) grids of "the choice cannot leave Z" and "the choice may hit Y"."""
+    pattern = _pattern(game)
+
+    def outer(Z):
+        stays = pattern @ (~Z).astype(np.int32) == 0
+
+        def inner(Y):
+            hits = pattern @ Y.astype(np.int32) > 0
+            return Y | (allowed & Z & _per_group(groups, game.n_states, lambda _, grid: pre(stays[grid], hits[grid])))
+        return _fixpoint(inner, target.copy())
+    return _fixpoint(outer, target | allowed)
+
+
+def _apre(stays: np.ndarray, hits: np.ndarray) -> np.ndarray:
+    """Playing uniformly over the rows that stay whatever the column, every column may hit."""
+    rows = stays.all(axis=2)
+    return rows.any(axis=1) & (hits & rows[:, :, None]).any(axis=1).all(axis=1)
+
+
+def _lpre(stays: np.ndarray, hits: np.ndarray) -> np.ndarray:
+    """Lpre ranks the reacher's rows: rank 0 are the rows that stay against every column; a
+    column is *covered* once a row of a lower rank may hit against it; the next rank are the
+    rows that stay against every column not yet covered. It holds when every column gets
+    covered: playing rank i with probability ~eps^i, leaving is eps times less likely than
+    hitting, whatever the column."""
+    def cover(covered):
+        ranked = (stays | covered[:, None, :]).all(axis=2)
+        return covered | (hits & ranked[:, :, None]).any(axis=1)
+    return _fixpoint(cover, np.zeros((stays.shape[0], stays.shape[2]), bool)).all(axis=1)
+
+
+def almost_sure_eventually_always(game: ExploredGame, groups: Groups, stay: np.ndarray) -> np.ndarray:
+    """States where the reacher (rows) ensures, with probability 1, that from some point on the
+    play stays in ``stay`` for ever (co-Buchi; PRISM-games' ``AFG``, after de Alfaro and
+    Henzinger's "Concurrent omega-regular games"): nu Z. mu X. nu Y. (stay & Apre3(X, Y, Z)) |
+    (!stay & Apre(X, Z)). Apre3 keeps the rows that stay in Z against every column and in Y
+    against every column that no kept row can move into X with (iterated to its fixed point)."""
+    pattern = _pattern(game)
+    n = game.n_states
+
+    def over_z(Z):
+        in_z = pattern @ (~Z).astype(np.int32) == 0
+
+        def over_x(X):
+            hits_x = pattern @ X.astype(np.int32) > 0
+
+            def over_y(Y):
+                in_y = pattern @ (~Y).astype(np.int32) == 0
+
+                def at(states, grid):
+                    Sz, Sy, Hx = in_z[grid], in_y[grid], hits_x[grid]
+                    safe_z = Sz.all(axis=2)
+
+                    def keep(rows):
+                        covered = (Hx & rows[:, :, None]).any(axis=1)
+                        return safe_z & (Sy | covered[:, None, :]).all(axis=2)
+                    s = stay[states]
+                    return (s & _fixpoint(keep, safe_z).any(axis=1)) | (~s & _apre(Sz, Hx))
+                return _per_group(groups, n, at)
+            return _fixpoint(over_y, np.ones(n, bool))
+        return _fixpoint(over_x, np.zeros(n, bool))
+    return _fixpoint(over_z, np.ones(n, bool))

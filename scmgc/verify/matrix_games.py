@@ -1,0 +1,263 @@
+"""Values of many zero-sum matrix games at once: the per-iteration core of concurrent games.
+
+A batch is an array ``M`` of shape (games, m, k); the row player maximises, mixed strategies.
+Every game goes down the cheapest path that decides it, all paths vectorised over the batch:
+
+1. a pure saddle point (``max min = min max``; every 1 x k and m x 1 game has one);
+2. two rows (or two columns): the maximum of the lower envelope of k lines, in closed form;
+3. a *support* remembered from an earlier call (a :class:`SupportCache`): the square linear
+   system "the row mix equalises the support's columns, the column mix the support's rows",
+   solved batched and accepted only if the two mixes are a certified equilibrium of the whole
+   game (no row or column outside beats the value). Value iteration changes the entries a
+   little per iteration, so the optimal supports rarely change: this is the warm start;
+4. the rest in one LP whose independent blocks are the games (HiGHS), whose solution also
+   gives the supports for the next call.
+
+Infinite entries (rewards of states that never reach their target) are allowed: a row with a
+``-inf`` entry is never played by the maximiser, a column with ``+inf`` never by the minimiser,
+and the value is infinite if one side has no other action.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.optimize import linprog
+
+from scmgc.verify.errors import Unsupported
+
+#: Relative tolerance of a certified equilibrium, and of "lower = upper" for a saddle point.
+CERTIFY = 1e-11
+#: LP probabilities below this are noise, not part of a support.
+SUPPORT_MIN = 1e-9
+
+
+@dataclass
+class SupportCache:
+    """Per game of a batch that keeps its shape across calls: the rows and columns of the last
+    optimal mixed strategies found by LP (mutable: value iteration refreshes it every call)."""
+
+    rows: np.ndarray
+    cols: np.ndarray
+    known: np.ndarray = field(init=False)
+
+    def __post_init__(self):
+        self.known = np.zeros(len(self.rows), bool)
+
+    @classmethod
+    def empty(cls, n: int, m: int, k: int) -> "SupportCache":
+        return cls(np.zeros((n, m), bool), np.zeros((n, k), bool))
+
+
+def batch_values(M: np.ndarray, cache: SupportCache | None = None) -> np.ndarray:
+    """Values of the games ``M`` (games x m x k) for the maximising row player.
+
+    >>> pennies = np.array([[1., 0.], [0., 1.]])
+    >>> rps = np.array([[0., -1., 1.], [1., 0., -1.], [-1., 1., 0.]])
+    >>> batch_values(np.stack([pennies, 1 - pennies])).tolist()
+    [0.5, 0.5]
+    >>> batch_values(rps[None]).round(12).tolist()
+    [0.0]
+    """
+    n, m, k = M.shape
+    values = np.empty(n)
+    M, decided = _without_infinities(M, values)
+    open_ = np.flatnonzero(~decided)
+    if not len(open_):
+        return values
+    Mo = M[open_]
+    lower = Mo.min(axis=2).max(axis=1)
+    upper = Mo.max(axis=1).min(axis=1)
+    values[open_] = lower
+    hard = open_[upper - lower > CERTIFY * np.maximum(1.0, np.abs(upper))]
+    if not len(hard):
+        return values
+    if m == 2:
+        values[hard] = two_rows(M[hard])
+    elif k == 2:
+        values[hard] = -two_rows(-M[hard].transpose(0, 2, 1))
+    else:
+        values[hard] = _general(M, hard, cache)
+    return values
+
+
+def _without_infinities(M: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Replace the rows with a ``-inf`` entry (columns with ``+inf``) by a finite row (column)
+    below (above) every finite entry, so that they are strictly dominated; games where one side
+    has only such actions are decided: their value goes into ``values``."""
+    bad = np.isinf(M)
+    if not bad.any():
+        return M, np.zeros(len(M), bool)
+    M = M.copy()
+    bad_rows = (M == -np.inf).any(axis=2)
+    bad_cols = (M == np.inf).any(axis=1)
+    low = np.where(bad, np.inf, M).min(axis=(1, 2))
+    high = np.where(bad, -np.inf, M).max(axis=(1, 2))
+    low = np.where(np.isfinite(low), low, 0.0) - 1.0
+    high = np.where(np.isfinite(high), high, 0.0) + 1.0
+    no_rows = bad_rows.all(axis=1)
+    no_cols = bad_cols.all(axis=1) & ~no_rows
+    values[no_rows] = -np.inf
+    values[no_cols] = np.inf
+    M = np.where(bad_rows[:, :, None], low[:, None, None], M)
+    M = np.where(bad_cols[:, None, :] & ~bad_rows[:, :, None], high[:, None, None], M)
+    M = np.where(np.isinf(M), high[:, None, None], M)  # +inf in a bad row: dominated anyway
+    return M, no_rows | no_cols
+
+
+def two_rows(M: np.ndarray) -> np.ndarray:
+    """Values of 2 x k games: the row player's mix (p, 1-p) earns ``min_j b_j + p (a_j - b_j)``
+    against column j, a concave piecewise-linear function of p whose maximum lies at p = 0, 1 or
+    where two of the lines cross.
+
+    >>> two_rows(np.array([[[3., 0., 2.], [0., 1., 1.]]])).round(12).tolist()
+    [0.75]
+    """
+    low = M.min(axis=(1, 2), keepdims=True)
+    M = M - low  # shifted first: no cancellation when entries differ little
+    a, b = M[:, 0, :], M[:, 1, :]
+    slope = a - b
+    j, l = np.triu_indices(M.shape[2], k=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross = (b[:, l] - b[:, j]) / (slope[:, j] - slope[:, l])
+    cross = np.where(np.isfinite(cross), np.clip(cross, 0.0, 1.0), 0.0)
+    p = np.concatenate([np.zeros((len(M), 1)), np.ones((len(M), 1)), cross], axis=1)
+    earned = (b[:, None, :] + p[:, :, None] * slope[:, None, :]).min(axis=2)
+    return earned.max(axis=1) + low[:, 0, 0]
+
+
+def _general(M: np.ndarray, hard: np.ndarray, cache: SupportCache | None) -> np.ndarray:
+    """Values of the games ``M[hard]`` (at least 3 x 3): remembered supports first, then LP."""
+    out = np.full(len(hard), np.nan)
+    if cache is not None:
+        known = np.flatnonzero(cache.known[hard])
+        if len(known):
+            out[known] = _on_supports(M[hard[known]], cache.rows[hard[known]], cache.cols[hard[known]])
+    left = np.flatnonzero(np.isnan(out))
+    if len(left):
+        values, xs, ys = solve_matrix_games(list(M[hard[left]]), with_columns=True)
+        out[left] = values
+        if cache is not None:
+            g = hard[left]
+            cache.rows[g] = np.array(xs) > SUPPORT_MIN
+            cache.cols[g] = np.array(ys) > SUPPORT_MIN
+            cache.known[g] = True
+    return out
+
+
+def _on_supports(M: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """Values of games from candidate supports (bool masks), NaN where the candidate is not
+    square, singular, or its equalising mixes are not an equilibrium of the whole game."""
+    out = np.full(len(M), np.nan)
+    size = rows.sum(axis=1)
+    for s in np.unique(size[size == cols.sum(axis=1)]):
+        at = np.flatnonzero((size == s) & (cols.sum(axis=1) == s))
+        r = np.nonzero(rows[at])[1].reshape(len(at), s)
+        c = np.nonzero(cols[at])[1].reshape(len(at), s)
+        A = M[at[:, None, None], r[:, :, None], c[:, None, :]]  # (games, s, s)
+        x, v = _equalise(A.transpose(0, 2, 1))  # x^T A = v on the support's columns
+        y, w = _equalise(A)  # A y = w on the support's rows
+        X = np.zeros(rows[at].shape)
+        Y = np.zeros(cols[at].shape)
+        np.put_along_axis(X, r, x, axis=1)
+        np.put_along_axis(Y, c, y, axis=1)
+        Ma = M[at]
+        earns = np.einsum("gi,gij->gj", X, Ma).min(axis=1)  # the row mix against every column
+        concedes = np.einsum("gij,gj->gi", Ma, Y).max(axis=1)  # the column mix against every row
+        scale = CERTIFY * np.maximum(1.0, np.abs(Ma).max(axis=(1, 2)))
+        ok = ((x >= -scale[:, None]).all(axis=1) & (y >= -scale[:, None]).all(axis=1)
+              & (concedes - earns <= scale) & np.isfinite(v) & np.isfinite(w))
+        out[at[ok]] = (earns[ok] + concedes[ok]) / 2
+    return out
+
+
+def _equalise(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per game, the mix ``y`` (summing to 1) with ``A y`` constant, and that constant; NaN
+    where the system is singular."""
+    g, s, _ = A.shape
+    K = np.zeros((g, s + 1, s + 1))
+    K[:, :s, :s] = A
+    K[:, :s, s] = -1.0
+    K[:, s, :s] = 1.0
+    rhs = np.zeros((g, s + 1))
+    rhs[:, s] = 1.0
+    sol = np.full((g, s + 1), np.nan)
+    regular = np.abs(np.linalg.det(K)) > 1e-300
+    if regular.any():
+        with np.errstate(all="ignore"):
+            sol[regular] = np.linalg.solve(K[regular], rhs[regular][:, :, None])[:, :, 0]
+    return sol[:, :s], sol[:, s]
+
+
+def solve_matrix_games(games: list[np.ndarray], with_columns: bool = False):
+    """Value and an optimal mixed strategy of the row player (maximising) of each matrix game,
+    from one LP whose blocks are the games: per game (m x k, B) variables x_1..x_m, v;
+    v <= sum_i x_i B_ij for every column j, sum x = 1; maximise the sum of the v's. Entries are
+    rescaled into [1, 2] so values are positive and differences far above HiGHS' tolerances.
+    ``with_columns``: also the column player's optimal strategies (the LP's duals).
+
+    >>> rps = np.array([[0., -1., 1.], [1., 0., -1.], [-1., 1., 0.]])
+    >>> values, strategies = solve_matrix_games([rps, np.array([[3., 0.], [0., 1.]])])
+    >>> values.round(6).tolist(), [s.round(6).tolist() for s in strategies]
+    ([0.0, 0.75], [[0.333333, 0.333333, 0.333333], [0.25, 0.75]])
+    """
+    ub_rows, ub_cols, ub_vals, eq_rows, eq_cols = [], [], [], [], []
+    n_var = n_ub = 0
+    starts, ub_starts, scales = [], [], []
+    for b, A in enumerate(games):
+        m, k = A.shape
+        low, span = A.min(), A.max() - A.min()
+        span = span if span > 0 else 1.0
+        B = (A - low) / span + 1.0
+        scales.append((low, span))
+        ub_rows += [n_ub + np.repeat(np.arange(k), m), n_ub + np.arange(k)]
+        ub_cols += [n_var + np.tile(np.arange(m), k), np.full(k, n_var + m)]
+        ub_vals += [-B.T.reshape(-1), np.ones(k)]
+        eq_rows.append(np.full(m, b))
+        eq_cols.append(n_var + np.arange(m))
+        starts.append(n_var)
+        ub_starts.append(n_ub)
+        n_var += m + 1
+        n_ub += k
+    A_ub = sp.csr_matrix((np.concatenate(ub_vals), (np.concatenate(ub_rows), np.concatenate(ub_cols))),
+                         shape=(n_ub, n_var))
+    A_eq = sp.csr_matrix((np.ones(sum(len(r) for r in eq_rows)), (np.concatenate(eq_rows), np.concatenate(eq_cols))),
+                         shape=(len(games), n_var))
+    v_index = [s + A.shape[0] for s, A in zip(starts, games)]
+    c = np.zeros(n_var)
+    c[v_index] = -1.0
+    bounds = np.zeros((n_var, 2))
+    bounds[:, 1] = np.inf
+    bounds[v_index, 0] = -np.inf
+    res = linprog(c, A_ub=A_ub, b_ub=np.zeros(n_ub), A_eq=A_eq, b_eq=np.ones(len(games)), bounds=bounds,
+                  method="highs")
+    if res.status != 0:
+        raise Unsupported(f"the LP of the matrix games failed: {res.message}")
+    values = np.array([(res.x[v] - 1.0) * span + low for v, (low, span) in zip(v_index, scales)])
+    strategies = [res.x[s:s + A.shape[0]] for s, A in zip(starts, games)]
+    if not with_columns:
+        return values, strategies
+    duals = -res.ineqlin.marginals  # one per column constraint: the column player's mix
+    columns = []
+    for u, A in zip(ub_starts, games):
+        y = np.clip(duals[u:u + A.shape[1]], 0.0, None)
+        columns.append(y / y.sum() if y.sum() > 0 else np.full(A.shape[1], 1.0 / A.shape[1]))
+    return values, strategies, columns
+
+
+def matrix_game_values(games: list[np.ndarray]) -> np.ndarray:
+    """Values of matrix games of any shapes for the row player (maximising): batched by shape.
+
+    >>> matrix_game_values([np.array([[0., -1., 1.], [1., 0., -1.], [-1., 1., 0.]]),
+    ...                     np.array([[3., 0.], [0., 1.], [-1., -1.]])]).round(9).tolist()
+    [0.0, 0.75]
+    """
+    values = np.empty(len(games))
+    shapes: dict[tuple[int, int], list[int]] = {}
+    for i, A in enumerate(games):
+        shapes.setdefault(A.shape, []).append(i)
+    for idx in shapes.values():
+        values[idx] = batch_values(np.stack([games[i] for i in idx]).astype(float))
+    return values

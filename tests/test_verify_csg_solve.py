@@ -1,0 +1,178 @@
+"""Zero-sum concurrent games end to end: the batched matrix-game solver, the qualitative
+precomputation (prob0, almost-sure, limit-sure), unbounded rewards with split coalitions, and
+the convergence criterion. Expected values are derived by hand or by independent routes: a
+reference LP per game, the MDP solver where one side has a single action, duality of G and F,
+and the Bellman equation solved state by state with a plain LP."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.optimize import linprog
+
+from scmgc import pipeline
+from scmgc.ir.expr import LabelRef
+from scmgc.prism_import import parse_properties
+from scmgc.verify import csg_qualitative, explore
+from scmgc.verify.check import check_explored
+from scmgc.verify.matrix_games import SupportCache, batch_values
+from scmgc.verify.properties import Evaluator
+from scmgc.verify.solve_mdp import Convergence
+
+FIXTURES = Path(__file__).parent / "fixtures" / "csg"
+
+
+def reference_value(A: np.ndarray) -> float:
+    """The column player's LP (min v, A y <= v, y a distribution): another formulation than the
+    engine's, on entries scaled into [0, 1]."""
+    low, span = A.min(), max(A.max() - A.min(), 1e-300)
+    B = (A - low) / span
+    m, k = B.shape
+    res = linprog(np.r_[np.zeros(k), 1.0], A_ub=np.hstack([B, -np.ones((m, 1))]), b_ub=np.zeros(m),
+                  A_eq=np.r_[np.ones(k), 0.0][None, :], b_eq=[1.0], bounds=[(0, None)] * k + [(None, None)],
+                  method="highs")
+    return float(res.x[-1]) * span + low
+
+
+@pytest.mark.parametrize("shape", [(2, 2), (2, 5), (5, 2), (3, 3), (4, 5), (6, 3)])
+def test_batch_values_match_the_reference_lp(shape):
+    rng = np.random.default_rng(sum(shape))
+    M = rng.integers(-4, 5, size=(60, *shape)).astype(float) + rng.random((60, *shape)) * 0.1
+    expected = [reference_value(A) for A in M]
+    cache = SupportCache.empty(len(M), *shape)
+    assert batch_values(M, cache) == pytest.approx(expected, rel=1e-9, abs=1e-10)
+    # the second call starts from the supports the first one found (the warm start)
+    nudged = M + rng.random(M.shape) * 1e-4
+    assert batch_values(nudged, cache) == pytest.approx([reference_value(A) for A in nudged], rel=1e-9, abs=1e-10)
+
+
+@pytest.mark.parametrize("game, value", [
+    ([[1.0, -1.0], [-1.0, 1.0]], 0.0),  # matching pennies
+    ([[0.0, 1.0], [1.0, 0.5]], 2 / 3),  # hide-or-run after one round: 1 / (2 - 1/2)
+    ([[np.inf, 2.0], [np.inf, 3.0]], 3.0),  # the minimiser never plays the infinite column
+    ([[np.inf, 2.0], [1.0, np.inf]], np.inf),  # no column avoids infinity
+    ([[-np.inf, 2.0], [3.0, 0.0], [0.0, 1.0]], 0.75),  # the maximiser drops the row with -inf
+])
+def test_known_and_infinite_games(game, value):
+    assert batch_values(np.array([game]))[0] == pytest.approx(value)
+
+
+def load(name: str, **defines: str):
+    game, _, _ = pipeline.load_for_check(FIXTURES / f"{name}.prism", None, defines)
+    return game, explore(game)
+
+
+def values(name: str, props: list[str], convergence: Convergence | None = None, **defines: str):
+    game, explored = load(name, **defines)
+    results = check_explored(explored, parse_properties("\n".join(props), game),
+                             *(() if convergence is None else (convergence,)))
+    assert all(r.unsupported is None for r in results), [r.unsupported for r in results]
+    return [r.value for r in results]
+
+
+# hide-or-run: F<=k is k/(k+1) (the 2x2 game [[0, 1], [1, v]] has value 1/(2-v)); the value is 1
+# but no strategy reaches home almost surely, so the expected time home is infinite.
+HIDE_OR_RUN = [
+    ('<<p1>> Pmax=? [ F "home" ]', 1.0),
+    ('<<p1>> Pmax=? [ F<=4 "home" ]', 4 / 5),
+    ('<<p1>> Pmax=? [ F<=9 "home" ]', 9 / 10),
+    ('<<p1>> Pmax=? [ X "home" ]', 0.5),
+    ('<<p2>> Pmin=? [ F "home" ]', 1.0),
+    ('<<p2>> Pmax=? [ G !"home" ]', 0.0),
+    ('<<p1>> R{"steps"}min=? [ F "home" ]', np.inf),
+    ('<<p1>> R{"steps"}min=? [ C<=3 ]', 1.0),  # running at once leaves the hut surely
+]
+
+
+@pytest.mark.parametrize("prop, expected", HIDE_OR_RUN)
+def test_hide_or_run(prop, expected):
+    assert values("hide_or_run", [prop])[0] == pytest.approx(expected, rel=1e-9)
+
+
+def test_hide_or_run_is_limit_sure_not_almost_sure():
+    game, g = load("hide_or_run")
+    ev = Evaluator(g)
+    opt = ev._optimiser(parse_properties('<<p1>> Pmax=? [ F "home" ]', game)[0].formula)
+    home, allowed = ev.truth(LabelRef("home")), np.ones(g.n_states, bool)
+    groups = opt.groups()
+    hut = g.initial[0]
+    assert csg_qualitative.positive(g, groups, home, allowed)[hut]
+    assert csg_qualitative.limit_sure(g, groups, home, allowed)[hut]
+    assert not csg_qualitative.almost_sure(g, groups, home, allowed)[hut]
+
+
+GRID = [
+    '<<a>> Pmax=? [ !"crash" U "goalA" ]',
+    '<<b>> Pmax=? [ F "crash" ]',
+    '<<a>> R{"timeA"}min=? [ F "goalA" ]',
+    '<<a>> Pmax=? [ !"crash" U<=6 "goalA" ]',
+    '<<a>> Pmin=? [ G !"crash" ]',
+    '<<b>> R{"crashes"}max=? [ C<=10 ]',
+    '<<a>> Pmax=? [ G !"crash" ]',
+    '<<b>> R{"crashes"}max=? [ C ]',
+    '<<a>> R{"crashes"}min=? [ C ]',
+    '<<b>> R{"timeA"}max=? [ F "goalA" ]',
+    '<<a>> R{"timeA"}min=? [ F "goalB" ]',
+]
+
+
+@pytest.fixture(scope="module")
+def grid_values():
+    return dict(zip(GRID, values("grid_crossing", GRID)))
+
+
+def test_grid_crossing_hand_values_and_dualities(grid_values):
+    v = grid_values
+    # a needs 3 forward moves that succeed with probability 0.8 each, whatever b does
+    assert v['<<a>> R{"timeA"}min=? [ F "goalA" ]'] == pytest.approx(3 / 0.8, rel=1e-9)
+    assert v['<<b>> R{"timeA"}max=? [ F "goalA" ]'] == pytest.approx(3 / 0.8, rel=1e-9)
+    # b may steer sideways for ever and never reach its goal: a cannot force it
+    assert v['<<a>> R{"timeA"}min=? [ F "goalB" ]'] == np.inf
+    # G is the dual of F with the sides swapped; the game is determined (min = max)
+    assert v['<<a>> Pmax=? [ G !"crash" ]'] == pytest.approx(1 - v['<<b>> Pmax=? [ F "crash" ]'], abs=1e-9)
+    assert v['<<b>> R{"crashes"}max=? [ C ]'] == pytest.approx(v['<<a>> R{"crashes"}min=? [ C ]'], rel=1e-8)
+    # the bounded until is below the unbounded one, and strictly between 0 and 1
+    assert 0 < v['<<a>> Pmax=? [ !"crash" U<=6 "goalA" ]'] < v['<<a>> Pmax=? [ !"crash" U "goalA" ]'] < 1
+    assert v['<<a>> Pmin=? [ G !"crash" ]'] == pytest.approx(0.5618650394, abs=1e-8)
+    assert v['<<a>> Pmax=? [ !"crash" U "goalA" ]'] == pytest.approx(0.5459094681, abs=1e-8)
+
+
+def test_grid_crossing_values_solve_the_bellman_equation_with_a_plain_lp():
+    """The engine's state values of <<a>> Pmax [!crash U goalA] are a fixed point of the Bellman
+    operator computed with one reference LP per state (no bulk shortcut, no supports)."""
+    game, g = load("grid_crossing")
+    prop = parse_properties('<<a>> Pmax=? [ !"crash" U "goalA" ]', game)[0].formula
+    ev = Evaluator(g)
+    x = ev.states(prop)
+    opt = ev._optimiser(prop)
+    q = g.matrix @ x
+    goal, crash = ev.truth(LabelRef("goalA")), ev.truth(LabelRef("crash"))
+    for states, grid, _, _ in opt._layout:
+        for s, cells in zip(states, grid):
+            if not goal[s] and not crash[s]:
+                assert reference_value(q[cells]) == pytest.approx(x[s], abs=1e-8)
+
+
+@pytest.mark.parametrize("prop, mdp", [
+    ('<<a>> Pmax=? [ !"crash" U "goalA" ]', '<<a,b>> Pmax=? [ !"crash" U "goalA" ]'),
+    ('<<a>> Pmin=? [ F "crash" ]', '<<a,b>> Pmin=? [ F "crash" ]'),
+    ('<<a>> Pmax=? [ G !"crash" ]', '<<a,b>> Pmax=? [ G !"crash" ]'),
+    ('<<a>> R{"crashes"}min=? [ C ]', '<<a,b>> R{"crashes"}min=? [ C ]'),
+    ('<<a>> R{"timeA"}min=? [ F "goalA" ]', '<<a,b>> R{"timeA"}min=? [ F "goalA" ]'),
+])
+def test_one_sided_csg_equals_the_mdp(prop, mdp):
+    """With b reduced to one action the concurrent solver must give the MDP solver's value."""
+    concurrent, merged = values("grid_crossing", [prop, mdp], b_steers="false")
+    assert concurrent == pytest.approx(merged, rel=1e-8, abs=1e-10)
+
+
+def test_epsilon_and_max_iters_reach_the_iteration():
+    prop = '<<a>> Pmax=? [ !"crash" U "goalA" ]'
+    tight, = values("grid_crossing", [prop])
+    loose, = values("grid_crossing", [prop], Convergence(epsilon=1e-3))
+    assert loose != tight and loose == pytest.approx(tight, abs=1e-2)
+    game, g = load("grid_crossing")
+    result, = check_explored(g, parse_properties(prop, game), Convergence(max_iters=3))
+    assert result.value is None and "did not converge in 3 iterations" in result.unsupported
