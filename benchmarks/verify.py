@@ -25,6 +25,7 @@ Usage::
     python benchmarks/verify.py                 # full run, 600 s budget
     python benchmarks/verify.py --quick         # a seconds-long subset (the smoke test's)
     python benchmarks/verify.py --budget-s 1200 --json out.json
+    python benchmarks/verify.py --zero-sum      # split-coalition csgs (benchmarks/csg_zero_sum.py)
 """
 
 from __future__ import annotations
@@ -722,10 +723,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, help="write every measurement and the verdicts here")
     parser.add_argument("--markdown", type=Path, help="write the table, family notes and verdicts as Markdown "
                                                       "(for docs/benchmarks.md)")
+    parser.add_argument("--zero-sum", action="store_true",
+                        help="zero-sum csgs with split coalitions instead (the grid-crossing family, 256 to "
+                             "104,976 states; with --quick the smallest only)")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
         worker_main(args.worker)
+        return 0
+    if args.zero_sum:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import csg_zero_sum
+
+        csg_zero_sum.print_header()
+        rows = csg_zero_sum.run(csg_zero_sum.QUICK_SIZES if args.quick else csg_zero_sum.SIZES, csg_zero_sum.print_row)
+        if args.json:
+            args.json.write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")
         return 0
     if args.repeats is None:
         args.repeats = 1 if args.quick else 3

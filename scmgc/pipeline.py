@@ -179,8 +179,7 @@ def _convergence(engine: str, epsilon: float | None, max_iters: int | None):
     if engine != "embedded":
         raise SpecError(f"--epsilon and --max-iters set the embedded engine's value iteration, not `{engine}`'s")
     try:
-        return Convergence(DEFAULT.epsilon if epsilon is None else epsilon,
-                           DEFAULT.max_iters if max_iters is None else max_iters)
+        return Convergence(epsilon, DEFAULT.max_iters if max_iters is None else max_iters)
     except ValueError as err:
         raise SpecError(str(err), hint="e.g. --epsilon 1e-6 (PRISM-games' default) --max-iters 10000") from None
 

@@ -22,6 +22,8 @@ from scmgc.verify.properties import Evaluator
 from scmgc.verify.solve_mdp import Convergence
 
 FIXTURES = Path(__file__).parent / "fixtures" / "csg"
+#: Tighter than the concurrent default (PRISM-games' 1e-6), for comparisons to 1e-8.
+TIGHT = Convergence(epsilon=1e-10)
 
 
 def reference_value(A: np.ndarray) -> float:
@@ -120,7 +122,7 @@ GRID = [
 
 @pytest.fixture(scope="module")
 def grid_values():
-    return dict(zip(GRID, values("grid_crossing", GRID)))
+    return dict(zip(GRID, values("grid_crossing", GRID, TIGHT)))
 
 
 def test_grid_crossing_hand_values_and_dualities(grid_values):
@@ -144,7 +146,7 @@ def test_grid_crossing_values_solve_the_bellman_equation_with_a_plain_lp():
     operator computed with one reference LP per state (no bulk shortcut, no supports)."""
     game, g = load("grid_crossing")
     prop = parse_properties('<<a>> Pmax=? [ !"crash" U "goalA" ]', game)[0].formula
-    ev = Evaluator(g)
+    ev = Evaluator(g, TIGHT)
     x = ev.states(prop)
     opt = ev._optimiser(prop)
     q = g.matrix @ x
@@ -164,15 +166,16 @@ def test_grid_crossing_values_solve_the_bellman_equation_with_a_plain_lp():
 ])
 def test_one_sided_csg_equals_the_mdp(prop, mdp):
     """With b reduced to one action the concurrent solver must give the MDP solver's value."""
-    concurrent, merged = values("grid_crossing", [prop, mdp], b_steers="false")
+    concurrent, merged = values("grid_crossing", [prop, mdp], TIGHT, b_steers="false")
     assert concurrent == pytest.approx(merged, rel=1e-8, abs=1e-10)
 
 
 def test_epsilon_and_max_iters_reach_the_iteration():
-    prop = '<<a>> Pmax=? [ !"crash" U "goalA" ]'
-    tight, = values("grid_crossing", [prop])
-    loose, = values("grid_crossing", [prop], Convergence(epsilon=1e-3))
-    assert loose != tight and loose == pytest.approx(tight, abs=1e-2)
+    prop = '<<a>> R{"timeA"}min=? [ F "goalA" ]'
+    tight, = values("grid_crossing", [prop], TIGHT)
+    default, = values("grid_crossing", [prop])  # PRISM-games' relative 1e-6
+    loose, = values("grid_crossing", [prop], Convergence(epsilon=1e-2))
+    assert abs(tight - 3.75) < 1e-9 < abs(default - 3.75) < 1e-5 < abs(loose - 3.75) < 0.1
     game, g = load("grid_crossing")
     result, = check_explored(g, parse_properties(prop, game), Convergence(max_iters=3))
     assert result.value is None and "did not converge in 3 iterations" in result.unsupported

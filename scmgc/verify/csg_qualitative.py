@@ -48,14 +48,32 @@ def _per_group(groups: Groups, n: int, predicate) -> np.ndarray:
     return out
 
 
+def _attractor(game: ExploredGame, pattern: sp.csr_matrix, groups: Groups, start: np.ndarray,
+               eligible: np.ndarray, joins) -> np.ndarray:
+    """mu Y. start | (eligible & joins(cells, hits Y)), layer by layer: ``joins`` gets the choice
+    grids (``cells``) of only the states with a choice into the last layer, and "the choice may
+    hit Y" per choice, and says which of them join."""
+    cs = game.choice_state
+    Y = start.copy()
+    layer = start
+    while layer.any():
+        hits = pattern @ Y.astype(np.int32) > 0
+        touched = np.zeros(game.n_states, bool)
+        touched[cs[pattern @ layer.astype(np.int32) > 0]] = True
+        pending = touched & eligible & ~Y
+        layer = np.zeros(game.n_states, bool)
+        for states, grid in groups:
+            at = pending[states]
+            if at.any():
+                layer[states[at]] = joins(grid[at], hits)
+        Y |= layer
+    return Y
+
+
 def positive(game: ExploredGame, groups: Groups, target: np.ndarray, allowed: np.ndarray) -> np.ndarray:
     """States where the reacher (rows) reaches ``target`` via ``allowed`` with positive probability."""
-    pattern = _pattern(game)
-
-    def step(R):
-        hits = pattern @ R.astype(np.int32) > 0
-        return R | (allowed & _per_group(groups, game.n_states, lambda _, grid: hits[grid].any(axis=1).all(axis=1)))
-    return _fixpoint(step, target.copy())
+    return _attractor(game, _pattern(game), groups, target, allowed,
+                      lambda cells, hits: hits[cells].any(axis=1).all(axis=1))
 
 
 def almost_sure(game: ExploredGame, groups: Groups, target: np.ndarray, allowed: np.ndarray) -> np.ndarray:
@@ -78,11 +96,8 @@ def _stay_and_progress(game: ExploredGame, groups: Groups, target: np.ndarray, a
 
     def outer(Z):
         stays = pattern @ (~Z).astype(np.int32) == 0
-
-        def inner(Y):
-            hits = pattern @ Y.astype(np.int32) > 0
-            return Y | (allowed & Z & _per_group(groups, game.n_states, lambda _, grid: pre(stays[grid], hits[grid])))
-        return _fixpoint(inner, target.copy())
+        return _attractor(game, pattern, groups, target, allowed & Z,
+                          lambda cells, hits: pre(stays[cells], hits[cells]))
     return _fixpoint(outer, target | allowed)
 
 

@@ -83,6 +83,36 @@ def batch_values(M: np.ndarray, cache: SupportCache | None = None) -> np.ndarray
     return values
 
 
+def optimal_strategies(M: np.ndarray, cache: SupportCache | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Optimal mixed strategies (rows, columns) of the games ``M``: pure at saddle points, from
+    the remembered supports where they certify, else from one LP (its duals for the columns).
+
+    >>> x, y = optimal_strategies(np.array([[[3., 0.], [0., 1.]], [[3., 1.], [4., 2.]]]))
+    >>> x.round(6).tolist(), y.round(6).tolist()
+    ([[0.25, 0.75], [0.0, 1.0]], [[0.25, 0.75], [0.0, 1.0]])
+    """
+    n, m, k = M.shape
+    M, _ = _without_infinities(M, np.empty(n))
+    row_min, col_max = M.min(axis=2), M.max(axis=1)
+    lower, upper = row_min.max(axis=1), col_max.min(axis=1)
+    x, y = np.zeros((n, m)), np.zeros((n, k))
+    x[np.arange(n), row_min.argmax(axis=1)] = 1.0
+    y[np.arange(n), col_max.argmin(axis=1)] = 1.0
+    hard = np.flatnonzero(upper - lower > CERTIFY * np.maximum(1.0, np.abs(upper)))
+    if cache is not None and len(hard):
+        known = hard[cache.known[hard]]
+        values, X, Y = _on_supports(M[known], cache.rows[known], cache.cols[known])
+        done = np.isfinite(values)
+        x[known[done]], y[known[done]] = X[done], Y[done]
+        hard = np.setdiff1d(hard, known[done])
+    if len(hard):
+        _, xs, ys = solve_matrix_games(list(M[hard]), with_columns=True)
+        x[hard] = np.clip(np.array(xs), 0.0, None)
+        x[hard] /= x[hard].sum(axis=1, keepdims=True)
+        y[hard] = np.array(ys)
+    return x, y
+
+
 def _without_infinities(M: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Replace the rows with a ``-inf`` entry (columns with ``+inf``) by a finite row (column)
     below (above) every finite entry, so that they are strictly dominated; games where one side
@@ -134,7 +164,7 @@ def _general(M: np.ndarray, hard: np.ndarray, cache: SupportCache | None) -> np.
     if cache is not None:
         known = np.flatnonzero(cache.known[hard])
         if len(known):
-            out[known] = _on_supports(M[hard[known]], cache.rows[hard[known]], cache.cols[hard[known]])
+            out[known] = _on_supports(M[hard[known]], cache.rows[hard[known]], cache.cols[hard[known]])[0]
     left = np.flatnonzero(np.isnan(out))
     if len(left):
         values, xs, ys = solve_matrix_games(list(M[hard[left]]), with_columns=True)
@@ -147,10 +177,12 @@ def _general(M: np.ndarray, hard: np.ndarray, cache: SupportCache | None) -> np.
     return out
 
 
-def _on_supports(M: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+def _on_supports(M: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Values of games from candidate supports (bool masks), NaN where the candidate is not
-    square, singular, or its equalising mixes are not an equilibrium of the whole game."""
+    square, singular, or its equalising mixes are not an equilibrium of the whole game; and the
+    two mixes (rows, columns) where they are."""
     out = np.full(len(M), np.nan)
+    X_all, Y_all = np.zeros(rows.shape), np.zeros(cols.shape)
     size = rows.sum(axis=1)
     for s in np.unique(size[size == cols.sum(axis=1)]):
         at = np.flatnonzero((size == s) & (cols.sum(axis=1) == s))
@@ -170,7 +202,8 @@ def _on_supports(M: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarra
         ok = ((x >= -scale[:, None]).all(axis=1) & (y >= -scale[:, None]).all(axis=1)
               & (concedes - earns <= scale) & np.isfinite(v) & np.isfinite(w))
         out[at[ok]] = (earns[ok] + concedes[ok]) / 2
-    return out
+        X_all[at[ok]], Y_all[at[ok]] = X[ok], Y[ok]
+    return out, X_all, Y_all
 
 
 def _equalise(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -13,10 +13,12 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+import scipy.sparse as sp
 
 from scmgc.verify.errors import Unsupported
 from scmgc.verify.explore import ExploredGame
-from scmgc.verify.matrix_games import SupportCache, batch_values, matrix_game_values, solve_matrix_games
+from scmgc.verify.matrix_games import (SupportCache, batch_values, matrix_game_values, optimal_strategies,
+                                       solve_matrix_games)
 
 __all__ = ["Concurrent", "matrix_game_values", "solve_matrix_games"]
 
@@ -79,6 +81,73 @@ class Concurrent:
         actions, or the others' if not ``rows_are_coalition``."""
         return [(states, grid if rows_are_coalition else grid.transpose(0, 2, 1))
                 for states, grid, _, _ in self._layout]
+
+    def strategies(self, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+        """Per matrix shape: (states, grid, x, y), optimal mixed strategies of the rows (the
+        coalition) and columns of the matrix games of ``q``."""
+        sign = 1.0 if self.maximise else -1.0
+        return [(states, grid, *optimal_strategies(sign * q[grid], cache))
+                for (states, grid, _, _), cache in zip(self._layout, self._caches)]
+
+    def profile(self, q: np.ndarray, mixes=None) -> sp.csr_matrix:
+        """States x choices: the probability that both sides' optimal mixed strategies of the
+        matrix games of ``q`` (or the given ``mixes`` of :meth:`strategies`) play each choice."""
+        rows, cols, weights = [], [], []
+        for states, grid, x, y in (mixes if mixes is not None else self.strategies(q)):
+            rows.append(np.repeat(states, grid.shape[1] * grid.shape[2]))
+            cols.append(grid.reshape(-1))
+            weights.append((x[:, :, None] * y[:, None, :]).reshape(-1))
+        W = sp.csr_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+                          shape=(self.game.n_states, self.game.n_choices))
+        W.eliminate_zeros()
+        return W
+
+    def certify_reach(self, x: np.ndarray, maybe: np.ndarray, step, rounds: int = 12) -> np.ndarray | None:
+        """The exact probabilities of a reachability iterate ``x`` (0/1 outside ``maybe``), or None.
+
+        Strategy iteration: both sides' optimal mixes at the current values fix a Markov chain,
+        solved exactly; repeated until the solution v is a fixed point of the Bellman operator
+        ``step`` (so v >= the value, the least fixed point). Accepted only if also the reaching
+        side's mix alone guarantees v: v is a fixed point of the other side's best answer to it,
+        and that side cannot keep away from the value-1 states within ``maybe`` against the mix's
+        support (then that fixed point is unique, it is what the mix ensures, and so v <= the
+        value)."""
+        from scmgc.verify.solve_mdp import solve_chain
+
+        P = self.game.matrix
+        idx = np.flatnonzero(maybe)
+        v = x
+        for _ in range(rounds):
+            mixes = self.strategies(P @ v)
+            v = solve_chain(self.profile(None, mixes)[idx] @ P, maybe, x, np.zeros(len(idx)))
+            if v is None:
+                return None
+            if np.allclose(step(v)[idx], v[idx], rtol=1e-12, atol=1e-13):
+                return v if self._guarantees(self.strategies(P @ v), v, maybe, x) else None
+        return None
+
+    def _guarantees(self, mixes, v: np.ndarray, maybe: np.ndarray, x: np.ndarray) -> bool:
+        g = self.game
+        q = g.matrix @ v
+        avoid = maybe | (x == 0.0)  # value 0 outside maybe: stays avoided
+        pattern = g.matrix.astype(bool).astype(np.int32)
+        reacher_rows = self.maximise  # the rows maximise q (probabilities) iff the coalition maximises
+        answers = []
+        for states, grid, xr, yc in mixes:
+            mix, cells = (xr, grid) if reacher_rows else (yc, grid.transpose(0, 2, 1))
+            answers.append((states, cells, mix))
+            earned = np.einsum("si,sij->sj", mix, q[cells]).min(axis=1)  # the other side's best answer
+            if not np.allclose(earned[maybe[states]], v[states][maybe[states]], rtol=1e-10, atol=1e-12):
+                return False
+        while True:  # nu Z: some answer keeps every successor of the mix's support inside Z
+            leaves = pattern @ (~avoid).astype(np.int32) > 0
+            new = avoid.copy()
+            for states, cells, mix in answers:
+                escapes = (leaves[cells] & (mix > 0)[:, :, None]).any(axis=1).all(axis=1)
+                new[states] &= ~(escapes & maybe[states])
+            if np.array_equal(new, avoid):
+                return not (avoid & maybe).any()
+            avoid = new
 
     def optimise(self, q: np.ndarray) -> np.ndarray:
         values = np.empty(self.game.n_states)

@@ -27,23 +27,34 @@ from scmgc.verify.errors import Unsupported
 from scmgc.verify.explore import ExploredGame
 
 EPSILON = 1e-10
+#: The default for concurrent games with a split coalition: PRISM-games' (there is no exact policy
+#: step to make up for a looser stop in turn-based games, but polishing still certifies most).
+CONCURRENT_EPSILON = 1e-6
 #: Below this magnitude the criterion is absolute (epsilon / 100): tiny values need not settle relatively.
 ABSOLUTE_FLOOR = 1e-2
 MAX_ITERATIONS = 100_000
 POLISH_EVERY = 1_000
+#: Polishing a concurrent game solves the chain of its mixed strategies: up to this many states.
+POLISH_MAX_CONCURRENT = 50_000
 
 
 @dataclass(frozen=True)
 class Convergence:
     """When value iteration stops: relative difference ``epsilon`` between successive iterates
-    in every state, and at most ``max_iters`` iterations (then the property is unsupported:
-    "did not converge"). ``scmgc check --epsilon/--max-iters`` set them."""
+    in every state (None: :data:`EPSILON`, or :data:`CONCURRENT_EPSILON` for a concurrent
+    game's matrix-game optimiser), and at most ``max_iters`` iterations (then the property is
+    unsupported: "did not converge"). ``scmgc check --epsilon/--max-iters`` set them."""
 
-    epsilon: float = EPSILON
+    epsilon: float | None = None
     max_iters: int = MAX_ITERATIONS
 
+    def tolerance(self, opt) -> float:
+        if self.epsilon is not None:
+            return self.epsilon
+        return CONCURRENT_EPSILON if hasattr(opt, "profile") else EPSILON
+
     def __post_init__(self):
-        if not 0 < self.epsilon < 1:
+        if self.epsilon is not None and not 0 < self.epsilon < 1:
             raise ValueError(f"epsilon must lie strictly between 0 and 1, not {self.epsilon}")
         if self.max_iters < 1:
             raise ValueError(f"max_iters must be at least 1, not {self.max_iters}")
@@ -72,7 +83,7 @@ def iterate(opt: Optimiser, step, x: np.ndarray, what: str, exact=None, conv: Co
     shortcut on slowly converging models)."""
     for i in range(1, conv.max_iters + 1):
         new = step(x)
-        if converged(new, x, conv.epsilon):
+        if converged(new, x, conv.tolerance(opt)):
             return new
         x = new
         if exact is not None and i % POLISH_EVERY == 0:
@@ -209,20 +220,44 @@ def polish(opt: Optimiser, x: np.ndarray, maybe: np.ndarray, choice_reward: np.n
     (strategy values lie below the optimum, fixed points above); otherwise, where fixed points
     need not be unique, it is also required to lie within 1e-6 of the iterated ``x``."""
     best_choices = getattr(opt, "best_choices", None)
-    if best_choices is None or not maybe.any():
+    concurrent = hasattr(opt, "certify_reach")
+    if best_choices is None and not concurrent or not maybe.any():
         return None
     g = opt.game
     P = g.matrix
     q = choice_reward + P @ np.where(np.isfinite(x), x, 0.0)
-    chosen = best_choices(q, x, tol=1e-6)
-    if len(chosen) != g.n_states:
-        return None
     idx = np.flatnonzero(maybe)
-    rows = P[chosen[idx]]
+    if best_choices is not None:
+        chosen = best_choices(q, x, tol=1e-6)
+        if len(chosen) != g.n_states:
+            return None
+        rows, reward = P[chosen[idx]], choice_reward[chosen[idx]]
+        only_a_maximiser = opt.maximise.all()
+    else:  # concurrent: only reachability probabilities, where the result can be certified
+        if len(idx) > POLISH_MAX_CONCURRENT or (choice_reward != 0).any():
+            return None
+        return opt.certify_reach(x, maybe, step)
+    y = solve_chain(rows, maybe, x, reward)
+    if y is None:
+        return None
+    y_m = y[idx]
+    if not np.allclose(step(y)[idx], y_m, rtol=1e-12, atol=1e-13):
+        return None
+    if not only_a_maximiser and not np.allclose(y_m, x[idx], rtol=1e-6, atol=1e-9):
+        return None
+    return y
+
+
+def solve_chain(rows: sp.csr_matrix, maybe: np.ndarray, x: np.ndarray, reward: np.ndarray) -> np.ndarray | None:
+    """``x`` with its ``maybe`` states replaced by the exact solution of the chain ``rows`` (one
+    row per maybe state, over all states; values outside ``maybe`` from ``x``) plus ``reward``;
+    None if the chain can stay in ``maybe`` for ever (singular) or the solve fails."""
+    rows = sp.csr_matrix(rows)
+    idx = np.flatnonzero(maybe)
     if not _transient(rows[:, idx], rows[:, ~maybe]):
-        return None  # the chain can stay in `maybe` forever: singular, no unique solution
+        return None
     A = sp.identity(len(idx), format="csr") - rows[:, idx]
-    b = rows[:, ~maybe] @ x[~maybe] + choice_reward[chosen[idx]]
+    b = rows[:, ~maybe] @ x[~maybe] + reward
     try:
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", spla.MatrixRankWarning)
@@ -233,10 +268,6 @@ def polish(opt: Optimiser, x: np.ndarray, maybe: np.ndarray, choice_reward: np.n
         return None
     y = x.copy()
     y[idx] = y_m
-    if not np.allclose(step(y)[idx], y_m, rtol=1e-12, atol=1e-13):
-        return None
-    if not opt.maximise.all() and not np.allclose(y_m, x[idx], rtol=1e-6, atol=1e-9):
-        return None
     return y
 
 
