@@ -5,7 +5,8 @@ once, N^4 states) for growing N, with one property per objective kind — reacha
 bounded until, the dual G, reachability reward, total reward — each coalition against the other
 robot. Prints per model the exploration time and each property's time and value with the
 embedded engine, and PRISM-games' time for the same model and property where ``prism-games``
-is installed ("not installed" otherwise).
+is installed ("not installed" otherwise). From ``LARGE`` states on (the 18 x 18 grid: 104,976
+states) only the bounded and reward-reachability properties are run.
 """
 
 from __future__ import annotations
@@ -17,10 +18,14 @@ REPO = Path(__file__).resolve().parent.parent
 MODEL = REPO / "tests" / "fixtures" / "csg" / "grid_crossing.prism"
 SIZES = (4, 8, 12, 18)
 QUICK_SIZES = (4,)
+#: From this size on only the kinds in LARGE_KINDS are run: the unbounded probabilities need
+#: thousands of iterations there (the 12 x 12 grid's until: about a minute on this machine).
+LARGE = 16
+LARGE_KINDS = ("bounded", "reward F")
 PROPERTIES = {
     "reach": '<<b>> Pmax=? [ F "crash" ]',
     "until": '<<a>> Pmax=? [ !"crash" U "goalA" ]',
-    "bounded": '<<a>> Pmax=? [ !"crash" U<=10 "goalA" ]',
+    "bounded": '<<a>> Pmax=? [ !"crash" U<={steps} "goalA" ]',  # steps = 2 N
     "safety (G, dual)": '<<a>> Pmax=? [ G !"crash" ]',
     "reward F": '<<a>> R{"timeA"}min=? [ F "goalA" ]',
     "reward C": '<<b>> R{"crashes"}max=? [ C ]',
@@ -37,7 +42,7 @@ def prism_games_times(n: int) -> dict[str, float] | str:
     out = {}
     for kind, text in PROPERTIES.items():
         start = time.perf_counter()
-        check_with_engine("prism-games", MODEL, [text], {"N": str(n)})
+        check_with_engine("prism-games", MODEL, [text.replace("{steps}", str(2 * n))], {"N": str(n)})
         out[kind] = time.perf_counter() - start
     return out
 
@@ -56,7 +61,10 @@ def run(sizes=SIZES, echo=None) -> list[dict]:
         explored = explore(game)
         explore_s = time.perf_counter() - start
         external = prism_games_times(n)
-        for kind, text in PROPERTIES.items():
+        for kind, template in PROPERTIES.items():
+            if n >= LARGE and kind not in LARGE_KINDS:
+                continue
+            text = template.replace("{steps}", str(2 * n))
             start = time.perf_counter()
             result, = check_explored(explored, parse_properties(text, game))
             rows.append({"model": f"grid-crossing-{n}", "states": explored.n_states,

@@ -127,8 +127,8 @@ def compile_cmd(spec: Path, outdir: Path, target: str, model_type: str | None, e
 @click.option("--strategy-property", default=None, metavar="NAME",
               help="The property the strategy is for (default: the first P or R property).")
 @click.option("--epsilon", type=float, default=None,
-              help="Value iteration stops at this relative difference between iterates (default 1e-10; "
-                   "PRISM-games: 1e-6). Embedded engine.")
+              help="Value iteration stops at this relative difference between iterates (default: 1e-6 for "
+                   "concurrent games with a split coalition, as PRISM-games; 1e-10 otherwise). Embedded engine.")
 @click.option("--max-iters", type=int, default=None,
               help="Most value-iteration steps per property before it is reported unsupported (default 100000).")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")

@@ -70,3 +70,17 @@ def test_prism_games_column_and_verdicts(quick: tuple[str, dict]) -> None:
         assert csg["cells"]["prism_games_s"] == "not found"
     assert [line.split(" (")[0] for line in data["verdicts"][:2]] == ["target 1", "target 2"]
     assert all(line in stdout for line in data["verdicts"])
+
+
+def test_zero_sum_family_quick(tmp_path: Path) -> None:
+    """``--zero-sum --quick``: the 4x4 grid crossing's six split-coalition properties, with values
+    that hold by hand (a's time to its goal is 3 / 0.8) and by duality (G = 1 - F of the other side)."""
+    out = tmp_path / "zero_sum.json"
+    run = subprocess.run([sys.executable, str(SCRIPT), "--zero-sum", "--quick", "--json", str(out)], cwd=REPO,
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    rows = {r["kind"]: r for r in json.loads(out.read_text())}
+    assert {r["states"] for r in rows.values()} == {256}
+    assert rows["reward F"]["value"] == pytest.approx(3 / 0.8, rel=1e-6)
+    assert rows["safety (G, dual)"]["value"] == pytest.approx(1 - rows["reach"]["value"], abs=1e-6)
+    assert 0 < rows["bounded"]["value"] < rows["until"]["value"] < 1

@@ -67,9 +67,9 @@ def batch_values(M: np.ndarray, cache: SupportCache | None = None) -> np.ndarray
     open_ = np.flatnonzero(~decided)
     if not len(open_):
         return values
-    Mo = M[open_]
-    lower = Mo.min(axis=2).max(axis=1)
-    upper = Mo.max(axis=1).min(axis=1)
+    Mo = M[open_] if len(open_) < n else M
+    lower = _small(np.maximum, _small(np.minimum, Mo, 2), 1)
+    upper = _small(np.minimum, _small(np.maximum, Mo, 1), 1)
     values[open_] = lower
     hard = open_[upper - lower > CERTIFY * np.maximum(1.0, np.abs(upper))]
     if not len(hard):
@@ -111,6 +111,20 @@ def optimal_strategies(M: np.ndarray, cache: SupportCache | None = None) -> tupl
         x[hard] /= x[hard].sum(axis=1, keepdims=True)
         y[hard] = np.array(ys)
     return x, y
+
+
+def _small(ufunc, A: np.ndarray, axis: int) -> np.ndarray:
+    """``ufunc.reduce(A, axis)`` as elementwise operations over the slices of a short axis: far
+    faster than numpy's reduction along an axis of length 2 or 3 (this is most of an iteration).
+
+    >>> _small(np.minimum, np.arange(12.).reshape(2, 2, 3), 2).tolist()
+    [[0.0, 3.0], [6.0, 9.0]]
+    """
+    A = np.moveaxis(A, axis, 0)
+    out = A[0].copy()
+    for part in A[1:]:
+        ufunc(out, part, out=out)
+    return out
 
 
 def _without_infinities(M: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

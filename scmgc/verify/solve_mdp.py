@@ -34,8 +34,9 @@ CONCURRENT_EPSILON = 1e-6
 ABSOLUTE_FLOOR = 1e-2
 MAX_ITERATIONS = 100_000
 POLISH_EVERY = 1_000
-#: Polishing a concurrent game solves the chain of its mixed strategies: up to this many states.
-POLISH_MAX_CONCURRENT = 50_000
+#: Polishing a concurrent game solves the chain of its mixed strategies up to 12 times: up to this many
+#: maybe states (on 20,736 states it took 16 s, longer than the iteration it would shorten).
+POLISH_MAX_CONCURRENT = 5_000
 
 
 @dataclass(frozen=True)
