@@ -179,3 +179,41 @@ def test_epsilon_and_max_iters_reach_the_iteration():
     game, g = load("grid_crossing")
     result, = check_explored(g, parse_properties(prop, game), Convergence(max_iters=3))
     assert result.value is None and "did not converge in 3 iterations" in result.unsupported
+
+
+IDLE_OR_GO = """csg
+player p1 m1 endplayer
+player p2 m2 endplayer
+module m1
+	[idle] true -> true;
+	[go] true -> true;
+endmodule
+module m2
+	[sure] true -> true;
+	[coin] true -> true;
+endmodule
+module w
+	s : [0..1] init 0;
+	[go,sure] s=0 -> (s'=1);
+	[go,coin] s=0 -> 0.5 : (s'=1) + 0.5 : true;
+endmodule
+rewards "r"
+	[go] s=0 : 1;
+endrewards
+"""
+
+
+def test_reach_reward_with_a_zero_reward_cycle(tmp_path):
+    """p1 may idle for free for ever, but R[F] counts never arriving as infinite: p1 must go (cost
+    1 per try), p2 answers with the coin, so the expected cost is 2. Value iteration from 0 would
+    stay at 0 (idling looks free); the engine starts from the value with zero rewards made small."""
+    path = tmp_path / "idle_or_go.prism"
+    path.write_text(IDLE_OR_GO)
+    game, _, _ = pipeline.load_for_check(path, None, {})
+    g = explore(game)
+    props = parse_properties('<<p1>> R{"r"}min=? [ F s=1 ]\n<<p2>> R{"r"}max=? [ F s=1 ]\n'
+                             '<<p2>> R{"r"}min=? [ F s=1 ]', game)
+    rmin, rmax, by_p2 = (r.value for r in check_explored(g, props, TIGHT))
+    assert rmin == pytest.approx(2.0, rel=1e-9)
+    assert rmax == pytest.approx(2.0, rel=1e-9)  # the same game from p2's side
+    assert by_p2 == np.inf  # p2 minimising cannot make p1 go: p1 idles, s=1 is never reached
