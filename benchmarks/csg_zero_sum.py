@@ -5,8 +5,9 @@ once, N^4 states) for growing N, with one property per objective kind — reacha
 bounded until, the dual G, reachability reward, total reward — each coalition against the other
 robot. Prints per model the exploration time and each property's time and value with the
 embedded engine, and PRISM-games' time for the same model and property where ``prism-games``
-is installed ("not installed" otherwise). From ``LARGE`` states on (the 18 x 18 grid: 104,976
-states) only the bounded and reward-reachability properties are run.
+is installed ("not installed" otherwise).
+The whole run takes about 3 minutes on this project's 2-core machine, most of it the 18 x 18 grid
+(104,976 states).
 """
 
 from __future__ import annotations
@@ -18,10 +19,6 @@ REPO = Path(__file__).resolve().parent.parent
 MODEL = REPO / "tests" / "fixtures" / "csg" / "grid_crossing.prism"
 SIZES = (4, 8, 12, 18)
 QUICK_SIZES = (4,)
-#: From this size on only the kinds in LARGE_KINDS are run: the unbounded probabilities need
-#: thousands of iterations there (the 12 x 12 grid's until: about a minute on this machine).
-LARGE = 16
-LARGE_KINDS = ("bounded", "reward F")
 PROPERTIES = {
     "reach": '<<b>> Pmax=? [ F "crash" ]',
     "until": '<<a>> Pmax=? [ !"crash" U "goalA" ]',
@@ -62,8 +59,6 @@ def run(sizes=SIZES, echo=None) -> list[dict]:
         explore_s = time.perf_counter() - start
         external = prism_games_times(n)
         for kind, template in PROPERTIES.items():
-            if n >= LARGE and kind not in LARGE_KINDS:
-                continue
             text = template.replace("{steps}", str(2 * n))
             start = time.perf_counter()
             result, = check_explored(explored, parse_properties(text, game))
