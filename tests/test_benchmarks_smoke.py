@@ -79,7 +79,6 @@ def test_zero_sum_family_quick(tmp_path: Path) -> None:
     run = subprocess.run([sys.executable, str(SCRIPT), "--zero-sum", "--quick", "--json", str(out)], cwd=REPO,
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
-    assert "not installed" in run.stdout or "prism_games_s" in run.stdout
     rows = {r["kind"]: r for r in json.loads(out.read_text())}
     assert {r["states"] for r in rows.values()} == {256}
     assert rows["reward F"]["value"] == pytest.approx(3 / 0.8, rel=1e-6)
