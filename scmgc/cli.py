@@ -7,6 +7,7 @@ excerpt) and exits with status 2; it never shows a Python traceback for a spec e
 from __future__ import annotations
 
 import functools
+import logging
 import sys
 import warnings
 from pathlib import Path
@@ -15,6 +16,7 @@ from typing import Callable
 import click
 
 from scmgc import __version__
+from scmgc.deadline import TimedOut, deadline
 from scmgc.diagnostics import SOURCES, SpecError, SpecWarning
 
 EXIT_SPEC_ERROR = 2
@@ -55,12 +57,52 @@ def reports_spec_errors(fn: Callable) -> Callable:
             if n > 1:
                 click.echo(f"{n} errors", err=True)
             sys.exit(EXIT_SPEC_ERROR)
+        except OSError as err:  # a file that cannot be written (or read) is bad input, not a crash
+            what = f"`{err.filename}`" if err.filename else "a file"
+            click.echo(f"error: cannot write {what}: {err.strerror or err}", err=True)
+            click.echo("  hint: check that the folder exists, is writable, and is not a file", err=True)
+            sys.exit(EXIT_SPEC_ERROR)
+        except TimedOut as err:
+            click.echo(f"error: {err}", err=True)
+            sys.exit(EXIT_TIMEOUT)
         except KeyboardInterrupt:
             click.echo("interrupted", err=True)
             sys.exit(130)
 
     return wrapper
 
+
+EXIT_TIMEOUT = 3
+
+
+def with_verbosity(fn: Callable) -> Callable:
+    """``-q`` / ``-v`` on a command: progress (the ``scmgc`` logger's INFO lines: explorations,
+    refinement iterations) goes to stderr when it is a terminal, never with ``-q``, always with
+    ``-v``; ``-q`` also silences spec warnings. Errors are always shown."""
+
+    @click.option("-q", "--quiet", is_flag=True, help="No progress and no warnings on stderr.")
+    @click.option("-v", "--verbose", is_flag=True, help="Progress and timings on stderr, even when it is not a terminal.")
+    @functools.wraps(fn)
+    def wrapper(*args, quiet: bool = False, verbose: bool = False, **kwargs):
+        logger = logging.getLogger("scmgc")
+        show = verbose or (not quiet and sys.stderr.isatty())
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("%(message)s"))
+        logger.addHandler(handler)
+        logger.setLevel(logging.DEBUG if verbose else logging.INFO if show else logging.WARNING)
+        try:
+            with warnings.catch_warnings():
+                if quiet:
+                    warnings.simplefilter("ignore", SpecWarning)
+                return fn(*args, **kwargs)
+        finally:
+            logger.removeHandler(handler)
+
+    return wrapper
+
+
+timeout_option = click.option("--timeout", type=float, default=None, metavar="SECONDS",
+                              help=f"Give up after SECONDS of wall-clock time (exit status {EXIT_TIMEOUT}).")
 
 define_option = click.option(
     "-D", "--define", "defines", multiple=True, metavar="NAME=VALUE",
@@ -95,6 +137,7 @@ def main() -> None:
               help="Print the AST or the game IR to stdout instead of writing files.")
 @define_option
 @reports_spec_errors
+@with_verbosity
 def compile_cmd(spec: Path, outdir: Path, target: str, model_type: str | None, emit: str | None,
                 defines: tuple[str, ...]) -> None:
     """Compile SPEC (.scmg or .yaml) to a PRISM-games model and properties."""
@@ -136,12 +179,19 @@ def compile_cmd(spec: Path, outdir: Path, target: str, model_type: str | None, e
               help="Write a memoryless strategy (randomised for CSGs) to FILE (.json or .csv).")
 @click.option("--strategy-property", default=None, metavar="NAME",
               help="The property the strategy is for (default: the first P or R property).")
+@click.option("--property", "select", multiple=True, metavar="NAME|INDEX",
+              help="Check only this property (repeatable): a name, or an index counting from 1 (PRISM's -prop).")
+@click.option("--pf", "texts", multiple=True, metavar="TEXT",
+              help="Check this property instead of the model's own (repeatable; PRISM's -pf): the spec "
+                   "language for a .scmg spec, PRISM's syntax otherwise.")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+@timeout_option
 @define_option
 @reports_spec_errors
+@with_verbosity
 def check_cmd(model: Path, props: Path | None, engine: str, model_type: str | None, snapshot: Path | None,
-              horizon: int | None, strategy: Path | None, strategy_property: str | None, as_json: bool,
-              defines: tuple[str, ...]) -> None:
+              horizon: int | None, strategy: Path | None, strategy_property: str | None, select: tuple[str, ...],
+              texts: tuple[str, ...], as_json: bool, timeout: float | None, defines: tuple[str, ...]) -> None:
     """Verify the properties of MODEL: a spec, or a PRISM-games model with its PROPS file.
 
     Exit status: 0 when every expected value and bound holds, 1 when one fails, 2 on bad input."""
@@ -151,9 +201,10 @@ def check_cmd(model: Path, props: Path | None, engine: str, model_type: str | No
 
     if not model.exists():
         raise SpecError(f"model file `{model}` does not exist")
-    report = pipeline.check_model(model, props, parse_defines(defines), engine=engine, model_type=model_type,
-                                  snapshot=snapshot, horizon=horizon, strategy=strategy,
-                                  strategy_property=strategy_property)
+    with deadline(timeout):
+        report = pipeline.check_model(model, props, parse_defines(defines), engine=engine, model_type=model_type,
+                                      snapshot=snapshot, horizon=horizon, strategy=strategy,
+                                      strategy_property=strategy_property, select=select, texts=texts)
     click.echo(json.dumps(report.to_json(), indent=2) if as_json else report.table())
     if report.failed:
         sys.exit(1)
@@ -169,17 +220,20 @@ def check_cmd(model: Path, props: Path | None, engine: str, model_type: str | No
 @click.option("--passes", default=None, metavar="A,B",
               help="Refinement passes to apply, in order (default guard-strengthening,action-elimination).")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+@timeout_option
 @define_option
 @reports_spec_errors
+@with_verbosity
 def refine_cmd(spec: Path, output: Path | None, max_iters: int, report: Path | None, passes: str | None,
-               as_json: bool, defines: tuple[str, ...]) -> None:
+               as_json: bool, timeout: float | None, defines: tuple[str, ...]) -> None:
     """Refine SPEC from counterexamples until its safety properties hold (the paper's Figure 3 loop).
 
     Exit status: 0 when every property holds after refinement, 1 when refinement cannot meet them
     together (the report says which requirement conflicts with which), 2 on bad input."""
     from scmgc.refine.command import run_refine
 
-    run = run_refine(spec, output, max_iters, report, as_json, passes, parse_defines(defines))
+    with deadline(timeout):
+        run = run_refine(spec, output, max_iters, report, as_json, passes, parse_defines(defines))
     click.echo(run.output)
     sys.exit(run.exit_code)
 
@@ -193,6 +247,7 @@ def refine_cmd(spec: Path, output: Path | None, max_iters: int, report: Path | N
               help="Build the shield from a runtime snapshot (JSON) instead of the spec's initial state.")
 @define_option
 @reports_spec_errors
+@with_verbosity
 def shield_cmd(spec: Path, output: Path, horizon: int | None, snapshot: Path | None, defines: tuple[str, ...]) -> None:
     """Export the maximally permissive safe joint-action sets of SPEC's model (docs/refinement.md)."""
     from scmgc.shield import write_shield
@@ -202,21 +257,22 @@ def shield_cmd(spec: Path, output: Path, horizon: int | None, snapshot: Path | N
     click.echo(f"wrote {output}")
 
 
-DEFAULT_SPEC = Path("specs/paper-warehouse.scmg")
-
-
 @main.command("pipeline")
-@click.argument("spec", type=click.Path(dir_okay=False, path_type=Path), default=DEFAULT_SPEC)
+@click.argument("spec", type=click.Path(dir_okay=False, path_type=Path), required=False)
 @click.option("-o", "--output", "outdir", type=click.Path(file_okay=False, path_type=Path), default=Path("out"),
               show_default=True)
 @define_option
 @reports_spec_errors
-def pipeline_cmd(spec: Path, outdir: Path, defines: tuple[str, ...]) -> None:
-    """The main job on SPEC (default: the bundled paper case study): compile it for every model
-    type it declares (OUTDIR/<model type>/), check its properties, refine it until its safety
-    properties hold (OUTDIR/refine/), check the refined spec, and export its shield."""
+@with_verbosity
+def pipeline_cmd(spec: Path | None, outdir: Path, defines: tuple[str, ...]) -> None:
+    """The main job on SPEC (default: the bundled paper case study, specs/paper-warehouse.scmg):
+    compile it for every model type it declares (OUTDIR/<model type>/), check its properties,
+    refine it until its safety properties hold (OUTDIR/refine/), check the refined spec, and
+    export its shield."""
     from scmgc import pipeline
+    from scmgc.bundled import bundled_spec
 
+    spec = spec or bundled_spec()
     if not spec.exists():
         raise SpecError(f"spec file `{spec}` does not exist")
     sys.exit(pipeline.run_main_job(spec, parse_defines(defines), outdir, click.echo))

@@ -1,7 +1,8 @@
 """The spec front end's entry points: text (``.scmg`` or ``.yaml``) to AST, to checked spec, to
 a validated :class:`scmgc.ir.Game`. Bad input only ever raises :class:`SpecError`.
 
->>> game = load_game(_SPECS / "paper-listing.scmg")
+>>> from scmgc.bundled import bundled_spec
+>>> game = load_game(bundled_spec("paper-listing.scmg"))
 >>> game.name, [m.name for m in game.modules], [p.name for p in game.properties]
 ('paper_listing', ['robot1', 'robot2'], ['P1', 'P2', 'P3', 'S1'])
 """
@@ -17,7 +18,6 @@ from scmgc.syntax.includes import resolve_includes
 from scmgc.syntax.limits import check_file_size
 from scmgc.syntax.parser import parse_text
 
-_SPECS = Path(__file__).resolve().parent.parent / "specs"
 YAML_SUFFIXES = (".yaml", ".yml")
 
 

@@ -5,11 +5,14 @@ The CLI only parses options and prints; everything it does is callable (and test
 
 from __future__ import annotations
 
+import logging
 from dataclasses import replace
 from pathlib import Path
 
 from scmgc.diagnostics import SpecError
 from scmgc.ir.game import Game
+
+log = logging.getLogger(__name__)
 
 #: The pass that derives each model type from the concurrent game the front end produces.
 MODEL_TYPE_PASSES: dict[str, tuple[str, ...]] = {"csg": (), "mdp": ("to-mdp",), "smg": ("to-smg",)}
@@ -153,11 +156,15 @@ def load_for_check(model: Path, props: Path | None, defines: dict[str, str]) -> 
 
 def check_model(model: Path, props: Path | None = None, defines: dict[str, str] | None = None, *,
                 engine: str = "embedded", model_type: str | None = None, snapshot: Path | None = None,
-                horizon: int | None = None, strategy: Path | None = None, strategy_property: str | None = None):
+                horizon: int | None = None, strategy: Path | None = None, strategy_property: str | None = None,
+                select: tuple[str, ...] = (), texts: tuple[str, ...] = ()):
     """`scmgc check`: verify a spec's (or a PRISM model's) properties; returns a CheckReport.
 
     ``strategy``: also write a memoryless strategy for ``strategy_property`` (default: the first
-    P or R property) there (.json or .csv, see docs/strategies.md)."""
+    P or R property) there (.json or .csv, see docs/strategies.md). ``texts`` (``--pf``) replace
+    the model's properties; ``select`` (``--property``) names or 1-based indices pick some."""
+    from scmgc.property_selection import properties_from_text, select_properties
+
     import tempfile
 
     from scmgc import check_report
@@ -169,7 +176,11 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
     if engine == "storm" and model_type is None and not is_prism_model(model):
         model_type = "mdp"  # Storm reads no csg; the mdp target is the one it checks
     game, skipped, props = load_for_check(model, props, defines)
-    game = at_runtime(derive(game, model_type), snapshot, horizon)
+    if texts:
+        game, skipped = properties_from_text(model, game, texts, defines), ()
+    if select:
+        game, skipped = replace(game, properties=select_properties(game.properties, select)), ()
+    game = at_runtime(derive(_safety_expectations(game), model_type), snapshot, horizon)
     skipped_rows = tuple(
         check_report.PropertyRow(None, s.text, None, None, None, s.reason, 0.0) for s in skipped
     )
@@ -179,7 +190,8 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
         from scmgc.engines import check_with_engine, read_properties_file
         from scmgc.ir.printer import print_property
 
-        if is_prism_model(model) and snapshot is None and horizon is None and model_type is None:
+        if is_prism_model(model) and snapshot is None and horizon is None and model_type is None and not (
+                select or texts):
             # The user's own files, as the external tool would read them.
             properties = read_properties_file(props) if props is not None else []
             result = check_with_engine(engine, model, properties, defines)
@@ -193,6 +205,24 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
                 result = check_with_engine(engine, model_path, properties, defines)
         report = check_report.from_engine(result, game.properties)
     return replace(report, rows=report.rows + skipped_rows)
+
+
+def _safety_expectations(game: Game) -> Game:
+    """``game`` with each ``safety`` query that has no ``expect`` expecting what refinement
+    requires of it (``P..[F bad]`` 0, ``P..[G good]`` 1, a cost 0), so that check and refine
+    judge it alike; one refinement cannot read keeps no expectation (its value is only shown)."""
+    from scmgc.refine.goals import SafetyGoal
+
+    def judged(p):
+        if p.tag != "safety" or p.expect is not None:
+            return p
+        try:
+            required = SafetyGoal.of(p, game).required
+        except SpecError:
+            return p
+        return p if required is None else replace(p, expect=required)
+
+    return replace(game, properties=tuple(judged(p) for p in game.properties))
 
 
 def _exploration_depth(game: Game, horizon: int | None) -> int | None:
@@ -222,7 +252,10 @@ def _check_embedded(game: Game, strategy: Path | None = None, strategy_property:
     from scmgc.verify.check import model_stats
 
     start = time.perf_counter()
+    log.info("exploring %s (%s)%s ...", game.name, game.model_type, "" if depth is None else f", {depth} steps deep")
     explored = explore(game, depth=depth)
+    log.info("explored %d states, %d transitions in %.2f s; checking %d properties ...", explored.n_states,
+             explored.n_transitions, time.perf_counter() - start, len(game.properties))
     if strategy is not None:
         from scmgc.verify.strategy import select_property, synthesize, write_strategy
 

@@ -25,9 +25,9 @@ def test_a_prism_model_reports_its_result_annotations_as_expected_values() -> No
     assert (unpinned.expected, unpinned.satisfied) == (None, None)
 
 
-def test_a_witness_is_shown_for_a_violated_bound_only(tmp_path: Path, small_spec) -> None:
+def test_a_witness_is_shown_for_a_violated_bound_only(tmp_path: Path, grid_spec) -> None:
     spec = tmp_path / "w.scmg"
-    spec.write_text(small_spec("robot r1 at (0, 0)\nrobot r2 at (1, 0)\n"
+    spec.write_text(grid_spec("robot r1 at (0, 0)\nrobot r2 at (1, 0)\n"
                                "safety s: <<r1, r2>> Pmax<=0 [F<=1 collision]\n"
                                "property q: <<r1, r2>> Pmax<=1 [F collision] expect false\n"), encoding="utf-8")
     report = check_model(spec)

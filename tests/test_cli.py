@@ -169,7 +169,7 @@ def test_export_strategy(tmp_path):
     path = tmp_path / "strategy.json"
     code, _, err = run("check", str(ROOT / "examples" / "refinement" / "small_listing.scmg"),
                        "--export-strategy", str(path), "--strategy-property", "P1")
-    assert code == 0, err
+    assert code == 1, err  # S1, a safety query, fails in this unrefined example; the strategy is still written
     exported = json.loads(path.read_text())
     assert exported["format"] == "scmgc-strategy/1" and len(exported["states"]) == 81
 

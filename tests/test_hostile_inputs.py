@@ -30,12 +30,12 @@ def _write(tmp_path: Path, text: str, name: str = "spec.scmg") -> Path:
     # r1.x != k for k = 0, 1, 2, 4: only x = 3 is left.
     ("&", 600, "r1.x = 3"),
 ])
-def test_long_chains_compile_to_the_same_states(tmp_path: Path, small_spec, op: str, terms: int,
+def test_long_chains_compile_to_the_same_states(tmp_path: Path, grid_spec, op: str, terms: int,
                                                 same_as: str) -> None:
     values = [0, 1, 2, 4]
     atom = "r1.x = {}" if op == "|" else "r1.x != {}"
     chain = f" {op} ".join(atom.format(values[i % 4]) for i in range(terms))
-    game = load_game(_write(tmp_path, small_spec() + f"label long = {chain}\nlabel short = {same_as}\n"))
+    game = load_game(_write(tmp_path, grid_spec() + f"label long = {chain}\nlabel short = {same_as}\n"))
     labels = {lab.name: lab.expr for lab in game.labels}
     assert depth(labels["long"]) < 20  # balanced, so every later stage's recursion is shallow
     explored = explore(game)
@@ -45,8 +45,8 @@ def test_long_chains_compile_to_the_same_states(tmp_path: Path, small_spec, op: 
     assert "r1_x = 4" in emit_prism(game)[0]
 
 
-def test_a_huge_spec_is_refused_before_it_is_read(tmp_path: Path, small_spec) -> None:
-    big = _write(tmp_path, small_spec() + "".join(f"label l{i} = r1.x = {i % 5}\n" for i in range(60_000)))
+def test_a_huge_spec_is_refused_before_it_is_read(tmp_path: Path, grid_spec) -> None:
+    big = _write(tmp_path, grid_spec() + "".join(f"label l{i} = r1.x = {i % 5}\n" for i in range(60_000)))
     assert big.stat().st_size > 1_000_000
     with pytest.raises(SpecError) as info:
         load_game(big)
@@ -55,11 +55,11 @@ def test_a_huge_spec_is_refused_before_it_is_read(tmp_path: Path, small_spec) ->
     assert (diag.span.line, diag.span.column) == (1, 1)
 
 
-def test_a_huge_capacity_costs_what_a_small_one_does(tmp_path: Path, small_spec) -> None:
+def test_a_huge_capacity_costs_what_a_small_one_does(tmp_path: Path, grid_spec) -> None:
     """The lowering once looped over every load up to the capacity; now the model for capacity
     2**31 - 1 is the model for capacity 7 with the number changed."""
     def prism(capacity: int) -> str:
-        spec = small_spec(f"robot r1 at (0, 0) capacity {capacity}\nrobot r2 at (4, 2)\n")
+        spec = grid_spec(f"robot r1 at (0, 0) capacity {capacity}\nrobot r2 at (4, 2)\n")
         return emit_prism(load_game(_write(tmp_path, spec, f"cap{capacity}.scmg")))[0]
 
     huge, small = prism(2**31 - 1), prism(7)

@@ -8,6 +8,7 @@ so what is checked is exactly what is written back.
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +30,8 @@ from scmgc.verify.results import PropertyResult, format_value
 
 PASSES = ("guard-strengthening", "action-elimination")
 DEFAULT_PASSES = PASSES
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -156,6 +159,9 @@ class _Refinement:
         for index in range(1, self.max_iters + 2):
             violated = [g for g in self.goals if g.violated(self._value(results, g))]
             it = self._iteration(explored, results, violated, index)
+            log.info("refine: iteration %d: %d states, %s (%.1f s)", index, explored.n_states,
+                     f"{len(violated)} safety properties violated" if violated else "every safety property holds",
+                     time.perf_counter() - self.start)
             if not violated:
                 self.iterations.append(it)
                 msg = ("every safety property holds; the spec is unchanged" if loaded.text == self.original else
@@ -192,6 +198,7 @@ class _Refinement:
                 broken = tuple(dict.fromkeys(n for r in rejected for n in r.broken))
                 return self._fail(loaded, it, results, self._conflict_message(it, broken), (it.violated, broken))
             loaded, explored, results, rules, after = accepted
+            log.info("refine: iteration %d: +%d forbid rules", index, len(rules))
             it = _replace(it, rules=tuple(rules), lines=tuple(forbid_line(r, self.names) for r in rules), after=after)
             self.iterations.append(it)
         raise AssertionError("unreachable")  # pragma: no cover

@@ -1,0 +1,1 @@
+"""The specs shipped with scmgc, as package data (see scmgc.bundled)."""
