@@ -257,6 +257,19 @@ def shield_cmd(spec: Path, output: Path, horizon: int | None, snapshot: Path | N
     click.echo(f"wrote {output}")
 
 
+@main.command("convert")
+@click.argument("spec", type=click.Path(dir_okay=False, exists=True, path_type=Path))
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="The converted spec (default: SPEC with the other suffix); its suffix picks the form.")
+@reports_spec_errors
+@with_verbosity
+def convert_cmd(spec: Path, output: Path | None) -> None:
+    """Write SPEC in the other form: .yaml to .scmg (e.g. for refine, which writes .scmg) or back."""
+    from scmgc import pipeline
+
+    click.echo(f"wrote {pipeline.convert_spec(spec, output)}")
+
+
 @main.command("pipeline")
 @click.argument("spec", type=click.Path(dir_okay=False, path_type=Path), required=False)
 @click.option("-o", "--output", "outdir", type=click.Path(file_okay=False, path_type=Path), default=Path("out"),

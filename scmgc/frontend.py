@@ -33,7 +33,8 @@ def read_source(path: Path) -> str:
         raise SpecError(f"cannot read spec file `{path}`: {err.strerror}") from None
 
 
-def _parse_one(path: Path) -> A.Spec:
+def parse_file(path: Path) -> A.Spec:
+    """The AST of the one file at ``path`` (its includes are not spliced in)."""
     text = read_source(path)
     if path.suffix in YAML_SUFFIXES:
         from scmgc.syntax.yaml_form import parse_yaml
@@ -45,9 +46,9 @@ def _parse_one(path: Path) -> A.Spec:
 def parse_spec(path: str | Path) -> A.Spec:
     """The AST of the spec at ``path`` (syntax only), includes spliced in."""
     path = Path(path)
-    spec = _parse_one(path)
+    spec = parse_file(path)
     bag = DiagnosticBag()
-    spec = resolve_includes(spec, path, _parse_one, bag)
+    spec = resolve_includes(spec, path, parse_file, bag)
     bag.raise_if_errors()
     return spec
 

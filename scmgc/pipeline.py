@@ -118,6 +118,27 @@ def run_main_job(spec: Path, defines: dict[str, str], outdir: Path, echo) -> int
     return 1 if report.failed else 0
 
 
+def convert_spec(spec: Path, output: Path | None = None) -> Path:
+    """`scmgc convert`: write ``spec`` (.scmg or .yaml) in the other form, to ``output`` (default:
+    beside it, with the other suffix), includes renamed to stay valid from there; the result is
+    parsed back before it is reported. Returns its path."""
+    from scmgc.frontend import YAML_SUFFIXES, parse_file
+    from scmgc.syntax.convert import to_dsl, to_yaml
+    from scmgc.syntax.includes import moved_includes
+
+    forms = (".scmg", *YAML_SUFFIXES)
+    output = output or spec.with_suffix(".scmg" if spec.suffix in YAML_SUFFIXES else ".yaml")
+    for path in (spec, output):
+        if path.suffix not in forms:
+            raise SpecError(f"`{path}` is neither a .scmg nor a .yaml spec",
+                            hint="scmgc convert SPEC.yaml -o SPEC.scmg, or SPEC.scmg -o SPEC.yaml")
+    ast = moved_includes(parse_file(spec), spec.parent, output.parent)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    output.write_text((to_dsl if output.suffix == ".scmg" else to_yaml)(ast), encoding="utf-8")
+    parse_file(output)
+    return output
+
+
 def load_for_check(model: Path, props: Path | None, defines: dict[str, str]) -> tuple[Game, tuple, Path | None]:
     """The game to check, the properties the importer had to skip (with reasons), and the
     properties file read.

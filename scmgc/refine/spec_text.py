@@ -35,7 +35,7 @@ def load_spec_text(path: Path, text: str, defines: dict[str, str] | None = None)
 
     if path.suffix in YAML_SUFFIXES:
         raise SpecError(f"refinement writes forbid rules back into `.scmg` specs; `{path}` is YAML",
-                        hint="convert the spec to the .scmg form, or add the rules under `forbid:` by hand")
+                        hint=f"convert it first: `scmgc convert {path} -o {path.with_suffix('.scmg')}`, then refine that")
     spec = parse_text(text, str(path))
     bag = DiagnosticBag()
     spec = resolve_includes(spec, path, lambda p: parse_spec(p), bag)

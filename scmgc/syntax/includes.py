@@ -52,6 +52,27 @@ def resolve_includes(spec: A.Spec, path: Path, read: Reader, bag: DiagnosticBag,
     return replace(spec, items=tuple(items), includes=tuple(included))
 
 
+def moved_include(path: str, source_dir: Path, target_dir: Path) -> str:
+    """The include path that names, from ``target_dir``, what ``path`` names from ``source_dir``.
+
+    >>> moved_include("parts/a.scmg", Path("/w/examples"), Path("/w/out"))
+    '../examples/parts/a.scmg'
+    """
+    import os
+
+    source = Path(os.path.abspath(source_dir)) / path
+    try:
+        return Path(os.path.relpath(source, os.path.abspath(target_dir))).as_posix()
+    except ValueError:  # another drive: only an absolute path reaches it
+        return source.as_posix()
+
+
+def moved_includes(spec: A.Spec, source_dir: Path, target_dir: Path) -> A.Spec:
+    """``spec`` (read from ``source_dir``) with its include paths valid from ``target_dir``."""
+    return replace(spec, items=tuple(replace(i, path=moved_include(i.path, source_dir, target_dir))
+                                     if isinstance(i, A.IncludeDecl) else i for i in spec.items))
+
+
 def relocated(text: str, file: str, source_dir: Path, target_dir: Path) -> str:
     """``text`` (a ``.scmg`` spec read from ``source_dir``) with each ``include`` path rewritten
     so that it names the same file when the text is written into ``target_dir``; the rest of the
@@ -65,15 +86,11 @@ def relocated(text: str, file: str, source_dir: Path, target_dir: Path) -> str:
 
     from scmgc.syntax.parser import parse_text
 
-    source_dir, target_dir = Path(os.path.abspath(source_dir)), Path(os.path.abspath(target_dir))
-    if source_dir == target_dir:
+    if Path(os.path.abspath(source_dir)) == Path(os.path.abspath(target_dir)):
         return text
     lines = text.splitlines(keepends=True)
     for item in parse_text(text, file).of_type(A.IncludeDecl):
-        try:
-            new = Path(os.path.relpath(source_dir / item.path, target_dir)).as_posix()
-        except ValueError:  # another drive: only an absolute path reaches it
-            new = (source_dir / item.path).as_posix()
+        new = moved_include(item.path, source_dir, target_dir)
         i = item.span.line - 1
         head, quoted, tail = lines[i].partition(f'"{item.path}"')
         lines[i] = f'{head}"{new}"{tail}'
