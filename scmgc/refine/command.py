@@ -32,8 +32,10 @@ def run_refine(spec: str | Path, output: str | Path | None = None, max_iters: in
     writes the JSON report). ``passes``: a comma-separated string or a tuple of pass names."""
     if isinstance(passes, str):
         passes = tuple(p.strip() for p in passes.split(",") if p.strip())
-    result = refine(spec, defines, max_iters, passes or DEFAULT_PASSES)
     target = Path(output) if output is not None else default_output(Path(spec))
+    checkpoint = partial_output(target)
+    result = refine(spec, defines, max_iters, passes or DEFAULT_PASSES, checkpoint)
+    checkpoint.unlink(missing_ok=True)  # the run finished: its result (or report) says the rest
     written = list(write_refined(result, target)) if result.ok else []
     if report is not None:
         report = Path(report)
@@ -41,6 +43,11 @@ def run_refine(spec: str | Path, output: str | Path | None = None, max_iters: in
         report.write_text(to_json(result) if report.suffix == ".json" else to_markdown(result), encoding="utf-8")
         written.append(report)
     return RefineRun(result, tuple(written), to_json(result) if as_json else summary(result, written))
+
+
+def partial_output(target: Path) -> Path:
+    """Where a run writes its finished iterations (``x.refined.scmg`` → ``x.refined.partial.scmg``)."""
+    return target.with_name(f"{target.stem}.partial{target.suffix}")
 
 
 def summary(result: RefineResult, written: list[Path]) -> str:

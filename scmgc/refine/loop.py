@@ -112,11 +112,13 @@ class RefineResult:
 
 
 def refine(spec_path: str | Path, defines: dict[str, str] | None = None, max_iters: int = 10,
-           passes: Sequence[str] = DEFAULT_PASSES) -> RefineResult:
+           passes: Sequence[str] = DEFAULT_PASSES, checkpoint: str | Path | None = None) -> RefineResult:
     """Refine the spec at ``spec_path`` until its safety properties hold (see the module doc).
 
     Bad input raises :class:`~scmgc.diagnostics.SpecError`; a refinement that cannot succeed is
-    a result with ``ok`` False, its ``message`` saying which requirements clash."""
+    a result with ``ok`` False, its ``message`` saying which requirements clash. ``checkpoint``:
+    after each finished iteration, the spec with every rule so far is written there, so that a
+    run killed later resumes by refining that file."""
     unknown = [p for p in passes if p not in PASSES]
     if unknown:
         from scmgc.diagnostics import did_you_mean
@@ -125,7 +127,9 @@ def refine(spec_path: str | Path, defines: dict[str, str] | None = None, max_ite
                         f"refinement passes: {', '.join(PASSES)}")
     if max_iters < 1:
         raise SpecError(f"--max-iters must be at least 1, not {max_iters}")
-    return _Refinement(Path(spec_path), defines, max_iters, tuple(passes)).run()
+    refinement = _Refinement(Path(spec_path), defines, max_iters, tuple(passes))
+    refinement.checkpoint = None if checkpoint is None else Path(checkpoint)
+    return refinement.run()
 
 
 class _Refinement:
@@ -201,7 +205,21 @@ class _Refinement:
             log.info("refine: iteration %d: +%d forbid rules", index, len(rules))
             it = _replace(it, rules=tuple(rules), lines=tuple(forbid_line(r, self.names) for r in rules), after=after)
             self.iterations.append(it)
+            self._write_checkpoint(loaded.text, index)
         raise AssertionError("unreachable")  # pragma: no cover
+
+    checkpoint: Path | None = None
+
+    def _write_checkpoint(self, text: str, index: int) -> None:
+        if self.checkpoint is None:
+            return
+        from scmgc.syntax.includes import relocated
+
+        self.checkpoint.parent.mkdir(parents=True, exist_ok=True)
+        self.checkpoint.write_text(relocated(text, str(self.path), self.path.parent, self.checkpoint.parent),
+                                   encoding="utf-8")
+        log.info("refine: iteration %d's rules written to %s (a killed run resumes with `scmgc refine %s`)",
+                 index, self.checkpoint, self.checkpoint)
 
     def _try(self, loaded, explored, semantics, groups, cxs, index):
         """The first candidate rewrite that keeps every functional property (None if none does),

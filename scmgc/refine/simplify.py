@@ -85,27 +85,32 @@ def simplify(condition: Expr, context: Expr, domain: Domain) -> Expr:
     if not inside.any():
         return FALSE
     S = S[inside]
-    reference = domain.evaluate(conj(*parts), S)
+    # Each conjunct (and each disjunct of one) is evaluated once; a candidate is then a
+    # combination of those arrays, so trying one costs an `&`, not a compile and an evaluation.
+    values = [domain.evaluate(p, S) for p in parts]
+    reference = np.logical_and.reduce(values, initial=True, axis=0) if values else np.ones(len(S), bool)
     if not reference.any():
         return FALSE
 
-    def same(candidate: list[Expr]) -> bool:
-        return bool(np.array_equal(domain.evaluate(conj(*candidate), S), reference))
+    def same(arrays: list[np.ndarray]) -> bool:
+        return bool(np.array_equal(np.logical_and.reduce(arrays, axis=0) if arrays else np.ones(len(S), bool),
+                                   reference))
 
     k = 0
     while k < len(parts):
-        trial = parts[:k] + parts[k + 1:]
-        if same(trial):
-            parts = trial
+        if same(values[:k] + values[k + 1:]):
+            del parts[k], values[k]
             continue
         options = list(dict.fromkeys(disjuncts(parts[k])))
+        option_values = [domain.evaluate(o, S) for o in options] if len(options) > 1 else [values[k]]
         j = 0
         while len(options) > 1 and j < len(options):
-            fewer = options[:j] + options[j + 1:]
-            if same(parts[:k] + [disj(*fewer)] + parts[k + 1:]):
-                options = fewer
+            fewer = option_values[:j] + option_values[j + 1:]
+            if same(values[:k] + [np.logical_or.reduce(fewer, axis=0)] + values[k + 1:]):
+                del options[j], option_values[j]
                 continue
             j += 1
         parts[k] = disj(*options)
+        values[k] = np.logical_or.reduce(option_values, axis=0)
         k += 1
     return conj(*parts) if parts else TRUE
