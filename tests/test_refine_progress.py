@@ -34,10 +34,13 @@ def test_a_stopped_refinement_resumes_from_its_checkpoint(tmp_path: Path, grid_s
     assert _rules(resumed.refined_text) == _rules(full.refined_text)
 
 
-def test_a_finished_run_leaves_no_checkpoint(tmp_path: Path, grid_spec) -> None:
+def test_a_successful_run_removes_its_checkpoint_a_failed_one_keeps_it(tmp_path: Path, grid_spec) -> None:
     spec = tmp_path / "s.scmg"
     spec.write_text(grid_spec(ADJACENT), encoding="utf-8")
     out = tmp_path / "s.refined.scmg"
     assert run_refine(spec, out).exit_code == 0
     assert out.exists() and not partial_output(out).exists()
     assert partial_output(out).name == "s.refined.partial.scmg"
+    failed = run_refine(spec, tmp_path / "f.refined.scmg", max_iters=1)
+    assert failed.exit_code == 1 and failed.written == (tmp_path / "f.refined.partial.scmg",)
+    assert f"wrote {tmp_path / 'f.refined.partial.scmg'}" in failed.output

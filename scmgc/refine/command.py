@@ -35,8 +35,9 @@ def run_refine(spec: str | Path, output: str | Path | None = None, max_iters: in
     target = Path(output) if output is not None else default_output(Path(spec))
     checkpoint = partial_output(target)
     result = refine(spec, defines, max_iters, passes or DEFAULT_PASSES, checkpoint)
-    checkpoint.unlink(missing_ok=True)  # the run finished: its result (or report) says the rest
-    written = list(write_refined(result, target)) if result.ok else []
+    if result.ok:
+        checkpoint.unlink(missing_ok=True)  # the refined spec holds every rule
+    written = list(write_refined(result, target)) if result.ok else [checkpoint] if checkpoint.exists() else []
     if report is not None:
         report = Path(report)
         report.parent.mkdir(parents=True, exist_ok=True)
