@@ -89,6 +89,7 @@ def with_verbosity(fn: Callable) -> Callable:
         handler = logging.StreamHandler(sys.stderr)
         handler.setFormatter(logging.Formatter("%(message)s"))
         logger.addHandler(handler)
+        level = logger.level
         logger.setLevel(logging.DEBUG if verbose else logging.INFO if show else logging.WARNING)
         try:
             with warnings.catch_warnings():
@@ -97,6 +98,7 @@ def with_verbosity(fn: Callable) -> Callable:
                 return fn(*args, **kwargs)
         finally:
             logger.removeHandler(handler)
+            logger.setLevel(level)
 
     return wrapper
 
