@@ -15,7 +15,7 @@ from pathlib import Path
 
 def failed_expectations(path: str, text: str) -> list[dict]:
     from scmgc.diagnostics import DiagnosticBag
-    from scmgc.frontend import _parse_one
+    from scmgc.frontend import parse_file
     from scmgc.ir.validate import validate_or_raise
     from scmgc.lower.game import lower_spec
     from scmgc.sema.check import check_spec
@@ -25,7 +25,7 @@ def failed_expectations(path: str, text: str) -> list[dict]:
     from scmgc.syntax.parser import parse_text
     from scmgc.verify import check_explored, explore
 
-    spec = resolve_includes(parse_text(text, path), Path(path), _parse_one, DiagnosticBag())
+    spec = resolve_includes(parse_text(text, path), Path(path), parse_file, DiagnosticBag())
     declared = {p.name: p for p in spec.of_type(PropertyDecl)}
     game = validate_or_raise(lower_spec(check_spec(spec, {})))
     out = []
