@@ -79,7 +79,10 @@ class EngineResult:
 
 
 def json_value(value: float | bool | None) -> float | bool | str | None:
-    """A value as strict JSON allows it: infinities and NaN as the strings PRISM prints."""
+    """A value as strict JSON allows it: infinities and NaN as the strings PRISM prints (a range,
+    ``filter(range, ...)``, as the list of its ends)."""
+    if isinstance(value, tuple):
+        return [json_value(v) for v in value]
     if isinstance(value, float) and not math.isfinite(value):
         return "NaN" if math.isnan(value) else ("Infinity" if value > 0 else "-Infinity")
     return value

@@ -1,7 +1,7 @@
 """The game IR (see :mod:`scmgc.ir.game`), its expressions, properties, printer and validator."""
 
 from scmgc.ir.expr import (  # noqa: F401
-    Binary, Call, Expr, FALSE, Ite, LabelRef, Lit, Ref, TRUE, Unary,
+    Binary, Call, Expr, FALSE, Ite, LabelRef, Lit, Primed, Ref, TRUE, Unary,
     as_expr, conj, disj, eq, free_names, neg, substitute, transform,
 )
 from scmgc.ir.game import (  # noqa: F401

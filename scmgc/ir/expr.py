@@ -77,6 +77,16 @@ class Ref(Expr):
 
 
 @dataclass(frozen=True)
+class Primed(Expr):
+    """``x'``: the value variable ``x`` takes in the successor state. PRISM-games allows it inside
+    the value of an update (``(sent'=(s1'=0)?sent+1:sent)``), where it reads what the joint
+    update assigns to ``x`` (``x`` itself when nothing assigns it)."""
+
+    name: str
+    span: Span | None = field(default=None, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
 class LabelRef(Expr):
     """A quoted label, ``"name"``, as used in properties (``"init"`` and ``"deadlock"`` built in)."""
 

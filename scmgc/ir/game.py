@@ -13,7 +13,9 @@ Semantics of actions per model type:
   actions/modules (players list modules for unlabelled commands and actions).
 - ``csg``: each player picks one of its actions at once (idle if none is enabled); a command
   with ``actions=("a1",)`` fires when its player chose a1, one with ``actions=("a1", "b2")``
-  when the players chose a1 *and* b2 (PRISM-games' joint labels ``[a1,b2]``).
+  when the players chose a1 *and* b2 (PRISM-games' joint labels ``[a1,b2]``), overriding
+  ``[a1]``; unlabelled commands of a module no player owns take part in every joint move
+  (see ``docs/verification.md`` for PRISM-games' rules in full).
 """
 
 from __future__ import annotations

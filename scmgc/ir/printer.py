@@ -13,7 +13,7 @@ from __future__ import annotations
 from functools import singledispatch
 
 from scmgc.ir.expr import (
-    BINARY_PRECEDENCE, ITE_PRECEDENCE, UNARY_PRECEDENCE, Binary, Call, Expr, Ite, LabelRef, Lit, Ref, Unary,
+    BINARY_PRECEDENCE, ITE_PRECEDENCE, UNARY_PRECEDENCE, Binary, Call, Expr, Ite, LabelRef, Lit, Primed, Ref, Unary,
 )
 from scmgc.ir import props as P
 
@@ -55,6 +55,11 @@ def _(e: Lit) -> tuple[str, int]:
 @_print.register
 def _(e: Ref) -> tuple[str, int]:
     return e.name, ATOM
+
+
+@_print.register
+def _(e: Primed) -> tuple[str, int]:
+    return f"{e.name}'", ATOM
 
 
 @_print.register

@@ -14,7 +14,7 @@ from collections import Counter
 from typing import Iterable
 
 from scmgc.diagnostics import Diagnostic, DiagnosticBag, SpecError, Span, did_you_mean
-from scmgc.ir.expr import PRISM_FUNCTIONS, Call, Expr, LabelRef, Lit, Ref
+from scmgc.ir.expr import PRISM_FUNCTIONS, Call, Expr, LabelRef, Lit, Primed, Ref
 from scmgc.ir.game import MODEL_TYPES, BoolType, Game, IntType
 from scmgc.ir.printer import print_expr
 from scmgc.ir.props import CumulativeReward, InstantReward, ProbOp, RewardOp
@@ -132,6 +132,7 @@ def _check_players(game: Game, bag: DiagnosticBag) -> None:
 
 def _check_commands(game: Game, bag: DiagnosticBag, scalars: set[str]) -> None:
     globals_ = {v.name for v in game.globals}
+    variables = {v.name for v in game.all_variables()}
     for m in game.modules:
         own = {v.name for v in m.variables}
         for c in m.commands:
@@ -157,7 +158,7 @@ def _check_commands(game: Game, bag: DiagnosticBag, scalars: set[str]) -> None:
                     if n > 1:
                         bag.error(f"{where} assigns `{name}` {n} times in one update", span)
                 for a in u.assignments:
-                    _check_expr(a.value, scalars, bag, where, span)
+                    _check_expr(a.value, scalars, bag, where, span, primed=variables)
                     if a.variable not in own and a.variable not in globals_:
                         owner = game.owner_of(a.variable)
                         if owner is None:
@@ -181,10 +182,18 @@ def _check_actions_known(actions: Iterable[str], game: Game, bag: DiagnosticBag,
 
 
 def _check_expr(e: Expr, scalars: set[str], bag: DiagnosticBag, where: str, span: Span | None,
-                labels: set[str] | None = None) -> None:
+                labels: set[str] | None = None, primed: set[str] | None = None) -> None:
+    """``primed``: the variables ``x'`` may name here (None: no primes allowed, as outside the
+    value of an update)."""
     for node in e.walk():
         node_span = getattr(node, "span", None) or span
-        if isinstance(node, Ref) and node.name not in scalars:
+        if isinstance(node, Primed) and primed is None:
+            bag.error(f"{where}: `{node.name}'` (a successor value) is allowed only inside an update's value",
+                      node_span, hint=f"write `{node.name}` for the current value")
+        elif isinstance(node, Primed) and node.name not in primed:
+            bag.error(f"{where}: `{node.name}'` primes an unknown variable", node_span,
+                      hint=did_you_mean(node.name, primed))
+        elif isinstance(node, Ref) and node.name not in scalars:
             bag.error(f"{where}: unknown name `{node.name}`", node_span, hint=did_you_mean(node.name, scalars))
         elif isinstance(node, Call) and node.func not in PRISM_FUNCTIONS:
             bag.error(f"{where}: `{node.func}(...)` is not a PRISM function", node_span,

@@ -24,7 +24,7 @@ from typing import Literal
 
 from scmgc.diagnostics import DiagnosticBag, SOURCES, Span, SpecError, did_you_mean
 from scmgc.ir import props as P
-from scmgc.ir.expr import Expr, LabelRef, Ref
+from scmgc.ir.expr import Expr, LabelRef, Primed, Ref
 from scmgc.ir.game import Constant, Game, Label
 from scmgc.prism_import.items import Item, split_items
 from scmgc.prism_import.model import define_constants
@@ -136,7 +136,10 @@ def _resolve(formula: Expr, game: Game, bag: DiagnosticBag, span: Span | None) -
     rewards = [r.name for r in game.rewards]
     for node in _walk_all(formula):
         where = getattr(node, "span", None) or span
-        if isinstance(node, Ref) and node.name not in scalars:
+        if isinstance(node, Primed):
+            bag.error(f"`{node.name}'` (a successor value) is allowed only inside an update's value", where,
+                      hint=f"write `{node.name}`", code="name")
+        elif isinstance(node, Ref) and node.name not in scalars:
             bag.error(f"unknown name `{node.name}`", where, hint=did_you_mean(node.name, scalars), code="name")
         elif isinstance(node, LabelRef) and node.name not in labels:
             bag.error(f'unknown label "{node.name}"', where, hint=did_you_mean(node.name, labels), code="name")

@@ -15,7 +15,7 @@ from lark.tree import Meta
 
 from scmgc.diagnostics import DiagnosticBag, Span
 from scmgc.ir import props as P
-from scmgc.ir.expr import PRISM_FUNCTIONS, Binary, Call, Expr, Ite, LabelRef, Lit, Ref, Unary
+from scmgc.ir.expr import PRISM_FUNCTIONS, Binary, Call, Expr, Ite, LabelRef, Lit, Primed, Ref, Unary
 from scmgc.ir.game import (
     Assignment, BoolType, Command, Constant, Formula, IntType, Label, Module, Player, RewardItem,
     RewardStructure, Update, Variable,
@@ -99,6 +99,9 @@ class ToIR(Transformer):
 
     def ref(self, meta, ch):
         return Ref(str(ch[0]), span=self.span(meta))
+
+    def primed_ref(self, meta, ch):
+        return Primed(str(ch[0])[:-1], span=self.span(meta))
 
     def label_ref(self, meta, ch):
         return LabelRef(str(ch[0])[1:-1], span=self.span(meta))
@@ -384,7 +387,7 @@ class ToIR(Transformer):
         return tuple(ch)
 
     def assignment(self, meta, ch):
-        return Assignment(str(ch[0]), ch[1])
+        return Assignment(str(ch[0])[:-1], ch[1])
 
     def player_decl(self, meta, ch):
         modules = tuple(m for kind, m in ch[1:] if kind == "module")

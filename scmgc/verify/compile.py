@@ -20,7 +20,7 @@ from typing import Callable, Mapping
 import numpy as np
 
 from scmgc.diagnostics import Diagnostic, SpecError
-from scmgc.ir.expr import Binary, Call, Expr, Ite, LabelRef, Lit, Ref, Unary
+from scmgc.ir.expr import Binary, Call, Expr, Ite, LabelRef, Lit, Primed, Ref, Unary
 from scmgc.ir.game import Game
 from scmgc.ir.printer import print_expr
 
@@ -123,6 +123,8 @@ class ExprCompiler:
             return lambda S: value
         if isinstance(e, Ref):
             return self._ref(e)
+        if isinstance(e, Primed):
+            return self._primed(e)
         if isinstance(e, LabelRef) and e.name in self.labels:
             return self._inline("label " + e.name, self.labels[e.name], e)
         if isinstance(e, LabelRef) and (self.extra is None or self.extra(e) is None):
@@ -182,6 +184,16 @@ class ExprCompiler:
                                        hint=f"give it, e.g. constants={{'{name}': ...}} (scmgc check -D {name}=...)"))
         raise SpecError(Diagnostic(f"unknown name `{name}`", e.span,
                                    hint="declare it as a variable, constant or formula"))
+
+    def _primed(self, e: Primed) -> Compiled:
+        """``x'`` reads the successor's columns, which follow the current state's: an update value
+        that primes a variable is evaluated on ``[current | successor]`` rows."""
+        if e.name not in self.columns:
+            raise SpecError(Diagnostic(f"`{e.name}'` primes something that is not a variable", e.span))
+        col = len(self.columns) + self.columns[e.name]
+        if e.name in self.booleans:
+            return lambda S: S[:, col] != 0
+        return lambda S: S[:, col]
 
     def _inline(self, key: str, body: Expr, at: Expr) -> Compiled:
         if key in self._expanding:

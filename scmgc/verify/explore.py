@@ -1,8 +1,8 @@
 """Explicit-state exploration of a game IR into CSR-style arrays.
 
 States are rows of a matrix (one column per variable, globals first, then each module's
-variables) and are encoded as mixed-radix integers, the first variable most significant, so
-that sorting codes sorts states lexicographically (PRISM's state order). Exploration is a BFS in
+variables) and are encoded as bit-packed codes (:class:`StateCodes`), the first variable most
+significant, so that sorting codes sorts states lexicographically (PRISM's state order). Exploration is a BFS in
 batches: every guard, probability and assignment is a compiled numpy function applied to the
 whole frontier at once; new states are found with ``np.unique`` / ``np.isin``.
 
@@ -26,9 +26,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from scmgc.diagnostics import Diagnostic, SpecError
-from scmgc.ir.expr import Binary, Expr, LabelRef, Ref
+from scmgc.ir.expr import Binary, Expr, LabelRef, Primed, Ref
 from scmgc.ir.game import BoolType, Command, Game
 from scmgc.ir.printer import print_expr
+from scmgc.passes.to_mdp import csg_players
 from scmgc.verify.compile import Compiled, ExprCompiler, Scalar, constant_values
 from scmgc.verify.errors import Unsupported
 
@@ -39,6 +40,8 @@ UNLABELLED = -1
 MAX_INIT_ENUMERATION = 10_000_000
 BATCH = 1 << 15
 PROB_TOLERANCE = 1e-6
+#: Bits of a state code word (int64, kept non-negative).
+WORD_BITS = 63
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,6 +141,78 @@ def _command_name(module: str, c: Command) -> str:
     return f"command [{label}] {print_expr(c.guard)} -> ... of module {module}" + (f" ({where})" if where else "")
 
 
+def _merge_targets(codes: np.ndarray, probs: np.ndarray) -> np.ndarray:
+    """``probs`` (updates x states) with the updates of a state that reach one target merged into
+    the first of them (the others get 0, which drops them): one transition per target.
+
+    >>> _merge_targets(np.array([[5, 1], [7, 1], [5, 2]]), np.array([[.2, .5], [.3, .25], [.5, .25]])).tolist()
+    [[0.7, 0.75], [0.3, 0.0], [0.0, 0.25]]
+    """
+    m, k = codes.shape
+    if m == 1:
+        return probs
+    order = np.argsort(codes, axis=0, kind="stable")  # stable: a run starts at its first update
+    sorted_codes = np.take_along_axis(codes, order, 0)
+    starts = np.ones((m, k), dtype=bool)
+    starts[1:] = sorted_codes[1:] != sorted_codes[:-1]
+    run = np.cumsum(starts, axis=0) - 1 + np.arange(k) * m
+    totals = np.bincount(run.ravel(), weights=np.take_along_axis(probs, order, 0).ravel(), minlength=m * k)
+    merged = np.empty_like(probs)
+    np.put_along_axis(merged, order, np.where(starts, totals[run], 0.0), 0)
+    return merged
+
+
+class StateCodes:
+    """States packed into integer codes, each variable in just the bits its range needs (the first
+    variable most significant), so that sorting codes sorts states lexicographically (PRISM's
+    order) and the size of a code follows the variables' bits, not the product of their ranges.
+    Up to 63 bits a code is one int64; beyond, several words viewed as one big-endian byte string
+    (numpy's ``V`` dtype, which ``np.unique``, ``searchsorted`` and ``isin`` order bytewise).
+
+    >>> codes = StateCodes(np.array([0, 0]), np.array([1, 2]))
+    >>> codes.encode(np.array([[1, 0], [0, 2]])).tolist(), codes.decode(np.array([4, 2])).tolist()
+    ([4, 2], [[1, 0], [0, 2]])
+    >>> wide = StateCodes(np.zeros(3, np.int64), np.array([2**40, 2**40, 1]))
+    >>> S = np.array([[2**40, 5, 1], [3, 2**40, 0]])
+    >>> wide.words, wide.decode(wide.encode(S)).tolist() == S.tolist()
+    (2, True)
+    """
+
+    def __init__(self, lows: np.ndarray, highs: np.ndarray):
+        self.lows = lows
+        bits = [int(span).bit_length() for span in highs - lows]
+        word, used, self.word_of, self.shift = 0, 0, [], []
+        for b in bits:
+            if used + b > WORD_BITS:
+                word, used = word + 1, 0
+            self.word_of.append(word)
+            self.shift.append(used)
+            used += b
+        self.words = word + 1
+        # within a word the first variable is the most significant: shift from the word's top
+        tops = [sum(b for b, w in zip(bits, self.word_of) if w == word) for word in range(self.words)]
+        self.shift = np.array([tops[w] - s - b for w, s, b in zip(self.word_of, self.shift, bits)], dtype=np.int64)
+        self.word_of = np.array(self.word_of, dtype=np.int64)
+        self.mask = np.array([(1 << b) - 1 for b in bits], dtype=np.int64)
+        self.columns = [np.flatnonzero(self.word_of == w) for w in range(self.words)]
+
+    def encode(self, S: np.ndarray) -> np.ndarray:
+        if not S.shape[1]:
+            return np.zeros(len(S), np.int64)
+        fields = (S - self.lows) << self.shift
+        words = np.stack([fields[:, cols].sum(axis=1) for cols in self.columns], axis=1)
+        if self.words == 1:
+            return words[:, 0]
+        return np.ascontiguousarray(words.astype(">i8")).view(f"V{8 * self.words}").ravel()
+
+    def decode(self, codes: np.ndarray) -> np.ndarray:
+        if self.words == 1:
+            words = np.asarray(codes, dtype=np.int64)[:, None]
+        else:
+            words = np.ascontiguousarray(codes).view(">i8").reshape(len(codes), self.words).astype(np.int64)
+        return ((words[:, self.word_of] >> self.shift) & self.mask) + self.lows
+
+
 @dataclass
 class _Batch:
     """Choices and transitions generated from one batch of source states (local indices)."""
@@ -176,22 +251,17 @@ class _Explorer:
             highs.append(hi)
         self.lows = np.array(lows, dtype=np.int64)
         self.highs = np.array(highs, dtype=np.int64)
-        radix = self.highs - self.lows + 1
-        if float(np.prod(radix.astype(float))) >= 2.0 ** 62:
-            raise Unsupported("the product of the variables' ranges exceeds 2^62; the explicit engine "
-                              "cannot encode these states (narrow the variable ranges)")
-        self.radix = radix
-        self.strides = np.array([int(np.prod(radix[i + 1:])) for i in range(len(radix))], dtype=np.int64)
+        self.codes = StateCodes(self.lows, self.highs)
         self.players = tuple(p.name for p in game.players)
         self._prepare_commands()
 
     # --- encoding ---
 
     def encode(self, S: np.ndarray) -> np.ndarray:
-        return ((S - self.lows) * self.strides).sum(axis=1) if S.shape[1] else np.zeros(len(S), np.int64)
+        return self.codes.encode(S)
 
     def decode(self, codes: np.ndarray) -> np.ndarray:
-        return (codes[:, None] // self.strides) % self.radix + self.lows
+        return self.codes.decode(codes)
 
     # --- commands ---
 
@@ -202,6 +272,8 @@ class _Explorer:
         self.updates: list[list[tuple[Compiled, list[tuple[int, Compiled]]]]] = []
         self.cmd_module: list[int] = []
         self.writes: list[set[int]] = []
+        #: (command, update, column) -> columns whose successor values the assignment reads
+        self.primed_deps: dict[tuple[int, int, int], set[int]] = {}
         columns = {n: i for i, n in enumerate(self.names)}
         for mi, m in enumerate(g.modules):
             for c in m.commands:
@@ -219,6 +291,10 @@ class _Explorer:
                         seen.add(a.variable)
                         assigns.append((columns[a.variable], comp.compile(a.value)))
                     written |= {col for col, _ in assigns}
+                    for a in u.assignments:
+                        primed = {columns[n.name] for n in a.value.walk() if isinstance(n, Primed)}
+                        if primed:
+                            self.primed_deps[(len(self.commands) - 1, len(ups), columns[a.variable])] = primed
                     ups.append((comp.compile(u.probability), assigns))
                 self.updates.append(ups)
                 self.writes.append(written)
@@ -244,40 +320,66 @@ class _Explorer:
         self.cmd_player = [module_player.get(self.commands[ci][0], -1) for ci in range(len(self.commands))]
 
     def _prepare_csg(self) -> None:
+        """PRISM-games' reading of a csg (``simulator/Updater.java``): a command of a player's
+        module is labelled, its first action the player's own; any other labels (``[a1,b2]``) and
+        the labels of modules no player owns must be players' actions; only those modules may
+        have unlabelled commands (independent moves, taking part in every joint move)."""
         g = self.game
-        for ci, (m, c) in enumerate(self.commands):
-            if not c.actions:
-                raise Unsupported(f"{_command_name(m, c)} is unlabelled; in a csg every command must be "
-                                  f"labelled with actions of the players")
-        player_actions = []
-        self.enablers: list[list[list[int]]] = []  # player -> action -> commands enabling it
-        for p in g.players:
+        owned = csg_players(g).modules  # raises for an unlabelled command of a player's module
+        module_index = {m.name: mi for mi, m in enumerate(g.modules)}
+        player_actions, owners = [], {}
+        self.module_player = [-1] * len(g.modules)
+        for pi, p in enumerate(g.players):
             acts: dict[str, None] = dict.fromkeys(p.actions)
-            for m in g.modules:
-                if m.name in p.modules:
-                    for c in m.commands:
-                        if len(c.actions) == 1:
-                            acts.setdefault(c.actions[0], None)
-            names = tuple(acts)
-            player_actions.append(names)
-            own = [ci for ci, (m, c) in enumerate(self.commands) if m in p.modules]
-            pool = own if own else range(len(self.commands))
-            self.enablers.append([[ci for ci in pool if self.commands[ci][1].actions == (a,)] for a in names])
-        owners: dict[str, str] = {}
-        for p, names in zip(g.players, player_actions):
-            for a in names:
+            for name in owned[p.name]:
+                self.module_player[module_index[name]] = pi
+                for c in g.modules[module_index[name]].commands:
+                    acts.setdefault(c.actions[0], None)
+            for a in acts:
                 if a in owners:
-                    raise SpecError(Diagnostic(f"action `{a}` belongs to players {owners[a]} and {p.name}; "
-                                               f"in a csg the players' actions must be distinct", p.span))
-                owners[a] = p.name
+                    raise SpecError(Diagnostic(f"action `{a}` belongs to players {g.players[owners[a]].name} and "
+                                               f"{p.name}; in a csg the players' actions must be distinct", p.span))
+                owners[a] = pi
+            player_actions.append(tuple(acts))
+        self.player_actions = tuple(player_actions)
+        self.action_owner = owners
         for ci, (m, c) in enumerate(self.commands):
+            mp = self.module_player[self.cmd_module[ci]]
             for a in c.actions:
                 if a not in owners:
                     raise SpecError(Diagnostic(f"{_command_name(m, c)} uses action `{a}`, which no player has",
                                                c.span, hint="list the action or its module in a player"))
-        self.player_actions = tuple(player_actions)
+            if mp >= 0 and owners[c.actions[0]] != mp:
+                raise SpecError(Diagnostic(
+                    f"{_command_name(m, c)} is in a module of player {g.players[mp].name} but its first action "
+                    f"belongs to player {g.players[owners[c.actions[0]]].name}", c.span,
+                    hint="in a csg the first label of a player's command is that player's own action"))
+            per_player = [owners[a] for a in c.actions]
+            if len(set(per_player)) != len(per_player):
+                raise SpecError(Diagnostic(f"{_command_name(m, c)} names two actions of one player", c.span))
+        # player -> action -> the player's commands with that first label: what makes a move available
+        self.movers = [[[ci for ci, (m, c) in enumerate(self.commands)
+                         if self.module_player[self.cmd_module[ci]] == pi and c.actions[0] == a] for a in acts]
+                       for pi, acts in enumerate(self.player_actions)]
         self.module_cmds = [[ci for ci in range(len(self.commands)) if self.cmd_module[ci] == mi]
                             for mi in range(len(g.modules))]
+        self._joint_plans: dict[tuple[int, ...], list[list[tuple[int, tuple[int, ...]]]]] = {}
+
+    def _joint_plan(self, combo: tuple[int, ...]) -> list[list[tuple[int, tuple[int, ...]]]]:
+        """For one joint move: per module, each command whose labels the move contains, with the
+        commands that override it when enabled (PRISM-games: a labelled command overrides an
+        unlabelled one, and one with more labels overrides one with the same first action)."""
+        if combo not in self._joint_plans:
+            chosen = {self.player_actions[pi][a] for pi, a in enumerate(combo) if a >= 0}
+            plan = []
+            for cmds in self.module_cmds:
+                cands = [ci for ci in cmds if set(self.commands[ci][1].actions) <= chosen]
+                acts = {ci: self.commands[ci][1].actions for ci in cands}
+                plan.append([(ci, tuple(d for d in cands if d != ci and acts[d] and (
+                    not acts[ci] or (acts[d][0] == acts[ci][0] and len(acts[d]) > len(acts[ci])))))
+                    for ci in cands])
+            self._joint_plans[combo] = plan
+        return self._joint_plans[combo]
 
     # --- exploration ---
 
@@ -400,15 +502,10 @@ class _Explorer:
         choice_joint = (np.concatenate(joint)[order] if joint else np.zeros((n_choices, n_players), np.int64))
         choice_player = np.concatenate(player)[order]
         states = self.decode(codes)
+        # no command fires (in a csg: every player idle and no independent module moves): the
+        # self-loop PRISM adds to fix a deadlock
         deadlock = np.zeros(len(codes), dtype=bool)
-        if self.game.model_type == "csg":
-            # all players idle and nothing moves: PRISM-games' deadlock, fixed by the self-loop
-            per_state = np.diff(choice_offsets) == 1
-            first = choice_offsets[:-1]
-            idle = np.all(choice_joint[np.minimum(first, n_choices - 1)] == -1, axis=1)
-            deadlock = per_state & idle
-        else:
-            deadlock[np.unique(src_a[order][choice_action == DEADLOCK_ACTION])] = True
+        deadlock[np.unique(src_a[order][choice_action == DEADLOCK_ACTION])] = True
         state_player = self._owners(choice_offsets, choice_player, states) if self.game.model_type == "smg" \
             else np.full(len(codes), -1, np.int64)
         init_idx = np.searchsorted(codes, initial)
@@ -492,52 +589,84 @@ class _Explorer:
                 self._expand(S, idx, chosen, ai, int(self.action_player[ai]), None, batch)
 
     def _csg_choices(self, S: np.ndarray, guard_values, batch: _Batch) -> None:
+        """One choice per joint move (one available action, or idle when none is, per player) in
+        which some command fires; in each module at most one command fires (PRISM-games' rule)."""
         n = len(S)
-        enabled = []
-        for per_action in self.enablers:
+        moves = []
+        for per_action in self.movers:
             en = np.zeros((n, len(per_action)), dtype=bool)
             for ai, cmds in enumerate(per_action):
                 for ci in cmds:
                     en[:, ai] |= guard_values[ci]
-            enabled.append(en)
-        none_enabled = [~en.any(axis=1) for en in enabled]
-        names = self.player_actions
-        for combo in itertools.product(*[range(-1, len(a)) for a in names]):
-            valid = np.ones(n, dtype=bool)
-            for pi, a in enumerate(combo):
-                valid &= enabled[pi][:, a] if a >= 0 else none_enabled[pi]
-            idx = np.flatnonzero(valid)
-            if not len(idx):
+            moves.append(en)
+        # States grouped by which actions each player has: only their products are joint moves
+        # (with 7 players, the product of all actions is far larger than any state's).
+        available = np.concatenate(moves, axis=1) if moves else np.zeros((n, 0), bool)
+        signatures, group = np.unique(available, axis=0, return_inverse=True)
+        order = np.argsort(group.ravel(), kind="stable")
+        bounds = np.searchsorted(group.ravel()[order], np.arange(len(signatures) + 1))
+        starts = np.cumsum([0] + [len(a) for a in self.player_actions])
+        for gi, signature in enumerate(signatures):
+            members = order[bounds[gi]:bounds[gi + 1]]
+            options = [np.flatnonzero(signature[lo:hi]).tolist() or [-1] for lo, hi in zip(starts[:-1], starts[1:])]
+            for combo in itertools.product(*options):
+                self._joint_choices(S, members, combo, guard_values, batch)
+
+    def _joint_choices(self, S: np.ndarray, idx: np.ndarray, combo: tuple[int, ...], guard_values,
+                       batch: _Batch) -> None:
+        """The choices of joint move ``combo`` in states ``S[idx]``, where it is available."""
+        picks = [self._fired(S, idx, cands, guard_values, combo) for cands in self._joint_plan(combo)]
+        self._check_covered(S, idx, combo, picks)
+        joint = np.array(combo, dtype=np.int64)
+        # states of this joint move split by which command fires in each module
+        fired_sets, which = np.unique(np.stack(picks, axis=1), axis=0, return_inverse=True)
+        which = which.ravel()
+        for wi, row in enumerate(fired_sets):
+            fired = tuple(int(c) for c in row if c >= 0)
+            if fired:  # nothing fires: no choice (a deadlock when no other move exists)
+                self._expand(S, idx if len(fired_sets) == 1 else idx[which == wi], fired, UNLABELLED, -1, joint,
+                             batch)
+
+    def _fired(self, S, idx, cands, guard_values, combo) -> np.ndarray:
+        """The command of one module that fires for ``combo`` in each state of ``idx`` (-1: none)."""
+        pick = np.full(len(idx), -1, np.int64)
+        for ci, overriders in cands:
+            on = guard_values[ci][idx].copy()
+            for d in overriders:
+                on &= ~guard_values[d][idx]
+            clash = on & (pick >= 0)
+            if clash.any():
+                other = int(pick[clash][0])
+                raise SpecError(Diagnostic(
+                    f"in state {_describe(self.game, self.names, S[idx[clash][0]])} both "
+                    f"{_command_name(*self.commands[other])} and {_command_name(*self.commands[ci])} "
+                    f"fire for joint action [{self._move_text(combo)}]; a module has one command per joint action",
+                    self.commands[ci][1].span, hint="make their guards exclusive, or give one more labels"))
+            pick[on] = ci
+        return pick
+
+    def _check_covered(self, S, idx, combo, picks) -> None:
+        """Every chosen action must be carried out by a command of its player that fires
+        (PRISM-games: "Missing specification for action product")."""
+        for pi, a in enumerate(combo):
+            if a < 0:
                 continue
-            chosen = {names[pi][a] for pi, a in enumerate(combo) if a >= 0}
-            picks = []
-            for cmds in self.module_cmds:
-                pick = np.full(len(idx), -1, np.int64)
-                for ci in cmds:
-                    acts = self.commands[ci][1].actions
-                    if not set(acts) <= chosen:
-                        continue
-                    on = guard_values[ci][idx]
-                    clash = on & (pick >= 0)
-                    if clash.any():
-                        other = int(pick[clash][0])
-                        raise SpecError(Diagnostic(
-                            f"in state {_describe(self.game, self.names, S[idx[clash][0]])} both "
-                            f"{_command_name(*self.commands[other])} and {_command_name(*self.commands[ci])} "
-                            f"fire for joint action [{','.join(sorted(chosen))}]; a csg module may have only one",
-                            self.commands[ci][1].span))
-                    pick[on] = ci
-                picks.append(pick)
-            # states of this joint action split by which command fires in each module
-            key = np.zeros(len(idx), np.int64)
-            for pick in picks:
-                key = key * (len(self.commands) + 1) + (pick + 1)
-            joint = np.array(combo, dtype=np.int64)
-            groups = [slice(None)] if key.min() == key.max() else [key == u for u in np.unique(key)]
-            for members in groups:
-                first = int(np.flatnonzero(members)[0]) if not isinstance(members, slice) else 0
-                fired = tuple(int(p[first]) for p in picks if p[first] >= 0)
-                self._expand(S, idx[members], fired, UNLABELLED, -1, joint, batch)
+            action = self.player_actions[pi][a]
+            covered = np.zeros(len(idx), dtype=bool)
+            for mi, pick in enumerate(picks):
+                if self.module_player[mi] == pi:
+                    fired = pick >= 0
+                    covered[fired] |= np.array([self.commands[c][1].actions[0] == action for c in pick[fired]], bool)
+            if not covered.all():
+                s = int(np.flatnonzero(~covered)[0])
+                raise SpecError(Diagnostic(
+                    f"no command of player {self.players[pi]} carries out `{action}` in joint action "
+                    f"[{self._move_text(combo)}] in state {_describe(self.game, self.names, S[idx[s]])} "
+                    f"(PRISM-games: missing specification for action product)",
+                    hint=f"add a command `[{action}]` for the cases its joint commands leave out"))
+
+    def _move_text(self, combo: tuple[int, ...]) -> str:
+        return ",".join(self.player_actions[pi][a] for pi, a in enumerate(combo) if a >= 0)
 
     def _expand(self, S: np.ndarray, idx: np.ndarray, cmds: tuple[int, ...], action: int, player: int,
                 joint: np.ndarray | None, batch: _Batch) -> None:
@@ -557,7 +686,7 @@ class _Explorer:
         for ci in cmds:
             options = []
             total = np.zeros(k)
-            for prob, assigns in self.updates[ci]:
+            for ui, (prob, assigns) in enumerate(self.updates[ci]):
                 p = np.broadcast_to(np.asarray(prob(X), dtype=float), (k,))
                 if (p < 0).any() or not np.isfinite(p).all():
                     j = int(np.flatnonzero((p < 0) | ~np.isfinite(p))[0])
@@ -565,7 +694,8 @@ class _Explorer:
                         f"{_command_name(*self.commands[ci])} has probability {p[j]} in state "
                         f"{_describe(self.game, self.names, X[j])}", self.commands[ci][1].span))
                 total = total + p
-                options.append((p, [(col, np.broadcast_to(np.asarray(f(X)), (k,))) for col, f in assigns]))
+                options.append((p, [(col, f, deps) if (deps := self.primed_deps.get((ci, ui, col))) else
+                                    (col, np.broadcast_to(np.asarray(f(X)), (k,)), None) for col, f in assigns]))
             bad = np.abs(total - 1.0) > PROB_TOLERANCE
             if bad.any():
                 j = int(np.flatnonzero(bad)[0])
@@ -573,24 +703,49 @@ class _Explorer:
                     f"the probabilities of {_command_name(*self.commands[ci])} sum to {total[j]:g}, not 1, in state "
                     f"{_describe(self.game, self.names, X[j])}", self.commands[ci][1].span))
             per_cmd.append(options)
-        codes, probs = [], []
-        for combo in itertools.product(*per_cmd):
-            p = np.ones(k)
-            Y = X.copy()
-            for (q, assigns), ci in zip(combo, cmds):
-                p = p * q
-                for col, value in assigns:
-                    Y[:, col] = self._as_column(value, col, ci, X)
-            self._check_range(Y, None, cmds, X)
-            code = self.encode(Y)
-            for earlier, q in zip(codes, probs):  # updates reaching one state: one transition
-                same = (earlier == code) & (q > 0) & (p > 0)
-                if same.any():
-                    q[same] += p[same]
-                    p = np.where(same, 0.0, p)
-            codes.append(code)
-            probs.append(p)
-        self._emit(batch, idx, action, player, joint, np.stack(codes), np.stack(probs))
+        # every combination of one update per command at once: rows combination-major
+        # (itertools.product's order: the last command varies fastest)
+        sizes = [len(options) for options in per_cmd]
+        m = int(np.prod(sizes))
+        rows = np.arange(m * k).reshape(m, k)
+        XX = np.tile(X, (m, 1))
+        Y, p = XX.copy(), np.ones(m * k)
+        deferred = []
+        stride = m
+        for options, ci in zip(per_cmd, cmds):
+            stride //= len(options)
+            which = (np.arange(m) // stride) % len(options)
+            for o, (q, assigns) in enumerate(options):
+                combos = np.flatnonzero(which == o)
+                at = rows[combos].ravel()
+                p[at] *= np.tile(q, len(combos))
+                for col, value, deps in assigns:
+                    if deps:
+                        deferred.append((col, value, deps, ci, at))
+                    else:
+                        Y[at, col] = np.tile(self._as_column(value, col, ci, X), len(combos))
+        if deferred:
+            self._assign_primed(XX, Y, deferred)
+        self._check_range(Y, None, cmds, XX)
+        codes, probs = self.encode(Y).reshape(m, k), p.reshape(m, k)
+        self._emit(batch, idx, action, player, joint, codes, _merge_targets(codes, probs))
+
+    def _assign_primed(self, X: np.ndarray, Y: np.ndarray, deferred: list) -> None:
+        """Assignments reading successor values (``x'``), each once the values it reads are final
+        (PRISM-games' order: an assignment waits for those of the variables it primes; here over
+        all update combinations together, so a cycle in their union is reported)."""
+        while deferred:
+            waiting = {col for col, *_ in deferred}
+            ready = [d for d in deferred if not d[2] & waiting]
+            if not ready:
+                names = ", ".join(sorted(self.names[c] for c in waiting))
+                raise SpecError(Diagnostic(f"cyclic updates: the values of {names} read each other's successor "
+                                           f"values", self.commands[deferred[0][3]][1].span))
+            for col, f, _, ci, at in ready:
+                XY = np.hstack([X[at], Y[at]])
+                Y[at, col] = self._as_column(np.broadcast_to(np.asarray(f(XY)), (len(at),)), col, ci, X[at])
+            done = {col for col, *_ in ready}
+            deferred = [d for d in deferred if d[0] not in done]
 
     def _as_column(self, value: np.ndarray, col: int, ci: int, X: np.ndarray) -> np.ndarray:
         if value.dtype.kind == "f":

@@ -15,7 +15,7 @@ optimises what:
 
 from __future__ import annotations
 
-from typing import Callable
+from dataclasses import replace
 
 import numpy as np
 
@@ -27,22 +27,11 @@ from scmgc.ir.printer import print_expr
 from scmgc.verify import solve_mdp as vi
 from scmgc.verify.compile import Compiled, ExprCompiler
 from scmgc.verify.errors import Unsupported
-from scmgc.verify.explore import UNLABELLED, ExploredGame
+from scmgc.verify.explore import DEADLOCK_ACTION, UNLABELLED, ExploredGame
+from scmgc.verify.filters import Filtered, apply_filter
 from scmgc.verify.rewards_zero import zero_reach_reward
 from scmgc.verify.solve_csg import Concurrent
 from scmgc.verify.solve_smg import TurnBased, can_reach, infinite_reward, prob_one, prob_positive
-
-FILTERS: dict[str, Callable[[np.ndarray], float | bool]] = {
-    "forall": lambda v: bool(np.all(v)),
-    "exists": lambda v: bool(np.any(v)),
-    "min": lambda v: float(np.min(v)),
-    "max": lambda v: float(np.max(v)),
-    "sum": lambda v: float(np.sum(v)),
-    "avg": lambda v: float(np.mean(v)),
-    "count": lambda v: float(np.count_nonzero(v)),
-    "first": lambda v: v[0].item(),
-}
-
 
 class Evaluator:
     """Evaluates state formulas of one explored game; results are cached per formula."""
@@ -60,8 +49,8 @@ class Evaluator:
     def value(self, formula: Expr) -> float | bool:
         """A property's value: a filter's result, else the value in the initial state(s)
         (booleans: in all of them; numbers: in the first, as PRISM reports)."""
-        if isinstance(formula, P.Filter):
-            return self._filter(formula)
+        if isinstance(formula, P.Filter) and (scalar := self._filter(formula).scalar) is not None:
+            return scalar
         v = self.states(formula)
         init = self.game.initial
         if v.dtype == bool:
@@ -91,8 +80,8 @@ class Evaluator:
         elif isinstance(e, P.RewardOp):
             v = self._reward(e)
         elif isinstance(e, P.Filter):
-            scalar = self._filter(e)
-            return lambda S: scalar
+            v = self._filter(e).vector
+            return lambda S: v
         else:
             return None
         if e.bound is not None:
@@ -100,14 +89,12 @@ class Evaluator:
             v = {"<": np.less, "<=": np.less_equal, ">": np.greater, ">=": np.greater_equal}[e.bound.op](v, threshold)
         return lambda S: v
 
-    def _filter(self, f: P.Filter) -> float | bool:
-        if f.op not in FILTERS:
-            raise Unsupported(f"filter `{f.op}` is not supported (supported: {', '.join(FILTERS)})")
-        values = self.states(f.operand)
+    def _filter(self, f: P.Filter) -> Filtered:
         where = self.truth(f.states) if f.states is not None else np.ones(self.game.n_states, bool)
-        if not where.any():
-            raise SpecError(Diagnostic(f"the filter `{_show(f)}` selects no state"))
-        return FILTERS[f.op](values[where])
+        try:
+            return apply_filter(f.op, self.states(f.operand), where)
+        except SpecError as error:
+            raise SpecError([replace(d, message=f"{d.message} (in `{_show(f)}`)") for d in error.diagnostics]) from None
 
     def _optimiser(self, op: P.ProbOp | P.RewardOp):
         g = self.game
@@ -227,9 +214,9 @@ class Evaluator:
             if actions[0] not in g.action_names:
                 return np.zeros(g.n_choices, bool)
             return g.choice_action == g.action_names.index(actions[0])
-        if not actions:
-            raise Unsupported("transition rewards on unlabelled transitions `[]` of a csg are not supported")
-        match = np.ones(g.n_choices, bool)
+        # PRISM-games: a csg reward `[a,b] g : r` is earned on every joint move containing a and b,
+        # `[] g : r` on every move; never on the self-loop fixing a deadlock
+        match = g.choice_action != DEADLOCK_ACTION
         for a in actions:
             owner = next((i for i, acts in enumerate(g.player_actions) if a in acts), None)
             if owner is None:

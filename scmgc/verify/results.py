@@ -56,6 +56,8 @@ class CheckResult:
 
 
 def format_value(value: float | bool | None) -> str:
+    if isinstance(value, tuple):  # filter(range, ...): PRISM prints [lo,hi]
+        return "[" + ",".join(format_value(v) for v in value) + "]"
     if isinstance(value, bool) or value is None:
         return str(value).lower()
     if math.isinf(value):
@@ -73,7 +75,7 @@ def verdict(value: float | bool | None, expect: float | bool | None) -> bool | N
     >>> verdict(0.5, 0.5000001), verdict(True, None), verdict(0.3, None)
     (True, True, None)
     """
-    if value is None:
+    if value is None or isinstance(value, tuple):
         return None
     if expect is None:
         return value if isinstance(value, bool) else None
