@@ -144,7 +144,7 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
     game = at_runtime(derive(game, model_type), snapshot, horizon)
     skipped_rows = tuple(
         check_report.PropertyRow(None, s.text, None, None, None, s.reason, 0.0) for s in skipped
-    )
+    ) + _dropped_rows(game)
     if engine == "embedded":
         report = _check_embedded(game, strategy, strategy_property, _exploration_depth(game, horizon))
     else:
@@ -165,6 +165,16 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
                 result = check_with_engine(engine, model_path, properties, defines)
         report = check_report.from_engine(result, game.properties)
     return replace(report, rows=report.rows + skipped_rows)
+
+
+def _dropped_rows(game: Game) -> tuple:
+    """Properties the derived model type cannot express (e.g. a split coalition in the mdp that
+    Storm checks): listed as unsupported with the reason, never silently dropped."""
+    from scmgc import check_report
+    from scmgc.passes.to_mdp import dropped_properties
+
+    return tuple(check_report.PropertyRow(None, text, None, None, None, why, 0.0)
+                 for text, why in dropped_properties(game))
 
 
 def _exploration_depth(game: Game, horizon: int | None) -> int | None:

@@ -297,6 +297,35 @@ def test_prism_games_output_parser(name):
         assert (prop.unsupported is None) if reason is None else (reason in prop.unsupported)
 
 
+REAL_LOGS = Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "prism-games-logs"
+
+#: real PRISM-games 3.2.5 output -> (model stats, values, build time). The symbolic engine (the
+#: default for an mdp) prints no `Choices:` line; results carry error estimates or "(exact ...)".
+REAL_OUTPUT = {
+    "robot_choice.log": (EngineModelStats(4, 8, None, "mdp"),
+                         [0.9, 0.8888888, 0.11111099999999997, 0.1, 1.0, 2.444444, math.inf], 0.126),
+    "robot_choice_explicit.log": (EngineModelStats(4, 8, 5, "mdp"),
+                                  [0.9, 0.8888888, 0.11111099999999997, 0.1, 1.0, 2.444444, math.inf], 0.257),
+    "turns.log": (EngineModelStats(6, 11, 9, "smg"), [0.0, 1.0], 0.055),
+    "matching_pennies.log": (EngineModelStats(3, 12, 12, "csg"), [0.5], 0.093),
+    "paper_listing.log": (EngineModelStats(54450, 1317452, 1317452, "csg"), [1.0, 0.0, 1.0, 1.0], 28.018),
+}
+
+
+@pytest.mark.skipif(not REAL_LOGS.is_dir(), reason=f"real PRISM-games logs not found at {REAL_LOGS}")
+@pytest.mark.parametrize("name", sorted(REAL_OUTPUT))
+def test_prism_games_real_output(name):
+    stats, values, build_time = REAL_OUTPUT[name]
+    result = parse_prism_games_output((REAL_LOGS / name).read_text(encoding="utf-8"))
+    assert result.model == stats
+    assert [p.value for p in result.properties] == values
+    assert [p.unsupported for p in result.properties] == [None] * len(values)
+    assert result.build_time_s == build_time
+    listed = [line.split(" ", 1)[1] for line in (REAL_LOGS / name).read_text().splitlines()
+              if re.match(r"^\(\d+\) ", line)]
+    assert [p.text for p in result.properties] == listed
+
+
 def test_prism_games_times_are_read():
     result = parse_prism_games_output(recorded_output(PRISM_GAMES_OUTPUT / "dtmc_leader3_2.txt"))
     assert result.build_time_s == 0.011
@@ -344,7 +373,8 @@ def test_prism_games_timeout_stops_the_whole_process_group(tmp_path):
 def test_prism_games_end_to_end():
     robot = check_with_prism_games(ROBOT, ["const int k", *(p for p, _ in ROBOT_CASES[:7])], ROBOT_CONSTANTS,
                                    timeout_s=120)
-    assert (robot.model.states, robot.model.transitions, robot.model.choices) == (4, 8, 5)
+    # an mdp goes to PRISM's default (symbolic) engine, which prints no `Choices:` line
+    assert (robot.model.states, robot.model.transitions, robot.model.choices) == (4, 8, None)
     for result, (_, expected) in zip(robot.properties, ROBOT_CASES):
         assert result.value == pytest.approx(expected, rel=1e-5)
     # The env always pushes x back from 1, so the robot alone cannot reach x=2; together they can.
@@ -374,3 +404,74 @@ def test_storm_broken_mdp_is_a_spec_error(tmp_path):
     with pytest.raises(SpecError) as error:
         check_with_storm(model, ["Pmax=? [ F s=1 ]"])
     assert "Storm cannot parse" in str(error.value) and "broken.nm" in str(error.value)
+
+
+# --- one property at a time, and the whole model -----------------------------------------------
+
+# From s=0 a coin goes to s=1 (the target) or stays; s=1 leads on to s=2 and s=3. Built for the
+# single formula `F "one"`, Storm made s=1 absorbing and reported 2 states; the model has 4.
+TARGET_WITH_SUCCESSORS = """mdp
+module m
+  s : [0..3];
+  [] s=0 -> 0.5:(s'=1) + 0.5:(s'=0);
+  [] s=1 -> (s'=2);
+  [] s=2 -> (s'=3);
+  [] s=3 -> true;
+endmodule
+label "one" = s=1;
+rewards "steps" true : 1; endrewards
+rewards "visits" s=1 : 1; endrewards
+"""
+
+
+def test_storm_builds_every_reachable_state(tmp_path):
+    pytest.importorskip("stormpy")
+    from scmgc.prism_import import parse_model
+    from scmgc.verify import explore
+
+    path = tmp_path / "target.nm"
+    path.write_text(TARGET_WITH_SUCCESSORS)
+    result = check_with_storm(path, ['Pmax=? [ F "one" ]'])
+    assert result.model.states == explore(parse_model(TARGET_WITH_SUCCESSORS, "target.nm")).n_states == 4
+    assert result.properties[0].value == pytest.approx(1.0)
+
+
+def test_storm_rejected_property_alone_is_unsupported(tmp_path):
+    pytest.importorskip("stormpy")
+    path = tmp_path / "target.nm"
+    path.write_text(TARGET_WITH_SUCCESSORS)
+    # no reward name with two structures: Storm rejects that one; the others are still answered
+    result = check_with_storm(path, ['Rmin=? [ F "one" ]', 'Pmax=? [ F s=3 ]', 'R{"steps"}min=? [ F s=3 ]'])
+    first, second, third = result.properties
+    assert first.value is None and "ambiguous" in first.unsupported
+    assert second.value == pytest.approx(1.0)
+    assert third.value == pytest.approx(4.0)  # 2 expected steps to s=1, then 2 more
+    assert result.model.states == 4
+
+
+SPLIT_COALITION_SPEC = '''scmg split
+kinematics absolute
+cost collision limit 0
+label any_at_goal = any r: at(r, goal)
+layout small = """
+  ...
+  .g.
+"""
+robot r1 at (0, 0)
+robot r2 at (2, 1) facing left
+property together: <<r1, r2>> Pmax=? [F any_at_goal]
+property alone: <<r1>> Pmax=? [F any_at_goal]
+'''
+
+
+def test_storm_lists_what_the_mdp_target_cannot_express(tmp_path):
+    pytest.importorskip("stormpy")
+    from scmgc.pipeline import check_model
+
+    spec = tmp_path / "split.scmg"
+    spec.write_text(SPLIT_COALITION_SPEC)
+    report = check_model(spec, engine="storm")
+    rows = {r.text.split(":")[0].strip('"'): r for r in report.rows}
+    assert report.rows[0].name == "together" and report.rows[0].value == pytest.approx(1.0)
+    assert rows["alone"].value is None
+    assert "to-mdp target cannot express it" in rows["alone"].unsupported and "<<r1>>" in rows["alone"].text

@@ -4,7 +4,8 @@ PRISM-games (https://www.prismmodelchecker.org/games/) is a Java tool, not a Pyt
 adapter finds the executable (``prism-games`` on PATH, or ``$PRISM_GAMES``), runs
 ``prism-games model.prism props.props -const k=3``, and parses what it prints:
 ``States: N (1 initial)``, ``Transitions: M``, one ``Model checking: ...`` block per property with
-its ``Result: ...``, and ``Error: ...`` lines, which become a SpecError.
+its ``Result: ...``, and ``Error: ...`` lines: before the first property (a bad model or file)
+a SpecError, inside a property's block that property's "unsupported" reason.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from fractions import Fraction
 from pathlib import Path
 
 from scmgc.diagnostics import Diagnostic, SpecError
-from scmgc.engines.prism_text import is_constant_declaration, split_name
+from scmgc.engines.prism_text import is_constant_declaration, is_label_declaration, read_properties_file, split_name
 from scmgc.engines.result import EngineModelStats, EnginePropertyResult, EngineResult
 
 ENGINE = "prism-games"
@@ -66,29 +67,80 @@ def check_with_prism_games(
 ) -> EngineResult:
     """Run PRISM-games on a model and a properties file (or a list of properties file items).
 
-    Raises SpecError when PRISM-games is not installed, runs past ``timeout_s``, or reports an
-    ``Error:`` (a bad model, property or constant).
+    A property PRISM-games rejects is reported unsupported with its reason, the others answered
+    (when the rejection stops the whole file, the properties are checked one at a time). Raises
+    SpecError when PRISM-games is not installed, runs past ``timeout_s``, or reports an ``Error:``
+    about the model or a constant.
     """
     executable = executable or find_prism_games()
     if executable is None:
         configured = os.environ.get(PRISM_GAMES_ENV)
         problem = f"{PRISM_GAMES_ENV}={configured} is not an executable" if configured else "PRISM-games not found"
         raise SpecError(Diagnostic(problem, hint=INSTALL_HINT))
-    with tempfile.TemporaryDirectory(prefix="scmgc-prism-games-") as scratch:
-        if isinstance(properties, (str, Path)):
-            props_path = Path(properties)
-        else:
-            props_path = Path(scratch) / "properties.props"
-            props_path.write_text("".join(f"{p.rstrip(';')};\n" for p in properties), encoding="utf-8")
-        command = [str(executable), str(model_path), str(props_path)]
-        if constants:
-            command += ["-const", ",".join(f"{name}={value}" for name, value in constants.items())]
-        returncode, output = _run(command, timeout_s, model_path, executable)
-    result = parse_prism_games_output(output)
+    if isinstance(properties, (str, Path)):
+        items = None
+        returncode, output = _run_prism_games(executable, model_path, Path(properties), constants, timeout_s)
+    else:
+        items = list(properties)
+        returncode, output = _run_items(executable, model_path, items, constants, timeout_s)
+    try:
+        result = parse_prism_games_output(output)
+    except SpecError:
+        if not _properties_rejected(output):
+            raise
+        # One property PRISM-games cannot read (e.g. `<<>>` on a csg) fails the whole file:
+        # check them one at a time, so each such property is reported with the tool's reason.
+        if items is None:
+            items = read_properties_file(Path(properties))
+        return _one_at_a_time(executable, model_path, items, constants, timeout_s)
     if returncode != 0 and not any(p.unsupported is None for p in result.properties):
         last = next((line.strip() for line in reversed(output.splitlines()) if line.strip()), "no output")
         raise SpecError(f"PRISM-games exited with status {returncode}: {last}")
     return result
+
+
+def _run_prism_games(executable: Path, model_path: Path, props_path: Path, constants: dict[str, str] | None,
+                     timeout_s: float) -> tuple[int, str]:
+    command = [str(executable), str(model_path), str(props_path)]
+    if constants:
+        command += ["-const", ",".join(f"{name}={value}" for name, value in constants.items())]
+    return _run(command, timeout_s, model_path, executable)
+
+
+def _run_items(executable: Path, model_path: Path, items: list[str], constants: dict[str, str] | None,
+               timeout_s: float) -> tuple[int, str]:
+    with tempfile.TemporaryDirectory(prefix="scmgc-prism-games-") as scratch:
+        props_path = Path(scratch) / "properties.props"
+        props_path.write_text("".join(f"{p.rstrip(';')};\n" for p in items), encoding="utf-8")
+        return _run_prism_games(executable, model_path, props_path, constants, timeout_s)
+
+
+def _properties_rejected(output: str) -> bool:
+    """Whether PRISM-games read the model but stopped at an error in the properties file."""
+    lines = output.splitlines()
+    start = next((i for i, line in enumerate(lines) if line.startswith("Parsing properties file")), None)
+    return start is not None and not any(_MODEL_CHECKING.match(line) for line in lines) and any(
+        _ERROR.match(line) for line in lines[start:])
+
+
+def _one_at_a_time(executable: Path, model_path: Path, items: list[str], constants: dict[str, str] | None,
+                   timeout_s: float) -> EngineResult:
+    declarations = [i for i in items if is_constant_declaration(i) or is_label_declaration(i)]
+    results: list[EnginePropertyResult] = []
+    model, build_time = None, 0.0
+    for prop in (i for i in items if i not in declarations):
+        _, output = _run_items(executable, model_path, declarations + [prop], constants, timeout_s)
+        try:
+            single = parse_prism_games_output(output)
+        except SpecError as error:
+            if not _properties_rejected(output):
+                raise
+            reason = "; ".join(d.message for d in error.diagnostics)
+            results.append(EnginePropertyResult(prop, split_name(prop)[0], None, reason, 0.0))
+            continue
+        model, build_time = single.model or model, build_time + single.build_time_s
+        results.extend(single.properties)
+    return EngineResult(ENGINE, model, tuple(results), build_time)
 
 
 def _run(command: list[str], timeout_s: float, model_path: Path, executable: Path) -> tuple[int, str]:
@@ -128,11 +180,17 @@ def parse_prism_games_output(text: str) -> EngineResult:
     0.9777777777777777
     """
     lines = text.splitlines()
-    errors = _errors(lines)
+    first_block = next((i for i, line in enumerate(lines) if _MODEL_CHECKING.match(line)), len(lines))
+    errors = _errors(lines[:first_block])  # before any property: the model or the file is bad
     if errors:
         raise SpecError(tuple(Diagnostic(f"PRISM-games: {message}") for message in errors))
     listed = [m.group(2) for line in lines if (m := _PROPERTY_LIST.match(line))]
     blocks = _property_blocks(lines)
+    # An error in every property's block alike is the model's (PRISM-games could not build it);
+    # an error in some is those properties' own, reported for them alone.
+    block_errors = {tuple(_errors(block)) for _, block in blocks}
+    if blocks and len(block_errors) == 1 and (model_errors := block_errors.pop()):
+        raise SpecError(tuple(Diagnostic(f"PRISM-games: {message}") for message in model_errors))
     # PRISM-games checks the properties in the order it lists them, one block each.
     properties = [_property_result(prop, block) for prop, block in blocks]
     properties += [
@@ -178,7 +236,9 @@ def _property_result(prop: str, block: list[str]) -> EnginePropertyResult:
     results = [m.group(1) for line in block if (m := _RESULT.match(line))]
     if not results:
         crashes = [line.strip() for line in block if _CRASH.match(line.strip())]
-        reason = f"PRISM-games failed: {crashes[0]}" if crashes else "PRISM-games printed no result for this property"
+        errors = _errors(block)
+        reason = (f"PRISM-games: {errors[0]}" if errors else f"PRISM-games failed: {crashes[0]}" if crashes
+                  else "PRISM-games printed no result for this property")
         return EnginePropertyResult(prop, name, None, reason, time_s)
     value = parse_value(results[0])
     if value is None:

@@ -114,6 +114,11 @@ def is_constant_declaration(item: str) -> bool:
     return re.match(r"\s*const\b", item) is not None
 
 
+def is_label_declaration(item: str) -> bool:
+    """Whether a properties-file item declares a label (``label "near" = x<2;``)."""
+    return re.match(r"\s*label\b", item) is not None
+
+
 def split_properties(text: str) -> list[str]:
     """The items of a PRISM properties file: properties and ``const`` declarations, comments dropped.
 

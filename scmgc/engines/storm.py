@@ -100,8 +100,8 @@ def check_with_storm(
                         f"invalid constant declaration in properties: {'; '.join(declarations)}")
         parsed, routes = _parse_formulas(stormpy, program, routes)
         program, parsed = _instantiate(stormpy, program, parsed, constants or {}, declarations)
-        model = _storm_call(lambda: stormpy.build_model(program, list(parsed.values())),
-                            f"Storm could not build {model_path}")
+        model, parsed, routes = _storm_call(lambda: _build_checkable(stormpy, program, parsed, routes),
+                                            f"Storm could not build {model_path}")
         build_time = perf_counter() - start
         mdp_view = _as_mdp(stormpy, model) if any(r.as_mdp for r in routes if r.unsupported is None) else model
         results = tuple(
@@ -234,6 +234,39 @@ def _instantiate(stormpy: Any, program: Any, parsed: dict[int, Any], constants: 
         raise SpecError(Diagnostic(f"constants without a value: {', '.join(names)}",
                                    hint=f"give each a value, e.g. -D {names[0]}=1"))
     return program, parsed
+
+
+def _build(stormpy: Any, program: Any, formulas: list[Any]) -> Any:
+    """The whole model, with the labels and reward structures ``formulas`` need. Storm's builder
+    makes the targets of a *single* formula absorbing (its successors unexplored: fewer states
+    than the model has, e.g. 44 of 46); with two or more it builds every reachable state, so a
+    single formula is passed twice."""
+    if not formulas:
+        return stormpy.build_model(program)
+    return stormpy.build_model(program, formulas * 2 if len(formulas) == 1 else formulas)
+
+
+def _build_checkable(stormpy: Any, program: Any, parsed: dict[int, Any],
+                     routes: list[_Route]) -> tuple[Any, dict[int, Any], list[_Route]]:
+    """The model, built for the formulas Storm can build it for; each one it cannot (e.g.
+    ``Rmin=? [...]`` without a name where the model has several reward structures) becomes
+    unsupported with Storm's reason instead of failing the others. Only when the build fails is
+    each formula tried on its own."""
+    try:
+        return _build(stormpy, program, list(parsed.values())), parsed, routes
+    except RuntimeError:
+        if len(parsed) < 2:
+            raise
+    kept: dict[int, Any] = {}
+    routes = list(routes)
+    for index, formula in parsed.items():
+        try:
+            _build(stormpy, program, [formula])
+            kept[index] = formula
+        except RuntimeError as error:
+            route = routes[index]
+            routes[index] = _Route(route.text, route.name, unsupported=f"Storm: {_storm_message(error)}")
+    return _build(stormpy, program, list(kept.values())), kept, routes
 
 
 def _as_mdp(stormpy: Any, model: Any) -> Any:

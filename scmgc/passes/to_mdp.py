@@ -40,6 +40,7 @@ optimum. Any other coalition cannot be kept in an MDP: such a property is droppe
 from __future__ import annotations
 
 import itertools
+import re
 from dataclasses import dataclass, replace
 
 from scmgc.diagnostics import SpecError
@@ -275,6 +276,19 @@ def merge_properties(game: Game, players: tuple[str, ...], pass_name: str) -> tu
         except NotPreserved as why:
             notes.append(f"not preserved by {pass_name} ({why}): {print_property(prop)}")
     return tuple(kept), tuple(notes)
+
+
+_NOT_PRESERVED = re.compile(r"^not preserved by (?P<by>[\w-]+) \((?P<why>.*)\): (?P<text>.*)$")
+
+
+def dropped_properties(game: Game) -> list[tuple[str, str]]:
+    """``(property text, reason)`` for each property a derivation pass dropped (from its notes).
+
+    >>> dropped_properties(Game("g", "mdp", notes=("not preserved by to-mdp (a coalition): <<r1>> Pmax=? [ F x=1 ]",)))
+    [('<<r1>> Pmax=? [ F x=1 ]', 'the to-mdp target cannot express it: a coalition')]
+    """
+    found = [m for note in game.notes if (m := _NOT_PRESERVED.match(note))]
+    return [(m["text"], f"the {m['by']} target cannot express it: {m['why']}") for m in found]
 
 
 _ONE = Lit(1)
