@@ -475,3 +475,27 @@ def test_storm_lists_what_the_mdp_target_cannot_express(tmp_path):
     assert report.rows[0].name == "together" and report.rows[0].value == pytest.approx(1.0)
     assert rows["alone"].value is None
     assert "to-mdp target cannot express it" in rows["alone"].unsupported and "<<r1>>" in rows["alone"].text
+
+
+def test_prism_games_property_it_rejects_is_checked_alone(tmp_path):
+    """PRISM-games stops at a properties file with one property it cannot read; the adapter then
+    checks them one at a time. A stand-in launcher replays the real matching-pennies log for a
+    file without `<<>>` and fails like a properties-file error otherwise (that message is ours)."""
+    real_log = REAL_LOGS / "matching_pennies.log"
+    if not real_log.exists():
+        pytest.skip(f"real PRISM-games logs not found at {REAL_LOGS}")
+    launcher = tmp_path / "prism"
+    launcher.write_text(
+        "#!/bin/sh\n"
+        "if grep -q '<<>>' \"$2\"; then\n"
+        "  printf 'Parsing PRISM model file \"%s\"...\\n\\nParsing properties file \"%s\"...\\n\\n"
+        "Error: no coalition given (stand-in message).\\n' \"$1\" \"$2\"; exit 1\n"
+        "fi\n"
+        f"cat '{real_log}'\n")
+    launcher.chmod(0o755)
+    result = check_with_prism_games(PENNIES, ['<<>> Pmax=? [ X "p1_wins" ]', '<<p1>> Pmax=? [ X "p1_wins" ]'],
+                                    executable=launcher, timeout_s=30)
+    rejected, answered = result.properties
+    assert rejected.value is None and "no coalition given" in rejected.unsupported
+    assert answered.value == 0.5 and answered.unsupported is None
+    assert result.model == EngineModelStats(3, 12, 12, "csg")

@@ -9,7 +9,7 @@ from __future__ import annotations
 import pytest
 
 from scmgc.diagnostics import SpecError
-from scmgc.prism_import import parse_model, parse_properties
+from scmgc.prism_import import parse_model, parse_properties, read_properties
 from scmgc.verify import check, explore
 
 PLAYERS = """csg
@@ -185,3 +185,45 @@ def test_filter_state_needs_one_state():
     with pytest.raises(SpecError) as err:
         check(game, parse_properties(f"filter(state, {NEXT}, x<2)", game, "f.props"))
     assert "exactly one state, not 2" in str(err.value)
+
+
+def test_one_property_per_verdict():
+    """Nash and multi-objective properties are skipped one by one, with their reason; the rest of
+    the file is read (PRISM-games' adt, uav and car case studies mix them)."""
+    game = parse_model(INDEPENDENT, "independent.prism")
+    read = read_properties('<<p1>> Pmax=? [ F x=3 ]\n<<p1:p2>>max=? (P[ F x=1 ] + P[ F x=2 ])\n'
+                           '<<p1>> (R{"steps"}<=5 [ C ] & R{"joint"}>=1 [ C ])\n<<p1,p2>> Pmax=? [ F x=3 ]',
+                           game, "mixed.props", on_unsupported="collect")
+    assert read.indices == (0, 3)
+    assert [(s.index, s.reason.split("`")[0]) for s in read.skipped] == [
+        (1, "unsupported: equilibria (Nash) queries "), (2, "unsupported: multi-objective queries ")]
+    assert [r.value for r in check(game, read.properties).results] == [0.0, 1.0]
+
+
+# PRISM accepts a distribution within 1e-5 of 1 (its -sumroundoff)
+ROUNDED = "mdp\nmodule m x : [0..3]; [] x=0 -> 0.333333 : (x'=1) + 0.333333 : (x'=2) + {} : (x'=3); endmodule"
+
+
+def test_probability_sums_round_off_like_prism():
+    g = explore(parse_model(ROUNDED.format("0.333333"), "r.prism"))
+    assert g.n_states == 4
+    with pytest.raises(SpecError) as err:
+        explore(parse_model(ROUNDED.format("0.3333"), "r.prism"))
+    assert "do not sum to 1" in str(err.value)
+
+
+def test_skipped_properties_survive_given_constants():
+    # with -D k=... the Nash property used to fail the whole file (its diagnostic re-raised)
+    game = parse_model(INDEPENDENT, "independent.prism")
+    read = read_properties("const int k;\n<<p1:p2>>max=? (P[ F<=k x=1 ] + P[ F<=k x=2 ])\n<<p1,p2>> Pmax=? [ F<=k x=3 ]",
+                           game, "k.props", constants={"k": "1"}, on_unsupported="collect")
+    assert [s.index for s in read.skipped] == [0] and read.indices == (1,)
+    assert read.constants[0].value.value == 1
+
+
+def test_primed_value_with_a_deterministic_update():
+    # one update per command (no coin): y reads x's new value
+    model = PLAYERS + ("module m1 [a1] x=0 -> true; endmodule\nmodule m2 [a2] x=0 -> true; endmodule\n"
+                       "module e x : [0..2]; y : [0..2]; [a1,a2] x=0 -> (x'=2) & (y'=x'); endmodule")
+    g = explore(parse_model(model, "d.prism"))
+    assert g.states.tolist() == [[0, 0], [2, 2]]

@@ -20,7 +20,8 @@ from scmgc.ir.printer import print_expr
 from scmgc.ir.props import CumulativeReward, InstantReward, ProbOp, RewardOp
 
 BUILTIN_LABELS = ("init", "deadlock")
-PROBABILITY_TOLERANCE = 1e-9
+#: How far literal probabilities may sum from 1: PRISM's default (`-sumroundoff`, 1e-5).
+PROBABILITY_TOLERANCE = 1e-5
 
 
 def validate(game: Game) -> list[Diagnostic]:

@@ -91,8 +91,10 @@ def read_properties(text: str, game: Game, file: str = "<string>", constants: di
     result = PropertiesFile(tuple(p for _, p in found), tuple(i for i, _ in found), tuple(consts), tuple(labels),
                             tuple(skipped))
     if constants:
-        scope = define_constants(replace(game, constants=result.constants), constants, file, bag)
-        bag.raise_if_errors()
+        # a fresh bag: the skipped properties' diagnostics are not errors of the constants
+        defined = DiagnosticBag()
+        scope = define_constants(replace(game, constants=result.constants), constants, file, defined)
+        defined.raise_if_errors()
         result = replace(result, constants=scope.constants)
     return result
 

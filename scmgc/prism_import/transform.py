@@ -164,6 +164,11 @@ class ToIR(Transformer):
         return self.unsupported("equilibria (Nash) queries `<<p1:p2>>`", meta,
                                 hint="scmgc checks zero-sum rPATL: one coalition `<<p1,p2>>` against the rest")
 
+    def multi_objective_coalition(self, meta, ch):
+        return self.unsupported("multi-objective queries `<<C>> (R{...}<=v [ C ] & ...)`", meta,
+                                hint="scmgc checks one objective per P or R operator; check each objective "
+                                     "as its own property")
+
     def query(self, meta, ch):
         return None
 

@@ -39,7 +39,10 @@ UNLABELLED = -1
 #: Most states an ``init ... endinit`` predicate may be enumerated over.
 MAX_INIT_ENUMERATION = 10_000_000
 BATCH = 1 << 15
-PROB_TOLERANCE = 1e-6
+#: Up to this many combinations of the players' actions, joint moves are enumerated directly.
+DIRECT_JOINT_MOVES = 1024
+#: How far a distribution may sum from 1: PRISM's default (its `-sumroundoff`, 1e-5).
+PROB_TOLERANCE = 1e-5
 #: Bits of a state code word (int64, kept non-negative).
 WORD_BITS = 63
 
@@ -151,6 +154,15 @@ def _merge_targets(codes: np.ndarray, probs: np.ndarray) -> np.ndarray:
     m, k = codes.shape
     if m == 1:
         return probs
+    if m <= 8:  # a few updates: pairwise comparisons beat a sort
+        merged = probs.copy()
+        for i in range(1, m):
+            for j in range(i):
+                same = (codes[i] == codes[j]) & (merged[j] > 0)
+                if same.any():
+                    merged[j] += np.where(same, merged[i], 0.0)
+                    merged[i] = np.where(same, 0.0, merged[i])
+        return merged
     order = np.argsort(codes, axis=0, kind="stable")  # stable: a run starts at its first update
     sorted_codes = np.take_along_axis(codes, order, 0)
     starts = np.ones((m, k), dtype=bool)
@@ -342,7 +354,6 @@ class _Explorer:
                 owners[a] = pi
             player_actions.append(tuple(acts))
         self.player_actions = tuple(player_actions)
-        self.action_owner = owners
         for ci, (m, c) in enumerate(self.commands):
             mp = self.module_player[self.cmd_module[ci]]
             for a in c.actions:
@@ -363,6 +374,11 @@ class _Explorer:
                        for pi, acts in enumerate(self.player_actions)]
         self.module_cmds = [[ci for ci in range(len(self.commands)) if self.cmd_module[ci] == mi]
                             for mi in range(len(g.modules))]
+        # each command's first action (its index among all players' actions), -1 for index -1 (none fired)
+        action_ids = {a: i for i, a in enumerate(a for acts in self.player_actions for a in acts)}
+        self.action_ids = action_ids
+        self.first_action = np.array([action_ids[c.actions[0]] if c.actions else -1 for _, c in self.commands] + [-1],
+                                     dtype=np.int64)
         self._joint_plans: dict[tuple[int, ...], list[list[tuple[int, tuple[int, ...]]]]] = {}
 
     def _joint_plan(self, combo: tuple[int, ...]) -> list[list[tuple[int, tuple[int, ...]]]]:
@@ -599,17 +615,32 @@ class _Explorer:
                 for ci in cmds:
                     en[:, ai] |= guard_values[ci]
             moves.append(en)
-        # States grouped by which actions each player has: only their products are joint moves
-        # (with 7 players, the product of all actions is far larger than any state's).
-        available = np.concatenate(moves, axis=1) if moves else np.zeros((n, 0), bool)
-        signatures, group = np.unique(available, axis=0, return_inverse=True)
+        # Joint moves, each over all states where it is available: either every combination of
+        # one action (or idle) per player, or — when that product is far larger than the moves
+        # the states really have (user-centric: 7 players) — per group of states with the same
+        # available actions, only their products. Whichever makes fewer numpy passes.
+        everything = int(np.prod([len(a) + 1 for a in self.player_actions]))
+        if everything > DIRECT_JOINT_MOVES:
+            available = np.concatenate(moves, axis=1)
+            signatures, group = np.unique(available, axis=0, return_inverse=True)
+            starts = np.cumsum([0] + [len(a) for a in self.player_actions])
+            options = [[np.flatnonzero(sig[lo:hi]).tolist() or [-1] for lo, hi in zip(starts[:-1], starts[1:])]
+                       for sig in signatures]
+            grouped = sum(int(np.prod([len(o) for o in opts])) for opts in options)
+        if everything <= DIRECT_JOINT_MOVES or everything <= grouped:
+            idle = [~en.any(axis=1) for en in moves]
+            for combo in itertools.product(*[range(-1, len(a)) for a in self.player_actions]):
+                valid = np.ones(n, dtype=bool)
+                for pi, a in enumerate(combo):
+                    valid &= moves[pi][:, a] if a >= 0 else idle[pi]
+                if valid.any():
+                    self._joint_choices(S, np.flatnonzero(valid), combo, guard_values, batch)
+            return
         order = np.argsort(group.ravel(), kind="stable")
         bounds = np.searchsorted(group.ravel()[order], np.arange(len(signatures) + 1))
-        starts = np.cumsum([0] + [len(a) for a in self.player_actions])
-        for gi, signature in enumerate(signatures):
+        for gi, opts in enumerate(options):
             members = order[bounds[gi]:bounds[gi + 1]]
-            options = [np.flatnonzero(signature[lo:hi]).tolist() or [-1] for lo, hi in zip(starts[:-1], starts[1:])]
-            for combo in itertools.product(*options):
+            for combo in itertools.product(*opts):
                 self._joint_choices(S, members, combo, guard_values, batch)
 
     def _joint_choices(self, S: np.ndarray, idx: np.ndarray, combo: tuple[int, ...], guard_values,
@@ -619,8 +650,12 @@ class _Explorer:
         self._check_covered(S, idx, combo, picks)
         joint = np.array(combo, dtype=np.int64)
         # states of this joint move split by which command fires in each module
-        fired_sets, which = np.unique(np.stack(picks, axis=1), axis=0, return_inverse=True)
-        which = which.ravel()
+        rows = np.stack(picks, axis=1)
+        if (rows == rows[0]).all():
+            fired_sets, which = rows[:1], np.zeros(len(idx), np.int64)
+        else:
+            fired_sets, which = np.unique(rows, axis=0, return_inverse=True)
+            which = which.ravel()
         for wi, row in enumerate(fired_sets):
             fired = tuple(int(c) for c in row if c >= 0)
             if fired:  # nothing fires: no choice (a deadlock when no other move exists)
@@ -655,8 +690,7 @@ class _Explorer:
             covered = np.zeros(len(idx), dtype=bool)
             for mi, pick in enumerate(picks):
                 if self.module_player[mi] == pi:
-                    fired = pick >= 0
-                    covered[fired] |= np.array([self.commands[c][1].actions[0] == action for c in pick[fired]], bool)
+                    covered |= self.first_action[pick] == self.action_ids[action]
             if not covered.all():
                 s = int(np.flatnonzero(~covered)[0])
                 raise SpecError(Diagnostic(
@@ -708,7 +742,7 @@ class _Explorer:
         sizes = [len(options) for options in per_cmd]
         m = int(np.prod(sizes))
         rows = np.arange(m * k).reshape(m, k)
-        XX = np.tile(X, (m, 1))
+        XX = np.tile(X, (m, 1)) if m > 1 else X
         Y, p = XX.copy(), np.ones(m * k)
         deferred = []
         stride = m
@@ -717,13 +751,14 @@ class _Explorer:
             which = (np.arange(m) // stride) % len(options)
             for o, (q, assigns) in enumerate(options):
                 combos = np.flatnonzero(which == o)
-                at = rows[combos].ravel()
-                p[at] *= np.tile(q, len(combos))
+                at = rows[combos].ravel() if m > 1 else slice(None)  # (a slice is cheaper)
+                p[at] *= np.tile(q, len(combos)) if m > 1 else q
                 for col, value, deps in assigns:
                     if deps:
                         deferred.append((col, value, deps, ci, at))
                     else:
-                        Y[at, col] = np.tile(self._as_column(value, col, ci, X), len(combos))
+                        column = self._as_column(value, col, ci, X)
+                        Y[at, col] = np.tile(column, len(combos)) if m > 1 else column
         if deferred:
             self._assign_primed(XX, Y, deferred)
         self._check_range(Y, None, cmds, XX)
@@ -743,7 +778,7 @@ class _Explorer:
                                            f"values", self.commands[deferred[0][3]][1].span))
             for col, f, _, ci, at in ready:
                 XY = np.hstack([X[at], Y[at]])
-                Y[at, col] = self._as_column(np.broadcast_to(np.asarray(f(XY)), (len(at),)), col, ci, X[at])
+                Y[at, col] = self._as_column(np.broadcast_to(np.asarray(f(XY)), (len(XY),)), col, ci, X[at])
             done = {col for col, *_ in ready}
             deferred = [d for d in deferred if d[0] not in done]
 
