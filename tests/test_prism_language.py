@@ -227,3 +227,13 @@ def test_primed_value_with_a_deterministic_update():
                        "module e x : [0..2]; y : [0..2]; [a1,a2] x=0 -> (x'=2) & (y'=x'); endmodule")
     g = explore(parse_model(model, "d.prism"))
     assert g.states.tolist() == [[0, 0], [2, 2]]
+
+
+def test_renaming_renames_primed_variables():
+    # the copy's y reads its own x' (x2'), not the original module's
+    model = PLAYERS + ("module m1 [a1] true -> true; endmodule\nmodule m2 [a2] true -> true; endmodule\n"
+                       "module e1 x1 : [0..1]; y1 : [0..1]; [a1] x1=0 -> (x1'=1) & (y1'=x1'); endmodule\n"
+                       "module e2 = e1 [x1=x2, y1=y2] endmodule")
+    g = explore(parse_model(model, "r.prism"))
+    assert g.variables == ("x1", "y1", "x2", "y2")
+    assert g.states.tolist() == [[0, 0, 0, 0], [1, 1, 1, 1]]

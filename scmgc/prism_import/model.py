@@ -23,7 +23,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from scmgc.diagnostics import DiagnosticBag, Severity, SpecError, did_you_mean
-from scmgc.ir.expr import Expr, Ref, transform
+from scmgc.ir.expr import Expr, Primed, Ref, transform
 from scmgc.ir.game import (
     Assignment, Command, Constant, Formula, Game, IntType, Label, Module, Player, RewardStructure, Update, Variable,
 )
@@ -148,7 +148,11 @@ def _rename(r: Renaming, modules: dict[str, Module], file: str, bag: DiagnosticB
     refs = {old: Ref(new) for old, new in mapping.items()}
 
     def sub(e: Expr) -> Expr:
-        return transform(e, lambda n: refs.get(n.name) if isinstance(n, Ref) else None)
+        def rename(n: Expr) -> Expr | None:
+            if isinstance(n, Primed):  # x' in an update's value: renamed with x
+                return Primed(mapping[n.name], span=n.span) if n.name in mapping else None
+            return refs.get(n.name) if isinstance(n, Ref) else None
+        return transform(e, rename)
 
     def var(v: Variable) -> Variable:
         vtype = IntType(sub(v.type.lo), sub(v.type.hi)) if isinstance(v.type, IntType) else v.type
