@@ -6,6 +6,7 @@ Each model is small enough for its values to be derived by hand (in the comments
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from scmgc.diagnostics import SpecError
@@ -124,7 +125,8 @@ ERRORS = [
      "module m2 [a2] true -> true; endmodule", "has no action label"),
     ("two-commands-one-move", PLAYERS + "module m1 [a1] true -> true; endmodule\nmodule m2 [a2] true -> true; endmodule\n"
      "module env x : [0..2]; [a1] true -> (x'=1); [a2] true -> (x'=2); endmodule", "both"),
-    ("action-not-carried-out", PLAYERS + "module m1 [a1,a2] true -> true; endmodule\n"
+    # [a1,b2] has no command carrying out a1: dropped, leaving 3 of the 4 combinations
+    ("not-a-full-product", PLAYERS + "module m1 [a1,a2] true -> true; [b1] true -> true; endmodule\n"
      "module m2 [a2] true -> true; [b2] true -> true; endmodule", "missing specification for action product"),
     ("cyclic-primes", PLAYERS + "module m1 [a1] true -> true; endmodule\nmodule m2 [a2] true -> true; endmodule\n"
      "module e x : [0..1]; y : [0..1]; [a1] x=0 -> (x'=y') & (y'=x'); endmodule", "cyclic updates"),
@@ -237,3 +239,15 @@ def test_renaming_renames_primed_variables():
     g = explore(parse_model(model, "r.prism"))
     assert g.variables == ("x1", "y1", "x2", "y2")
     assert g.states.tolist() == [[0, 0, 0, 0], [1, 1, 1, 1]]
+
+
+def test_joint_move_without_command_is_dropped_as_prism_games_does():
+    # p1's a1 is carried out only together with a2: [a1,b2] is dropped (PRISM-games warns), and
+    # the one move left, [a1,a2], is a full product of the actions it uses, so b2 is never played
+    model = PLAYERS + ("module m1 x : [0..1]; [a1,a2] x=0 -> (x'=1); [a1] x=1 -> true; endmodule\n"
+                       "module m2 [a2] true -> true; [b2] true -> true; endmodule")
+    g = explore(parse_model(model, "drop.prism"))
+    first = g.choice_offsets[0], g.choice_offsets[1]
+    assert g.n_states == 2 and first[1] - first[0] == 1
+    assert g.choice_joint[first[0]].tolist() == [0, 0]  # (a1, a2)
+    assert np.diff(g.choice_offsets).tolist() == [1, 2]  # at x=1, [a1] with a2 or b2

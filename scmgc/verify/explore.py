@@ -237,6 +237,8 @@ class _Batch:
     t_code: list[np.ndarray] = field(default_factory=list)
     t_prob: list[np.ndarray] = field(default_factory=list)
     n_choices: int = 0
+    #: csg: some joint move was dropped where a chosen action had no command (PRISM-games' rule)
+    dropped_moves: bool = False
 
 
 class _Explorer:
@@ -578,6 +580,8 @@ class _Explorer:
         guard_values = [np.broadcast_to(np.asarray(g(S), dtype=bool), (len(S),)) for g in self.guards]
         if self.game.model_type == "csg":
             self._csg_choices(S, guard_values, batch)
+            if batch.dropped_moves:
+                self._check_full_product(S, batch)
         else:
             self._product_choices(S, guard_values, batch)
         has = np.zeros(len(S), dtype=bool)
@@ -647,7 +651,15 @@ class _Explorer:
                        batch: _Batch) -> None:
         """The choices of joint move ``combo`` in states ``S[idx]``, where it is available."""
         picks = [self._fired(S, idx, cands, guard_values, combo) for cands in self._joint_plan(combo)]
-        self._check_covered(S, idx, combo, picks)
+        covered = self._covered(idx, combo, picks)
+        if not covered.all():
+            # PRISM-games drops a joint move in which some chosen action no command of its player
+            # carries out (with a warning), and then insists the rest be a full product
+            batch.dropped_moves = True
+            keep = np.flatnonzero(covered)
+            if not len(keep):
+                return
+            idx, picks = idx[keep], [pick[keep] for pick in picks]
         joint = np.array(combo, dtype=np.int64)
         # states of this joint move split by which command fires in each module
         rows = np.stack(picks, axis=1)
@@ -680,24 +692,41 @@ class _Explorer:
             pick[on] = ci
         return pick
 
-    def _check_covered(self, S, idx, combo, picks) -> None:
-        """Every chosen action must be carried out by a command of its player that fires
-        (PRISM-games: "Missing specification for action product")."""
+    def _covered(self, idx, combo, picks) -> np.ndarray:
+        """Where every chosen action is carried out by a command of its player that fires."""
+        covered = np.ones(len(idx), dtype=bool)
         for pi, a in enumerate(combo):
             if a < 0:
                 continue
-            action = self.player_actions[pi][a]
-            covered = np.zeros(len(idx), dtype=bool)
+            action = self.action_ids[self.player_actions[pi][a]]
+            mine = np.zeros(len(idx), dtype=bool)
             for mi, pick in enumerate(picks):
                 if self.module_player[mi] == pi:
-                    covered |= self.first_action[pick] == self.action_ids[action]
-            if not covered.all():
-                s = int(np.flatnonzero(~covered)[0])
-                raise SpecError(Diagnostic(
-                    f"no command of player {self.players[pi]} carries out `{action}` in joint action "
-                    f"[{self._move_text(combo)}] in state {_describe(self.game, self.names, S[idx[s]])} "
-                    f"(PRISM-games: missing specification for action product)",
-                    hint=f"add a command `[{action}]` for the cases its joint commands leave out"))
+                    mine |= self.first_action[pick] == action
+            covered &= mine
+        return covered
+
+    def _check_full_product(self, S: np.ndarray, batch: _Batch) -> None:
+        """After dropped joint moves, PRISM-games requires every state's joint moves to be all
+        combinations of the actions they use ("Missing specification for action product")."""
+        src, joint = np.concatenate(batch.src), np.concatenate(batch.joint)
+        n = len(S)
+        choices = np.bincount(src, minlength=n)
+        product = np.ones(n, dtype=np.int64)
+        width = max((len(a) for a in self.player_actions), default=0) + 2
+        for pi in range(joint.shape[1]):
+            pairs = np.unique(src * width + joint[:, pi] + 1)
+            product *= np.bincount(pairs // width, minlength=n)
+        bad = np.flatnonzero((choices > 0) & (product != choices))
+        if len(bad):
+            s = int(bad[0])
+            moves = sorted({tuple(row) for row in joint[src == s].tolist()})
+            shown = ", ".join("[" + self._move_text(m) + "]" for m in moves)
+            raise SpecError(Diagnostic(
+                f"in state {_describe(self.game, self.names, S[s])} the joint moves ({shown}) are not every "
+                f"combination of the actions they use: some chosen action is carried out by no command of its "
+                f"player (PRISM-games: missing specification for action product)",
+                hint="add commands for the joint moves the players' joint labels leave out"))
 
     def _move_text(self, combo: tuple[int, ...]) -> str:
         return ",".join(self.player_actions[pi][a] for pi, a in enumerate(combo) if a >= 0)
