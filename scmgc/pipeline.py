@@ -223,7 +223,7 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
     game = at_runtime(derive(_safety_expectations(game), model_type), snapshot, horizon)
     skipped_rows = tuple(
         check_report.PropertyRow(None, s.text, None, None, None, s.reason, 0.0) for s in skipped
-    )
+    ) + _dropped_rows(game)
     if engine == "embedded":
         report = _check_embedded(game, strategy, strategy_property, _exploration_depth(game, horizon), convergence)
     else:
@@ -277,6 +277,16 @@ def _safety_expectations(game: Game) -> Game:
         return p if required is None else replace(p, expect=required)
 
     return replace(game, properties=tuple(judged(p) for p in game.properties))
+
+
+def _dropped_rows(game: Game) -> tuple:
+    """Properties the derived model type cannot express (e.g. a split coalition in the mdp that
+    Storm checks): listed as unsupported with the reason, never silently dropped."""
+    from scmgc import check_report
+    from scmgc.passes.to_mdp import dropped_properties
+
+    return tuple(check_report.PropertyRow(None, text, None, None, None, why, 0.0)
+                 for text, why in dropped_properties(game))
 
 
 def _exploration_depth(game: Game, horizon: int | None) -> int | None:

@@ -15,7 +15,7 @@ from lark.tree import Meta
 
 from scmgc.diagnostics import DiagnosticBag, Span
 from scmgc.ir import props as P
-from scmgc.ir.expr import PRISM_FUNCTIONS, Binary, Call, Expr, Ite, LabelRef, Lit, Ref, Unary
+from scmgc.ir.expr import PRISM_FUNCTIONS, Binary, Call, Expr, Ite, LabelRef, Lit, Primed, Ref, Unary
 from scmgc.ir.game import (
     Assignment, BoolType, Command, Constant, Formula, IntType, Label, Module, Player, RewardItem,
     RewardStructure, Update, Variable,
@@ -100,6 +100,9 @@ class ToIR(Transformer):
     def ref(self, meta, ch):
         return Ref(str(ch[0]), span=self.span(meta))
 
+    def primed_ref(self, meta, ch):
+        return Primed(str(ch[0])[:-1], span=self.span(meta))
+
     def label_ref(self, meta, ch):
         return LabelRef(str(ch[0])[1:-1], span=self.span(meta))
 
@@ -160,6 +163,11 @@ class ToIR(Transformer):
     def nash_coalition(self, meta, ch):
         return self.unsupported("equilibria (Nash) queries `<<p1:p2>>`", meta,
                                 hint="scmgc checks zero-sum rPATL: one coalition `<<p1,p2>>` against the rest")
+
+    def multi_objective_coalition(self, meta, ch):
+        return self.unsupported("multi-objective queries `<<C>> (R{...}<=v [ C ] & ...)`", meta,
+                                hint="scmgc checks one objective per P or R operator; check each objective "
+                                     "as its own property")
 
     def query(self, meta, ch):
         return None
@@ -384,7 +392,7 @@ class ToIR(Transformer):
         return tuple(ch)
 
     def assignment(self, meta, ch):
-        return Assignment(str(ch[0]), ch[1])
+        return Assignment(str(ch[0])[:-1], ch[1])
 
     def player_decl(self, meta, ch):
         modules = tuple(m for kind, m in ch[1:] if kind == "module")
