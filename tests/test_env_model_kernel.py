@@ -40,6 +40,13 @@ MODELS = {
     "paper-warehouse (csg, monitors)": (lambda: load_game(ROOT / "specs/paper-warehouse.scmg"), {}, 200),
     "small_warehouse (refined csg)": (lambda: load_game(ROOT / "examples/refinement/small_warehouse.refined.scmg"),
                                       {}, 150),
+    # PRISM-games' csg construction: unlabelled commands in unowned modules, overriding labels
+    "aloha_backoff2 (csg, unlabelled commands)": (
+        lambda: load_model(ROOT / "tests/fixtures/prism_games_case_studies/aloha_backoff2.prism"),
+        {"bcmax": 2, "D": 8, "q": 0.9}, None),
+    "robot_coordination2 (csg, [] transition rewards)": (
+        lambda: load_model(ROOT / "tests/fixtures/prism_games_case_studies/robot_coordination2.prism"),
+        {"l": 5, "q": 0.1}, 150),
 }
 
 
@@ -152,6 +159,7 @@ def test_step_reports_probabilities_that_do_not_sum_to_one():
 def test_step_reports_two_commands_of_one_module_firing_together():
     k = _counter(Command(("inc",), TRUE, (Update(Lit(1.0), (Assignment("x", Lit(1)),)),)),
                  Command(("inc",), Binary("=", Ref("x"), Lit(0)), (Update(Lit(1.0), (Assignment("x", Lit(2)),)),)))
+    # the explorer's own check and message: the kernel fires commands by the explorer's rules
     with pytest.raises(SpecError, match=r"both command \[inc\] true .* and command \[inc\] x = 0 .* fire for joint "
-                                        r"action \[inc\]; a csg module may have only one"):
+                                        r"action \[inc\]; a module has one command per joint action"):
         k.step(k.initial_states(), np.array([[0]]), np.zeros((1, k.n_uniforms)))

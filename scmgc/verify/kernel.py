@@ -110,6 +110,10 @@ class Kernel:
         self._reward_items: dict[str, list] = {}
         #: Per module two uniforms: one picks among its offering commands, one the update.
         self.n_uniforms = 2 * max(1, self.n_modules)
+        primed = sorted({ci for ci, _, _ in prepared.primed_deps})
+        if primed:
+            raise Unsupported(f"{_command_name(*prepared.commands[primed[0]])} assigns a value that reads a "
+                              f"successor value (x'); the model env does not step such updates yet (the explorer does)")
         if self.model_type == "csg":
             self._prepare_csg(prepared)
         else:
@@ -120,14 +124,7 @@ class Kernel:
     def _prepare_csg(self, x: _Explorer) -> None:
         self.agents = tuple(p.name for p in self.game.players)
         self.agent_actions: tuple[tuple[str, ...], ...] = x.player_actions
-        self._enablers = x.enablers  # agent -> action -> commands whose guard enables it
-        owner = {a: (pi, ai) for pi, acts in enumerate(x.player_actions) for ai, a in enumerate(acts)}
-        #: players a command's label names -> their actions in it -> the commands with that label
-        self._labels: dict[tuple[int, ...], dict[tuple[int, ...], list[int]]] = {}
-        for ci, (_, c) in enumerate(x.commands):
-            req = sorted(owner[a] for a in c.actions)
-            players, acts = tuple(p for p, _ in req), tuple(a for _, a in req)
-            self._labels.setdefault(players, {}).setdefault(acts, []).append(ci)
+        self._enablers = x.movers  # agent -> action -> commands whose guard makes it available
 
     def _prepare_product(self, x: _Explorer) -> None:
         g = self.game
@@ -344,35 +341,27 @@ class Kernel:
         return Step(Y, plan.label)
 
     def _fire_csg(self, S: np.ndarray, joint: np.ndarray) -> list[tuple[int, np.ndarray]]:
-        """The commands the chosen joint actions fire: (command, rows) pairs."""
-        n = len(S)
-        module_of = self._x.cmd_module
-        picked = np.full((n, max(1, self.n_modules)), -1, np.int64)
+        """The commands the chosen joint actions fire: (command, rows) pairs, by the explorer's
+        own rules for one joint move (``_Explorer._joint_plan`` / ``_fired``: PRISM-games' — per
+        module at most one command, a labelled one overriding an unlabelled one, more labels
+        overriding fewer)."""
+        x = self._x
+        guards = _Guards(x.guards, S)
         fired = []
-        for players, by_actions in self._labels.items():
-            for acts, rows in _groups(joint[:, list(players)]):
-                cmds = by_actions.get(acts)
-                if not cmds:
-                    continue
-                X = S[rows]
-                for ci in cmds:
-                    on = rows[_as_bool(self._x.guards[ci](X), len(rows))]
-                    if not len(on):
-                        continue
-                    m = module_of[ci]
-                    clash = picked[on, m] >= 0
-                    if clash.any():
-                        self._clash(S, joint, int(on[clash][0]), int(picked[on[clash][0], m]), ci)
-                    picked[on, m] = ci
-                    fired.append((ci, on))
+        for combo, rows in _groups(joint):
+            picks = [x._fired(S, rows, cands, guards, combo) for cands in x._joint_plan(combo)]
+            covered = x._covered(rows, combo, picks)
+            if not covered.all():
+                j = int(rows[~covered][0])
+                names = [self.agent_actions[pi][a] for pi, a in enumerate(combo) if a >= 0]
+                raise SpecError(Diagnostic(
+                    f"in state {_describe(self.game, self.variables, S[j])} no command carries out every action of "
+                    f"the joint action [{','.join(names)}]; PRISM-games drops such a joint move, so it is not a "
+                    f"move of the model"))
+            for pick in picks:
+                for ci in np.unique(pick[pick >= 0]).tolist():
+                    fired.append((ci, rows[pick == ci]))
         return fired
-
-    def _clash(self, S: np.ndarray, joint: np.ndarray, j: int, other: int, ci: int):
-        names = [self.agent_actions[pi][a] for pi, a in enumerate(joint[j].tolist()) if a >= 0]
-        raise SpecError(Diagnostic(
-            f"in state {_describe(self.game, self.variables, S[j])} both {_command_name(*self._x.commands[other])} "
-            f"and {_command_name(*self._x.commands[ci])} fire for joint action [{','.join(sorted(names))}]; "
-            f"a csg module may have only one", self._x.commands[ci][1].span))
 
     def _fire_product(self, S: np.ndarray, joint: np.ndarray, uniforms: np.ndarray):
         """mdp/smg: the deciding agent's action, one offering command per synchronising module."""
@@ -467,8 +456,8 @@ class Kernel:
             if len(actions) > 1:
                 raise SpecError(Diagnostic(f"joint action [{','.join(actions)}] in a reward of a {self.model_type}"))
             return label == (self.action_names.index(actions[0]) if actions[0] in self.action_names else -3)
-        if not actions:
-            raise Unsupported("transition rewards on unlabelled transitions `[]` of a csg are not supported")
+        if not actions:  # `[] g : r` of a csg: on every joint move (as the explorer), not a deadlock's loop
+            return label != NOTHING_FIRED
         match = np.ones(len(joint), bool)
         for a in actions:
             owner = next((i for i, acts in enumerate(self.agent_actions) if a in acts), None)

@@ -91,8 +91,8 @@ def _match(kernel: Kernel, item: RewardItem) -> str:
             raise SpecError(f"joint action [{','.join(item.actions)}] in a reward of a {kernel.model_type}")
         a = item.actions[0]
         return f"np.equal(taken, {kernel.action_names.index(a)})" if a in kernel.action_names else "False"
-    if not item.actions:
-        raise Unsupported("transition rewards on unlabelled transitions `[]` of a csg are not supported")
+    if not item.actions:  # `[] g : r` of a csg: every joint move, not a deadlock's self-loop (the kernel's label -2)
+        return "np.not_equal(taken, -2)"
     parts = []
     for a in item.actions:
         owner = next((i for i, acts in enumerate(kernel.agent_actions) if a in acts), None)
