@@ -1,0 +1,87 @@
+"""The A2C core of IAC, SNAC and SEAC, as the SEAC paper's code (Christianos et al., 2020) has it.
+
+Every ``n_steps`` steps of the B copies: n-step returns per agent, bootstrapped from the agent's
+critic (GAE with lambda = 1 is exactly that), and one Adam step on, for each agent i,
+
+    L_i = -log pi_i(a_i|o_i) A_i + value_coef A_i^2 - entropy_coef H(pi_i(.|o_i))
+          + lambda sum_{k != i} w_ik [ -log pi_i(a_k|o_k) A_ik + value_coef A_ik^2 ]
+
+with A_i = R_i - V_i(o_i), A_ik = R_k - V_i(o_k) and the importance weight
+w_ik = pi_i(a_k|o_k) / pi_k(a_k|o_k) (not differentiated): SEAC's shared experience. IAC and
+SNAC are lambda = 0, SNAC with one network for all agents (its input carries the agent's index).
+Gradients are clipped per agent (``max_grad_norm``). Each agent learns its own reward; the
+costs are logged, not optimised: these are the unconstrained baselines.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from scmgc.train.collector import Collector, CostInfo, gae
+from scmgc.train.config import A2CConfig
+from scmgc.train.policy import Actors, agent_critics, masked_log_probs
+
+
+class A2C:
+    """Actors and critics per agent (shared for SNAC); ``seac_lambda`` weighs shared experience."""
+
+    shared = False
+    share_experience = False
+
+    def __init__(self, cfg: A2CConfig, collector: Collector, costs: CostInfo):
+        self.cfg, self.collector, self.costs = cfg, collector, costs
+        c = collector
+        self.actors = Actors(c.n_agents, c.encoder.obs_dim, c.n_actions, cfg.hidden, self.shared)
+        self.critics = agent_critics(c.n_agents, c.encoder.obs_dim, cfg.hidden, self.shared)
+        self.lam = cfg.seac_lambda if self.share_experience else 0.0
+        self.optimizer = torch.optim.Adam([*self.actors.parameters(), *self.critics.parameters()],
+                                          lr=cfg.lr, eps=cfg.adam_eps)
+
+    def iteration(self) -> dict[str, float]:
+        cfg, A = self.cfg, self.collector.n_agents
+        r = self.collector.rollout(self.actors, cfg.n_steps, self.costs.names)
+        T, B = r.valid.shape
+        with torch.no_grad():  # R_k from agent k's own critic
+            own = torch.stack([self.critics.agent_logits(k, r.obs[:, k].reshape(T * B, -1)).reshape(T, B)
+                               for k in range(A)], -1)
+            nxt = torch.stack([self.critics.agent_logits(k, r.next_obs[k])[:, 0] for k in range(A)], -1)
+            _, returns = gae(r.rewards, own, nxt, r, cfg.gamma, 1.0)
+        valid = r.valid
+        total, stats = 0.0, {"losses/policy": 0.0, "losses/value": 0.0, "losses/entropy": 0.0}
+        for i in range(A):
+            for k in range(A):
+                if k != i and self.lam == 0.0:
+                    continue
+                obs, mask = r.obs[:, k][valid], r.masks[:, k][valid]
+                act = r.actions[:, k][valid].unsqueeze(-1)
+                lp_all = masked_log_probs(self.actors.agent_logits(i, obs), mask)
+                lp = lp_all.gather(-1, act).squeeze(-1)
+                adv = returns[..., k][valid] - self.critics.agent_logits(i, obs)[:, 0]
+                weight = torch.ones_like(lp) if k == i else (lp - r.logp[:, k][valid]).exp().detach()
+                coef = 1.0 if k == i else self.lam
+                policy = -(weight * lp * adv.detach()).mean()
+                value = (weight * adv.pow(2)).mean()
+                total = total + coef * (policy + cfg.value_coef * value)
+                if k == i:
+                    entropy = -(lp_all.exp() * lp_all).sum(-1).mean()
+                    total = total - cfg.entropy_coef * entropy
+                    stats["losses/policy"] += float(policy.detach()) / A
+                    stats["losses/value"] += float(value.detach()) / A
+                    stats["losses/entropy"] += float(entropy.detach()) / A
+        self.optimizer.zero_grad()
+        total.backward()
+        for i in range(1 if self.shared else A):
+            nn.utils.clip_grad_norm_(self.actors.agent_parameters(i) + self.critics.agent_parameters(i),
+                                     cfg.max_grad_norm)
+        self.optimizer.step()
+        return stats
+
+    def state_dict(self) -> dict:
+        return {"actors": self.actors.state_dict(), "critics": self.critics.state_dict(),
+                "optimizer": self.optimizer.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.actors.load_state_dict(state["actors"])
+        self.critics.load_state_dict(state["critics"])
+        self.optimizer.load_state_dict(state["optimizer"])

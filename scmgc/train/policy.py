@@ -1,0 +1,113 @@
+"""The networks: per-agent actors over masked discrete actions, critics, and the observation encoder.
+
+Observations come in two shapes (docs/training.md): the model env gives one ``(B, obs_dim)``
+state every agent observes, the warehouse env ``(B, agents, obs_dim)``, one per agent. The
+encoder turns either into per-agent inputs ``(agents, B, obs_dim)`` scaled to [0, 1] by the
+space's bounds, and the critics' input ``(B, state_dim)`` (the shared state, or every agent's
+observation side by side: centralised critics).
+
+>>> import numpy as np, torch
+>>> from gymnasium import spaces
+>>> enc = ObsEncoder(spaces.Box(0, 10, (3,), np.int64), n_agents=2)
+>>> per_agent, state = enc(np.array([[0, 5, 10]]))
+>>> per_agent.shape, state.tolist()
+(torch.Size([2, 1, 3]), [[0.0, 0.5, 1.0]])
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch import nn
+
+#: The logit of a masked action: finite, so that KL and entropy stay finite (its probability is 0).
+MASKED_LOGIT = -1e8
+
+
+class ObsEncoder:
+    """Observations (numpy, shared or per agent) -> (per-agent inputs, critic input), as float32."""
+
+    def __init__(self, space, n_agents: int):
+        shape = space.shape
+        self.per_agent = len(shape) == 2
+        low, high = np.asarray(space.low, np.float64), np.asarray(space.high, np.float64)
+        if self.per_agent:  # (agents, obs_dim): one row per agent
+            low, high = low[0], high[0]
+        finite = np.isfinite(low) & np.isfinite(high) & (high > low)
+        self.offset = torch.tensor(np.where(finite, low, 0.0), dtype=torch.float32)
+        self.scale = torch.tensor(np.where(finite, 1.0 / np.where(finite, high - low, 1.0), 1.0), dtype=torch.float32)
+        self.obs_dim = int(shape[-1])
+        self.n_agents = n_agents
+        self.state_dim = self.obs_dim * (n_agents if self.per_agent else 1)
+
+    def __call__(self, obs: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
+        x = (torch.as_tensor(np.asarray(obs), dtype=torch.float32) - self.offset) * self.scale
+        if self.per_agent:  # (B, agents, d)
+            return x.transpose(0, 1), x.reshape(x.shape[0], -1)
+        return x.unsqueeze(0).expand(self.n_agents, *x.shape), x
+
+
+def mlp(n_in: int, n_out: int, hidden: int, out_gain: float = 1.0) -> nn.Sequential:
+    """Two tanh hidden layers, orthogonal initialisation (the usual on-policy choice)."""
+    layers = [nn.Linear(n_in, hidden), nn.Tanh(), nn.Linear(hidden, hidden), nn.Tanh(), nn.Linear(hidden, n_out)]
+    for layer in layers:
+        if isinstance(layer, nn.Linear):
+            nn.init.orthogonal_(layer.weight, gain=out_gain if layer is layers[-1] else np.sqrt(2))
+            nn.init.zeros_(layer.bias)
+    return nn.Sequential(*layers)
+
+
+def masked_log_probs(logits: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Log-probabilities of a categorical over the allowed actions (a row with none allowed is uniform)."""
+    mask = mask | ~mask.any(dim=-1, keepdim=True)
+    return torch.log_softmax(logits.masked_fill(~mask, MASKED_LOGIT), dim=-1)
+
+
+class Actors(nn.Module):
+    """One policy network per agent (``shared``: one for all, the agent's index one-hot in its input)."""
+
+    def __init__(self, n_agents: int, obs_dim: int, n_actions: int, hidden: int, shared: bool = False,
+                 out_gain: float = 0.01):
+        super().__init__()
+        self.n_agents, self.n_actions, self.shared = n_agents, n_actions, shared
+        n_in = obs_dim + (n_agents if shared else 0)
+        # a small last layer starts every policy near uniform over its allowed actions
+        self.nets = nn.ModuleList(mlp(n_in, n_actions, hidden, out_gain) for _ in range(1 if shared else n_agents))
+
+    def agent_logits(self, i: int, obs: torch.Tensor) -> torch.Tensor:
+        """Agent ``i``'s logits on observations ``obs`` (N, obs_dim)."""
+        if self.shared:
+            onehot = torch.zeros(obs.shape[0], self.n_agents)
+            onehot[:, i] = 1.0
+            return self.nets[0](torch.cat([obs, onehot], dim=1))
+        return self.nets[i](obs)
+
+    def log_probs(self, obs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """(agents, N, actions) log-probabilities from per-agent ``obs`` (agents, N, d), ``mask`` (agents, N, actions)."""
+        return torch.stack([masked_log_probs(self.agent_logits(i, obs[i]), mask[i]) for i in range(self.n_agents)])
+
+    def agent_parameters(self, i: int) -> list[nn.Parameter]:
+        return list(self.nets[0 if self.shared else i].parameters())
+
+
+def agent_critics(n_agents: int, obs_dim: int, hidden: int, shared: bool = False) -> Actors:
+    """Per-agent value networks over the agent's own observation (the A2C family's critics):
+    :class:`Actors` with one output; ``agent_logits(i, obs)[:, 0]`` is agent i's value."""
+    return Actors(n_agents, obs_dim, 1, hidden, shared, out_gain=1.0)
+
+
+class Critic(nn.Module):
+    """Values of ``n_out`` quantities (per agent, per cost) from the critic input."""
+
+    def __init__(self, n_in: int, n_out: int, hidden: int):
+        super().__init__()
+        self.net = mlp(n_in, n_out, hidden)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x)
+
+
+def sample(log_probs: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+    """One action per row of ``log_probs`` (..., actions), by Gumbel-max on the run's own generator."""
+    u = torch.rand(log_probs.shape, generator=generator).clamp_(1e-12, 1.0)
+    return torch.argmax(log_probs - torch.log(-torch.log(u)), dim=-1)

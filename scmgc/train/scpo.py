@@ -1,0 +1,175 @@
+"""SCPO: the paper's Algorithm 1, filled in from MACPO / MAPPO-L (Gu et al.) where the paper is vague.
+
+One iteration (line numbers of Algorithm 1; docs/training.md maps each to the paper's text):
+
+1. collect a rollout of the joint policy, shielded by default (line 3, 5);
+2. GAE advantages of the team reward and of every agent's costs; the rollout joins the critics'
+   replay of the last ``replay_rollouts`` rollouts, on which the critics are fitted (lines 6-8);
+3. agents in a random order (HAPPO): agent i_h's surrogates carry the product M of the ratios of
+   the agents updated before it this iteration;
+4. its step maximises the Lagrangian surrogate (A_r - sum_j lambda_j A_c^j) / (1 + sum_j lambda_j)
+   in the expected-KL trust region: x = H^-1 g by conjugate gradient on Fisher-vector products,
+   step sqrt(2 delta / x^T H x) x (lines 9, 11);
+5. if the step leaves a violated cost constraint violated to first order (c_j + b_j^T step > 0 with
+   c_j = (J_c^j - limit_j)(1 - gamma)), the update is infeasible and eq. (8) replaces it: a TRPO
+   step down the violated costs' surrogate, -sqrt(2 delta / b^T H^-1 b) H^-1 b (line 12);
+6. backtracking line search: alpha^j = coef^j until the KL is within delta and the objective
+   (the cost surrogate for a recovery step) improves; none: the agent keeps its parameters;
+7. after all agents, each lambda_j ascends on (J_c^j - limit_j) (line 10).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch.nn.utils import parameters_to_vector, vector_to_parameters
+
+from scmgc.train.collector import Collector, CostInfo, Rollout
+from scmgc.train.config import SCPOConfig
+from scmgc.train.constrained import Advantages, ConstrainedCritics, Lagrange, normalise
+from scmgc.train.policy import Actors, masked_log_probs
+
+
+def conjugate_gradient(hvp, g: torch.Tensor, iters: int, tol: float = 1e-10) -> torch.Tensor:
+    """x with H x = g, for H given by ``hvp(v) = H v`` (symmetric positive definite)."""
+    x = torch.zeros_like(g)
+    r, p = g.clone(), g.clone()
+    rr = r @ r
+    for _ in range(iters):
+        if rr < tol:
+            break
+        Hp = hvp(p)
+        alpha = rr / (p @ Hp + 1e-12)
+        x += alpha * p
+        r -= alpha * Hp
+        rr_new = r @ r
+        p = r + (rr_new / rr) * p
+        rr = rr_new
+    return x
+
+
+class AgentBatch:
+    """One agent's valid samples of a rollout, with its old distribution, for its trust-region step."""
+
+    def __init__(self, actors: Actors, i: int, r: Rollout, valid: torch.Tensor):
+        self.actors, self.i = actors, i
+        self.obs, self.mask = r.obs[:, i][valid], r.masks[:, i][valid]
+        self.actions = r.actions[:, i][valid].unsqueeze(-1)
+        self.params = actors.agent_parameters(i)
+        with torch.no_grad():
+            self.old = self.log_probs()
+        self.old_logp = self.old.gather(-1, self.actions).squeeze(-1)
+
+    def log_probs(self) -> torch.Tensor:
+        return masked_log_probs(self.actors.agent_logits(self.i, self.obs), self.mask)
+
+    def ratio(self, lp: torch.Tensor) -> torch.Tensor:
+        return torch.exp(lp.gather(-1, self.actions).squeeze(-1) - self.old_logp)
+
+    def kl(self, lp: torch.Tensor) -> torch.Tensor:
+        """Mean KL(old || new) over the batch."""
+        return (self.old.exp() * (self.old - lp)).sum(-1).mean()
+
+    def flat_grad(self, y: torch.Tensor, **kw) -> torch.Tensor:
+        return torch.cat([g.reshape(-1) for g in torch.autograd.grad(y, self.params, **kw)])
+
+    def fvp(self, damping: float):
+        def hvp(v: torch.Tensor) -> torch.Tensor:
+            grad = self.flat_grad(self.kl(self.log_probs()), create_graph=True)
+            return self.flat_grad(grad @ v) + damping * v
+        return hvp
+
+
+class SCPO:
+    """The algorithm's state: actors, critics with replay, multipliers; :meth:`iteration` runs one."""
+
+    def __init__(self, cfg: SCPOConfig, collector: Collector, costs: CostInfo):
+        self.cfg, self.collector, self.costs = cfg, collector, costs
+        c = collector
+        self.actors = Actors(c.n_agents, c.encoder.obs_dim, c.n_actions, cfg.hidden)
+        self.critics = ConstrainedCritics(c.encoder.state_dim, len(costs.names), c.n_agents, cfg.hidden,
+                                          cfg.critic_lr, cfg.replay_rollouts)
+        self.lagrange = Lagrange(costs.limits, cfg.lagrange_lr, cfg.lagrange_init)
+        self.recoveries = 0
+
+    def iteration(self) -> dict[str, float]:
+        cfg = self.cfg
+        r = self.collector.rollout(self.actors, cfg.rollout_length, self.costs.names)
+        adv = self.critics.advantages(r, cfg.gamma, cfg.gae_lambda, cfg.max_steps)
+        critic_loss = self.critics.fit(cfg.critic_epochs, cfg.critic_minibatches, self.collector.generator)
+        stats = self.update_actors(r, adv)
+        self.lagrange.update(adv.cost_rate)
+        stats["losses/critic"] = critic_loss
+        return stats
+
+    def update_actors(self, r: Rollout, adv: Advantages) -> dict[str, float]:
+        """The sequential trust-region updates of every agent (steps 3-6 of the module docstring)."""
+        cfg, valid = self.cfg, r.valid
+        A_r = normalise(adv.reward, valid)[valid]
+        factor = torch.ones(int(valid.sum()))
+        kls, recovered = [], 0
+        for i in torch.randperm(self.collector.n_agents, generator=self.collector.generator).tolist():
+            batch = AgentBatch(self.actors, i, r, valid)
+            A_c = normalise(adv.cost[..., i], valid.unsqueeze(-1).expand_as(adv.cost[..., i]), centre=False)[valid]
+            c = (adv.cost_rate[:, i] - self.lagrange.limits) * (1 - cfg.gamma)
+            kl, was_recovery = self.agent_step(batch, factor, A_r, A_c, c)
+            kls.append(kl)
+            recovered += was_recovery
+            with torch.no_grad():
+                factor = factor * batch.ratio(batch.log_probs())
+        self.recoveries += recovered
+        stats = {"losses/kl": max(kls), "losses/recovery_steps": float(recovered)}
+        for name, lam in zip(self.costs.names, self.lagrange.values.tolist()):
+            stats[f"lagrange/{name}"] = lam
+        return stats
+
+    def agent_step(self, batch: AgentBatch, factor: torch.Tensor, A_r: torch.Tensor, A_c: torch.Tensor,
+                   c: torch.Tensor) -> tuple[float, bool]:
+        """One agent's trust-region step; returns (its KL, whether it was a recovery step)."""
+        cfg, lam = self.cfg, self.lagrange.values
+
+        def surrogates() -> tuple[torch.Tensor, torch.Tensor]:
+            ratio = batch.ratio(batch.log_probs()) * factor
+            reward = (ratio * A_r).mean()
+            cost = (ratio.unsqueeze(-1) * A_c).mean(0) if A_c.shape[-1] else torch.zeros(0)
+            return reward, cost
+
+        def objective(reward: torch.Tensor, cost: torch.Tensor) -> torch.Tensor:
+            return (reward - (lam * cost).sum()) / (1 + lam.sum())
+
+        reward, cost = surrogates()
+        g = batch.flat_grad(objective(reward, cost), retain_graph=True)
+        b = [batch.flat_grad(cost[k], retain_graph=True) for k in range(len(cost))]
+        hvp = batch.fvp(cfg.cg_damping)
+        x = conjugate_gradient(hvp, g, cfg.cg_iters)
+        xHx = float(x @ hvp(x))
+        step = x * (2 * cfg.kl_bound / xHx) ** 0.5 if xHx > 1e-12 else torch.zeros_like(x)
+        infeasible = [k for k in range(len(b)) if c[k] > 0 and float(c[k] + b[k] @ step) > 0]
+        if infeasible:  # eq. (8): a TRPO step down the violated costs' surrogate
+            bsum = sum(b[k] for k in infeasible)
+            y = conjugate_gradient(hvp, bsum, cfg.cg_iters)
+            q = float(bsum @ y)
+            step = -y * (2 * cfg.kl_bound / q) ** 0.5 if q > 1e-12 else torch.zeros_like(y)
+        with torch.no_grad():
+            before = float(cost[infeasible].sum()) if infeasible else float(objective(reward, cost))
+        theta = parameters_to_vector(batch.params).detach()
+        for j in range(cfg.line_search_steps):
+            vector_to_parameters(theta + cfg.line_search_coef ** j * step, batch.params)
+            with torch.no_grad():
+                new_reward, new_cost = surrogates()
+                kl = float(batch.kl(batch.log_probs()))
+                after = float(new_cost[infeasible].sum()) if infeasible else float(objective(new_reward, new_cost))
+            improved = after < before if infeasible else after >= before
+            if kl <= cfg.kl_bound and improved:
+                return kl, bool(infeasible)
+        vector_to_parameters(theta, batch.params)
+        return 0.0, bool(infeasible)
+
+    def state_dict(self) -> dict:
+        return {"actors": self.actors.state_dict(), "critics": self.critics.state_dict(),
+                "lagrange": self.lagrange.values.clone(), "recoveries": self.recoveries}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.actors.load_state_dict(state["actors"])
+        self.critics.load_state_dict(state["critics"])
+        self.lagrange.values = state["lagrange"].clone()
+        self.recoveries = state["recoveries"]

@@ -1,0 +1,76 @@
+"""SCPO (scmgc/train/scpo.py): the shield keeps hard costs at 0, the trust region holds, the
+recovery step of eq. (8) runs exactly when a cost constraint is violated."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+
+from scmgc.train.collector import Collector, build_env, cost_info
+from scmgc.train.config import resolve
+from scmgc.train.scpo import SCPO, AgentBatch, conjugate_gradient
+from scmgc.train.trainer import set_threads
+
+CORRIDOR = Path(__file__).resolve().parents[1] / "examples" / "corridor-2ag.scmg"
+
+set_threads(1)
+
+
+def scpo(shield: bool, **settings) -> SCPO:
+    from scmgc.pipeline import load
+
+    cfg = resolve("scpo", {"num_envs": 16, "max_steps": 20, "rollout_length": 40, "shield": shield,
+                           "critic_epochs": 1, **settings})
+    game = load(CORRIDOR)
+    costs = cost_info(game, dict(cfg.cost_limit))
+    torch.manual_seed(0)
+    collector = Collector(build_env(CORRIDOR, "model", cfg.num_envs, shield, cfg.max_steps, game), len(costs.names), 0)
+    return SCPO(cfg, collector, costs)
+
+
+@pytest.mark.parametrize("shield, hard_cost_zero", [(True, True), (False, False)])
+def test_shield_keeps_every_episodes_hard_cost_at_zero(shield, hard_cost_zero):
+    algo = scpo(shield)
+    costs = []
+    for _ in range(3):
+        algo.iteration()
+        costs += algo.collector.drain().costs
+    assert len(costs) >= 16 * 5  # 120 steps of 20-step episodes per copy
+    collision = [c[algo.costs.names.index("collision")] for c in costs]
+    # unshielded, the near-uniform initial policy collides in most episodes of the corridor
+    assert all(c == 0 for c in collision) == hard_cost_zero
+    if not shield:
+        assert sum(c > 0 for c in collision) > len(collision) // 2
+
+
+def test_trust_region_step_satisfies_the_kl_bound():
+    algo = scpo(True, kl_bound=0.005)
+    r = algo.collector.rollout(algo.actors, algo.cfg.rollout_length, algo.costs.names)
+    adv = algo.critics.advantages(r, algo.cfg.gamma, algo.cfg.gae_lambda, algo.cfg.max_steps)
+    before = [AgentBatch(algo.actors, i, r, r.valid) for i in range(2)]
+    algo.update_actors(r, adv)
+    with torch.no_grad():
+        kls = [float(b.kl(b.log_probs())) for b in before]
+    assert all(0 < kl <= 0.005 for kl in kls), kls  # a real step, inside the trust region
+
+
+@pytest.mark.parametrize("limit, recovers", [(0.01, True), (1000.0, False)])
+def test_recovery_step_runs_when_the_cost_constraint_is_violated(limit, recovers):
+    algo = scpo(False, cost_limit={"collision": limit})
+    stats = algo.iteration()
+    assert (stats["losses/recovery_steps"] > 0) == recovers
+    assert (algo.recoveries > 0) == recovers
+    # the multiplier rises on a violated constraint and stays at 0 on a slack one
+    assert (algo.lagrange.values[0] > 0) == recovers
+
+
+@pytest.mark.parametrize("matrix, rhs", [
+    ([[4.0, 1.0], [1.0, 3.0]], [1.0, 2.0]),
+    ([[2.0, 0.0, 0.0], [0.0, 5.0, 1.0], [0.0, 1.0, 3.0]], [1.0, -1.0, 0.5]),
+])
+def test_conjugate_gradient_solves_spd_systems(matrix, rhs):
+    H, g = torch.tensor(matrix, dtype=torch.float64), torch.tensor(rhs, dtype=torch.float64)
+    x = conjugate_gradient(lambda v: H @ v, g, iters=10)
+    assert torch.allclose(x, torch.linalg.solve(H, g), atol=1e-8)

@@ -1,0 +1,113 @@
+"""The trainer (scmgc/train/trainer.py): determinism, checkpoints on SIGTERM, a resumed run equal to
+an uninterrupted one, the run folder's files; config resolution errors with positions."""
+
+from __future__ import annotations
+
+import csv
+import signal
+from pathlib import Path
+
+import pytest
+import torch
+
+from scmgc.diagnostics import SpecError
+from scmgc.train import checkpoint, trainer as T
+from scmgc.train.config import read_yaml, resolve, spec_train_block
+
+CORRIDOR = Path(__file__).resolve().parents[1] / "examples" / "corridor-2ag.scmg"
+SMALL = {"num_envs": 8, "max_steps": 15, "checkpoint_every": 2}
+PER_ALGO = {"scpo": {"rollout_length": 20, "critic_epochs": 1}, "seac": {"n_steps": 5}}
+UPDATES = 6
+
+T.set_threads(1)
+
+
+def config(algo: str, seed_steps: int | None = None):
+    per_update = SMALL["num_envs"] * (PER_ALGO[algo].get("rollout_length") or PER_ALGO[algo]["n_steps"])
+    return resolve(algo, SMALL, PER_ALGO[algo], {"steps": per_update * UPDATES})
+
+
+def rows(run: Path) -> list[dict]:
+    with (run / "progress.csv").open() as f:
+        return [{k: v for k, v in r.items() if k != "sps"} for r in csv.DictReader(f)]
+
+
+def params(tr: T.Trainer) -> list[torch.Tensor]:
+    return [p.detach().clone() for p in tr.algorithm.actors.parameters()]
+
+
+def interrupt_at(tr: T.Trainer, update: int) -> None:
+    """SIGTERM the process during update ``update``, as `kill` would."""
+    inner = tr.algorithm.iteration
+
+    def iteration():
+        if tr.updates + 1 == update:
+            signal.raise_signal(signal.SIGTERM)
+        return inner()
+    tr.algorithm.iteration = iteration
+
+
+@pytest.mark.parametrize("algo", ["scpo", "seac"])
+def test_resumed_run_equals_uninterrupted_run(algo, tmp_path, monkeypatch):
+    monkeypatch.setattr(T, "LOG_EVERY_STEPS", 0)  # a progress row per update
+    cfg = config(algo)
+    whole = T.Trainer.create(CORRIDOR, algo, cfg, 0, tmp_path / "a")
+    result = whole.train()
+    assert result.updates == UPDATES and not result.interrupted
+
+    cut = T.Trainer.create(CORRIDOR, algo, cfg, 0, tmp_path / "b")
+    interrupt_at(cut, 3)
+    stopped = cut.train()
+    assert stopped.interrupted and stopped.updates == 3
+    assert checkpoint.available(cut.run) == [2, 3]  # every 2 updates, and on the signal
+    resumed = T.Trainer.resume(cut.run)
+    assert resumed.updates == 3
+    final = resumed.train()
+
+    assert final.updates == UPDATES and final.env_steps == result.env_steps
+    assert rows(cut.run) == rows(whole.run) and len(rows(whole.run)) == UPDATES
+    assert all(torch.equal(a, b) for a, b in zip(params(whole), params(resumed)))
+
+
+def test_runs_are_deterministic_per_seed(tmp_path, monkeypatch):
+    monkeypatch.setattr(T, "LOG_EVERY_STEPS", 0)
+    cfg = config("scpo")
+    runs = [T.Trainer.create(CORRIDOR, "scpo", cfg, seed, tmp_path) for seed in (0, 0, 1)]
+    for tr in runs:
+        tr.train()
+    assert [r.run.name for r in runs] == ["corridor-2ag-scpo-s0", "corridor-2ag-scpo-s0-1", "corridor-2ag-scpo-s1"]
+    assert rows(runs[0].run) == rows(runs[1].run)
+    assert all(torch.equal(a, b) for a, b in zip(params(runs[0]), params(runs[1])))
+    assert not all(torch.equal(a, b) for a, b in zip(params(runs[0]), params(runs[2])))
+    files = {p.name for p in runs[0].run.iterdir()}
+    assert {"run.json", "config.yaml", "progress.csv", "checkpoints", "summary.json"} <= files
+    header = (runs[0].run / "progress.csv").read_text().splitlines()[0].split(",")
+    assert header[:5] == ["updates", "env_steps", "episodes", "mean_return", "cost/collision"]
+    assert "lagrange/collision" in header and header[-1] == "sps"
+
+
+def test_resume_of_a_folder_that_is_not_a_run(tmp_path):
+    with pytest.raises(SpecError, match="not a training run"):
+        T.Trainer.resume(tmp_path)
+
+
+@pytest.mark.parametrize("text, message, line, column", [
+    ("steps: 100\nkl_bond: 0.1\n", "has no setting `kl_bond`", 2, 1),
+    ("steps: 100\nnum_envs: many\n", "`num_envs` of `train scpo` is an integer", 2, 1),
+    ("seeds: [0, x]\n", "`seeds` of `train scpo` is a list of integers", 1, 1),
+])
+def test_config_file_errors_point_at_the_key(tmp_path, text, message, line, column):
+    path = tmp_path / "cfg.yaml"
+    path.write_text(text)
+    data, spans = read_yaml(path)
+    with pytest.raises(SpecError, match=message) as err:
+        resolve("scpo", data, spans=spans)
+    span = err.value.diagnostics[0].span
+    assert (span.file, span.line, span.column) == (str(path), line, column)
+
+
+def test_spec_train_block_is_a_config_layer():
+    data, spans = spec_train_block(CORRIDOR, "scpo")
+    cfg = resolve("scpo", data, spans=spans)
+    assert (cfg.steps, cfg.max_steps, dict(cfg.cost_limit), cfg.shield) == (60000, 50, {"collision": 0.0}, True)
+    assert (spans["steps"].line, spans["steps"].column) == (34, 14)
