@@ -192,6 +192,35 @@ def shield_cmd(spec: Path, output: Path, horizon: int | None, snapshot: Path | N
     click.echo(f"wrote {output}")
 
 
+@main.command("train")
+@click.argument("spec", type=click.Path(dir_okay=False, path_type=Path), required=False)
+@click.option("--algo", type=click.Choice(("scpo", "mappo-lag", "seac", "snac", "iac")), default="scpo", show_default=True)
+@click.option("--env", type=click.Choice(("warehouse", "model")), default=None,
+              help="Env kind (default: warehouse for a spec with a warehouse layer, else model).")
+@click.option("--shield", type=click.Choice(("on", "off")), default=None, help="Shield rollouts (default: on for scpo).")
+@click.option("--steps", type=int, default=None, help="Env steps per run.")
+@click.option("--seeds", default=None, metavar="0,1,2", help="Seeds, one run each.")
+@click.option("--envs", "num_envs", type=int, default=None, help="Env copies stepped together.")
+@click.option("--verify-every", type=int, default=None, help="Verify the policy every N updates.")
+@click.option("--config", "config_file", type=click.Path(dir_okay=False, exists=True, path_type=Path), default=None,
+              help="A YAML config (e.g. from compile --target config).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("runs"), show_default=True)
+@click.option("--resume", type=click.Path(file_okay=False, exists=True, path_type=Path), default=None,
+              help="Continue the run in this folder from its latest checkpoint.")
+@reports_spec_errors
+def train_cmd(spec, algo, env, shield, steps, seeds, num_envs, verify_every, config_file, out, resume) -> None:
+    """Train SCPO or a baseline on SPEC's env (docs/training.md)."""
+    from scmgc.train.command import run_train
+
+    try:
+        seed_list = None if seeds is None else [int(s) for s in seeds.split(",")]
+    except ValueError:
+        raise SpecError(f"bad --seeds `{seeds}`: expected integers separated by commas, e.g. 0,1,2") from None
+    overrides = {"steps": steps, "seeds": seed_list, "num_envs": num_envs, "verify_every": verify_every,
+                 "shield": None if shield is None else shield == "on"}
+    sys.exit(run_train(spec, algo, env, config_file, out, resume, overrides, click.echo))
+
+
 DEFAULT_SPEC = Path("specs/paper-warehouse.scmg")
 
 

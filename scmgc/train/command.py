@@ -1,0 +1,64 @@
+"""``scmgc train``: the config layers resolved, one run per seed, a line of results per run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable
+
+from scmgc.diagnostics import SpecError
+from scmgc.train.config import CommonConfig, read_yaml, resolve, spec_train_block
+
+
+def default_env(spec: Path) -> str:
+    """``warehouse`` for a spec with a warehouse layer when that env is built in, else ``model``."""
+    if spec.suffix not in (".scmg", ".yaml", ".yml"):
+        return "model"
+    from scmgc.frontend import check
+
+    if check(spec).warehouse is None:
+        return "model"
+    try:
+        import scmgc.envs.warehouse  # noqa: F401
+    except ImportError:
+        return "model"
+    return "warehouse"
+
+
+def resolve_config(spec: Path, algo: str, config_file: Path | None, overrides: dict[str, Any]) -> CommonConfig:
+    """Defaults < the spec's ``train ALGO`` block < ``--config FILE`` < the command line."""
+    block, spans = spec_train_block(spec, algo)
+    layers, all_spans = [block], dict(spans)
+    if config_file is not None:
+        data, file_spans = read_yaml(config_file)
+        layers.append(data)
+        all_spans.update(file_spans)
+    layers.append({k: v for k, v in overrides.items() if v is not None})
+    return resolve(algo, *layers, spans=all_spans)
+
+
+def run_train(spec: Path | None, algo: str, env: str | None, config_file: Path | None, out: Path,
+              resume: Path | None, overrides: dict[str, Any], echo: Callable[[str], None]) -> int:
+    """Train (or resume) and print one result line per run; returns the exit status (130: interrupted)."""
+    from scmgc.train.trainer import Trainer, set_threads
+
+    set_threads()
+    if resume is not None:
+        results = [Trainer.resume(resume, progress_bar=True).train()]
+    else:
+        if spec is None or not spec.exists():
+            raise SpecError(f"spec file `{spec}` does not exist" if spec else "train needs a SPEC (or --resume RUN)")
+        cfg = resolve_config(spec, algo, config_file, overrides)
+        kind = env or default_env(spec)
+        results = []
+        for seed in cfg.seeds:
+            results.append(Trainer.create(spec, algo, cfg, seed, out, kind, progress_bar=True).train())
+            if results[-1].interrupted:
+                break
+    for r in results:
+        costs = "  ".join(f"cost {n} {v:.4g}" for n, v in r.mean_costs.items())
+        echo(f"{r.run}: {r.env_steps} steps, mean return {r.mean_return:.4g}  {costs}  "
+             f"({r.steps_per_second:.0f} steps/s)")
+        if r.interrupted:
+            echo(f"interrupted after update {r.updates}; continue with: scmgc train --resume {r.run}")
+            return 130
+    return 0
