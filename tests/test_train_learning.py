@@ -1,0 +1,46 @@
+"""SCPO and SEAC learn the corridor delivery (examples/corridor-2ag.scmg) on the model env: after a
+fixed budget (about 20 s each here) the mean episode return is clearly above a random policy's."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from scmgc.train.collector import Collector, build_env
+from scmgc.train.config import resolve
+from scmgc.train.policy import Actors
+from scmgc.train.trainer import Trainer, set_threads
+
+CORRIDOR = Path(__file__).resolve().parents[1] / "examples" / "corridor-2ag.scmg"
+ENV = {"num_envs": 64, "max_steps": 50}
+#: The budgets and the one departure from the defaults: SEAC's step size, 0.002 instead of the
+#: SEAC code's 3e-4, so that it learns within this budget (3e-4 needs several times more steps).
+BUDGETS = {"scpo": {"steps": 32768}, "seac": {"steps": 61440, "lr": 0.002}}
+
+set_threads(1)
+
+
+def random_return(shield: bool) -> float:
+    """Mean team return of the untrained (uniform over allowed actions) policy, 128 episodes."""
+    torch.manual_seed(0)
+    collector = Collector(build_env(CORRIDOR, "model", 64, shield, 50), 1, seed=123)
+    actors = Actors(collector.n_agents, collector.encoder.obs_dim, collector.n_actions, 8)
+    with torch.no_grad():
+        for p in actors.parameters():
+            p.zero_()  # all logits 0: uniform
+    collector.rollout(actors, 101, ("collision",))
+    returns = collector.drain().returns
+    assert len(returns) == 128
+    return float(np.mean(returns))
+
+
+@pytest.mark.parametrize("algo", list(BUDGETS))
+def test_learns_the_corridor_delivery(algo, tmp_path):
+    cfg = resolve(algo, ENV, BUDGETS[algo])
+    result = Trainer.create(CORRIDOR, algo, cfg, 0, tmp_path).train()
+    baseline = random_return(cfg.shield)
+    assert baseline < 1.0  # random robots rarely deliver
+    assert result.mean_return > max(2.5 * baseline, baseline + 1.0), (result.mean_return, baseline)
