@@ -21,7 +21,6 @@ TARGETS = ("prism", "gym", "config", "all")
 #: Targets that later milestones implement; until then `compile` says so instead of guessing.
 PENDING_TARGETS = {
     "gym": "the Gymnasium/PettingZoo environment target is not implemented yet",
-    "config": "the SCPO training-config target is not implemented yet",
 }
 
 
@@ -108,7 +107,7 @@ def compile_cmd(spec: Path, outdir: Path, target: str, model_type: str | None, e
                 click.echo(f"note: skipping target `{t}`: {PENDING_TARGETS[t]}", err=True)
                 continue
             raise SpecError(f"target `{t}`: {PENDING_TARGETS[t]}; use --target prism")
-        for path in pipeline.write_target(game, t, outdir):
+        for path in pipeline.write_target(game, t, outdir, spec):
             click.echo(f"wrote {path}")
 
 

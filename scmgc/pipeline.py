@@ -53,8 +53,12 @@ def compile_game(spec: Path, defines: dict[str, str] | None, model_type: str | N
     return derive(load(spec, defines), model_type)
 
 
-def write_target(game: Game, target: str, outdir: Path) -> list[Path]:
-    """Write the files of one target; returns their paths."""
+def write_target(game: Game, target: str, outdir: Path, spec: Path | None = None) -> list[Path]:
+    """Write the files of one target (``config`` reads ``spec``'s train blocks); returns their paths."""
+    if target == "config" and spec is not None:
+        from scmgc.train.config_target import write_config
+
+        return write_config(spec, game, outdir)
     if target == "prism":
         from scmgc.backends.prism import write_prism
 

@@ -248,7 +248,8 @@ def render_yaml(algo: str, cfg: CommonConfig, header: str = "") -> str:
     docs = field_docs(type(cfg))
     for key, value in to_plain(cfg).items():
         lines.append(f"# {docs.get(key, '')}")
-        lines.append(yaml.safe_dump({key: value}, default_flow_style=True, sort_keys=False).strip().strip("{}"))
+        text = yaml.safe_dump(value, default_flow_style=True, width=10_000).strip().removesuffix("...").strip()
+        lines.append(f"{key}: {text}")
     return "\n".join(lines) + "\n"
 
 

@@ -1,0 +1,47 @@
+"""``scmgc compile SPEC --target config``: ``<name>.train.yaml``, the spec's ``train`` block with
+every setting resolved (defaults filled in, each with its documentation), the env settings and
+the cost limits; ``scmgc train SPEC --config FILE`` reads it back.
+
+A spec with no ``train`` block gets SCPO's config; one with several gets one file per block,
+``<name>.<algo>.train.yaml`` beside the first block's ``<name>.train.yaml``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+from scmgc.ir.game import Game
+from scmgc.train.collector import cost_info
+from scmgc.train.config import render_yaml, resolve, spec_train_block
+
+
+def spec_algorithms(spec: Path) -> list[str]:
+    """The algorithms of the spec's ``train`` blocks, in order (``mappo_lag`` read as ``mappo-lag``)."""
+    if spec.suffix in (".prism", ".nm", ".smg", ".csg"):
+        return []
+    from scmgc.frontend import parse_spec
+    from scmgc.syntax import ast as A
+
+    return [d.algorithm.replace("_", "-") for d in parse_spec(spec).of_type(A.TrainDecl)]
+
+
+def write_config(spec: Path, game: Game, outdir: Path) -> list[Path]:
+    from scmgc.train.command import default_env
+
+    outdir.mkdir(parents=True, exist_ok=True)
+    algos = spec_algorithms(spec) or ["scpo"]
+    env = default_env(spec)
+    paths = []
+    for n, algo in enumerate(algos):
+        block, spans = spec_train_block(spec, algo)
+        cfg = resolve(algo, block, spans=spans)
+        limits = dict(zip(*(lambda c: (c.names, c.limits))(cost_info(game, dict(cfg.cost_limit)))))
+        cfg = replace(cfg, cost_limit=limits)
+        header = (f"scmgc train {spec} --algo {algo} --env {env} --config THIS_FILE\n"
+                  f"Resolved from {spec}'s `train {algo}` block and the defaults (docs/training.md).\n"
+                  f"env: {env} (the default env kind of this spec; --env picks another)")
+        path = outdir / (f"{game.name}.train.yaml" if n == 0 else f"{game.name}.{algo}.train.yaml")
+        path.write_text(render_yaml(algo, cfg, header), encoding="utf-8")
+        paths.append(path)
+    return paths
