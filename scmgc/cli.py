@@ -220,6 +220,23 @@ def train_cmd(spec, algo, env, shield, steps, seeds, num_envs, verify_every, con
     sys.exit(run_train(spec, algo, env, config_file, out, resume, overrides, click.echo))
 
 
+@main.command("verify-policy")
+@click.argument("run", type=click.Path(file_okay=False, exists=True, path_type=Path))
+@click.option("--checkpoint", "updates", type=int, default=None, help="The checkpoint after K updates (default: latest).")
+@click.option("--episodes", type=int, default=1000, show_default=True, help="Episodes of statistical model checking.")
+@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+@reports_spec_errors
+def verify_policy_cmd(run: Path, updates: int | None, episodes: int, as_json: bool) -> None:
+    """Verify a trained policy (Algorithm 1, line 14): the induced chain on the model env, SMC on any env."""
+    import json
+
+    from scmgc.train.verify_policy import format_checks, report_json, verify_run
+
+    k, checks, path = verify_run(run, updates, episodes)
+    click.echo(json.dumps(report_json(checks), indent=2) if as_json else f"policy after update {k}:\n{format_checks(checks)}")
+    click.echo(f"wrote {path}", err=True)
+
+
 DEFAULT_SPEC = Path("specs/paper-warehouse.scmg")
 
 

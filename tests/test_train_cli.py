@@ -39,3 +39,12 @@ def test_bad_config_file_is_a_diagnostic(tmp_path, config, message):
 def test_resume_needs_a_run_folder(tmp_path):
     res = CliRunner().invoke(main, ["train", "--resume", str(tmp_path)])
     assert res.exit_code == 2 and "is not a training run" in res.output
+
+
+def test_verify_policy_of_a_missing_checkpoint(tmp_path):
+    res = CliRunner().invoke(main, ["train", CORRIDOR, "--algo", "iac", "--steps", "80", "--envs", "8",
+                                    "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    run = tmp_path / "corridor-2ag-iac-s0"
+    res = CliRunner().invoke(main, ["verify-policy", str(run), "--checkpoint", "7"])
+    assert res.exit_code == 2 and "has no checkpoint after update 7" in res.output and "checkpoints: 2" in res.output

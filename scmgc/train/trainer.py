@@ -97,7 +97,7 @@ class Trainer:
 
         self.spec, self.algo, self.cfg, self.seed, self.run = Path(spec), algo, cfg, int(seed), Path(run)
         self.env_kind, self.echo, self.progress_bar = env_kind, echo or (lambda s: None), progress_bar
-        game = load(self.spec)
+        self.game = game = load(self.spec)
         self.costs: CostInfo = cost_info(game, dict(cfg.cost_limit))
         torch.manual_seed(self.seed)
         env = build_env(self.spec, env_kind, cfg.num_envs, cfg.shield, cfg.max_steps, game)
@@ -174,6 +174,8 @@ class Trainer:
                             f"{n} {row[f'cost/{n}']:.3g}" for n in self.costs.names))
                 if bar is not None:
                     bar.update(self.collector.env_steps - before)
+                if cfg.verify_every and self.updates % cfg.verify_every == 0:
+                    self._verify()
                 if self.updates % cfg.checkpoint_every == 0 or done or stop.raised:
                     self.save()
                 if stop.raised:
@@ -185,6 +187,17 @@ class Trainer:
         if self._tb is not None:
             self._tb.close()
         return result
+
+    def _verify(self) -> None:
+        """Algorithm 1, line 14: the current policy verified; report in RUN/verify/ and verify.log."""
+        from scmgc.train.verify_policy import format_checks, verify_trainer, write_report
+
+        checks = verify_trainer(self)
+        write_report(self.run, self.updates, checks)
+        text = format_checks(checks)
+        with (self.run / "verify.log").open("a") as log:
+            log.write(f"update {self.updates}\n{text}\n")
+        self.echo(f"verify (update {self.updates}):\n{text}")
 
     def _row(self, stats: dict[str, float], sps: float) -> dict[str, Any]:
         returns, costs = self._rows_since["returns"], self._rows_since["costs"]

@@ -1,0 +1,51 @@
+"""verify-policy (scmgc/train/verify_policy.py): on the paper's case study, the collision
+probability of the learned policy's induced chain (the embedded engine) lies in the
+Clopper-Pearson interval of a Monte-Carlo estimate; shielded, both are exactly 0."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from scmgc.train.config import resolve
+from scmgc.train.trainer import Trainer, set_threads
+from scmgc.train.verify_policy import clopper_pearson, verify_run
+
+ROOT = Path(__file__).resolve().parents[1]
+
+set_threads(1)
+
+
+@pytest.fixture(scope="module")
+def close_start(tmp_path_factory) -> Path:
+    """The paper's listing with robot 2 two cells from robot 1, so that collisions are common."""
+    path = tmp_path_factory.mktemp("spec") / "paper-listing-close.scmg"
+    text = (ROOT / "specs" / "paper-listing.scmg").read_text()
+    path.write_text(text.replace("r2_init_x = 10;", "r2_init_x = 2;").replace("r2_init_y = 9;", "r2_init_y = 0;"))
+    return path
+
+
+@pytest.mark.parametrize("spec, shield", [("close", False), ("examples/corridor-2ag.scmg", True)],
+                         ids=["paper-listing-no-shield", "corridor-shield"])
+def test_induced_chain_agrees_with_monte_carlo(close_start, tmp_path, spec, shield):
+    cfg = resolve("iac", {"steps": 640, "num_envs": 32, "max_steps": 20, "shield": shield})
+    run = Trainer.create(close_start if spec == "close" else ROOT / spec, "iac", cfg, 0, tmp_path).train().run
+    updates, checks, path = verify_run(run, episodes=2048)
+    by = {(c.name, c.method): c for c in checks}
+    chain, mc = by[("S1@episode", "induced chain")], by[("S1@episode", "smc")]
+    assert mc.episodes == 2048 and mc.confidence == 0.99
+    if shield:
+        assert chain.value == pytest.approx(0.0, abs=1e-12) and mc.value == 0.0
+    else:
+        assert 0.05 < chain.value < 0.95
+        assert mc.interval[0] <= chain.value <= mc.interval[1], (chain.value, mc.interval)
+    assert json.loads(path.read_text())["updates"] == updates == 4
+    assert "S1@episode" in (run / "verify.log").read_text()
+
+
+# k = 0 and k = n have closed forms: 1 - (alpha/2)^(1/n) = 0.3085 for n = 10
+@pytest.mark.parametrize("k, n, low, high", [(0, 10, 0.0, 0.3085), (5, 10, 0.1871, 0.8129), (10, 10, 0.6915, 1.0)])
+def test_clopper_pearson_95(k, n, low, high):
+    assert [round(x, 4) for x in clopper_pearson(k, n, 0.95)] == [low, high]
