@@ -30,8 +30,11 @@ def close_start(tmp_path_factory) -> Path:
 @pytest.mark.parametrize("spec, shield", [("close", False), ("examples/corridor-2ag.scmg", True)],
                          ids=["paper-listing-no-shield", "corridor-shield"])
 def test_induced_chain_agrees_with_monte_carlo(close_start, tmp_path, spec, shield):
-    cfg = resolve("iac", {"steps": 640, "num_envs": 32, "max_steps": 20, "shield": shield})
+    # the shielded run also verifies during training (--verify-every 2), after updates 2 and 4
+    cfg = resolve("iac", {"steps": 640, "num_envs": 32, "max_steps": 20, "shield": shield,
+                          "verify_every": 2 if shield else 0, "verify_episodes": 64})
     run = Trainer.create(close_start if spec == "close" else ROOT / spec, "iac", cfg, 0, tmp_path).train().run
+    during = sorted(p.name for p in (run / "verify").glob("*.json")) if shield else []
     updates, checks, path = verify_run(run, episodes=2048)
     by = {(c.name, c.method): c for c in checks}
     chain, mc = by[("S1@episode", "induced chain")], by[("S1@episode", "smc")]
@@ -42,6 +45,10 @@ def test_induced_chain_agrees_with_monte_carlo(close_start, tmp_path, spec, shie
         assert 0.05 < chain.value < 0.95
         assert mc.interval[0] <= chain.value <= mc.interval[1], (chain.value, mc.interval)
     assert json.loads(path.read_text())["updates"] == updates == 4
+    if shield:
+        assert during == ["update_2.json", "update_4.json"]
+        assert all(c["value"] == 0.0 for c in json.loads((run / "verify" / "update_2.json").read_text())["checks"]
+                   if c["name"] == "S1@episode")
     assert "S1@episode" in (run / "verify.log").read_text()
 
 

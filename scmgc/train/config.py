@@ -48,6 +48,8 @@ class CommonConfig:
     """Write a checkpoint every this many updates (and on Ctrl-C / SIGTERM)."""
     verify_every: int = 0
     """Verify the policy (docs/training.md, "Policy verification") every this many updates; 0: never."""
+    verify_episodes: int = 1000
+    """Episodes of statistical model checking in each verification during training."""
     cost_limit: Mapping[str, float] = field(default_factory=dict)
     """Per cost name, its limit c_j (per agent, per episode); defaults to the spec's ``limit``."""
 

@@ -12,6 +12,13 @@ observation side by side: centralised critics).
 >>> per_agent, state = enc(np.array([[0, 5, 10]]))
 >>> per_agent.shape, state.tolist()
 (torch.Size([2, 1, 3]), [[0.0, 0.5, 1.0]])
+
+Per-agent observations (the warehouse env's): each agent its own row, the critic all of them.
+
+>>> enc = ObsEncoder(spaces.Box(0, 4, (2, 3), np.int64), n_agents=2)
+>>> per_agent, state = enc(np.array([[[0, 2, 4], [4, 4, 0]]]))
+>>> per_agent[1].tolist(), state.tolist(), enc.state_dim
+([[1.0, 1.0, 0.0]], [[0.0, 0.5, 1.0, 1.0, 1.0, 0.0]], 6)
 """
 
 from __future__ import annotations

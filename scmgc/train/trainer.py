@@ -192,7 +192,7 @@ class Trainer:
         """Algorithm 1, line 14: the current policy verified; report in RUN/verify/ and verify.log."""
         from scmgc.train.verify_policy import format_checks, verify_trainer, write_report
 
-        checks = verify_trainer(self)
+        checks = verify_trainer(self, self.cfg.verify_episodes)
         write_report(self.run, self.updates, checks)
         text = format_checks(checks)
         with (self.run / "verify.log").open("a") as log:
