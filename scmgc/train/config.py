@@ -90,6 +90,8 @@ class SCPOConfig(ConstrainedConfig):
     """Conjugate-gradient iterations solving H x = g."""
     cg_damping: float = 0.1
     """Added to the Fisher-vector product (H + damping I) for a stable solve."""
+    fvp_subsample: int = 5
+    """Fisher-vector products on every this-many-th sample (OpenAI Baselines' TRPO: 5); 1: all."""
     line_search_steps: int = 10
     """Backtracking line search: the most step shrinkings (by ``line_search_coef``)."""
     line_search_coef: float = 0.8

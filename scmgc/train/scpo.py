@@ -72,9 +72,15 @@ class AgentBatch:
     def flat_grad(self, y: torch.Tensor, **kw) -> torch.Tensor:
         return torch.cat([g.reshape(-1) for g in torch.autograd.grad(y, self.params, **kw)])
 
-    def fvp(self, damping: float):
+    def fvp(self, damping: float, every: int = 1):
+        """v -> (H + damping I) v, H the Hessian of the mean KL on every ``every``-th sample
+        (OpenAI Baselines' TRPO uses every 5th: H is a curvature estimate, the KL bound itself is
+        checked on the whole batch by the line search)."""
+        obs, mask, old = self.obs[::every], self.mask[::every], self.old[::every]
+
         def hvp(v: torch.Tensor) -> torch.Tensor:
-            grad = self.flat_grad(self.kl(self.log_probs()), create_graph=True)
+            lp = masked_log_probs(self.actors.agent_logits(self.i, obs), mask)
+            grad = self.flat_grad((old.exp() * (old - lp)).sum(-1).mean(), create_graph=True)
             return self.flat_grad(grad @ v) + damping * v
         return hvp
 
@@ -139,7 +145,7 @@ class SCPO:
         reward, cost = surrogates()
         g = batch.flat_grad(objective(reward, cost), retain_graph=True)
         b = [batch.flat_grad(cost[k], retain_graph=True) for k in range(len(cost))]
-        hvp = batch.fvp(cfg.cg_damping)
+        hvp = batch.fvp(cfg.cg_damping, cfg.fvp_subsample)
         x = conjugate_gradient(hvp, g, cfg.cg_iters)
         xHx = float(x @ hvp(x))
         step = x * (2 * cfg.kl_bound / xHx) ** 0.5 if xHx > 1e-12 else torch.zeros_like(x)
