@@ -21,12 +21,6 @@ from scmgc.diagnostics import SOURCES, SpecError, SpecWarning
 
 EXIT_SPEC_ERROR = 2
 TARGETS = ("prism", "gym", "config", "all")
-#: Targets that later milestones implement; until then `compile` says so instead of guessing.
-PENDING_TARGETS = {
-    "config": "the SCPO training-config target is not implemented yet",
-}
-
-
 def parse_defines(values: tuple[str, ...]) -> dict[str, str]:
     """``-D a=1 -D b=2,c=3`` → ``{"a": "1", "b": "2", "c": "3"}`` (PRISM's ``-const`` style too).
 
@@ -158,11 +152,6 @@ def compile_cmd(spec: Path, outdir: Path, target: str, model_type: str | None, e
         return
     targets = ("prism", "gym", "config") if target == "all" else (target,)
     for t in targets:
-        if t in PENDING_TARGETS:
-            if target == "all":
-                click.echo(f"note: skipping target `{t}`: {PENDING_TARGETS[t]}", err=True)
-                continue
-            raise SpecError(f"target `{t}`: {PENDING_TARGETS[t]}; use --target prism")
         for path in pipeline.compile_targets(spec, consts, model_type, t, outdir):
             click.echo(f"wrote {path}")
 
@@ -277,6 +266,53 @@ def convert_cmd(spec: Path, output: Path | None) -> None:
     from scmgc import pipeline
 
     click.echo(f"wrote {pipeline.convert_spec(spec, output)}")
+
+
+@main.command("train")
+@click.argument("spec", type=click.Path(dir_okay=False, path_type=Path), required=False)
+@click.option("--algo", type=click.Choice(("scpo", "mappo-lag", "seac", "snac", "iac")), default="scpo", show_default=True)
+@click.option("--env", type=click.Choice(("warehouse", "model")), default=None,
+              help="Env kind (default: warehouse for a spec with a warehouse layer, else model).")
+@click.option("--shield", type=click.Choice(("on", "off")), default=None, help="Shield rollouts (default: on for scpo).")
+@click.option("--steps", type=int, default=None, help="Env steps per run.")
+@click.option("--seeds", default=None, metavar="0,1,2", help="Seeds, one run each.")
+@click.option("--envs", "num_envs", type=int, default=None, help="Env copies stepped together.")
+@click.option("--verify-every", type=int, default=None, help="Verify the policy every N updates.")
+@click.option("--config", "config_file", type=click.Path(dir_okay=False, exists=True, path_type=Path), default=None,
+              help="A YAML config (e.g. from compile --target config).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("runs"), show_default=True)
+@click.option("--resume", type=click.Path(file_okay=False, exists=True, path_type=Path), default=None,
+              help="Continue the run in this folder from its latest checkpoint.")
+@reports_spec_errors
+def train_cmd(spec, algo, env, shield, steps, seeds, num_envs, verify_every, config_file, out, resume) -> None:
+    """Train SCPO or a baseline on SPEC's env (docs/training.md)."""
+    from scmgc.train.command import run_train
+
+    try:
+        seed_list = None if seeds is None else [int(s) for s in seeds.split(",")]
+    except ValueError:
+        raise SpecError(f"bad --seeds `{seeds}`: expected integers separated by commas, e.g. 0,1,2") from None
+    overrides = {"steps": steps, "seeds": seed_list, "num_envs": num_envs, "verify_every": verify_every,
+                 "shield": None if shield is None else shield == "on"}
+    sys.exit(run_train(spec, algo, env, config_file, out, resume, overrides, click.echo))
+
+
+@main.command("verify-policy")
+@click.argument("run", type=click.Path(file_okay=False, exists=True, path_type=Path))
+@click.option("--checkpoint", "updates", type=int, default=None, help="The checkpoint after K updates (default: latest).")
+@click.option("--episodes", type=int, default=1000, show_default=True, help="Episodes of statistical model checking.")
+@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+@reports_spec_errors
+def verify_policy_cmd(run: Path, updates: int | None, episodes: int, as_json: bool) -> None:
+    """Verify a trained policy (Algorithm 1, line 14): the induced chain on the model env, SMC on any env."""
+    import json
+
+    from scmgc.train.verify_policy import format_checks, report_json, verify_run
+
+    k, checks, path = verify_run(run, updates, episodes)
+    click.echo(json.dumps(report_json(checks), indent=2) if as_json else f"policy after update {k}:\n{format_checks(checks)}")
+    click.echo(f"wrote {path}", err=True)
+
 
 
 @main.command("pipeline")

@@ -77,7 +77,7 @@ def compile_targets(spec: Path, defines: dict[str, str] | None, model_type: str 
     base = load(spec, defines)
     written: list[Path] = []
     types = model_types(spec, model_type)
-    for i, mt in enumerate(types[:1] if target == "gym" else types):
+    for i, mt in enumerate(types[:1] if target in ("gym", "config") else types):
         written += write_target(derive(base, mt), target, outdir if i == 0 else outdir / mt, spec, defines)
     return written
 
@@ -85,7 +85,12 @@ def compile_targets(spec: Path, defines: dict[str, str] | None, model_type: str 
 def write_target(game: Game, target: str, outdir: Path, spec: Path | None = None,
                  defines: dict[str, str] | None = None) -> list[Path]:
     """Write the files of one target; returns their paths. ``spec`` (the source of ``game``) gives
-    the gym target the warehouse layer and the episode length to emit as constants."""
+    the gym target the warehouse layer and the episode length to emit as constants, and the
+    config target its train blocks."""
+    if target == "config" and spec is not None:
+        from scmgc.train.config_target import write_config
+
+        return write_config(spec, game, outdir)
     if target == "prism":
         from scmgc.backends.prism import write_prism
 

@@ -69,9 +69,12 @@ def test_compile_missing_file_exits_2(tmp_path):
     assert code == 2 and "does not exist" in err
 
 
-def test_pending_target_says_so():
-    code, _, err = run("compile", str(SPECS / "paper-listing.scmg"), "--target", "config")
-    assert code == 2 and "not implemented yet" in err
+def test_target_all_writes_every_target(tmp_path):
+    code, out, _ = run("compile", str(SPECS / "paper-listing.scmg"), "--target", "all", "-o", str(tmp_path))
+    assert code == 0
+    written = sorted(p.name for p in tmp_path.iterdir())
+    assert written == ["paper_listing.prism", "paper_listing.props", "paper_listing.train.yaml", "paper_listing_env.py"]
+    assert all(f"wrote {tmp_path / name}" in out for name in written)
 
 
 def test_bad_define_exits_2():
