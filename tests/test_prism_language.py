@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from scmgc.verify.results import ValueRange
+
 from scmgc.diagnostics import SpecError
 from scmgc.prism_import import parse_model, parse_properties, read_properties
 from scmgc.verify import check, explore
@@ -157,8 +159,8 @@ endmodule
 """
 NEXT = "Pmax=? [ X x=3 ]"
 FILTERS = [
-    (f"filter(range, {NEXT})", (0.0, 1.0)),
-    (f"filter(range, {NEXT}, x<3)", (0.0, 0.5)),
+    (f"filter(range, {NEXT})", ValueRange(0.0, 1.0)),
+    (f"filter(range, {NEXT}, x<3)", ValueRange(0.0, 0.5)),
     (f"filter(max, {NEXT}, x<3)", 0.5),
     (f"filter(min, {NEXT}, x>=2)", 0.5),
     (f"filter(sum, {NEXT})", 1.5),
@@ -179,7 +181,10 @@ FILTERS = [
 def test_filter(text, expected):
     game = parse_model(FILTER_MODEL, "f.prism")
     value = check(game, parse_properties(text, game, "f.props")).results[0].value
-    assert value == pytest.approx(expected) if not isinstance(expected, bool) else value is expected
+    if isinstance(expected, ValueRange):
+        assert isinstance(value, ValueRange) and (value.lo, value.hi) == pytest.approx((expected.lo, expected.hi))
+    else:
+        assert value == pytest.approx(expected) if not isinstance(expected, bool) else value is expected
 
 
 def test_filter_state_needs_one_state():
