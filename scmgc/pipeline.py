@@ -110,10 +110,15 @@ def write_target(game: Game, target: str, outdir: Path, spec: Path | None = None
     raise SpecError(f"unknown target `{target}`")
 
 
-def run_main_job(spec: Path, defines: dict[str, str], outdir: Path, echo) -> int:
-    """The main job, as far as the pipeline exists: compile (every declared model type) → check →
-    refine → check the refined spec → shield. ``echo`` prints a line; returns the exit status
-    (0 when the refined spec meets every property, 1 when refinement cannot)."""
+#: Env steps of the main job's shielded SCPO run: about half a minute on 2 cores.
+MAIN_JOB_TRAIN_STEPS = 262_144
+
+
+def run_main_job(spec: Path, defines: dict[str, str], outdir: Path, echo, train_steps: int = MAIN_JOB_TRAIN_STEPS) -> int:
+    """The main job: compile (every declared model type) → check → refine → check the refined
+    spec → shield → a short shielded SCPO run on the refined spec's env. ``echo`` prints a line;
+    returns the exit status (0 when the refined spec meets every property, 1 when refinement
+    cannot; ``train_steps`` 0 skips the training)."""
     from scmgc.frontend import declared_model_types
     from scmgc.refine.command import run_refine
     from scmgc.shield import write_shield
@@ -135,7 +140,27 @@ def run_main_job(spec: Path, defines: dict[str, str], outdir: Path, echo) -> int
     echo(report.table())
     shield = write_shield(refined, outdir / "shield.npz", defines=defines)
     echo(f"\nshield: {shield.summary()}\n  wrote {outdir / 'shield.npz'}")
+    if train_steps and not defines:
+        _short_training(refined, outdir / "train", train_steps, echo)
     return 1 if report.failed else 0
+
+
+def _short_training(spec: Path, outdir: Path, steps: int, echo) -> None:
+    """SCPO with the shield on ``spec``'s default env (the warehouse env for a warehouse spec),
+    one seed: the paper's stage 3 in miniature. Its hard costs are 0 from the first episode."""
+    import sys
+
+    from scmgc.train.command import default_env, resolve_config
+    from scmgc.train.trainer import Trainer, set_threads
+
+    set_threads()
+    kind = default_env(spec)
+    cfg = resolve_config(spec, "scpo", None, {"steps": steps, "seeds": [0], "shield": True})
+    echo(f"\ntrain {spec}: SCPO, shielded, {steps} steps on the {kind} env")
+    r = Trainer.create(spec, "scpo", cfg, 0, outdir, kind, progress_bar=sys.stderr.isatty()).train()
+    costs = ", ".join(f"{n} {v:.4g}" for n, v in r.mean_costs.items())
+    echo(f"  mean episode return {r.mean_return:.4g}, mean episode cost: {costs} ({r.steps_per_second:.0f} steps/s)"
+         f"\n  wrote {r.run}")
 
 
 def convert_spec(spec: Path, output: Path | None = None) -> Path:

@@ -327,3 +327,19 @@ def test_benchmark_rows_run():
         assert set(r) == {"spec", "agents", "rware_steps_s", "single_steps_s", "single_x", "vector4_agent_steps_s",
                           "vector4_x"}
         assert min(r["rware_steps_s"], r["single_steps_s"], r["vector4_agent_steps_s"]) > 0
+
+
+
+def test_a_delivery_when_every_shelf_is_requested_keeps_the_queue_distinct():
+    # The paper's case study requests both of its two shelves, so a delivery has no other shelf
+    # to draw (rware's draw from no candidates fails): the delivered shelf stays requested.
+    env = make_warehouse_env(PAPER)
+    env.reset(seed=0)
+    snap = env.snapshot()
+    assert sorted(snap["requests"]) == [0, 1]
+    snap["robots"]["r1"].update(x=4, y=10, carrying=snap["requests"][0])  # on a goal, with a requested shelf
+    env.reset(options={"state": snap})
+    unload = env.sim.actions.index("unload")
+    _, rewards, _, _, _ = env.step((unload, env.sim.actions.index("up")))
+    assert rewards[0] == 1.0
+    assert sorted(env.snapshot()["requests"]) == [0, 1]

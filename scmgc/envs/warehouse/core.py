@@ -203,11 +203,15 @@ class Dynamics:
         """Replace the requested shelf in ``slot`` of the copies in ``hit`` by a uniform draw
         among the requestable shelves not in the queue."""
         u, s.seeds[hit] = rng.uniforms(s.seeds[hit], self.requestable)
-        queued = np.zeros((int(hit.sum()), self.requestable), dtype=bool)
+        k = int(hit.sum())
+        queued = np.zeros((k, self.requestable), dtype=bool)
         np.put_along_axis(queued, s.requests[hit], True, axis=1)
         new = np.where(queued, 2.0, u).argmin(axis=1)
         req = s.requests[hit]
-        req[slot[hit]] = new
+        col = slot[hit].argmax(axis=1)  # the queue holds distinct shelves: one slot per copy
+        # Every requestable shelf already requested (queue size = shelves): rware's draw from no
+        # candidates fails; here the delivered shelf stays requested, so the queue stays distinct.
+        req[np.arange(k), col] = np.where(queued.all(axis=1), req[np.arange(k), col], new)
         s.requests[hit] = req
 
     def _absolute(self, s: State, actions: np.ndarray, cancel: np.ndarray | None):
