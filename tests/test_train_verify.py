@@ -56,3 +56,21 @@ def test_induced_chain_agrees_with_monte_carlo(close_start, tmp_path, spec, shie
 @pytest.mark.parametrize("k, n, low, high", [(0, 10, 0.0, 0.3085), (5, 10, 0.1871, 0.8129), (10, 10, 0.6915, 1.0)])
 def test_clopper_pearson_95(k, n, low, high):
     assert [round(x, 4) for x in clopper_pearson(k, n, 0.95)] == [low, high]
+
+
+@pytest.mark.parametrize("spec, shield", [("examples/forbid-zones.scmg", False), ("specs/paper-warehouse.scmg", True)],
+                         ids=["forbid-zones-no-shield", "paper-warehouse-shield"])
+def test_statistical_model_checking_on_the_warehouse_env(tmp_path, spec, shield):
+    # The warehouse env has no explored chain to check: verify-policy estimates each safety
+    # property's event over episodes, with a Clopper-Pearson interval, on the env's model state.
+    cfg = resolve("iac", {"steps": 640, "num_envs": 32, "max_steps": 20, "shield": shield})
+    run = Trainer.create(ROOT / spec, "iac", cfg, 0, tmp_path, "warehouse").train().run
+    _, checks, _ = verify_run(run, episodes=256)
+    assert not any(c.method == "induced chain" for c in checks)
+    smc = [c for c in checks if c.method == "smc" and not c.name.startswith("cost/")]
+    assert smc and all(c.episodes == 256 and c.interval[0] <= c.value <= c.interval[1] for c in smc)
+    collisions = next(c for c in checks if c.name == "cost/collision")
+    if shield:
+        assert all(c.value == 0.0 for c in smc) and collisions.value == 0.0
+    else:  # two robots on a 5x3 grid collide within 20 random-ish steps in many episodes
+        assert max(c.value for c in smc) > 0.05
