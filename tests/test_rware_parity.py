@@ -40,8 +40,8 @@ def snapshot_of(env: "rw.Warehouse") -> dict:
             "requests": [s.id - 1 for s in env.request_queue]}
 
 
-# 20 copies each: 12,000 + 8,000 = 20,000 joint actions (benchmarks/env_warehouse.py --parity runs longer)
-@pytest.mark.parametrize("spec, shelf_rows, agents, steps", [("rware-tiny-2ag", 1, 2, 600), ("rware-small-4ag", 2, 4, 400)])
+# 20 copies x 1,000 steps: 20,000 random joint actions on each spec (benchmarks/env_warehouse.py --parity runs longer)
+@pytest.mark.parametrize("spec, shelf_rows, agents, steps", [("rware-tiny-2ag", 1, 2, 1000), ("rware-small-4ag", 2, 4, 1000)])
 def test_random_joint_actions_match_rware(spec, shelf_rows, agents, steps):
     B, episode = 20, 200  # episodes end at rware's max_steps
     rwares = [rware_env(shelf_rows, agents) for _ in range(B)]
