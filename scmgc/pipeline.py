@@ -250,7 +250,12 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
         game, skipped = properties_from_text(model, game, texts, defines), ()
     if select:
         game, skipped = replace(game, properties=select_properties(game.properties, select)), ()
-    game = at_runtime(derive(_safety_expectations(game), model_type), snapshot, horizon)
+    warehouse = None
+    if snapshot is not None and not is_prism_model(model):
+        from scmgc.frontend import check
+
+        warehouse = check(model, defines).warehouse
+    game = at_runtime(derive(_safety_expectations(game), model_type), snapshot, horizon, warehouse)
     skipped_rows = tuple(
         check_report.PropertyRow(None, s.text, None, None, None, s.reason, 0.0) for s in skipped
     ) + _dropped_rows(game)

@@ -41,7 +41,10 @@ def test_snapshot_sets_initial_values(tmp_path):
 @pytest.mark.parametrize(("snapshot", "message"), [
     ({"robots": {"r1": {"z": 1}}}, "robot `r1` has no attribute `z`"),
     ({"robots": {"r1": {"heading": "north"}}}, "unknown heading `north` of robot `r1`"),
-    ({"robots": {"r2": {"x": 1}}}, "snapshot sets `r2_x`, which is not a variable of the model"),
+    ({"robots": {"r2": {"x": 1}}}, "snapshot sets `robots.r2.x`, but `r2_x` is not a variable of the model"),
+    ({"robots": {"r1": {"x": 10}}}, "snapshot key `robots.r1.x`: 10 is outside the range [0..9] of `r1_x`"),
+    ({"robots": {"r1": {"x": True}}}, "snapshot key `robots.r1.x`: `r1_x` is an integer variable in [0..9], not true"),
+    ({"variables": {"r1_y": "3"}}, 'snapshot key `variables.r1_y`: `r1_y` is an integer variable in [0..9], not "3"'),
     ({"positions": {}}, 'a snapshot is an object with keys "robots" and/or "variables"'),
 ])
 def test_bad_snapshots_are_diagnosed(tmp_path, snapshot, message):
@@ -82,3 +85,33 @@ def test_horizon_explores_only_k_steps_and_keeps_every_value(horizon):
     full = _check_embedded(at_runtime(load(spec), snapshot, horizon))
     assert [r.value for r in shallow.rows] == pytest.approx([r.value for r in full.rows])
     assert shallow.states < full.states
+
+
+def test_every_snapshot_error_is_reported_at_once_naming_its_key(tmp_path):
+    # a robot on a wall, an integer load given as a boolean, a boolean monitor given 3: three
+    # mistakes, three errors (the first one alone used to be reported, the others accepted)
+    from click.testing import CliRunner
+
+    from scmgc.cli import main
+
+    spec = tmp_path / "walls.scmg"
+    spec.write_text('''scmg walls
+layout w = """
+  .....
+  .x#x.
+  ..g..
+"""
+robot r1 at (0, 0)
+robot r2 at (4, 0)
+safety S1: <<r1, r2>> Pmax=? [F collision]
+''')
+    snap = tmp_path / "snap.json"
+    snap.write_text(json.dumps({"robots": {"r1": {"x": 2, "y": 1, "load": True}, "r2": {"x": 4, "y": 2}},
+                                "variables": {"swap_r1_r2": 3}}))
+    result = CliRunner().invoke(main, ["check", str(spec), "--init", str(snap), "--horizon", "2"])
+    assert result.exit_code == 2
+    out = result.output
+    assert "robots.r1.load`: `r1_load` is an integer variable in [0..1], not true" in out
+    assert "variables.swap_r1_r2`: `swap_r1_r2` is a boolean variable, not 3" in out
+    assert "snapshot keys `robots.r1.x`, `robots.r1.y`: robot `r1` stands on the wall cell (2, 1)" in out
+    assert "3 errors" in out and "Traceback" not in out

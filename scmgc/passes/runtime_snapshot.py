@@ -29,7 +29,7 @@ from typing import Any
 
 from scmgc.diagnostics import DiagnosticBag, SpecError, did_you_mean
 from scmgc.ir.expr import Expr, Lit, transform
-from scmgc.ir.game import BoolType, Game, Variable
+from scmgc.ir.game import BoolType, Game, IntType, Variable
 from scmgc.ir.props import CumulativeReward, Eventually, Globally, Until
 
 HEADINGS = {"up": 0, "down": 1, "left": 2, "right": 3}
@@ -41,9 +41,11 @@ ENV_ONLY_KEYS = ("step", "shelves", "requests")
 
 class Assignment(dict):
     """``{variable: value}`` from a snapshot; ``optional`` names the variables a model may lack
-    (a heading under absolute kinematics), which are then dropped rather than errors."""
+    (a heading under absolute kinematics), which are then dropped rather than errors; ``keys``
+    names the snapshot key each variable came from (``robots.r1.x``), for messages."""
 
     optional: frozenset[str] = frozenset()
+    keys: dict[str, str] = {}
 
 
 def load_snapshot(path: Path) -> dict[str, int | bool]:
@@ -71,6 +73,7 @@ def snapshot_assignment(data: Any, where: str = "snapshot") -> Assignment:
                         f'(or a warehouse env snapshot: "step", "robots", "shelves", "requests")')
     out = Assignment()
     optional: set[str] = set()
+    keys: dict[str, str] = {}
     for robot, attrs in (data.get("robots") or {}).items():
         if not isinstance(attrs, dict):
             raise SpecError(f"{where}: robot `{robot}` must map attributes (x, y, load, heading) to values")
@@ -88,9 +91,13 @@ def snapshot_assignment(data: Any, where: str = "snapshot") -> Assignment:
                 if "load" in attrs:
                     continue  # an explicit load says more than whether a shelf is carried
                 value = int(value is not None)
-            out[ROBOT_ATTRIBUTES[attr].format(robot=robot)] = value
-    out.update(data.get("variables") or {})
+            name = ROBOT_ATTRIBUTES[attr].format(robot=robot)
+            out[name], keys[name] = value, f"robots.{robot}.{attr}"
+    variables = data.get("variables") or {}
+    out.update(variables)
+    keys.update({name: f"variables.{name}" for name in variables})
     out.optional = frozenset(optional)
+    out.keys = keys
     return out
 
 
@@ -118,16 +125,32 @@ def complete_assignment(game: Game, assignment: dict[str, int | bool]) -> dict[s
     dropped; for a game with an ``init`` predicate, swap monitors default to false and every
     other variable must be given."""
     optional = getattr(assignment, "optional", frozenset())
+    keys = getattr(assignment, "keys", {})
     variables = game.all_variables()
-    known = {v.name for v in variables}
+    by_name = {v.name: v for v in variables}
+    ranges = _ranges(game)
     bag = DiagnosticBag()
     out: dict[str, int | bool] = {}
     for name, value in assignment.items():
-        if name not in known:
+        key = keys.get(name, name)
+        var = by_name.get(name)
+        if var is None:
             if name not in optional:
-                bag.error(f"snapshot sets `{name}`, which is not a variable of the model", hint=did_you_mean(name, known))
-        elif not isinstance(value, (int, bool)):
-            bag.error(f"snapshot value of `{name}` must be an integer or a boolean, not {value!r}")
+                bag.error(f"snapshot sets `{key}`, but `{name}` is not a variable of the model",
+                          hint=did_you_mean(name, by_name))
+        elif isinstance(var.type, BoolType):
+            if value not in (True, False) or not isinstance(value, (bool, int)):
+                bag.error(f"snapshot key `{key}`: `{name}` is a boolean variable, not {json.dumps(value)}",
+                          hint="give true or false")
+            else:
+                out[name] = bool(value)
+        elif isinstance(value, bool) or not isinstance(value, int):
+            lo, hi = ranges.get(name, ("?", "?"))
+            bag.error(f"snapshot key `{key}`: `{name}` is an integer variable in [{lo}..{hi}], not {json.dumps(value)}",
+                      hint="give an integer (a robot's load is a count of shelves)" if name.endswith("_load") else None)
+        elif name in ranges and not ranges[name][0] <= value <= ranges[name][1]:
+            lo, hi = ranges[name]
+            bag.error(f"snapshot key `{key}`: {value} is outside the range [{lo}..{hi}] of `{name}`")
         else:
             out[name] = value
     bag.raise_if_errors()
@@ -141,6 +164,37 @@ def complete_assignment(game: Game, assignment: dict[str, int | bool]) -> dict[s
                             f"variable, but it leaves out {', '.join(missing)}",
                             hint="give every robot's x, y, load (and heading), e.g. a warehouse env's snapshot()")
     return out
+
+
+def _ranges(game: Game) -> dict[str, tuple[int, int]]:
+    """Each integer variable's range, where its bounds evaluate (constants all defined)."""
+    from scmgc.verify.compile import ExprCompiler, constant_values
+
+    try:
+        evaluate = ExprCompiler({}, constant_values(game)).evaluate
+    except SpecError:
+        return {}
+    out = {}
+    for v in game.all_variables():
+        if isinstance(v.type, IntType):
+            try:
+                out[v.name] = (int(evaluate(v.type.lo)), int(evaluate(v.type.hi)))
+            except (SpecError, TypeError, ValueError):
+                continue
+    return out
+
+
+def robot_cell_errors(warehouse, assignment: Assignment) -> list:
+    """A diagnostic for every robot of the snapshot that stands on a wall cell."""
+    keys = getattr(assignment, "keys", {})
+    bag = DiagnosticBag()
+    for robot in warehouse.robots:
+        x, y = assignment.get(f"{robot.name}_x"), assignment.get(f"{robot.name}_y")
+        if isinstance(x, int) and isinstance(y, int) and (x, y) in warehouse.layout.walls:
+            bag.error(f"snapshot keys `{keys.get(robot.name + '_x', robot.name + '_x')}`, "
+                      f"`{keys.get(robot.name + '_y', robot.name + '_y')}`: robot `{robot.name}` stands on the wall "
+                      f"cell ({x}, {y})", hint="a robot stands on a corridor, shelf or goal cell")
+    return bag.errors
 
 
 def bound_horizon(game: Game, horizon: int) -> Game:
@@ -159,10 +213,18 @@ def bound_horizon(game: Game, horizon: int) -> Game:
     return replace(game, properties=props)
 
 
-def at_runtime(game: Game, snapshot: Path | None, horizon: int | None) -> Game:
-    """The runtime model the CLI checks for ``--init SNAPSHOT --horizon k``."""
+def at_runtime(game: Game, snapshot: Path | None, horizon: int | None, warehouse=None) -> Game:
+    """The runtime model the CLI checks for ``--init SNAPSHOT --horizon k`` (``warehouse``: the
+    spec's warehouse layer, whose walls no robot of the snapshot may stand on)."""
     if snapshot is not None:
-        game = instantiate(game, load_snapshot(snapshot))
+        assignment = load_snapshot(snapshot)
+        walls = robot_cell_errors(warehouse, assignment) if warehouse is not None else []
+        try:  # every mistake of the snapshot at once: the wall cells with the variables' checks
+            game = instantiate(game, assignment)
+        except SpecError as err:
+            raise SpecError(walls + list(err.diagnostics)) from None
+        if walls:
+            raise SpecError(walls)
     if horizon is not None:
         game = bound_horizon(game, horizon)
     return game
