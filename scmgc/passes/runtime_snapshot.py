@@ -41,11 +41,11 @@ ENV_ONLY_KEYS = ("step", "shelves", "requests")
 
 class Assignment(dict):
     """``{variable: value}`` from a snapshot; ``optional`` names the variables a model may lack
-    (a heading under absolute kinematics), which are then dropped rather than errors; ``keys``
+    (a heading under absolute kinematics), which are then dropped rather than errors; ``sources``
     names the snapshot key each variable came from (``robots.r1.x``), for messages."""
 
     optional: frozenset[str] = frozenset()
-    keys: dict[str, str] = {}
+    sources: dict[str, str] = {}
 
 
 def load_snapshot(path: Path) -> dict[str, int | bool]:
@@ -97,7 +97,7 @@ def snapshot_assignment(data: Any, where: str = "snapshot") -> Assignment:
     out.update(variables)
     keys.update({name: f"variables.{name}" for name in variables})
     out.optional = frozenset(optional)
-    out.keys = keys
+    out.sources = keys
     return out
 
 
@@ -125,7 +125,7 @@ def complete_assignment(game: Game, assignment: dict[str, int | bool]) -> dict[s
     dropped; for a game with an ``init`` predicate, swap monitors default to false and every
     other variable must be given."""
     optional = getattr(assignment, "optional", frozenset())
-    keys = getattr(assignment, "keys", {})
+    keys = getattr(assignment, "sources", {})
     variables = game.all_variables()
     by_name = {v.name: v for v in variables}
     ranges = _ranges(game)
@@ -186,7 +186,7 @@ def _ranges(game: Game) -> dict[str, tuple[int, int]]:
 
 def robot_cell_errors(warehouse, assignment: Assignment) -> list:
     """A diagnostic for every robot of the snapshot that stands on a wall cell."""
-    keys = getattr(assignment, "keys", {})
+    keys = getattr(assignment, "sources", {})
     bag = DiagnosticBag()
     for robot in warehouse.robots:
         x, y = assignment.get(f"{robot.name}_x"), assignment.get(f"{robot.name}_y")
