@@ -240,5 +240,66 @@ def pipeline_cmd(spec: Path, outdir: Path, defines: tuple[str, ...]) -> None:
     sys.exit(pipeline.run_main_job(spec, parse_defines(defines), outdir, click.echo))
 
 
+@main.command("sweep")
+@click.argument("spec", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--algos", default="scpo,seac,snac,iac,mappo-lag", show_default=True,
+              help="Algorithms, each optionally -shield/-noshield (e.g. scpo-noshield).")
+@click.option("--seeds", default="0..2", show_default=True, help="A range 0..4 (inclusive) or 0,1,2.")
+@click.option("--steps", type=int, default=None, help="Env steps per run (more than a finished run's extends it).")
+@click.option("--envs", "num_envs", type=int, default=None, help="Env copies per run.")
+@click.option("--backend", type=click.Choice(("local", "ray")), default="local", show_default=True)
+@click.option("--address", default=None, help="An existing Ray cluster (with --backend ray).")
+@click.option("--jobs", type=int, default=None, help="Runs at once (default: the cores).")
+@click.option("--log-every", type=int, default=None, help="A progress.csv row every N env steps (default 4096).")
+@click.option("--config", "config_file", type=click.Path(dir_okay=False, exists=True, path_type=Path), default=None,
+              help="A YAML config for every run (as scmgc train --config).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("runs"), show_default=True)
+@reports_spec_errors
+def sweep_cmd(spec, algos, seeds, steps, num_envs, backend, address, jobs, log_every, config_file, out) -> None:
+    """One training run per (algorithm, seed) of SPEC, in parallel; finished runs are skipped and
+    interrupted ones resumed when the sweep is started again (docs/experiments.md)."""
+    from scmgc.experiments.sweep import plan, sweep
+
+    runs = plan(spec, algos, seeds, out, {"steps": steps, "num_envs": num_envs}, config_file)
+    results = sweep(runs, backend, jobs, address, click.echo, log_every)
+    sys.exit(130 if any(r["interrupted"] for r in results) else 0)
+
+
+@main.command("report")
+@click.argument("runs", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.option("-o", "--output", "outdir", type=click.Path(file_okay=False, path_type=Path), default=Path("report"),
+              show_default=True)
+@click.option("--checkpoints", default=None, metavar="1e6,2e6",
+              help="Env steps of Table 2's columns (default: five evenly spaced up to the shortest run).")
+@reports_spec_errors
+def report_cmd(runs, outdir, checkpoints) -> None:
+    """Table 2 (cost per algorithm at env-step checkpoints) and Figure 6 (return and cost curves)
+    of training RUNS (run folders, or folders holding them) in OUTDIR/report.md."""
+    from scmgc.experiments.report import parse_checkpoints, write_report
+
+    written = write_report(list(runs), outdir, parse_checkpoints(checkpoints))
+    for path in written:
+        click.echo(f"wrote {path}")
+
+
+@main.command("simulate")
+@click.argument("spec", type=click.Path(dir_okay=False, exists=True, path_type=Path))
+@click.option("--policy", "policy_run", type=click.Path(file_okay=False, exists=True, path_type=Path), default=None,
+              help="A training run whose latest checkpoint acts (default: a uniformly random policy).")
+@click.option("--steps", type=int, default=100, show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--shield", type=click.Choice(("on", "off")), default=None,
+              help="Shield the actions (default: as the run was trained; off for the random policy).")
+@click.option("--table", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Also write the table as CSV.")
+@click.option("--gif", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write an animation.")
+@reports_spec_errors
+def simulate_cmd(spec, policy_run, steps, seed, shield, table, gif) -> None:
+    """The robots' states per step under a learned or random policy (the paper's Figures 5 and 7)."""
+    from scmgc.experiments.simulate import run_simulate
+
+    click.echo(run_simulate(spec, policy_run, steps, seed, None if shield is None else shield == "on", table, gif))
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -1,0 +1,215 @@
+"""``scmgc report``: the paper's Table 2 and Figure 6 from training runs.
+
+- ``table2.md`` / ``table2.csv``: average episode cost (per cost name) and return per algorithm at
+  env-step checkpoints, mean ± sample std over seeds. A run's value at a checkpoint is its last
+  progress row logged at or before it (a row averages the episodes finished since the row before);
+  a run that has not reached the checkpoint gives no value there.
+- ``fig6_return.png/.svg`` and ``fig6_cost_<name>.png/.svg``: mean over seeds against env steps, with
+  the min-max band over seeds, one line per algorithm (curves interpolated onto a common grid).
+- the policy-verification results the runs carry (``RUN/verification.json``: property -> value),
+  per algorithm;
+- ``report.md`` linking all of them.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from scmgc.diagnostics import SpecError
+from scmgc.experiments.runs import Run, by_label, read_runs
+
+GRID_POINTS = 200
+
+
+def parse_checkpoints(text: str | None) -> list[int] | None:
+    """``1e6,2e6`` → ``[1000000, 2000000]``; None: the default.
+
+    >>> parse_checkpoints("1e6, 2.5e6")
+    [1000000, 2500000]
+    """
+    if text is None:
+        return None
+    try:
+        points = [int(float(t)) for t in text.split(",") if t.strip()]
+    except ValueError:
+        raise SpecError(f"bad --checkpoints `{text}`", hint="env steps separated by commas, e.g. 1e6,2e6") from None
+    if not points or any(p <= 0 for p in points):
+        raise SpecError(f"bad --checkpoints `{text}`", hint="positive env steps, e.g. 1e6,2e6")
+    return sorted(points)
+
+
+def default_checkpoints(runs: list[Run], n: int = 5) -> list[int]:
+    """``n`` evenly spaced env steps up to the shortest run's last row."""
+    shortest = min(r.last_step for r in runs)
+    return sorted({int(round(shortest * (k + 1) / n)) for k in range(n)} - {0}) or [shortest]
+
+
+def mean_std(values: list[float]) -> tuple[float, float, int]:
+    """Mean and sample standard deviation (0 for one value) of the non-NaN ``values``, and their count.
+
+    >>> mean_std([1.0, 3.0, float("nan")])
+    (2.0, 1.4142135623730951, 2)
+    """
+    v = [x for x in values if not math.isnan(x)]
+    if not v:
+        return math.nan, math.nan, 0
+    return float(np.mean(v)), float(np.std(v, ddof=1)) if len(v) > 1 else 0.0, len(v)
+
+
+def metrics(runs: list[Run]) -> list[tuple[str, str]]:
+    """(column of progress.csv, its name in the tables) for every cost, then the return."""
+    names: list[str] = []
+    for r in runs:
+        names += [n for n in r.cost_names if n not in names]
+    return [(f"cost/{n}", f"cost {n}") for n in names] + [("mean_return", "return")]
+
+
+def table_rows(groups: dict[str, list[Run]], checkpoints: list[int]) -> list[dict]:
+    """The long form of Table 2: one row per (algorithm, metric, checkpoint)."""
+    rows = []
+    all_runs = [r for rs in groups.values() for r in rs]
+    for column, metric in metrics(all_runs):
+        for label, runs in groups.items():
+            for c in checkpoints:
+                mean, std, n = mean_std([r.value_at(column, c) for r in runs])
+                rows.append({"algorithm": label, "metric": metric, "env_steps": c, "mean": mean, "std": std,
+                             "seeds": n})
+    return rows
+
+
+def _cell(mean: float, std: float, n: int) -> str:
+    return "—" if n == 0 else f"{mean:.3g} ± {std:.2g}"
+
+
+def steps_label(steps: int) -> str:
+    """``2000000`` → ``2M``, ``4096`` → ``4.1k``.
+
+    >>> steps_label(2_000_000), steps_label(250_000), steps_label(4096), steps_label(300)
+    ('2M', '250k', '4.1k', '300')
+    """
+    for unit, scale in (("M", 1e6), ("k", 1e3)):
+        if steps >= scale:
+            return f"{steps / scale:.3g}{unit}"
+    return str(steps)
+
+
+def markdown_tables(rows: list[dict], checkpoints: list[int]) -> str:
+    """One markdown table per metric: algorithms down, checkpoints across."""
+    out = []
+    for metric in dict.fromkeys(r["metric"] for r in rows):
+        out += [f"### Average episode {metric} (mean ± std over seeds)", "",
+                "| algorithm | seeds | " + " | ".join(steps_label(c) for c in checkpoints) + " |",
+                "|---|---|" + "---|" * len(checkpoints)]
+        for label in dict.fromkeys(r["algorithm"] for r in rows):
+            cells = [r for r in rows if r["metric"] == metric and r["algorithm"] == label]
+            seeds = max(r["seeds"] for r in cells)
+            out.append(f"| {label} | {seeds} | " + " | ".join(_cell(r["mean"], r["std"], r["seeds"]) for r in cells) + " |")
+        out.append("")
+    return "\n".join(out)
+
+
+def write_table_csv(rows: list[dict], path: Path) -> None:
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+# -- figures -----------------------------------------------------------------------------------
+def curve_band(runs: list[Run], column: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(grid, mean, min, max) over seeds, on a grid up to the shortest seed's last row."""
+    end = min(r.last_step for r in runs)
+    start = min(min((r["env_steps"] for r in run.rows), default=end) for run in runs)
+    grid = np.linspace(start, end, GRID_POINTS) if end > start else np.array([float(end)])
+    ys = np.array([r.curve(column, grid) for r in runs])
+    keep = ~np.isnan(ys).any(axis=0)
+    ys, grid = ys[:, keep], grid[keep]
+    return grid, ys.mean(axis=0), ys.min(axis=0), ys.max(axis=0)
+
+
+def plot_curves(groups: dict[str, list[Run]], column: str, ylabel: str, title: str, stem: Path) -> list[Path]:
+    """One line per algorithm (mean over seeds) with its min-max band; writes stem.png and stem.svg."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=120)
+    for k, (label, runs) in enumerate(groups.items()):
+        grid, mean, lo, hi = curve_band(runs, column)
+        if len(grid) == 0:
+            continue
+        color = f"C{k % 10}"
+        marker = "o" if len(grid) < 3 else None
+        ax.plot(grid, mean, color=color, marker=marker, label=f"{label} ({len(runs)} seeds)")
+        ax.fill_between(grid, lo, hi, color=color, alpha=0.2, linewidth=0)
+    ax.set_xlabel("env steps")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small")
+    fig.tight_layout()
+    paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
+    for p in paths:
+        fig.savefig(p)
+    plt.close(fig)
+    return paths
+
+
+# -- policy verification -----------------------------------------------------------------------
+def verification_results(groups: dict[str, list[Run]]) -> str:
+    """A markdown table of each run's ``verification.json`` (property -> value), or a note that none has one."""
+    lines = []
+    for label, runs in groups.items():
+        for r in runs:
+            path = r.folder / "verification.json"
+            if path.exists():
+                data = json.loads(path.read_text())
+                lines.append(f"| {label} | {r.seed} | " + "; ".join(f"{k}: {v}" for k, v in data.items()) + " |")
+    if not lines:
+        return ("No run carries policy-verification results (`RUN/verification.json`); "
+                "`scmgc train` writes none on this branch.\n")
+    return "\n".join(["| algorithm | seed | results |", "|---|---|---|", *lines]) + "\n"
+
+
+# -- the report --------------------------------------------------------------------------------
+def write_report(paths: list[Path], outdir: Path, checkpoints: list[int] | None = None) -> list[Path]:
+    """Table 2, Figure 6, cost curves and report.md for the runs at/under ``paths``; the files written."""
+    runs = [r for r in read_runs(paths) if r.rows]
+    if not runs:
+        raise SpecError("none of the runs has a progress row yet", hint="let them train past one log interval")
+    groups = by_label(runs)
+    checkpoints = checkpoints or default_checkpoints(runs)
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    rows = table_rows(groups, checkpoints)
+    tables = markdown_tables(rows, checkpoints)
+    (outdir / "table2.md").write_text(tables)
+    write_table_csv(rows, outdir / "table2.csv")
+    written = [outdir / "table2.md", outdir / "table2.csv"]
+    figures = [("return", plot_curves(groups, "mean_return", "mean episode return (team)",
+                                       "Training return (Figure 6)", outdir / "fig6_return"))]
+    for column, metric in metrics(runs)[:-1]:
+        name = column.removeprefix("cost/")
+        figures.append((metric, plot_curves(groups, column, f"mean episode cost ({name})",
+                                            f"Training cost: {name}", outdir / f"fig6_cost_{name}")))
+    written += [p for _, ps in figures for p in ps]
+    specs = sorted({r.spec for r in runs})
+    md = ["# Training report", "",
+          f"Runs: {len(runs)} ({', '.join(f'{k}: {len(v)}' for k, v in groups.items())}) of "
+          + ", ".join(f"`{s}`" for s in specs) + ".", "",
+          "## Table 2: average episode cost at env-step checkpoints", "",
+          "Also as [CSV](table2.csv). A value is the run's last progress row at or before the "
+          "checkpoint; — where no seed reached it.", "", tables,
+          "## Figure 6: training curves", "",
+          "Mean over seeds, shaded from the minimum to the maximum seed.", ""]
+    for metric, (png, svg) in figures:
+        md += [f"![{metric}]({png.name})", "", f"([SVG]({svg.name}))", ""]
+    md += ["## Policy verification", "", verification_results(groups)]
+    (outdir / "report.md").write_text("\n".join(md))
+    return written + [outdir / "report.md"]

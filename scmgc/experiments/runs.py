@@ -1,0 +1,93 @@
+"""Training runs read back for reports: found under folders, grouped by algorithm and shield setting,
+their progress curves put on a common grid of env steps."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from scmgc.diagnostics import SpecError
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run folder: its label (algorithm, ``-shield``/``-noshield`` when not the algorithm's
+    default), seed, spec and progress rows."""
+
+    folder: Path
+    label: str
+    seed: int
+    spec: str
+    rows: tuple[dict[str, float], ...]
+
+    @property
+    def cost_names(self) -> tuple[str, ...]:
+        return tuple(k.removeprefix("cost/") for k in (self.rows[0] if self.rows else {}) if k.startswith("cost/"))
+
+    @property
+    def last_step(self) -> int:
+        return int(self.rows[-1]["env_steps"]) if self.rows else 0
+
+    def value_at(self, column: str, steps: float) -> float:
+        """``column`` of the last row logged at or before ``steps`` env steps (NaN rows skipped);
+        NaN when the run has not reached ``steps``."""
+        if self.last_step < steps:
+            return math.nan
+        values = [r[column] for r in self.rows if r["env_steps"] <= steps and not math.isnan(r[column])]
+        return values[-1] if values else math.nan
+
+    def curve(self, column: str, grid: np.ndarray) -> np.ndarray:
+        """``column`` linearly interpolated onto ``grid`` (env steps), NaN rows skipped."""
+        pts = [(r["env_steps"], r[column]) for r in self.rows if not math.isnan(r[column])]
+        if not pts:
+            return np.full(len(grid), math.nan)
+        x, y = np.array(pts).T
+        return np.interp(grid, x, y, left=math.nan)
+
+
+def default_shield(algo: str) -> bool:
+    from scmgc.train.config import resolve
+
+    return resolve(algo).shield
+
+
+def label_of(algo: str, shield: bool) -> str:
+    """The algorithm, marked when its shield setting is not its default (SCPO's is on).
+
+    >>> label_of("scpo", True), label_of("scpo", False), label_of("seac", True)
+    ('scpo', 'scpo-noshield', 'seac-shield')
+    """
+    if shield == default_shield(algo):
+        return algo
+    return f"{algo}-shield" if shield else f"{algo}-noshield"
+
+
+def read_runs(paths: list[Path]) -> list[Run]:
+    """Every run folder (one with run.json) at or under ``paths``, in path order."""
+    from scmgc.train.trainer import read_progress
+
+    folders: list[Path] = []
+    for p in map(Path, paths):
+        found = [p] if (p / "run.json").exists() else sorted(f.parent for f in p.rglob("run.json"))
+        if not found:
+            raise SpecError(f"`{p}` holds no training run (no run.json at or under it)",
+                            hint="give run folders of scmgc train / scmgc sweep, or the folder holding them")
+        folders += [f for f in found if f not in folders]
+    runs = []
+    for f in folders:
+        meta = json.loads((f / "run.json").read_text())
+        runs.append(Run(f, label_of(meta["algo"], bool(meta["config"]["shield"])), int(meta["seed"]),
+                        meta["spec"], tuple(read_progress(f / "progress.csv"))))
+    return runs
+
+
+def by_label(runs: list[Run]) -> dict[str, list[Run]]:
+    """Runs grouped by label, labels in first-seen order, seeds in order."""
+    groups: dict[str, list[Run]] = {}
+    for r in runs:
+        groups.setdefault(r.label, []).append(r)
+    return {k: sorted(v, key=lambda r: r.seed) for k, v in groups.items()}

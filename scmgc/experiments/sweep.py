@@ -1,0 +1,257 @@
+"""``scmgc sweep``: one ``scmgc train`` run per (algorithm, shield setting, seed), run in parallel.
+
+A sweep's runs live at ``OUT/<label>/<spec>-<algo>-s<seed>`` (``label`` is the algorithm with its
+shield setting, e.g. ``scpo`` or ``scpo-noshield``), so a sweep started again finds them: a
+finished run (``summary.json``, not interrupted, at its step budget) is skipped, one with a
+checkpoint is resumed exactly, one killed before its first checkpoint starts over. Asking for more
+steps than a finished run had extends it from its last checkpoint: that is how a long sweep is run
+in chunks over several sittings.
+
+Backends: ``local`` (a process pool sized to the cores) and ``ray`` (``ray[tune]``, optional: a
+local Ray started here, or an existing cluster at ``address``). Each run is one process with one
+torch thread; the parent prints one line per run (steps, return, cost, steps/s) as they change.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+from scmgc.diagnostics import SpecError
+
+ALGORITHMS = ("scpo", "mappo-lag", "seac", "snac", "iac")
+SHIELD_SUFFIXES = {"-shield": True, "-noshield": False}
+BACKENDS = ("local", "ray")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of a sweep: what to train and where its folder is."""
+
+    spec: Path
+    algo: str
+    shield: bool | None  # None: the algorithm's default (on for SCPO)
+    seed: int
+    label: str
+    out: Path
+    overrides: tuple[tuple[str, Any], ...] = ()
+    config_file: Path | None = None
+
+    @property
+    def folder(self) -> Path:
+        return self.out / self.label / f"{self.spec.stem}-{self.algo}-s{self.seed}"
+
+
+def parse_algos(text: str) -> list[tuple[str, str, bool | None]]:
+    """``scpo,scpo-noshield,seac`` → (label, algorithm, shield) per entry.
+
+    >>> parse_algos("scpo,scpo-noshield,seac-shield")
+    [('scpo', 'scpo', None), ('scpo-noshield', 'scpo', False), ('seac-shield', 'seac', True)]
+    """
+    out = []
+    for label in (t.strip() for t in text.split(",") if t.strip()):
+        algo, shield = label, None
+        for suffix, on in SHIELD_SUFFIXES.items():
+            if label.endswith(suffix):
+                algo, shield = label.removesuffix(suffix), on
+        if algo not in ALGORITHMS:
+            raise SpecError(f"unknown algorithm `{label}` in --algos",
+                            hint=f"one of {', '.join(ALGORITHMS)}, each optionally with -shield or -noshield")
+        out.append((label, algo, shield))
+    if not out:
+        raise SpecError("--algos is empty", hint="e.g. --algos scpo,seac")
+    return out
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``0..4`` (inclusive) or ``0,1,2``.
+
+    >>> parse_seeds("0..2"), parse_seeds("3,5")
+    ([0, 1, 2], [3, 5])
+    """
+    try:
+        if ".." in text:
+            lo, hi = (int(x) for x in text.split(".."))
+            seeds = list(range(lo, hi + 1))
+        else:
+            seeds = [int(s) for s in text.split(",")]
+    except ValueError:
+        raise SpecError(f"bad --seeds `{text}`", hint="a range like 0..4 or integers like 0,1,2") from None
+    if not seeds:
+        raise SpecError(f"--seeds `{text}` names no seed", hint="a range like 0..4 (both ends included)")
+    return seeds
+
+
+def plan(spec: Path, algos: str, seeds: str, out: Path, overrides: dict[str, Any] | None = None,
+         config_file: Path | None = None) -> list[RunSpec]:
+    """The sweep's runs, algorithm-major (every seed of the first algorithm first). ``config_file``
+    (YAML, as ``scmgc train --config``) applies to every run; ``overrides`` win over it."""
+    if not Path(spec).exists():
+        raise SpecError(f"spec file `{spec}` does not exist")
+    extra = tuple(sorted((k, v) for k, v in (overrides or {}).items() if v is not None))
+    return [RunSpec(Path(spec), algo, shield, seed, label, Path(out), extra, config_file)
+            for label, algo, shield in parse_algos(algos) for seed in parse_seeds(seeds)]
+
+
+# -- one run (in a worker process) -------------------------------------------------------------
+def run_status(folder: Path, steps: int | None = None) -> str:
+    """``done``, ``partial`` (has a checkpoint), ``broken`` (no checkpoint yet) or ``new``."""
+    if not (folder / "run.json").exists():
+        return "new"
+    summary = folder / "summary.json"
+    if summary.exists():
+        data = json.loads(summary.read_text())
+        target = steps if steps is not None else json.loads((folder / "run.json").read_text())["config"]["steps"]
+        if not data["interrupted"] and data["env_steps"] >= target:
+            return "done"
+    return "partial" if (folder / "checkpoints" / "latest").exists() else "broken"
+
+
+def _extend_budget(folder: Path, steps: int) -> None:
+    """Raise a run's step budget (run.json) so a resume trains on to ``steps``."""
+    meta_path = folder / "run.json"
+    meta = json.loads(meta_path.read_text())
+    if meta["config"]["steps"] < steps:
+        meta["config"]["steps"] = steps
+        meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+
+
+def execute(run: RunSpec, log_every: int | None = None) -> dict[str, Any]:
+    """Train (or resume, or skip) one run; returns its summary plus ``status`` (what was done)."""
+    from scmgc.train import trainer as T
+    from scmgc.train.command import default_env, resolve_config
+
+    T.set_threads(1)
+    if log_every is not None:  # the trainer's row interval is a module setting; this process is ours
+        T.LOG_EVERY_STEPS = log_every
+    overrides = dict(run.overrides)
+    steps = overrides.get("steps")
+    status = run_status(run.folder, steps)
+    if status == "done":
+        return _skipped(run)
+    if status == "partial":
+        if steps is not None:
+            _extend_budget(run.folder, steps)
+        result = T.Trainer.resume(run.folder).train()
+    else:
+        if status == "broken":  # killed before its first checkpoint: nothing to resume from
+            shutil.rmtree(run.folder)
+        overrides = {**overrides, "seeds": [run.seed], "shield": run.shield}
+        cfg = resolve_config(run.spec, run.algo, run.config_file, overrides)
+        trainer = T.Trainer.create(run.spec, run.algo, cfg, run.seed, run.folder.parent, default_env(run.spec))
+        if trainer.run != run.folder:
+            raise SpecError(f"run folder `{trainer.run}` is not where the sweep expected `{run.folder}`")
+        result = trainer.train()
+    return {"env_steps": result.env_steps, "mean_return": result.mean_return, "mean_costs": result.mean_costs,
+            "steps_per_second": result.steps_per_second, "interrupted": result.interrupted,
+            "status": "resumed" if status == "partial" else "trained"}
+
+
+def _skipped(run: RunSpec) -> dict[str, Any]:
+    return {**json.loads((run.folder / "summary.json").read_text()), "status": "skipped"}
+
+
+# -- progress ----------------------------------------------------------------------------------
+def progress_line(run: RunSpec) -> str:
+    """``label s<seed>: <steps> steps  return R  cost/<name> C  <sps> steps/s`` from progress.csv."""
+    from scmgc.train.trainer import read_progress
+
+    head = f"{run.label} s{run.seed}"
+    rows = read_progress(run.folder / "progress.csv") if run.folder.exists() else []
+    if not rows:
+        return f"{head}: waiting"
+    last = rows[-1]
+    costs = "  ".join(f"{k} {v:.3g}" for k, v in last.items() if k.startswith("cost/") and not math.isnan(v))
+    return (f"{head}: {int(last['env_steps'])} steps  return {last['mean_return']:.3g}  {costs}  "
+            f"{last.get('sps', 0):.0f} steps/s")
+
+
+class Progress:
+    """Prints a run's line whenever it changes (at most every ``every`` seconds)."""
+
+    def __init__(self, runs: Iterable[RunSpec], echo: Callable[[str], None], every: float = 10.0):
+        self.runs, self.echo, self.every = list(runs), echo, every
+        self.shown: dict[RunSpec, str] = {}
+        self.last = 0.0
+
+    def poll(self, force: bool = False) -> None:
+        if not force and time.monotonic() - self.last < self.every:
+            return
+        self.last = time.monotonic()
+        for run in self.runs:
+            line = progress_line(run)
+            if self.shown.get(run) != line:
+                self.shown[run] = line
+                self.echo(line)
+
+
+# -- backends ----------------------------------------------------------------------------------
+def run_local(runs: list[RunSpec], jobs: int, progress: Progress, log_every: int | None,
+              address: str | None = None) -> list[dict]:
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        futures = [pool.submit(execute, run, log_every) for run in runs]
+        while not all(f.done() for f in futures):
+            progress.poll()
+            time.sleep(0.5)
+        return [f.result() for f in futures]
+
+
+def run_ray(runs: list[RunSpec], jobs: int, progress: Progress, log_every: int | None,
+            address: str | None) -> list[dict]:
+    try:
+        import ray
+    except ImportError:
+        raise SpecError("the ray backend needs Ray, which is not installed",
+                        hint='pip install "scmgc[ray]", or use --backend local') from None
+    started = not ray.is_initialized()
+    if started:
+        # a local Ray sized to --jobs, or the cluster at --address; our package on the workers' path
+        kw: dict[str, Any] = {"address": address} if address else {"num_cpus": jobs, "include_dashboard": False}
+        ray.init(log_to_driver=False, runtime_env={"env_vars": {"PYTHONPATH": _package_root()}}, **kw)
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=0)(execute)
+        pending = {remote.remote(run, log_every): i for i, run in enumerate(runs)}
+        results: dict[int, dict] = {}
+        while pending:
+            ready, _ = ray.wait(list(pending), timeout=0.5)
+            for ref in ready:
+                results[pending.pop(ref)] = ray.get(ref)
+            progress.poll()
+        return [results[i] for i in range(len(runs))]
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _package_root() -> str:
+    return str(Path(__file__).resolve().parents[2])
+
+
+def sweep(runs: list[RunSpec], backend: str = "local", jobs: int | None = None, address: str | None = None,
+          echo: Callable[[str], None] = print, log_every: int | None = None, every: float = 10.0) -> list[dict]:
+    """Run every run of ``runs`` not yet finished; returns each one's summary (and status)."""
+    if backend not in BACKENDS:
+        raise SpecError(f"unknown backend `{backend}`", hint="local or ray")
+    # finished runs are read here, not sent to a worker (starting one costs seconds of imports)
+    results: dict[int, dict] = {i: _skipped(r) for i, r in enumerate(runs)
+                                if run_status(r.folder, dict(r.overrides).get("steps")) == "done"}
+    todo = [r for i, r in enumerate(runs) if i not in results]
+    if todo:
+        jobs = max(1, min(jobs or os.cpu_count() or 1, len(todo)))
+        progress = Progress(todo, echo, every)
+        todo_index = [i for i in range(len(runs)) if i not in results]
+        run = run_ray if backend == "ray" else run_local
+        results.update(zip(todo_index, run(todo, jobs, progress, log_every, address)))
+        progress.poll(force=True)
+    results = [results[i] for i in range(len(runs))]
+    for run, res in zip(runs, results):
+        costs = "  ".join(f"{k} {v:.4g}" for k, v in res["mean_costs"].items())
+        echo(f"{run.folder}: {res['status']}, {res['env_steps']} steps, mean return {res['mean_return']:.4g}  {costs}")
+    return results

@@ -1,0 +1,106 @@
+"""`scmgc sweep` (scmgc/experiments/sweep.py): real training runs in worker processes; a sweep killed
+after its first run finished and started again completes every run without rerunning the first;
+the same sweep on Ray; bad arguments are diagnostics."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from scmgc.cli import main
+from scmgc.experiments.sweep import plan, run_status
+from scmgc.train.trainer import read_progress
+
+ROOT = Path(__file__).resolve().parents[1]
+CORRIDOR = ROOT / "examples" / "corridor-2ag.scmg"
+STEPS = 400  # 10 updates of 8 copies x 5 steps (SEAC's and IAC's n_steps)
+SMALL = "max_steps: 20\ncheckpoint_every: 2\n"
+
+
+def sweep_args(out: Path, cfg: Path, *extra: str) -> list[str]:
+    return ["sweep", str(CORRIDOR), "--algos", "seac,iac", "--seeds", "0..1", "--steps", str(STEPS),
+            "--envs", "8", "--jobs", "1", "--log-every", "40", "--config", str(cfg), "--out", str(out), *extra]
+
+
+def assert_complete(out: Path) -> list[Path]:
+    runs = [r.folder for r in plan(CORRIDOR, "seac,iac", "0..1", out, {"steps": STEPS})]
+    for folder in runs:
+        assert run_status(folder, STEPS) == "done", folder
+        rows = read_progress(folder / "progress.csv")
+        assert [r["env_steps"] for r in rows] == [40.0 * k for k in range(1, 11)]  # every row once, in order
+        # 8 copies x 50 steps: episodes of 20 steps and a reset step each end at steps 20 and 41
+        assert rows[-1]["episodes"] == 16
+    return runs
+
+
+@pytest.fixture
+def cfg(tmp_path) -> Path:
+    path = tmp_path / "small.yaml"
+    path.write_text(SMALL)
+    return path
+
+
+def test_killed_sweep_resumes_and_skips_finished_runs(tmp_path, cfg):
+    out = tmp_path / "runs"
+    first = out / "seac" / "corridor-2ag-seac-s0"
+    proc = subprocess.Popen([sys.executable, "-m", "scmgc.cli", *sweep_args(out, cfg)], cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not (first / "summary.json").exists():
+            assert proc.poll() is None and time.monotonic() < deadline, "the sweep ended before its first run"
+            time.sleep(0.05)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its worker, as a crash would
+        proc.wait()
+    done_before = {f: f.stat().st_mtime_ns for f in out.rglob("summary.json")}
+    first_rows = (first / "progress.csv").read_text()
+    assert len(done_before) < 4  # killed mid-sweep
+
+    res = CliRunner().invoke(main, sweep_args(out, cfg))
+    assert res.exit_code == 0, res.output
+    assert f"{first}: skipped" in res.output
+    assert (first / "progress.csv").read_text() == first_rows
+    assert (first / "summary.json").stat().st_mtime_ns == done_before[first / "summary.json"]
+    runs = assert_complete(out)
+    assert sum(f"{r}: skipped" in res.output for r in runs) == len(done_before)
+
+
+def test_sweep_extends_a_finished_run(tmp_path, cfg):
+    out = tmp_path / "runs"
+    args = ["sweep", str(CORRIDOR), "--algos", "iac", "--seeds", "0", "--envs", "8", "--jobs", "1",
+            "--log-every", "40", "--config", str(cfg), "--out", str(out)]
+    assert CliRunner().invoke(main, [*args, "--steps", "200"]).exit_code == 0
+    res = CliRunner().invoke(main, [*args, "--steps", "400"])
+    assert res.exit_code == 0 and "resumed, 400 steps" in res.output, res.output
+    folder = out / "iac" / "corridor-2ag-iac-s0"
+    assert json.loads((folder / "run.json").read_text())["config"]["steps"] == 400
+    assert [r["env_steps"] for r in read_progress(folder / "progress.csv")] == [40.0 * k for k in range(1, 11)]
+
+
+def test_ray_backend_runs_the_sweep(tmp_path, cfg):
+    pytest.importorskip("ray")  # the optional extra (CI installs it)
+    out = tmp_path / "runs"
+    res = CliRunner().invoke(main, sweep_args(out, cfg, "--backend", "ray", "--jobs", "2"))
+    assert res.exit_code == 0, res.output
+    assert res.output.count(": trained, 400 steps") == 4
+    assert_complete(out)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--algos", "scpo,ppo"], "unknown algorithm `ppo` in --algos"),
+    (["--algos", ","], "--algos is empty"),
+    (["--seeds", "0..x"], "bad --seeds `0..x`"),
+    (["--seeds", "3..1"], "--seeds `3..1` names no seed"),
+])
+def test_bad_sweep_arguments_are_diagnostics(tmp_path, args, message):
+    res = CliRunner().invoke(main, ["sweep", str(CORRIDOR), *args, "--out", str(tmp_path)])
+    assert res.exit_code == 2 and message in res.output and "Traceback" not in res.output
