@@ -1,0 +1,174 @@
+"""``scmgc simulate``: the robots' states step by step under a learned or a random policy (the paper's
+Figures 5 and 7), as a table (every model variable per step, costs per step, collisions marked) and
+as a GIF with one frame per state (the initial state, then one per step).
+
+The model env's ``render()`` is text, so a frame is drawn here: the grid with each robot at its
+``<robot>_x``/``<robot>_y`` (a filled marker when it carries a shelf), and the state's text below.
+Specs whose variables have no such coordinates get the text alone.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import re
+from pathlib import Path
+
+import torch
+
+from scmgc.diagnostics import SpecError
+from scmgc.train.policy import masked_log_probs
+
+COLLISION = "collision"
+
+
+class RandomActors:
+    """Uniform over each agent's allowed actions (the masks of the env and, if on, the shield)."""
+
+    def log_probs(self, obs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        return masked_log_probs(torch.zeros(mask.shape), mask)
+
+
+def load_actors(run: Path):
+    """The actors of run folder ``run`` at its latest checkpoint, and the run's metadata."""
+    from scmgc.train.trainer import Trainer, read_run
+
+    meta = read_run(run)
+    return Trainer.resume(run).algorithm.actors, meta
+
+
+def _base(env):
+    while hasattr(env, "env"):
+        env = env.env
+    return env
+
+
+def simulate(spec: Path, actors, steps: int, seed: int, shield: bool) -> tuple[list[str], list[dict]]:
+    """``steps`` steps of one env copy; (cost names, one row per state: ``step``, the variables,
+    each cost of the step that led to it and ``collision`` yes/no)."""
+    from scmgc.pipeline import load
+    from scmgc.train.collector import Collector, build_env, cost_info
+
+    game = load(spec)
+    costs = cost_info(game).names
+    env = build_env(spec, "model", 1, shield, max_steps=steps + 1, game=game)
+    collector = Collector(env, len(costs), seed)
+    rows = [{"step": 0, **_base(env).snapshots()[0]["variables"], **{f"cost/{c}": 0.0 for c in costs},
+             COLLISION: ""}]
+    with torch.no_grad():
+        for t in range(1, steps + 1):
+            r = collector.rollout(actors, 1, costs)
+            step_costs = {c: float(r.costs[0, 0, k].sum()) for k, c in enumerate(costs)}
+            hit = any(v > 0 for c, v in step_costs.items() if c.startswith(COLLISION))
+            rows.append({"step": t, **_base(env).snapshots()[0]["variables"],
+                         **{f"cost/{c}": v for c, v in step_costs.items()}, COLLISION: "yes" if hit else ""})
+    return list(costs), rows
+
+
+def table_text(rows: list[dict]) -> str:
+    """A fixed-width table of the rows, collisions marked ``<- collision``."""
+    cols = [c for c in rows[0] if c != COLLISION]
+    width = {c: max(len(c), *(len(_fmt(r[c])) for r in rows)) for c in cols}
+    lines = ["  ".join(c.rjust(width[c]) for c in cols)]
+    for r in rows:
+        lines.append("  ".join(_fmt(r[c]).rjust(width[c]) for c in cols) + ("  <- collision" if r[COLLISION] else ""))
+    return "\n".join(lines)
+
+
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
+
+
+def write_csv(rows: list[dict], path: Path) -> None:
+    with Path(path).open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows({k: v if k == COLLISION else _fmt(v) for k, v in r.items()} for r in rows)
+
+
+def robots(row: dict) -> list[str]:
+    """Names ``R`` with ``R_x`` and ``R_y`` variables, in order.
+
+    >>> robots({"r1_x": 0, "r1_y": 1, "r2_x": 3, "r2_y": 1, "req": 2})
+    ['r1', 'r2']
+    """
+    return [m.group(1) for k in row if (m := re.fullmatch(r"(.+)_x", k)) and f"{m.group(1)}_y" in row]
+
+
+def frames(rows: list[dict]):
+    """One PIL image per row."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from PIL import Image
+
+    names = robots(rows[0])
+    xs = [r[f"{n}_x"] for r in rows for n in names] or [0]
+    ys = [r[f"{n}_y"] for r in rows for n in names] or [0]
+    out = []
+    for row in rows:
+        fig = plt.figure(figsize=(4, 4.6), dpi=80)
+        ax = fig.add_axes((0.1, 0.3, 0.85, 0.62))
+        for k, n in enumerate(names):
+            carrying = any(bool(row[v]) for v in row if v.startswith(n) and ("shelf" in v or "carr" in v or "load" in v))
+            ax.scatter([row[f"{n}_x"]], [row[f"{n}_y"]], s=300, color=f"C{k}",
+                       facecolors=f"C{k}" if carrying else "none", linewidths=2, label=n)
+        ax.set_xlim(min(xs) - 0.5, max(xs) + 0.5)
+        ax.set_ylim(max(ys) + 0.5, min(ys) - 0.5)  # row 0 at the top, as in the layout
+        ax.set_aspect("equal")
+        ax.grid(alpha=0.3)
+        ax.set_title(f"step {row['step']}" + ("  COLLISION" if row[COLLISION] else ""),
+                     color="red" if row[COLLISION] else "black")
+        text = ", ".join(f"{k}={_fmt(v)}" for k, v in row.items() if k not in ("step", COLLISION)
+                         and not k.startswith("cost/"))
+        fig.text(0.02, 0.02, "\n".join(_wrap(text, 52)), fontsize=6, family="monospace")
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png")
+        plt.close(fig)
+        buf.seek(0)
+        out.append(Image.open(buf).convert("RGB"))
+    return out
+
+
+def _wrap(text: str, width: int) -> list[str]:
+    return [text[i:i + width] for i in range(0, len(text), width)] or [""]
+
+
+def write_gif(rows: list[dict], path: Path, ms_per_frame: int = 300) -> int:
+    """The animation of ``rows``; returns its frame count."""
+    images = frames(rows)
+    images[0].save(path, save_all=True, append_images=images[1:], duration=ms_per_frame, loop=0)
+    return len(images)
+
+
+def run_simulate(spec: Path, policy_run: Path | None, steps: int, seed: int, shield: bool | None,
+                 table: Path | None, gif: Path | None) -> str:
+    """The command: simulate, write the CSV/GIF asked for, return the table (and what was written)."""
+    if steps < 1:
+        raise SpecError(f"--steps must be at least 1, not {steps}")
+    if policy_run is not None:
+        actors, meta = load_actors(policy_run)
+        if Path(meta["spec"]).resolve() != Path(spec).resolve():
+            raise SpecError(f"run `{policy_run}` was trained on `{meta['spec']}`, not `{spec}`",
+                            hint="simulate the spec the run was trained on")
+        shield = bool(meta["config"]["shield"]) if shield is None else shield
+        who = f"policy of {policy_run} ({meta['algo']})"
+    else:
+        actors, shield, who = RandomActors(), bool(shield), "random policy"
+    _, rows = simulate(Path(spec), actors, steps, seed, shield)
+    n_hits = sum(1 for r in rows if r[COLLISION])
+    lines = [f"{spec}: {steps} steps of the {who}, seed {seed}, shield {'on' if shield else 'off'}: "
+             f"{n_hits} collision step(s)", table_text(rows)]
+    if table is not None:
+        write_csv(rows, table)
+        lines.append(f"wrote {table}")
+    if gif is not None:
+        n = write_gif(rows, gif)
+        lines.append(f"wrote {gif} ({n} frames)")
+    return "\n".join(lines)
+

@@ -1,0 +1,96 @@
+"""`scmgc simulate` (scmgc/experiments/simulate.py): trajectories of the corridor warehouse under a
+random and a learned policy; collisions marked exactly where the robots met or swapped; the shield
+removes them; the GIF has one frame per state; bad input is a diagnostic."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+from PIL import Image
+
+from scmgc.cli import main
+from scmgc.train import trainer as T
+from scmgc.train.config import resolve
+
+ROOT = Path(__file__).resolve().parents[1]
+CORRIDOR = ROOT / "examples" / "corridor-2ag.scmg"
+OTHER_SPEC = ROOT / "specs" / "paper-warehouse.scmg"
+
+
+def simulate(tmp_path: Path, *args: str) -> tuple[str, list[dict]]:
+    table = tmp_path / "table.csv"
+    res = CliRunner().invoke(main, ["simulate", str(CORRIDOR), "--table", str(table), *args])
+    assert res.exit_code == 0, res.output
+    with table.open() as f:
+        return res.output, [{k: (v if k == "collision" else float(v)) for k, v in r.items()} for r in csv.DictReader(f)]
+
+
+def cell(row: dict, robot: str) -> tuple[float, float]:
+    return row[f"{robot}_x"], row[f"{robot}_y"]
+
+
+@pytest.mark.parametrize("seed", [1])
+def test_random_policy_trajectory_marks_collisions_where_robots_meet(tmp_path, seed):
+    out, rows = simulate(tmp_path, "--steps", "150", "--seed", str(seed))
+    assert [r["step"] for r in rows] == list(range(151))
+    assert cell(rows[0], "r1") == (0, 1) and cell(rows[0], "r2") == (4, 1)  # the spec's start cells
+    met = 0
+    for before, after in zip(rows, rows[1:]):
+        for robot in ("r1", "r2"):  # absolute kinematics: at most one cell per step
+            (x0, y0), (x1, y1) = cell(before, robot), cell(after, robot)
+            assert abs(x1 - x0) + abs(y1 - y0) <= 1
+        same = cell(after, "r1") == cell(after, "r2")
+        swapped = cell(after, "r1") == cell(before, "r2") and cell(after, "r2") == cell(before, "r1")
+        assert (after["collision"] == "yes") == (after["cost/collision"] > 0) == (same or swapped)
+        met += same or swapped
+    assert met > 0  # a random pair in a corridor does collide
+    assert f"shield off: {met} collision step(s)" in out and out.count("<- collision") == met
+
+
+def test_same_seed_same_trajectory(tmp_path):
+    assert simulate(tmp_path, "--steps", "40", "--seed", "3")[1] == simulate(tmp_path, "--steps", "40", "--seed", "3")[1]
+
+
+def test_shield_removes_every_collision(tmp_path):
+    out, rows = simulate(tmp_path, "--steps", "150", "--shield", "on")
+    assert "shield on: 0 collision step(s)" in out
+    assert all(r["cost/collision"] == 0 and r["collision"] == "" for r in rows)
+    assert len({cell(r, "r1") for r in rows}) > 3  # the robots still move
+
+
+def test_gif_has_a_frame_per_state(tmp_path):
+    gif = tmp_path / "run.gif"
+    out, _ = simulate(tmp_path, "--steps", "12", "--gif", str(gif))
+    assert f"wrote {gif} (13 frames)" in out
+    image = Image.open(gif)
+    assert image.n_frames == 13 and image.size == (320, 368)
+
+
+@pytest.fixture(scope="module")
+def seac_run(tmp_path_factory) -> Path:
+    T.set_threads(1)
+    cfg = resolve("seac", {"num_envs": 8, "max_steps": 20, "steps": 200, "shield": True})
+    return T.Trainer.create(CORRIDOR, "seac", cfg, 0, tmp_path_factory.mktemp("runs")).train().run
+
+
+def test_learned_policy_runs_as_trained(tmp_path, seac_run):
+    out, rows = simulate(tmp_path, "--policy", str(seac_run), "--steps", "30")
+    assert f"30 steps of the policy of {seac_run} (seac), seed 0, shield on: 0 collision step(s)" in out
+    assert len(rows) == 31
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--steps", "0"], "--steps must be at least 1, not 0"),
+    (["--policy", "{run}", "--spec", str(OTHER_SPEC)], "was trained on"),
+])
+def test_bad_simulate_input_is_a_diagnostic(tmp_path, seac_run, args, message):
+    argv = [a.format(run=seac_run) for a in args]
+    spec = str(CORRIDOR)
+    if "--spec" in argv:
+        spec = argv.pop(argv.index("--spec") + 1)
+        argv.remove("--spec")
+    res = CliRunner().invoke(main, ["simulate", spec, *argv])
+    assert res.exit_code == 2 and message in res.output and "Traceback" not in res.output
