@@ -41,12 +41,13 @@ class Run:
         return values[-1] if values else math.nan
 
     def curve(self, column: str, grid: np.ndarray) -> np.ndarray:
-        """``column`` linearly interpolated onto ``grid`` (env steps), NaN rows skipped."""
+        """``column`` linearly interpolated onto ``grid`` (env steps), NaN rows skipped; NaN outside
+        the logged values (not the last value held: a row without finished episodes says nothing)."""
         pts = [(r["env_steps"], r[column]) for r in self.rows if not math.isnan(r[column])]
         if not pts:
             return np.full(len(grid), math.nan)
         x, y = np.array(pts).T
-        return np.interp(grid, x, y, left=math.nan)
+        return np.interp(grid, x, y, left=math.nan, right=math.nan)
 
 
 def default_shield(algo: str) -> bool:
