@@ -177,6 +177,14 @@ def verification_results(groups: dict[str, list[Run]]) -> str:
     return "\n".join(["| algorithm | seed | results |", "|---|---|---|", *lines]) + "\n"
 
 
+def _shown(path: str) -> str:
+    """``path`` relative to the working directory when it is below it (reports get committed)."""
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd()))
+    except ValueError:
+        return path
+
+
 # -- the report --------------------------------------------------------------------------------
 def write_report(paths: list[Path], outdir: Path, checkpoints: list[int] | None = None) -> list[Path]:
     """Table 2, Figure 6, cost curves and report.md for the runs at/under ``paths``; the files written."""
@@ -199,7 +207,7 @@ def write_report(paths: list[Path], outdir: Path, checkpoints: list[int] | None 
         figures.append((metric, plot_curves(groups, column, f"mean episode cost ({name})",
                                             f"Training cost: {name}", outdir / f"fig6_cost_{name}")))
     written += [p for _, ps in figures for p in ps]
-    specs = sorted({r.spec for r in runs})
+    specs = sorted({_shown(r.spec) for r in runs})
     md = ["# Training report", "",
           f"Runs: {len(runs)} ({', '.join(f'{k}: {len(v)}' for k, v in groups.items())}) of "
           + ", ".join(f"`{s}`" for s in specs) + ".", "",
