@@ -86,13 +86,19 @@ def test_report_md_links_tables_and_figures(report):
 
 
 def test_report_shows_policy_verification_results(runs, tmp_path):
-    (runs / "seac" / "corridor-2ag-seac-s1" / "verification.json").write_text(json.dumps({"S1": 0.0}))
+    # the report reads what verify-policy writes: a real verification of the run's policy
+    from scmgc.train.verify_policy import verify_run
+
+    run = runs / "seac" / "corridor-2ag-seac-s1"
+    updates, checks, path = verify_run(run, episodes=64)
     try:
         res = CliRunner().invoke(main, ["report", str(runs / "seac"), "-o", str(tmp_path)])
     finally:
-        (runs / "seac" / "corridor-2ag-seac-s1" / "verification.json").unlink()
+        path.unlink()
     assert res.exit_code == 0, res.output
-    assert "| seac | 1 | S1: 0.0 |" in (tmp_path / "report.md").read_text()
+    s1 = next(c for c in checks if c.name == "S1@episode" and c.method == "smc")
+    row = next(line for line in (tmp_path / "report.md").read_text().splitlines() if line.startswith("| seac | 1 |"))
+    assert row.startswith(f"| seac | 1 | {updates} | ") and f"S1@episode (smc): {s1.value:.4g}" in row
 
 
 @pytest.mark.parametrize("args, message", [

@@ -6,7 +6,7 @@
   a run that has not reached the checkpoint gives no value there.
 - ``fig6_return.png/.svg`` and ``fig6_cost_<name>.png/.svg``: mean over seeds against env steps, with
   the min-max band over seeds, one line per algorithm (curves interpolated onto a common grid).
-- the policy-verification results the runs carry (``RUN/verification.json``: property -> value),
+- the policy-verification results the runs carry (their latest ``RUN/verify/update_K.json``),
   per algorithm;
 - ``report.md`` linking all of them.
 """
@@ -163,18 +163,33 @@ def plot_curves(groups: dict[str, list[Run]], column: str, ylabel: str, title: s
 
 # -- policy verification -----------------------------------------------------------------------
 def verification_results(groups: dict[str, list[Run]]) -> str:
-    """A markdown table of each run's ``verification.json`` (property -> value), or a note that none has one."""
+    """A markdown table of each run's latest policy verification (``RUN/verify/update_K.json``,
+    what ``scmgc verify-policy`` and ``train --verify-every`` write), or a note that none has one."""
     lines = []
     for label, runs in groups.items():
         for r in runs:
-            path = r.folder / "verification.json"
-            if path.exists():
-                data = json.loads(path.read_text())
-                lines.append(f"| {label} | {r.seed} | " + "; ".join(f"{k}: {v}" for k, v in data.items()) + " |")
+            reports = sorted((r.folder / "verify").glob("update_*.json"),
+                             key=lambda p: int(p.stem.split("_")[1]) if p.stem.split("_")[1].isdigit() else -1)
+            if not reports:
+                continue
+            data = json.loads(reports[-1].read_text())
+            checks = "; ".join(_check_text(c) for c in data.get("checks", []))
+            lines.append(f"| {label} | {r.seed} | {data.get('updates', '?')} | {checks} |")
     if not lines:
-        return ("No run carries policy-verification results (`RUN/verification.json`); "
-                "`scmgc train` writes none on this branch.\n")
-    return "\n".join(["| algorithm | seed | results |", "|---|---|---|", *lines]) + "\n"
+        return ("No run carries policy-verification results (`RUN/verify/update_K.json`); run "
+                "`scmgc verify-policy RUN`, or train with `--verify-every N`.\n")
+    return "\n".join(["| algorithm | seed | after update | results |", "|---|---|---|---|", *lines]) + "\n"
+
+
+def _check_text(check: dict) -> str:
+    """``S1@episode (smc): 0 [0, 0.124]``: a check's value, with its interval where it has one."""
+    if check.get("value") is None:
+        return f"{check['name']} ({check['method']}): unsupported ({check.get('reason')})"
+    text = f"{check['name']} ({check['method']}): {check['value']:.4g}"
+    if check.get("interval"):
+        lo, hi = check["interval"]
+        text += f" [{lo:.3g}, {hi:.3g}]"
+    return text
 
 
 def _shown(path: str) -> str:
