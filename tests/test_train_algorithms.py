@@ -1,5 +1,6 @@
-"""A smoke run of every algorithm (a few hundred env steps), shielded and not, on the model env:
-the run finishes its budget, finishes episodes, changes every agent's policy and logs finite losses."""
+"""A smoke run of every algorithm (a few hundred env steps), shielded and not, on both envs (the
+model env, and the warehouse env with its per-agent observations): the run finishes its budget,
+finishes episodes, changes every agent's policy and logs finite losses."""
 
 from __future__ import annotations
 
@@ -23,11 +24,12 @@ PER_ALGO = {
 set_threads(1)
 
 
+@pytest.mark.parametrize("env", ["model", "warehouse"])
 @pytest.mark.parametrize("shield", [True, False], ids=["shield", "no-shield"])
 @pytest.mark.parametrize("algo", list(PER_ALGO))
-def test_smoke_run(algo, shield, tmp_path):
+def test_smoke_run(algo, shield, env, tmp_path):
     cfg = resolve(algo, SMALL, PER_ALGO[algo], {"shield": shield})
-    tr = Trainer.create(CORRIDOR, algo, cfg, 0, tmp_path)
+    tr = Trainer.create(CORRIDOR, algo, cfg, 0, tmp_path, env)
     start = [p.detach().clone() for p in tr.algorithm.actors.parameters()]
     result = tr.train()
     assert result.env_steps >= 400 and not result.interrupted
