@@ -269,3 +269,16 @@ def test_yaml_spec_diagnostics_and_quick_fix(lsp):
                                                       "context": {"diagnostics": diags}})
     assert [a["edit"]["changes"][uri] for a in actions] == [[{"range": rng(2, 0, 6), "newText": "robots"}]]
     assert lsp.request("textDocument/semanticTokens/full", {"textDocument": {"uri": uri}})["data"] == []
+
+
+def test_spec_warnings_are_published_as_the_cli_prints_them(lsp):
+    # A layout without shelf cells: the front end warns (every carry property is 0); the server
+    # publishes it as a warning (severity 2) at the layout, with the CLI's message and hint.
+    text = 'scmg noshelf\nlayout w = """\n  ...\n  .g.\n"""\nrobot r1 at (0, 0)\n'
+    uri, diags = open_doc(lsp, "noshelf.scmg", text)
+    assert [d["severity"] for d in diags] == [2]
+    assert diags[0]["message"].startswith("the layout has no shelf cells: no robot can load")
+    assert "hint: mark shelves with `x` in the grid" in diags[0]["message"]
+    assert diags[0]["range"]["start"]["line"] == 1
+    # with a shelf, the warning goes
+    assert change(lsp, uri, text.replace("  ...\n", "  .x.\n")) == []
