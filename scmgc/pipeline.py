@@ -232,11 +232,10 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
     the embedded engine's convergence criterion (default: :data:`scmgc.verify.solve_mdp.DEFAULT`).
     ``texts`` (``--pf``) replace the model's properties; ``select`` (``--property``) names or
     1-based indices pick some."""
-    from scmgc.property_selection import properties_from_text, select_properties
-
     import tempfile
 
     from scmgc import check_report
+    from scmgc.property_selection import properties_from_text, select_properties
     from scmgc.passes.runtime_snapshot import at_runtime
 
     defines = defines or {}
@@ -343,8 +342,9 @@ def _exploration_depth(game: Game, horizon: int | None) -> int | None:
 
 def _check_embedded(game: Game, strategy: Path | None = None, strategy_property: str | None = None,
                     depth: int | None = None, convergence=None):
-    """Explore once (``depth`` steps deep, or all), check every property, attach a witness to each
-    failed safety-shaped one, and write the strategy asked for."""
+    """Explore once (``depth`` steps deep, or all), check every property (``convergence``: value
+    iteration's criterion, None for the engine's default), attach a witness to each failed
+    safety-shaped one, and write the strategy asked for."""
     import time
 
     from scmgc import check_report
@@ -360,7 +360,7 @@ def _check_embedded(game: Game, strategy: Path | None = None, strategy_property:
         from scmgc.verify.strategy import select_property, synthesize, write_strategy
 
         write_strategy(synthesize(explored, select_property(game.properties, strategy_property)), strategy)
-    results = tuple(check_explored(explored, convergence=convergence) if convergence else check_explored(explored))
+    results = tuple(check_explored(explored) if convergence is None else check_explored(explored, convergence=convergence))
     report = check_report.from_embedded(CheckResult(model_stats(explored, time.perf_counter() - start), results,
                                                     initial_states(explored)))
     rows = tuple(

@@ -20,6 +20,7 @@ A filter gives one value, the same in every state, except ``range``, ``print``, 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
 import numpy as np
 
 from scmgc.diagnostics import Diagnostic, SpecError
