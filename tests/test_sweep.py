@@ -16,7 +16,7 @@ import pytest
 from click.testing import CliRunner
 
 from scmgc.cli import main
-from scmgc.experiments.sweep import plan, run_status
+from scmgc.experiments.sweep import plan, progress_line, run_status
 from scmgc.train.trainer import read_progress
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -104,3 +104,37 @@ def test_ray_backend_runs_the_sweep(tmp_path, cfg):
 def test_bad_sweep_arguments_are_diagnostics(tmp_path, args, message):
     res = CliRunner().invoke(main, ["sweep", str(CORRIDOR), *args, "--out", str(tmp_path)])
     assert res.exit_code == 2 and message in res.output and "Traceback" not in res.output
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_stopped_sweep_checkpoints_its_running_run_and_starts_no_other(tmp_path, cfg, sig):
+    """Ctrl-C (or a scheduler's SIGTERM) sent to the sweep alone: the run in training checkpoints and
+    stops, no queued run starts, and the sweep exits 130 (it used to keep training every queued
+    run before it exited)."""
+    out = tmp_path / "runs"
+    first = out / "seac" / "corridor-2ag-seac-s0"
+    long_run = [a if a != str(STEPS) else "400000" for a in sweep_args(out, cfg)]
+    proc = subprocess.Popen([sys.executable, "-m", "scmgc.cli", *long_run], cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not (first / "checkpoints" / "latest").exists():
+            assert proc.poll() is None and time.monotonic() < deadline, "the sweep ended before a checkpoint"
+            time.sleep(0.05)
+        os.kill(proc.pid, sig)  # the parent only, not its process group
+        assert proc.wait(timeout=60) == 130
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    summary = json.loads((first / "summary.json").read_text())
+    assert summary["interrupted"] and 0 < summary["env_steps"] < 400000
+    assert sorted(p.name for p in out.glob("*/*")) == [first.name]  # no other run was started
+    assert run_status(first, 400000) == "partial"
+
+
+def test_progress_line_shows_the_last_return_seen_when_no_episode_ended(tmp_path):
+    run = plan(CORRIDOR, "iac", "0", tmp_path, {"steps": 100})[0]
+    run.folder.mkdir(parents=True)
+    (run.folder / "progress.csv").write_text(
+        "update,env_steps,mean_return,cost/collision,sps\n1,40,2.5,1,900\n2,80,nan,nan,950\n")
+    assert progress_line(run) == "iac s0: 80 steps  return 2.5  cost/collision 1  950 steps/s"

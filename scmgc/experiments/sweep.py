@@ -18,6 +18,7 @@ import json
 import math
 import os
 import shutil
+import signal
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -168,8 +169,10 @@ def progress_line(run: RunSpec) -> str:
     if not rows:
         return f"{head}: waiting"
     last = rows[-1]
-    costs = "  ".join(f"{k} {v:.3g}" for k, v in last.items() if k.startswith("cost/") and not math.isnan(v))
-    return (f"{head}: {int(last['env_steps'])} steps  return {last['mean_return']:.3g}  {costs}  "
+    # a row with no episode finished since the previous one has NaN return and cost: show the last seen
+    seen = next((r for r in reversed(rows) if not math.isnan(r["mean_return"])), last)
+    costs = "  ".join(f"{k} {v:.3g}" for k, v in seen.items() if k.startswith("cost/") and not math.isnan(v))
+    return (f"{head}: {int(last['env_steps'])} steps  return {seen['mean_return']:.3g}  {costs}  "
             f"{last.get('sps', 0):.0f} steps/s")
 
 
@@ -195,12 +198,62 @@ class Progress:
 # -- backends ----------------------------------------------------------------------------------
 def run_local(runs: list[RunSpec], jobs: int, progress: Progress, log_every: int | None,
               address: str | None = None) -> list[dict]:
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = [pool.submit(execute, run, log_every) for run in runs]
-        while not all(f.done() for f in futures):
-            progress.poll()
-            time.sleep(0.5)
-        return [f.result() for f in futures]
+    """Runs in a process pool, at most ``jobs`` handed to it at a time (the pool would otherwise
+    queue one more, which could no longer be cancelled). Ctrl-C or SIGTERM stops the sweep: no run
+    is started after it, and each running one is asked to checkpoint and stop (its trainer's own
+    Ctrl-C handling)."""
+    todo = list(enumerate(runs))
+    running: dict[Any, int] = {}
+    results: dict[int, dict] = {}
+    with ProcessPoolExecutor(max_workers=jobs, initializer=_ignore_sigint) as pool:
+        try:
+            with _stop_signals_interrupt():
+                while todo or running:
+                    while todo and len(running) < jobs:
+                        i, run = todo.pop(0)
+                        running[pool.submit(execute, run, log_every)] = i
+                    for f in [f for f in running if f.done()]:
+                        results[running.pop(f)] = f.result()
+                    progress.poll()
+                    time.sleep(0.5)
+        except KeyboardInterrupt:
+            # Asked again each second: a worker still setting its run up ignores it until it trains.
+            while not all(f.done() for f in running):
+                for proc in list(pool._processes.values()):  # noqa: SLF001 (the pool has no public handle)
+                    if proc.is_alive():
+                        os.kill(proc.pid, signal.SIGINT)
+                time.sleep(1.0)
+            results.update((i, f.result()) for f, i in running.items())
+    results.update((i, _interrupted(run)) for i, run in todo)
+    return [results[i] for i in range(len(runs))]
+
+
+def _ignore_sigint() -> None:
+    """Workers leave Ctrl-C to the parent, which forwards it to those that are training (the
+    trainer installs its own handler while it trains); an idle worker killed by it would break the
+    pool."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+class _stop_signals_interrupt:
+    """SIGINT and SIGTERM (a scheduler's kill, ``timeout``) stop a sweep as Ctrl-C does, even
+    where the shell started it with SIGINT ignored (a background job)."""
+
+    def __enter__(self):
+        self.old = {sig: signal.signal(sig, signal.default_int_handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+    def __exit__(self, *exc) -> None:
+        for sig, old in self.old.items():
+            signal.signal(sig, old)
+
+
+def _interrupted(run: RunSpec) -> dict[str, Any]:
+    """The summary of a run the stopped sweep did not get to (or of its earlier, partial part)."""
+    path = run.folder / "summary.json"
+    data = json.loads(path.read_text()) if path.exists() else {
+        "env_steps": 0, "mean_return": math.nan, "mean_costs": {}, "steps_per_second": 0.0}
+    return {**data, "interrupted": True, "status": "not started"}
 
 
 def run_ray(runs: list[RunSpec], jobs: int, progress: Progress, log_every: int | None,

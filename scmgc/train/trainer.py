@@ -169,7 +169,7 @@ class Trainer:
                 if self.collector.env_steps - last_row >= LOG_EVERY_STEPS or done:
                     row = self._row(stats, sps)
                     last_row = self.collector.env_steps
-                    if bar is not None:
+                    if bar is not None and not math.isnan(row["mean_return"]):  # NaN: no episode ended
                         bar.set_postfix_str(f"return {row['mean_return']:.3g} " + " ".join(
                             f"{n} {row[f'cost/{n}']:.3g}" for n in self.costs.names))
                 if bar is not None:
