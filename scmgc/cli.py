@@ -424,12 +424,15 @@ def report_cmd(runs, outdir, checkpoints) -> None:
 @click.option("--table", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Also write the table as CSV.")
 @click.option("--gif", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write an animation.")
+@click.option("--env", "env_kind", type=click.Choice(("warehouse", "model")), default=None,
+              help="Env kind (default: the one the run was trained on; for the random policy, the spec's default).")
 @reports_spec_errors
-def simulate_cmd(spec, policy_run, steps, seed, shield, table, gif) -> None:
+def simulate_cmd(spec, policy_run, steps, seed, shield, table, gif, env_kind) -> None:
     """The robots' states per step under a learned or random policy (the paper's Figures 5 and 7)."""
     from scmgc.experiments.simulate import run_simulate
 
-    click.echo(run_simulate(spec, policy_run, steps, seed, None if shield is None else shield == "on", table, gif))
+    click.echo(run_simulate(spec, policy_run, steps, seed, None if shield is None else shield == "on", table, gif,
+                            env_kind))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+import numpy as np
 from PIL import Image
 
 from scmgc.cli import main
@@ -20,9 +21,10 @@ CORRIDOR = ROOT / "examples" / "corridor-2ag.scmg"
 OTHER_SPEC = ROOT / "specs" / "paper-warehouse.scmg"
 
 
-def simulate(tmp_path: Path, *args: str) -> tuple[str, list[dict]]:
+def simulate(tmp_path: Path, *args: str, env: str = "model") -> tuple[str, list[dict]]:
     table = tmp_path / "table.csv"
-    res = CliRunner().invoke(main, ["simulate", str(CORRIDOR), "--table", str(table), *args])
+    env_args = ["--env", env] if "--policy" not in args else []
+    res = CliRunner().invoke(main, ["simulate", str(CORRIDOR), "--table", str(table), *env_args, *args])
     assert res.exit_code == 0, res.output
     with table.open() as f:
         return res.output, [{k: (v if k == "collision" else float(v)) for k, v in r.items()} for r in csv.DictReader(f)]
@@ -32,9 +34,12 @@ def cell(row: dict, robot: str) -> tuple[float, float]:
     return row[f"{robot}_x"], row[f"{robot}_y"]
 
 
-@pytest.mark.parametrize("seed", [1])
-def test_random_policy_trajectory_marks_collisions_where_robots_meet(tmp_path, seed):
-    out, rows = simulate(tmp_path, "--steps", "150", "--seed", str(seed))
+@pytest.mark.parametrize("env", ["model", "warehouse"])
+def test_random_policy_trajectory_marks_collisions_where_robots_meet(tmp_path, env):
+    """Under `kinematics absolute` the warehouse env follows the lowering too: nothing resolves
+    conflicts, robots may meet or swap (docs/environment-warehouse.md)."""
+    out, rows = simulate(tmp_path, "--steps", "150", "--seed", "1", env=env)
+    assert f"random policy on the {env} env" in out
     assert [r["step"] for r in rows] == list(range(151))
     assert cell(rows[0], "r1") == (0, 1) and cell(rows[0], "r2") == (4, 1)  # the spec's start cells
     met = 0
@@ -48,6 +53,26 @@ def test_random_policy_trajectory_marks_collisions_where_robots_meet(tmp_path, s
         met += same or swapped
     assert met > 0  # a random pair in a corridor does collide
     assert f"shield off: {met} collision step(s)" in out and out.count("<- collision") == met
+
+
+def test_warehouse_gif_frames_are_the_envs_render(tmp_path):
+    from scmgc.envs.warehouse import WarehouseVectorEnv
+    from scmgc.envs.warehouse.render import CELL
+
+    gif = tmp_path / "run.gif"
+    out, _ = simulate(tmp_path, "--steps", "12", "--gif", str(gif), env="warehouse")
+    assert f"wrote {gif} (13 frames)" in out
+    env = WarehouseVectorEnv(CORRIDOR, 1)
+    env.reset(seed=0)
+    picture = env.render()
+    assert picture.shape[:2] == (env.sim.tables.height * CELL, env.sim.tables.width * CELL)
+    image = Image.open(gif)
+    assert image.n_frames == 13 and image.size == (2 * picture.shape[1], 2 * picture.shape[0] + 18)
+    first = np.asarray(image.convert("RGB"))[18:]
+    assert first.std() > 10  # not blank: the layout is drawn
+    # the env's floor colour fills most of the first frame, as in render()
+    floor = tuple(np.median(picture.reshape(-1, 3), axis=0).astype(int))
+    assert np.mean(np.all(np.abs(first.astype(int) - floor) <= 8, axis=-1)) > 0.3
 
 
 def test_same_seed_same_trajectory(tmp_path):
@@ -76,15 +101,30 @@ def seac_run(tmp_path_factory) -> Path:
     return T.Trainer.create(CORRIDOR, "seac", cfg, 0, tmp_path_factory.mktemp("runs")).train().run
 
 
+@pytest.fixture(scope="module")
+def warehouse_run(tmp_path_factory) -> Path:
+    T.set_threads(1)
+    cfg = resolve("iac", {"num_envs": 8, "max_steps": 20, "steps": 200, "shield": False})
+    return T.Trainer.create(CORRIDOR, "iac", cfg, 0, tmp_path_factory.mktemp("runs"), "warehouse").train().run
+
+
 def test_learned_policy_runs_as_trained(tmp_path, seac_run):
     out, rows = simulate(tmp_path, "--policy", str(seac_run), "--steps", "30")
-    assert f"30 steps of the policy of {seac_run} (seac), seed 0, shield on: 0 collision step(s)" in out
+    assert f"30 steps of the policy of {seac_run} (seac) on the model env, seed 0, shield on: 0 collision step(s)" in out
     assert len(rows) == 31
+
+
+def test_policy_trained_on_the_warehouse_env_runs_there(tmp_path, warehouse_run):
+    gif = tmp_path / "w.gif"
+    out, rows = simulate(tmp_path, "--policy", str(warehouse_run), "--steps", "20", "--gif", str(gif))
+    assert f"20 steps of the policy of {warehouse_run} (iac) on the warehouse env, seed 0, shield off" in out
+    assert len(rows) == 21 and Image.open(gif).n_frames == 21
 
 
 @pytest.mark.parametrize("args, message", [
     (["--steps", "0"], "--steps must be at least 1, not 0"),
     (["--policy", "{run}", "--spec", str(OTHER_SPEC)], "was trained on"),
+    (["--policy", "{run}", "--env", "warehouse"], "was trained on the model env, not the warehouse env"),
 ])
 def test_bad_simulate_input_is_a_diagnostic(tmp_path, seac_run, args, message):
     argv = [a.format(run=seac_run) for a in args]

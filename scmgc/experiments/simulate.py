@@ -2,9 +2,13 @@
 Figures 5 and 7), as a table (every model variable per step, costs per step, collisions marked) and
 as a GIF with one frame per state (the initial state, then one per step).
 
-The model env's ``render()`` is text, so a frame is drawn here: the grid with each robot at its
-``<robot>_x``/``<robot>_y`` (a filled marker when it carries a shelf), and the state's text below.
-Specs whose variables have no such coordinates get the text alone.
+A policy runs on the env it was trained on (``RUN/run.json``); a random policy on the spec's
+default env (the warehouse env for a spec with a warehouse layer), or the one ``env`` names. On the
+warehouse env a frame is its ``render()`` (rware's picture: shelves, requested shelves, goals,
+robots with their headings) under a title line. The model env's ``render()`` is text, so there a
+frame is drawn here: the grid with each robot at its ``<robot>_x``/``<robot>_y`` (a filled marker
+when it carries a shelf), and the state's text below; specs whose variables have no such
+coordinates get the text alone.
 """
 
 from __future__ import annotations
@@ -12,8 +16,10 @@ from __future__ import annotations
 import csv
 import io
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from scmgc.diagnostics import SpecError
@@ -43,26 +49,45 @@ def _base(env):
     return env
 
 
-def simulate(spec: Path, actors, steps: int, seed: int, shield: bool) -> tuple[list[str], list[dict]]:
-    """``steps`` steps of one env copy; (cost names, one row per state: ``step``, the variables,
-    each cost of the step that led to it and ``collision`` yes/no)."""
+@dataclass
+class Trajectory:
+    """What :func:`simulate` saw: the cost names, one row per state (``step``, the model variables,
+    each cost of the step that led to it, ``collision`` yes/no) and, on an env that draws itself,
+    one ``render()`` frame per state."""
+
+    costs: list[str]
+    rows: list[dict]
+    pictures: list[np.ndarray] | None
+
+
+def simulate(spec: Path, actors, steps: int, seed: int, shield: bool, env_kind: str = "model") -> Trajectory:
+    """``steps`` steps of one copy of ``spec``'s ``env_kind`` env under ``actors``."""
     from scmgc.pipeline import load
     from scmgc.train.collector import Collector, build_env, cost_info
 
     game = load(spec)
     costs = cost_info(game).names
-    env = build_env(spec, "model", 1, shield, max_steps=steps + 1, game=game)
+    names = [v.name for v in game.all_variables()]
+    env = build_env(spec, env_kind, 1, shield, max_steps=steps + 1, game=game)
+    base = _base(env)
+    draws = env_kind == "warehouse"
     collector = Collector(env, len(costs), seed)
-    rows = [{"step": 0, **_base(env).snapshots()[0]["variables"], **{f"cost/{c}": 0.0 for c in costs},
-             COLLISION: ""}]
+
+    def state() -> dict:
+        return dict(zip(names, base.model_states()[0].tolist()))
+
+    rows = [{"step": 0, **state(), **{f"cost/{c}": 0.0 for c in costs}, COLLISION: ""}]
+    pictures = [base.render()] if draws else None
     with torch.no_grad():
         for t in range(1, steps + 1):
             r = collector.rollout(actors, 1, costs)
             step_costs = {c: float(r.costs[0, 0, k].sum()) for k, c in enumerate(costs)}
             hit = any(v > 0 for c, v in step_costs.items() if c.startswith(COLLISION))
-            rows.append({"step": t, **_base(env).snapshots()[0]["variables"],
-                         **{f"cost/{c}": v for c, v in step_costs.items()}, COLLISION: "yes" if hit else ""})
-    return list(costs), rows
+            rows.append({"step": t, **state(), **{f"cost/{c}": v for c, v in step_costs.items()},
+                         COLLISION: "yes" if hit else ""})
+            if draws:
+                pictures.append(base.render())
+    return Trajectory(list(costs), rows, pictures)
 
 
 def table_text(rows: list[dict]) -> str:
@@ -139,15 +164,36 @@ def _wrap(text: str, width: int) -> list[str]:
     return [text[i:i + width] for i in range(0, len(text), width)] or [""]
 
 
-def write_gif(rows: list[dict], path: Path, ms_per_frame: int = 300) -> int:
-    """The animation of ``rows``; returns its frame count."""
-    images = frames(rows)
+def rendered_frames(rows: list[dict], pictures: list[np.ndarray], scale: int = 2):
+    """The env's own pictures, enlarged ``scale`` times, each under a title line (step, collision)."""
+    from PIL import Image, ImageDraw
+
+    out = []
+    for row, picture in zip(rows, pictures):
+        img = Image.fromarray(picture).resize((picture.shape[1] * scale, picture.shape[0] * scale), Image.NEAREST)
+        frame = Image.new("RGB", (img.width, img.height + TITLE_HEIGHT), "white")
+        frame.paste(img, (0, TITLE_HEIGHT))
+        hit = bool(row[COLLISION])
+        ImageDraw.Draw(frame).text((4, 4), f"step {row['step']}" + ("  COLLISION" if hit else ""),
+                                   fill="red" if hit else "black")
+        out.append(frame)
+    return out
+
+
+TITLE_HEIGHT = 18
+
+
+def write_gif(trajectory: Trajectory, path: Path, ms_per_frame: int = 300) -> int:
+    """The animation of the trajectory (the env's ``render()`` where it draws itself); returns its
+    frame count."""
+    rows = trajectory.rows
+    images = rendered_frames(rows, trajectory.pictures) if trajectory.pictures is not None else frames(rows)
     images[0].save(path, save_all=True, append_images=images[1:], duration=ms_per_frame, loop=0)
     return len(images)
 
 
 def run_simulate(spec: Path, policy_run: Path | None, steps: int, seed: int, shield: bool | None,
-                 table: Path | None, gif: Path | None) -> str:
+                 table: Path | None, gif: Path | None, env_kind: str | None = None) -> str:
     """The command: simulate, write the CSV/GIF asked for, return the table (and what was written)."""
     if steps < 1:
         raise SpecError(f"--steps must be at least 1, not {steps}")
@@ -156,19 +202,27 @@ def run_simulate(spec: Path, policy_run: Path | None, steps: int, seed: int, shi
         if Path(meta["spec"]).resolve() != Path(spec).resolve():
             raise SpecError(f"run `{policy_run}` was trained on `{meta['spec']}`, not `{spec}`",
                             hint="simulate the spec the run was trained on")
+        trained_on = meta.get("env", "model")
+        if env_kind is not None and env_kind != trained_on:
+            raise SpecError(f"run `{policy_run}` was trained on the {trained_on} env, not the {env_kind} env",
+                            hint=f"leave --env out, or pass --env {trained_on}: a policy reads its own env's observations")
+        env_kind = trained_on
         shield = bool(meta["config"]["shield"]) if shield is None else shield
         who = f"policy of {policy_run} ({meta['algo']})"
     else:
+        from scmgc.train.command import default_env
+
+        env_kind = env_kind or default_env(Path(spec))
         actors, shield, who = RandomActors(), bool(shield), "random policy"
-    _, rows = simulate(Path(spec), actors, steps, seed, shield)
+    trajectory = simulate(Path(spec), actors, steps, seed, shield, env_kind)
+    rows = trajectory.rows
     n_hits = sum(1 for r in rows if r[COLLISION])
-    lines = [f"{spec}: {steps} steps of the {who}, seed {seed}, shield {'on' if shield else 'off'}: "
-             f"{n_hits} collision step(s)", table_text(rows)]
+    lines = [f"{spec}: {steps} steps of the {who} on the {env_kind} env, seed {seed}, "
+             f"shield {'on' if shield else 'off'}: {n_hits} collision step(s)", table_text(rows)]
     if table is not None:
         write_csv(rows, table)
         lines.append(f"wrote {table}")
     if gif is not None:
-        n = write_gif(rows, gif)
+        n = write_gif(trajectory, gif)
         lines.append(f"wrote {gif} ({n} frames)")
     return "\n".join(lines)
-
