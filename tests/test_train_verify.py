@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 import pytest
+import torch
 
 from scmgc.train.config import resolve
 from scmgc.train.trainer import Trainer, set_threads
@@ -65,7 +66,9 @@ def test_statistical_model_checking_on_the_warehouse_env(tmp_path, spec, shield)
     # property's event over episodes, with a Clopper-Pearson interval, on the env's model state.
     cfg = resolve("iac", {"steps": 640, "num_envs": 32, "max_steps": 20, "shield": shield})
     run = Trainer.create(ROOT / spec, "iac", cfg, 0, tmp_path, "warehouse").train().run
+    torch.set_num_threads(2)
     _, checks, _ = verify_run(run, episodes=256)
+    assert torch.get_num_threads() == 1  # as training: two threads made SMC 9x slower on a loaded machine
     assert not any(c.method == "induced chain" for c in checks)
     smc = [c for c in checks if c.method == "smc" and not c.name.startswith("cost/")]
     assert smc and all(c.episodes == 256 and c.interval[0] <= c.value <= c.interval[1] for c in smc)

@@ -195,8 +195,11 @@ def write_gif(trajectory: Trajectory, path: Path, ms_per_frame: int = 300) -> in
 def run_simulate(spec: Path, policy_run: Path | None, steps: int, seed: int, shield: bool | None,
                  table: Path | None, gif: Path | None, env_kind: str | None = None) -> str:
     """The command: simulate, write the CSV/GIF asked for, return the table (and what was written)."""
+    from scmgc.train.trainer import set_threads
+
     if steps < 1:
         raise SpecError(f"--steps must be at least 1, not {steps}")
+    set_threads()  # one torch thread, as training: the nets are small
     if policy_run is not None:
         actors, meta = load_actors(policy_run)
         if Path(meta["spec"]).resolve() != Path(spec).resolve():

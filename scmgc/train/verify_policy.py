@@ -272,8 +272,9 @@ def verify_run(run: Path, updates: int | None = None, episodes: int = 1000) -> t
     latest) verified; the report is written to ``RUN/verify/update_K.json`` and ``RUN/verify.log``."""
     from scmgc.train import checkpoint
     from scmgc.train.config import resolve
-    from scmgc.train.trainer import Trainer, read_run
+    from scmgc.train.trainer import Trainer, read_run, set_threads
 
+    set_threads()  # as training does: torch's default threads spin-wait on a loaded machine (20-50x slower)
     meta = read_run(run)
     state = checkpoint.load(run, updates)
     trainer = Trainer(Path(meta["spec"]), meta["algo"], resolve(meta["algo"], meta["config"]), meta["seed"], run,
