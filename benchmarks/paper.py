@@ -5,7 +5,9 @@ specs/paper-warehouse.scmg (the case study) and specs/rware-tiny-2ag.scmg. The b
 chunks: every run trains to the first chunk, then every run is extended to the next, and so on, so
 the tables cover every algorithm at every stage and a stopped benchmark (Ctrl-C, kill, a new
 sitting) continues where it was when started again with the same arguments. After each chunk
-``scmgc report`` writes Table 2 and Figure 6 for each spec to ``--report/<spec>/``.
+``scmgc report`` writes Table 2 and Figure 6 for each spec to ``--report/<spec>/``; once every run
+has its full budget, each run's final policy is verified (``scmgc verify-policy RUN``, statistical
+model checking on its env, ``--verify-episodes`` episodes) and the report written again with it.
 
     python benchmarks/paper.py                                   # the issue's budget: 5M / 2M steps
     python benchmarks/paper.py --steps 200000 --chunk 100000     # what this machine ran (docs/results.md)
@@ -23,6 +25,8 @@ sys.path.insert(0, str(ROOT))
 
 from scmgc.experiments.report import write_report  # noqa: E402
 from scmgc.experiments.sweep import plan, sweep  # noqa: E402
+from scmgc.train import checkpoint  # noqa: E402
+from scmgc.train.verify_policy import verify_run  # noqa: E402
 
 ALGOS = "scpo,scpo-noshield,seac,snac,iac,mappo-lag"
 SPECS = {"paper-warehouse": ROOT / "specs" / "paper-warehouse.scmg",
@@ -40,6 +44,15 @@ def chunks(total: int, chunk: int) -> list[int]:
     return sorted({min(total, k) for k in range(chunk, total + chunk, chunk)})
 
 
+def verify_final_policies(folders: list[Path], episodes: int) -> None:
+    """``verify-policy`` on each run's latest checkpoint that has no report yet (a rerun skips them)."""
+    for folder in folders:
+        latest = checkpoint.available(folder)[-1]
+        if not (folder / "verify" / f"update_{latest}.json").exists():
+            updates, checks, path = verify_run(folder, latest, episodes)
+            print(f"verified {folder} (update {updates}): wrote {path}", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=None,
@@ -53,6 +66,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--address", default=None)
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "paper")
     ap.add_argument("--report", type=Path, default=ROOT / "docs" / "results")
+    ap.add_argument("--verify-episodes", type=int, default=200,
+                    help="Episodes of statistical model checking per final policy (0: no verification).")
     args = ap.parse_args(argv)
     names = [n.strip() for n in args.specs.split(",")]
     budgets = {n: args.steps or FULL_STEPS[n] for n in names}
@@ -68,6 +83,11 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"wrote {path}", flush=True)
             if any(r["interrupted"] for r in results):
                 return 130
+    for name in names if args.verify_episodes else ():
+        runs = plan(SPECS[name], args.algos, args.seeds, args.out / name, {"steps": budgets[name]})
+        verify_final_policies([r.folder for r in runs], args.verify_episodes)
+        for path in write_report([args.out / name], args.report / name):
+            print(f"wrote {path}", flush=True)
     return status
 
 
