@@ -15,7 +15,7 @@ from scipy.optimize import linprog
 from scmgc import pipeline
 from scmgc.ir.expr import LabelRef
 from scmgc.prism_import import parse_properties
-from scmgc.verify import csg_qualitative, explore
+from scmgc.verify import csg_qualitative, explore, topological
 from scmgc.verify.check import check_explored
 from scmgc.verify.matrix_games import SupportCache, batch_values
 from scmgc.verify.properties import Evaluator
@@ -155,6 +155,22 @@ def test_grid_crossing_values_solve_the_bellman_equation_with_a_plain_lp():
         for s, cells in zip(states, grid):
             if not goal[s] and not crash[s]:
                 assert reference_value(q[cells]) == pytest.approx(x[s], abs=1e-8)
+
+
+def test_blocks_are_solved_bottom_up():
+    """Topological value iteration's blocks: every transition leads into its own block or an
+    earlier one. In the grid crossing xa and yb never decrease: its levels are the 2N - 1 values
+    of xa + yb (N = 4)."""
+    _, g = load("grid_crossing")
+    parts = topological.blocks(g.matrix, g.choice_state, np.ones(g.n_states, bool))
+    block = np.full(g.n_states, -1)
+    for i, states in enumerate(parts):
+        block[states] = i
+    source = np.repeat(g.choice_state, np.diff(g.trans_offsets))
+    assert (block >= 0).all() and sum(map(len, parts)) == g.n_states
+    assert (block[g.targets] <= block[source]).all()
+    assert len(parts) == 7
+    assert all(len(np.unique(g.states[p][:, [0, 3]].sum(axis=1))) == 1 for p in parts)
 
 
 @pytest.mark.parametrize("prop, mdp", [

@@ -21,8 +21,18 @@ import numpy as np
 import scipy.sparse as sp
 
 from scmgc.verify.explore import ExploredGame
+from scmgc.verify.matrix_games import reduce_short
 
 Groups = list[tuple[np.ndarray, np.ndarray]]
+
+
+def _any(A: np.ndarray, axis: int) -> np.ndarray:
+    """``A.any(axis)`` for a short axis of a grid (2-3 actions): elementwise, far faster."""
+    return reduce_short(np.logical_or, A, axis)
+
+
+def _all(A: np.ndarray, axis: int) -> np.ndarray:
+    return reduce_short(np.logical_and, A, axis)
 
 
 def _pattern(game: ExploredGame) -> sp.csr_matrix:
@@ -40,40 +50,36 @@ def _fixpoint(step, start: np.ndarray) -> np.ndarray:
         x = new
 
 
-def _per_group(groups: Groups, n: int, predicate) -> np.ndarray:
-    """The states whose (states, rows, columns) grid satisfies ``predicate(states, grid)``."""
-    out = np.zeros(n, bool)
-    for states, grid in groups:
-        out[states] = predicate(states, grid)
-    return out
-
-
-def _attractor(game: ExploredGame, pattern: sp.csr_matrix, groups: Groups, start: np.ndarray,
-               eligible: np.ndarray, joins) -> np.ndarray:
+def _attractor(game: ExploredGame, groups: Groups, start: np.ndarray, eligible: np.ndarray, joins) -> np.ndarray:
     """mu Y. start | (eligible & joins(cells, hits Y)), layer by layer: ``joins`` gets the choice
     grids (``cells``) of only the states with a choice into the last layer, and "the choice may
-    hit Y" per choice, and says which of them join."""
+    hit Y" per choice, and says which of them join. Each layer looks only at the edges into it
+    (``game.predecessors``), so the whole attractor costs one pass over the transitions."""
     cs = game.choice_state
+    into = game.predecessors
     Y = start.copy()
-    layer = start
-    while layer.any():
-        hits = pattern @ Y.astype(np.int32) > 0
-        touched = np.zeros(game.n_states, bool)
-        touched[cs[pattern @ layer.astype(np.int32) > 0]] = True
-        pending = touched & eligible & ~Y
-        layer = np.zeros(game.n_states, bool)
+    hits = np.zeros(game.n_choices, bool)
+    layer = np.flatnonzero(start)
+    while len(layer):
+        choices = into[layer].indices
+        hits[choices] = True
+        pending = np.zeros(game.n_states, bool)
+        pending[cs[choices]] = True
+        pending &= eligible & ~Y
+        joined = np.zeros(game.n_states, bool)
         for states, grid in groups:
             at = pending[states]
             if at.any():
-                layer[states[at]] = joins(grid[at], hits)
-        Y |= layer
+                joined[states[at]] = joins(grid[at], hits)
+        Y |= joined
+        layer = np.flatnonzero(joined)
     return Y
 
 
 def positive(game: ExploredGame, groups: Groups, target: np.ndarray, allowed: np.ndarray) -> np.ndarray:
     """States where the reacher (rows) reaches ``target`` via ``allowed`` with positive probability."""
-    return _attractor(game, _pattern(game), groups, target, allowed,
-                      lambda cells, hits: hits[cells].any(axis=1).all(axis=1))
+    return _attractor(game, groups, target, allowed,
+                      lambda cells, hits: _all(_any(hits[cells], 1), 1))
 
 
 def almost_sure(game: ExploredGame, groups: Groups, target: np.ndarray, allowed: np.ndarray) -> np.ndarray:
@@ -96,15 +102,15 @@ def _stay_and_progress(game: ExploredGame, groups: Groups, target: np.ndarray, a
 
     def outer(Z):
         stays = pattern @ (~Z).astype(np.int32) == 0
-        return _attractor(game, pattern, groups, target, allowed & Z,
+        return _attractor(game, groups, target, allowed & Z,
                           lambda cells, hits: pre(stays[cells], hits[cells]))
     return _fixpoint(outer, target | allowed)
 
 
 def _apre(stays: np.ndarray, hits: np.ndarray) -> np.ndarray:
     """Playing uniformly over the rows that stay whatever the column, every column may hit."""
-    rows = stays.all(axis=2)
-    return rows.any(axis=1) & (hits & rows[:, :, None]).any(axis=1).all(axis=1)
+    rows = _all(stays, 2)
+    return _any(rows, 1) & _all(_any(hits & rows[:, :, None], 1), 1)
 
 
 def _lpre(stays: np.ndarray, hits: np.ndarray) -> np.ndarray:
@@ -114,9 +120,9 @@ def _lpre(stays: np.ndarray, hits: np.ndarray) -> np.ndarray:
     covered: playing rank i with probability ~eps^i, leaving is eps times less likely than
     hitting, whatever the column."""
     def cover(covered):
-        ranked = (stays | covered[:, None, :]).all(axis=2)
-        return covered | (hits & ranked[:, :, None]).any(axis=1)
-    return _fixpoint(cover, np.zeros((stays.shape[0], stays.shape[2]), bool)).all(axis=1)
+        ranked = _all(stays | covered[:, None, :], 2)
+        return covered | _any(hits & ranked[:, :, None], 1)
+    return _all(_fixpoint(cover, np.zeros((stays.shape[0], stays.shape[2]), bool)), 1)
 
 
 def almost_sure_eventually_always(game: ExploredGame, groups: Groups, stay: np.ndarray) -> np.ndarray:
@@ -130,23 +136,26 @@ def almost_sure_eventually_always(game: ExploredGame, groups: Groups, stay: np.n
 
     def over_z(Z):
         in_z = pattern @ (~Z).astype(np.int32) == 0
+        stays_z = [in_z[grid] for _, grid in groups]  # gathered once per Z, not per inner round
+        safe_z = [_all(Sz, 2) for Sz in stays_z]
 
         def over_x(X):
             hits_x = pattern @ X.astype(np.int32) > 0
+            hit = [hits_x[grid] for _, grid in groups]
+            progress = [_apre(Sz, Hx) for Sz, Hx in zip(stays_z, hit)]
 
             def over_y(Y):
                 in_y = pattern @ (~Y).astype(np.int32) == 0
-
-                def at(states, grid):
-                    Sz, Sy, Hx = in_z[grid], in_y[grid], hits_x[grid]
-                    safe_z = Sz.all(axis=2)
+                out = np.zeros(n, bool)
+                for g, (states, grid) in enumerate(groups):
+                    Sy, Hx, safe = in_y[grid], hit[g], safe_z[g]
 
                     def keep(rows):
-                        covered = (Hx & rows[:, :, None]).any(axis=1)
-                        return safe_z & (Sy | covered[:, None, :]).all(axis=2)
+                        covered = _any(Hx & rows[:, :, None], 1)
+                        return safe & _all(Sy | covered[:, None, :], 2)
                     s = stay[states]
-                    return (s & _fixpoint(keep, safe_z).any(axis=1)) | (~s & _apre(Sz, Hx))
-                return _per_group(groups, n, at)
+                    out[states] = (s & _any(_fixpoint(keep, safe), 1)) | (~s & progress[g])
+                return out
             return _fixpoint(over_y, np.ones(n, bool))
         return _fixpoint(over_x, np.zeros(n, bool))
     return _fixpoint(over_z, np.ones(n, bool))

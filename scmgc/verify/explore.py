@@ -100,6 +100,14 @@ class ExploredGame:
         """Choices x states transition probabilities."""
         return sp.csr_matrix((self.probs, self.targets, self.trans_offsets), shape=(self.n_choices, self.n_states))
 
+    @cached_property
+    def predecessors(self) -> sp.csr_matrix:
+        """States x choices: the choices with a transition into each state (the reverse map,
+        built on first use: backward searches touch only the edges into the states they add)."""
+        pattern = sp.csr_matrix((np.ones(self.n_transitions, np.int8), self.targets, self.trans_offsets),
+                                shape=(self.n_choices, self.n_states))
+        return pattern.T.tocsr()
+
     def evaluate(self, e: Expr) -> np.ndarray:
         """Value of a state expression (variables, constants, formulas, labels) in every state."""
         value = self.compiler.compile(e)(self.states)

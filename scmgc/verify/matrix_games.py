@@ -68,8 +68,8 @@ def batch_values(M: np.ndarray, cache: SupportCache | None = None) -> np.ndarray
     if not len(open_):
         return values
     Mo = M[open_] if len(open_) < n else M
-    lower = _small(np.maximum, _small(np.minimum, Mo, 2), 1)
-    upper = _small(np.minimum, _small(np.maximum, Mo, 1), 1)
+    lower = reduce_short(np.maximum, reduce_short(np.minimum, Mo, 2), 1)
+    upper = reduce_short(np.minimum, reduce_short(np.maximum, Mo, 1), 1)
     values[open_] = lower
     hard = open_[upper - lower > CERTIFY * np.maximum(1.0, np.abs(upper))]
     if not len(hard):
@@ -113,11 +113,11 @@ def optimal_strategies(M: np.ndarray, cache: SupportCache | None = None) -> tupl
     return x, y
 
 
-def _small(ufunc, A: np.ndarray, axis: int) -> np.ndarray:
+def reduce_short(ufunc, A: np.ndarray, axis: int) -> np.ndarray:
     """``ufunc.reduce(A, axis)`` as elementwise operations over the slices of a short axis: far
     faster than numpy's reduction along an axis of length 2 or 3 (this is most of an iteration).
 
-    >>> _small(np.minimum, np.arange(12.).reshape(2, 2, 3), 2).tolist()
+    >>> reduce_short(np.minimum, np.arange(12.).reshape(2, 2, 3), 2).tolist()
     [[0.0, 3.0], [6.0, 9.0]]
     """
     A = np.moveaxis(A, axis, 0)

@@ -150,8 +150,41 @@ class Concurrent:
             avoid = new
 
     def optimise(self, q: np.ndarray) -> np.ndarray:
-        values = np.empty(self.game.n_states)
-        sign = 1.0 if self.maximise else -1.0
-        for (states, grid, _, _), cache in zip(self._layout, self._caches):
-            values[states] = sign * batch_values(sign * q[grid], cache)
-        return values
+        return _game_values(self._layout, self._caches, q, self.game.n_states, self.maximise)
+
+    def restricted(self, states: np.ndarray, choices: np.ndarray) -> "Restricted":
+        """The optimiser of only ``states`` (sorted), whose choices are ``choices`` (sorted):
+        it maps their choice values (in ``choices``' order) to their state values."""
+        layout = []
+        for group_states, grid, mm, kk in self._layout:
+            inside = np.isin(group_states, states, assume_unique=True)
+            if inside.any():
+                layout.append((np.searchsorted(states, group_states[inside]),
+                               np.searchsorted(choices, grid[inside]), mm, kk))
+        return Restricted(layout, len(states), self.maximise)
+
+
+@dataclass(frozen=True, eq=False)
+class Restricted:
+    """:meth:`Concurrent.optimise` on a block of states (:mod:`scmgc.verify.topological`), in
+    the block's own state and choice indices, with support caches of its own."""
+
+    layout: list[tuple[np.ndarray, np.ndarray, int, int]]
+    n_states: int
+    maximise: bool
+
+    @cached_property
+    def _caches(self) -> list[SupportCache]:
+        return [SupportCache.empty(len(states), mm, kk) for states, _, mm, kk in self.layout]
+
+    def optimise(self, q: np.ndarray) -> np.ndarray:
+        return _game_values(self.layout, self._caches, q, self.n_states, self.maximise)
+
+
+def _game_values(layout, caches, q: np.ndarray, n: int, maximise: bool) -> np.ndarray:
+    """State values: per shape group, the values of the matrix games ``q[grid]`` for the rows."""
+    values = np.empty(n)
+    sign = 1.0 if maximise else -1.0
+    for (states, grid, _, _), cache in zip(layout, caches):
+        values[states] = sign * batch_values(sign * q[grid], cache)
+    return values

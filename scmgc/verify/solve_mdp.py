@@ -23,6 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from scmgc.verify import topological
 from scmgc.verify.errors import Unsupported
 from scmgc.verify.explore import ExploredGame
 
@@ -95,6 +96,38 @@ def iterate(opt: Optimiser, step, x: np.ndarray, what: str, exact=None, conv: Co
                       + (" (the value may be infinite)" if "reward" in what else ""))
 
 
+def by_blocks(opt, choice_reward: np.ndarray, fixed: np.ndarray, x: np.ndarray, zeroed: np.ndarray, what: str,
+              conv: Convergence = DEFAULT) -> np.ndarray:
+    """The Bellman fixed point ``x = optimise(choice_reward + P x)`` outside ``fixed`` (which
+    keep their ``x``), iterated from ``x`` block by block, bottom-up
+    (:mod:`scmgc.verify.topological`); ``zeroed`` states (infinite values) count as 0 in ``P x``
+    (the choices into them carry an infinite ``choice_reward``). For optimisers with
+    ``restricted`` (concurrent games), whose iterations are dear."""
+    g = opt.game
+    P = g.matrix
+    x = x.copy()
+    for states in topological.blocks(P, g.choice_state, ~fixed):
+        choices = topological.choices_of(g.choice_offsets, states)
+        rows = P[choices]
+        inside = np.zeros(g.n_states, bool)
+        inside[states] = True
+        settled = np.where(zeroed | inside, 0.0, x)
+        base = choice_reward[choices] + rows @ settled  # the block's exits: final values
+        inner = rows[:, states]
+        local = opt.restricted(states, choices)
+        v = x[states]
+        for _ in range(conv.max_iters):
+            new = local.optimise(base + inner @ v)
+            if converged(new, v, conv.tolerance(opt)):
+                break
+            v = new
+        else:
+            raise Unsupported(f"value iteration for {what} did not converge in {conv.max_iters} iterations"
+                              + (" (the value may be infinite)" if "reward" in what else ""))
+        x[states] = new
+    return x
+
+
 def until(opt: Optimiser, target: np.ndarray, allowed: np.ndarray, yes: np.ndarray, no: np.ndarray,
           conv: Convergence = DEFAULT) -> np.ndarray:
     """Probability of ``allowed U target`` given the precomputed states of value 1 and 0."""
@@ -108,7 +141,10 @@ def until(opt: Optimiser, target: np.ndarray, allowed: np.ndarray, yes: np.ndarr
         out = opt.optimise(P @ v)
         return np.where(maybe, out, v)
     zero = np.zeros(opt.game.n_choices)
-    x = iterate(opt, step, x, "a probability", lambda v: polish(opt, v, maybe, zero, step), conv)
+    if hasattr(opt, "restricted"):
+        x = by_blocks(opt, zero, ~maybe, x, np.zeros(len(x), bool), "a probability", conv)
+    else:
+        x = iterate(opt, step, x, "a probability", lambda v: polish(opt, v, maybe, zero, step), conv)
     polished = polish(opt, x, maybe, zero, step)
     return x if polished is None else polished
 
@@ -171,7 +207,11 @@ def total(opt: Optimiser, choice_reward: np.ndarray, stop: np.ndarray, infinite:
 
     def exact(v):  # 0: no reward reachable (and maybe a 0-reward cycle), left out of the solve
         return polish(opt, v, ~fixed & np.isfinite(v) & (v > 0), rewards, step)
-    out = iterate(opt, step, x if start is None else np.where(fixed, x, start), what, exact, conv)
+    first = x if start is None else np.where(fixed, x, start)
+    if hasattr(opt, "restricted"):
+        out = by_blocks(opt, rewards, fixed, first, infinite, what, conv)
+    else:
+        out = iterate(opt, step, first, what, exact, conv)
     if must_reach and hasattr(opt, "best_choices") and not _proper(opt, choice_reward + P @ np.where(np.isfinite(out), out, 0.0), out, stop):
         out = _from_above(opt, step, np.where(hits_inf, np.inf, choice_reward), stop, infinite, what, conv)
     polished = exact(out)

@@ -1,0 +1,93 @@
+"""Topological value iteration: the states still to solve, split into strongly connected
+components of the game graph and iterated bottom-up, one block of components at a time.
+
+Value iteration over all states at once keeps updating states whose values settled long ago and
+needs as many iterations as the slowest corner of the game plus the distance information has to
+travel. Solving the components in reverse topological order (sinks first), each block is iterated
+to convergence with the values below it already final, so a state is iterated only as often as
+its own block needs. The fixed point is the same (the Bellman equations of a block read only the
+block and the blocks below it); each block stops by the same criterion as a global iteration
+(:func:`scmgc.verify.solve_mdp.converged`), now per block.
+
+Components come from :func:`scipy.sparse.csgraph.connected_components`, whose labels are a
+reverse topological order (checked on every edge; where they are not, one block of everything).
+Components are grouped by *level* (longest path to a sink of the condensation), which are
+mutually independent, and consecutive levels are merged until a block holds at least
+``1 / MAX_BLOCKS`` of the states, so the per-block overhead stays bounded on deep chains.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+#: At most about this many blocks (each costs a few numpy calls per iteration).
+MAX_BLOCKS = 64
+#: Levels are computed by relaxation over the condensation, at most this many rounds (deeper: blocks
+#: of consecutive components in topological order instead).
+MAX_LEVEL_ROUNDS = 256
+
+
+def blocks(P: sp.csr_matrix, choice_state: np.ndarray, free: np.ndarray) -> list[np.ndarray]:
+    """The ``free`` states in blocks to solve in order: every transition of a block's states
+    leads into the block itself, an earlier block, or a state not ``free``.
+
+    >>> P = sp.csr_matrix(np.array([[0., 1., 0.], [1., 0., 0.], [0., 0.5, 0.5]]))  # 0 <-> 1 <- 2
+    >>> [b.tolist() for b in blocks(P, np.arange(3), np.ones(3, bool))]
+    [[0, 1], [2]]
+    """
+    n = len(free)
+    src = np.repeat(choice_state, np.diff(P.indptr))
+    tgt = P.indices
+    keep = free[src] & free[tgt] & (src != tgt)
+    src, tgt = src[keep], tgt[keep]
+    graph = sp.csr_matrix((np.ones(len(src), np.int8), (src, tgt)), shape=(n, n))
+    _, comp = connected_components(graph, directed=True, connection="strong")
+    cu, cv = comp[src], comp[tgt]
+    cross = cu != cv
+    if (cu[cross] < cv[cross]).any():  # not a reverse topological order: no decomposition
+        return [np.flatnonzero(free)]
+    pairs = np.unique(np.stack([cu[cross], cv[cross]]), axis=1)
+    level = _levels(comp.max() + 1, pairs[0], pairs[1])
+    if level is None:
+        level = comp  # consecutive components in topological order
+    order = np.flatnonzero(free)
+    order = order[np.argsort(level[comp[order]], kind="stable")]
+    bounds = np.flatnonzero(np.diff(level[comp[order]])) + 1
+    return _merge(np.split(order, bounds), max(1, len(order) // MAX_BLOCKS))
+
+
+def _levels(n_comp: int, up: np.ndarray, down: np.ndarray) -> np.ndarray | None:
+    """Longest path from each component down to a sink (0), or None past MAX_LEVEL_ROUNDS."""
+    level = np.zeros(n_comp, np.int64)
+    for _ in range(MAX_LEVEL_ROUNDS):
+        new = level.copy()
+        np.maximum.at(new, up, level[down] + 1)
+        if np.array_equal(new, level):
+            return level
+        level = new
+    return None
+
+
+def _merge(parts: list[np.ndarray], least: int) -> list[np.ndarray]:
+    out, pending = [], []
+    for part in parts:
+        pending.append(part)
+        if sum(len(p) for p in pending) >= least:
+            out.append(np.sort(np.concatenate(pending)))
+            pending = []
+    if pending:
+        out.append(np.sort(np.concatenate(pending)))
+    return out
+
+
+def choices_of(choice_offsets: np.ndarray, states: np.ndarray) -> np.ndarray:
+    """The choice indices of ``states`` (sorted), in order.
+
+    >>> choices_of(np.array([0, 2, 3, 6]), np.array([0, 2])).tolist()
+    [0, 1, 3, 4, 5]
+    """
+    starts, counts = choice_offsets[states], np.diff(choice_offsets)[states]
+    first = np.repeat(starts - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
+    return first + np.arange(counts.sum())
