@@ -26,6 +26,7 @@ Usage::
     python benchmarks/verify.py --quick         # a seconds-long subset (the smoke test's)
     python benchmarks/verify.py --budget-s 1200 --json out.json
     python benchmarks/verify.py --zero-sum      # split-coalition csgs (benchmarks/csg_zero_sum.py)
+    python benchmarks/verify.py --memory        # bytes per transition vs Storm (benchmarks/memory.py)
 """
 
 from __future__ import annotations
@@ -726,10 +727,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--zero-sum", action="store_true",
                         help="zero-sum csgs with split coalitions instead (the grid-crossing family, 256 to "
                              "104,976 states; with --quick the smallest only)")
+    parser.add_argument("--memory", action="store_true",
+                        help="bytes per transition of the built model, embedded vs Storm, on the mdp grid family "
+                             "(benchmarks/memory.py; with --quick the smallest only)")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
         worker_main(args.worker)
+        return 0
+    if args.memory:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import memory
+
+        rows = memory.measure(memory.QUICK_MEMBERS if args.quick else memory.MEMBERS)
+        memory.print_rows(rows)
+        if args.json:
+            args.json.write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")
         return 0
     if args.zero_sum:
         sys.path.insert(0, str(Path(__file__).resolve().parent))

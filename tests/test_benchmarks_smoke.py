@@ -84,3 +84,18 @@ def test_zero_sum_family_quick(tmp_path: Path) -> None:
     assert rows["reward F"]["value"] == pytest.approx(3 / 0.8, rel=1e-6)
     assert rows["safety (G, dual)"]["value"] == pytest.approx(1 - rows["reach"]["value"], abs=1e-6)
     assert 0 < rows["bounded"]["value"] < rows["until"]["value"] < 1
+
+
+def test_memory_quick_measures_both_engines_on_the_same_model(tmp_path: Path) -> None:
+    """``--memory --quick``: one member (1,800 states), both engines, the same transitions; the
+    embedded arrays within Storm's sparse layout per transition."""
+    pytest.importorskip("stormpy")
+    out = tmp_path / "memory.json"
+    run = subprocess.run([sys.executable, str(SCRIPT), "--memory", "--quick", "--json", str(out)], cwd=REPO,
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert "BUG" not in run.stdout
+    rows = {r["engine"]: r for r in json.loads(out.read_text())}
+    assert rows["embedded"]["states"] == rows["storm"]["states"] == 1800
+    assert rows["embedded"]["transitions"] == rows["storm"]["transitions"] > 0
+    assert rows["embedded"]["model_b_per_t"] <= rows["storm"]["model_b_per_t"]

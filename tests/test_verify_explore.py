@@ -136,3 +136,20 @@ def test_depth_bound_stops_the_bfs_and_marks_the_horizon():
     assert g.states.ravel().tolist() == [0, 1, 2, 3]
     assert g.horizon.tolist() == [False, False, False, True] and g.deadlock[3]
     assert explore(counter("mdp", cmd((), Lit(True), (1.0, {}))), depth=0).horizon.tolist() == [True]
+
+
+def test_compact_layout_shares_the_csr_and_fits_storms_bytes_per_transition():
+    """int32 indices, the CSR sharing targets / probs / offsets (no copy), narrow state columns:
+    at most Storm's sparse layout (16 bytes per entry, 8 per row and per state) per transition."""
+    g = explore(grid_pursuit(6))
+    M = g.matrix
+    assert g.targets.dtype == np.int32 and g.trans_offsets.dtype == np.int32 and g.states.dtype == np.int8
+    assert all(np.shares_memory(a, b) for a, b in ((M.data, g.probs), (M.indices, g.targets), (M.indptr, g.trans_offsets)))
+    arrays = [g.states, g.choice_offsets, g.trans_offsets, g.targets, g.probs, g.choice_action, g.choice_joint,
+              g.choice_player, g.state_player, g.deadlock, g.choice_state]
+    ours = sum(a.nbytes if a.base is None else 0 for a in arrays) + sum(
+        a.base.nbytes for a in arrays if a.base is not None)
+    storm = 16 * g.n_transitions + 8 * (g.n_choices + 1) + 8 * (g.n_states + 1)
+    assert ours <= storm
+    # narrow columns are widened before any arithmetic: no wrap-around in int8
+    assert (g.evaluate(Binary("*", Ref("x1"), Lit(1000))) == g.states[:, 0].astype(np.int64) * 1000).all()

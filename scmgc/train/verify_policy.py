@@ -96,7 +96,7 @@ def choice_weights(explored, game: Game, actors: Actors, encoder: ObsEncoder, sh
     A, N, nA = probs.shape
     radix = max(len(a) for a in explored.player_actions) + 1
     code = ((explored.choice_joint + 1) * radix ** np.arange(A)).sum(axis=1)
-    keys = explored.choice_state * radix ** A + code
+    keys = explored.choice_state.astype(np.int64) * radix ** A + code
     order = np.argsort(keys, kind="stable")
     rows, cols, vals = [], [], []
     for combo in itertools.product(range(nA), repeat=A):

@@ -173,7 +173,7 @@ class ExprCompiler:
             col = self.columns[name]
             if name in self.booleans:
                 return lambda S: S[:, col] != 0
-            return lambda S: S[:, col]
+            return lambda S: _wide(S[:, col])
         if name in self.constants:
             value = self.constants[name]
             return lambda S: value
@@ -193,7 +193,7 @@ class ExprCompiler:
         col = len(self.columns) + self.columns[e.name]
         if e.name in self.booleans:
             return lambda S: S[:, col] != 0
-        return lambda S: S[:, col]
+        return lambda S: _wide(S[:, col])
 
     def _inline(self, key: str, body: Expr, at: Expr) -> Compiled:
         if key in self._expanding:
@@ -280,3 +280,9 @@ class _Undefined(Exception):
 
 def _names(e: Expr) -> set[str]:
     return {n.name for n in e.walk() if isinstance(n, Ref)}
+
+
+def _wide(column: np.ndarray) -> np.ndarray:
+    """A variable's column as int64: explored states are stored in the narrowest integer type
+    of the variables' ranges, but arithmetic on them must not wrap around."""
+    return column if column.dtype == np.int64 else column.astype(np.int64)

@@ -17,6 +17,7 @@ a self-loop, as PRISM does by default; they are marked in ``deadlock``.
 
 from __future__ import annotations
 
+import ctypes
 import itertools
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -56,7 +57,7 @@ class ExploredGame:
     variables: tuple[str, ...]
     lows: np.ndarray
     highs: np.ndarray
-    states: np.ndarray  # (n_states, n_vars) int64, sorted lexicographically
+    states: np.ndarray  # (n_states, n_vars), the narrowest int type of the ranges, sorted lexicographically
     initial: np.ndarray  # indices of the initial states
     choice_offsets: np.ndarray  # (n_states + 1,)
     trans_offsets: np.ndarray  # (n_choices + 1,)
@@ -92,13 +93,15 @@ class ExploredGame:
 
     @cached_property
     def choice_state(self) -> np.ndarray:
-        """The source state of every choice."""
-        return np.repeat(np.arange(self.n_states), np.diff(self.choice_offsets))
+        """The source state of every choice (int32 where the states fit)."""
+        return np.repeat(np.arange(self.n_states, dtype=index_dtype(self.n_states)), np.diff(self.choice_offsets))
 
     @cached_property
     def matrix(self) -> sp.csr_matrix:
-        """Choices x states transition probabilities."""
-        return sp.csr_matrix((self.probs, self.targets, self.trans_offsets), shape=(self.n_choices, self.n_states))
+        """Choices x states transition probabilities, sharing ``probs``, ``targets`` and
+        ``trans_offsets`` (no copy where their index types agree, as :func:`explore` builds them)."""
+        return sp.csr_matrix((self.probs, self.targets, self.trans_offsets), shape=(self.n_choices, self.n_states),
+                             copy=False)
 
     @cached_property
     def predecessors(self) -> sp.csr_matrix:
@@ -118,13 +121,44 @@ class ExploredGame:
         return _state_dict(self.game, self.variables, self.states[index])
 
 
+def index_dtype(n: int) -> type:
+    """The narrowest of int32 / int64 holding indices below ``n`` (and scipy's index types).
+
+    >>> index_dtype(10**6).__name__, index_dtype(2**31).__name__
+    ('int32', 'int64')
+    """
+    return np.int32 if n < np.iinfo(np.int32).max else np.int64
+
+
+def narrowest(lows: np.ndarray, highs: np.ndarray) -> type:
+    """The smallest signed integer type holding every value between ``lows`` and ``highs``.
+
+    >>> narrowest(np.array([0, -1]), np.array([127, 5])).__name__, narrowest(np.array([0]), np.array([128])).__name__
+    ('int8', 'int16')
+    """
+    lo, hi = (int(lows.min()), int(highs.max())) if len(lows) else (0, 0)
+    return next(t for t in (np.int8, np.int16, np.int32, np.int64) if np.iinfo(t).min <= lo and hi <= np.iinfo(t).max)
+
+
 def explore(game: Game, constants: Mapping[str, Scalar] | None = None, depth: int | None = None) -> ExploredGame:
     """Explore the reachable states of ``game`` (undefined constants taken from ``constants``).
 
     ``depth``: stop after that many BFS rounds; the states first found in the last round are not
     expanded and get a self-loop (marked in ``horizon`` and, like a deadlock, in ``deadlock``)."""
     values = constant_values(game, constants)
-    return _Explorer(game, values).run(depth)
+    explored = _Explorer(game, values).run(depth)
+    _return_freed_memory()
+    return explored
+
+
+def _return_freed_memory() -> None:
+    """Hand the exploration's freed hash tables and batches back to the operating system: glibc
+    keeps freed heap memory for reuse, which left ~100 bytes per transition resident after a
+    large exploration (docs/benchmarks.md, *Memory*). A no-op where there is no glibc."""
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
 
 
 def _conjuncts(e: Expr) -> list[Expr]:
@@ -467,7 +501,8 @@ class _Explorer:
         rounds = 0
         while len(frontier):
             if depth is not None and rounds == depth:
-                return self._assemble(visited, initial, batches + self._horizon(frontier), frontier)
+                batches += self._horizon(frontier)
+                return self._assemble(visited, initial, batches, frontier)
             rounds += 1
             found = []
             for start in range(0, len(frontier), BATCH):
@@ -497,43 +532,66 @@ class _Explorer:
     def _assemble(self, codes: np.ndarray, initial: np.ndarray, batches,
                   horizon_codes: np.ndarray | None = None) -> ExploredGame:
         n_players = len(self.players)
-        src, action, joint, player, t_choice, t_target, t_prob = [], [], [], [], [], [], []
-        base = 0
+        batches[:] = [(c, b) for c, b in batches if b.n_choices]  # in place: the caller holds the list
+        _return_freed_memory()  # the search's hash tables, before the arrays are built
+        state_index = index_dtype(len(codes))
+        # pass 1, per choice: its state, labels and transition count (emission order)
+        src, action, joint, player, counts = [], [], [], [], []
         for batch_codes, b in batches:
-            if not b.n_choices:
-                continue
-            idx = np.searchsorted(codes, batch_codes)
+            idx = np.searchsorted(codes, batch_codes).astype(state_index)
             src.append(idx[np.concatenate(b.src)])
             action.append(np.concatenate(b.action))
             if self.game.model_type == "csg":
                 joint.append(np.concatenate(b.joint))
             player.append(np.concatenate(b.player))
-            t_choice.append(np.concatenate(b.t_choice) + base)
-            t_target.append(np.searchsorted(codes, np.concatenate(b.t_code)))
-            t_prob.append(np.concatenate(b.t_prob))
-            base += b.n_choices
+            counts.append(np.bincount(np.concatenate(b.t_choice), minlength=b.n_choices).astype(np.int32))
+            b.src, b.action, b.joint, b.player = [], [], [], []  # copied: freed now
         src_a = np.concatenate(src)
-        order = np.argsort(src_a, kind="stable")
-        n_choices = len(order)
-        # transitions are contiguous per choice, in emission order: gather the segments in `order`
-        tc = np.concatenate(t_choice)
-        old_offsets = np.concatenate([[0], np.cumsum(np.bincount(tc, minlength=n_choices))])
-        lengths = np.diff(old_offsets)[order]
-        trans_offsets = np.concatenate([[0], np.cumsum(lengths)])
-        gather = np.repeat(old_offsets[:-1][order] - trans_offsets[:-1], lengths) + np.arange(trans_offsets[-1])
-        tt_u = np.concatenate(t_target)[gather]
-        probs = np.concatenate(t_prob)[gather]
+        del src
+        n_choices = len(src_a)
+        order = np.argsort(src_a, kind="stable").astype(index_dtype(n_choices))
+        lengths = np.concatenate(counts)
+        del counts
+        trans_index = index_dtype(int(lengths.sum(dtype=np.int64)))
+        trans_offsets = np.zeros(n_choices + 1, trans_index)
+        np.cumsum(lengths[order], out=trans_offsets[1:])
+        # where each choice's transitions start in the final (state-sorted) order
+        start = np.empty(n_choices, trans_index)
+        start[order] = trans_offsets[:-1]
+        # pass 2, per transition: scattered straight into place, each batch freed after its turn,
+        # so the batches and the finished arrays are never both whole
+        tt_u = np.empty(trans_offsets[-1], state_index)
+        probs = np.empty(trans_offsets[-1])
+        base = 0
+        while batches:
+            _, b = batches.pop(0)
+            local = np.concatenate(b.t_choice)
+            first = np.concatenate([[0], np.cumsum(lengths[base:base + b.n_choices])])
+            dest = start[base + local] + (np.arange(len(local)) - first[local])
+            tt_u[dest] = np.searchsorted(codes, np.concatenate(b.t_code))
+            probs[dest] = np.concatenate(b.t_prob)
+            base += b.n_choices
+            del b, local, dest
+        del start, lengths
+        # trans_offsets, targets and probs are what `matrix` shares: no copy of them
         choice_offsets = np.searchsorted(src_a[order], np.arange(len(codes) + 1))
-        choice_action = np.concatenate(action)[order]
-        choice_joint = (np.concatenate(joint)[order] if joint else np.zeros((n_choices, n_players), np.int64))
+        small = np.int16 if max(len(self.action_names), len(self.players), n_players) < 2**15 else np.int32
+        choice_action = np.concatenate(action)[order].astype(small)
+        if joint:
+            choice_joint = np.concatenate(joint)[order].astype(np.int16 if max(
+                (len(a) for a in getattr(self, "player_actions", ())), default=0) < 2**15 else np.int32)
+        else:  # not a csg: no joint actions, a read-only view of zeros costs nothing
+            choice_joint = np.broadcast_to(np.zeros(1, np.int16), (n_choices, n_players))
         choice_player = np.concatenate(player)[order]
-        states = self.decode(codes)
+        choice_player = (choice_player.astype(small) if self.game.model_type == "smg"
+                         else np.broadcast_to(np.full(1, -1, np.int16), (n_choices,)))
+        states = self.decode(codes).astype(narrowest(self.lows, self.highs))
         # no command fires (in a csg: every player idle and no independent module moves): the
         # self-loop PRISM adds to fix a deadlock
         deadlock = np.zeros(len(codes), dtype=bool)
         deadlock[np.unique(src_a[order][choice_action == DEADLOCK_ACTION])] = True
         state_player = self._owners(choice_offsets, choice_player, states) if self.game.model_type == "smg" \
-            else np.full(len(codes), -1, np.int64)
+            else np.broadcast_to(np.full(1, -1, np.int16), (len(codes),))
         init_idx = np.searchsorted(codes, initial)
         compiler = self._property_compiler(init_idx, deadlock, len(codes))
         return ExploredGame(
@@ -848,15 +906,15 @@ class _Explorer:
               codes: np.ndarray, probs: np.ndarray) -> None:
         """Record ``len(idx)`` choices, each with ``codes.shape[0]`` candidate transitions."""
         k = len(idx)
-        batch.src.append(idx)
-        batch.action.append(np.full(k, action, np.int64))
-        batch.player.append(np.full(k, player, np.int64))
+        batch.src.append(idx.astype(np.int32))  # within a batch of BATCH states
+        batch.action.append(np.full(k, action, np.int32))
+        batch.player.append(np.full(k, player, np.int32))
         if self.game.model_type == "csg":
             row = joint if joint is not None else np.full(len(self.players), -1, np.int64)
             batch.joint.append(np.broadcast_to(row, (k, len(row))))
         # choice-major, so each choice's transitions are contiguous
         codes, probs = codes.T, probs.T
-        local = np.broadcast_to((np.arange(k) + batch.n_choices)[:, None], codes.shape)
+        local = np.broadcast_to((np.arange(k, dtype=np.int32) + batch.n_choices)[:, None], codes.shape)
         keep = probs > 0
         batch.t_choice.append(local[keep])
         batch.t_code.append(codes[keep])

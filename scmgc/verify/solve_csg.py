@@ -42,7 +42,7 @@ class Concurrent:
         starts = g.choice_offsets[:-1]
         local, counts = [], []
         for i in range(len(g.players)):
-            key = cs * (len(g.player_actions[i]) + 2) + (g.choice_joint[:, i] + 1)
+            key = cs.astype(np.int64) * (len(g.player_actions[i]) + 2) + (g.choice_joint[:, i] + 1)
             _, ids = np.unique(key, return_inverse=True)
             ids = ids.reshape(-1)
             first = np.minimum.reduceat(ids, starts)

@@ -52,7 +52,7 @@ def local_actions(game: ExploredGame, players: list[int]) -> tuple[np.ndarray, n
     for i in players:
         code = code * (len(game.player_actions[i]) + 1) + (game.choice_joint[:, i] + 1)
     radix = int(np.prod([len(game.player_actions[i]) + 1 for i in players], dtype=np.int64))
-    _, ids = np.unique(cs * radix + code, return_inverse=True)
+    _, ids = np.unique(cs.astype(np.int64) * radix + code, return_inverse=True)
     ids = ids.reshape(-1)
     local = ids - np.minimum.reduceat(ids, starts)[cs]
     return local, np.maximum.reduceat(local, starts) + 1
@@ -188,7 +188,7 @@ def guaranteed_values(game: ExploredGame, ms: MatrixStrategies, maximise: bool, 
     coalition, they are lower bounds)."""
     cs = game.choice_state
     radix = int(ms.column.max()) + 1 if game.n_choices else 1
-    pair_key, pair = np.unique(cs * radix + ms.column, return_inverse=True)
+    pair_key, pair = np.unique(cs.astype(np.int64) * radix + ms.column, return_inverse=True)
     pair = pair.reshape(-1)
     W = sp.csr_matrix((ms.row_weight, (pair, np.arange(game.n_choices))), shape=(len(pair_key), game.n_choices))
     Q = (W @ game.matrix).tocsr()
