@@ -233,3 +233,89 @@ def test_reach_reward_with_a_zero_reward_cycle(tmp_path):
     assert rmin == pytest.approx(2.0, rel=1e-9)
     assert rmax == pytest.approx(2.0, rel=1e-9)  # the same game from p2's side
     assert by_p2 == np.inf  # p2 minimising cannot make p1 go: p1 idles, s=1 is never reached
+
+
+BIASED_ROUNDS = """csg
+player p1 m1 endplayer
+player p2 m2 endplayer
+const int k;
+module rounds
+	r : [0..k+1] init 0;
+	[] r<=k -> (r'=r+1);
+	[] r=k+1 -> true;
+endmodule
+module m1
+	[h1] r<k -> true;
+	[t1] r<k -> true;
+endmodule
+module m2 = m1[h1=h2,t1=t2] endmodule
+rewards "u"
+	[h1,h2] true : 3;
+	[h1,t2] true : -1;
+	[t1,h2] true : -2;
+	[t1,t2] true : 1;
+endrewards
+"""
+# a loop of negative rewards p1 may take as often as it likes before reaching s=1: no value
+NEGATIVE_LOOP = """csg
+player p1 m1 endplayer
+player p2 m2 endplayer
+module m1
+	[loop] true -> true;
+	[go] true -> true;
+endmodule
+module m2
+	[w] true -> true;
+endmodule
+module w
+	s : [0..1] init 0;
+	[go] s=0 -> (s'=1);
+endmodule
+rewards "r"
+	[loop] s=0 : -1;
+	[go] s=0 : 1;
+endrewards
+"""
+
+
+def _check_text(tmp_path, text: str, props: str, defines: dict[str, str]):
+    path = tmp_path / "model.prism"
+    path.write_text(text)
+    game, _, _ = pipeline.load_for_check(path, None, defines)
+    return check_explored(explore(game), parse_properties(props, game), TIGHT)
+
+
+@pytest.mark.parametrize("k", [1, 3, 5])
+def test_negative_rewards_over_rounds(tmp_path, k):
+    """A biased matching-pennies game ([[3, -1], [-2, 1]], value (3 - 2) / 7) played for k rounds:
+    R[F] with rewards of both signs is k / 7 from either side, as C<=k; the rounds are over for
+    ever at r = k + 1, where the value of reaching r = k is infinite."""
+    props = ('<<p1>> R{"u"}max=? [ F r=k ]\n<<p2>> R{"u"}min=? [ F r=k ]\n<<p1>> R{"u"}max=? [ C<=k ]\n'
+             'filter(max, <<p1>> R{"u"}max=? [ F r=k ], r=k+1)')
+    results = _check_text(tmp_path, BIASED_ROUNDS, props, {"k": str(k)})
+    assert [r.unsupported for r in results] == [None] * 4
+    p1, p2, bounded, after = (r.value for r in results)
+    assert p1 == pytest.approx(k / 7, rel=1e-9) and p2 == pytest.approx(k / 7, rel=1e-9)
+    assert bounded == pytest.approx(k / 7, rel=1e-9)
+    assert after == np.inf
+
+
+def test_rps2_rounds_as_prism_games_reads_it():
+    """PRISM-games' rps2_rounds (utilities +-1 per round): rock-paper-scissors is fair, so each
+    player's expected utility over k rounds is 0, and winning at least one of k rounds has
+    probability 1 - (2/3)^k."""
+    from scmgc.prism_import import load_model, read_properties
+    from scmgc.verify import check
+
+    fixture = Path(__file__).parent / "fixtures" / "prism_games_case_studies" / "rps2_rounds.prism"
+    game = load_model(fixture)
+    read = read_properties(Path(f"{fixture}.props").read_text(), game, "rps2_rounds.props", on_unsupported="collect")
+    for k in (1, 3):
+        values = [r.value for r in check(game, read.properties, {"k": k}).results]
+        assert values[:2] == pytest.approx([1 - (2 / 3) ** k] * 2, rel=1e-9)
+        assert values[2:] == pytest.approx([0.0, 0.0], abs=1e-9)
+
+
+def test_negative_rewards_without_a_value_are_unsupported(tmp_path):
+    result, = _check_text(tmp_path, NEGATIVE_LOOP, '<<p1>> R{"r"}min=? [ F s=1 ]', {})
+    assert result.value is None and "negative rewards" in result.unsupported

@@ -278,15 +278,10 @@ class Evaluator:
             raise Unsupported(f"reward objective `{_show(obj)}` of a csg with a split coalition is outside the "
                               "supported fragment (F, Fc, C, C<=k, I=k)")
         target = self.truth(obj.target) if isinstance(obj, P.ReachReward) else ~everywhere
-        if (per_choice < 0).any():
-            if isinstance(obj, P.ReachReward) and prob_one(TurnBased.uniform(g, False), target, everywhere).all():
-                # every strategy profile reaches phi surely: one fixed point, any sign
-                return vi.total(opt, per_choice, target, ~everywhere, "a reachability reward of a csg",
-                                stopping=True, conv=conv)
-            raise Unsupported("unbounded rewards of a csg with negative values are supported only for R[F phi] "
-                              "where every strategy profile reaches phi")
         if isinstance(obj, P.ReachReward) and obj.variant == "inf":
             infinite = ~csg_qualitative.almost_sure(g, minimiser, target, everywhere)
+            if (per_choice < 0).any():
+                return self._signed_reach_reward(opt, per_choice, target, infinite)
             positive = per_choice[~target[g.choice_state]]
             upper = None
             if (positive == 0).any() and (positive > 0).any():
@@ -295,6 +290,9 @@ class Evaluator:
                                  "an upper bound of a reachability reward", conv=conv)
             return vi.total(opt, per_choice, target, infinite, "a reachability reward of a csg", conv=conv,
                             start=upper)
+        if (per_choice < 0).any():
+            raise Unsupported("R[C] / R[Fc] of a csg with a split coalition and negative rewards is not supported "
+                              "(a total of positive and negative rewards need not exist); R[F phi] and C<=k are")
         cs = g.choice_state
         if (np.logical_or.reduceat(per_choice > 0, g.choice_offsets[:-1])
                 != np.logical_and.reduceat(per_choice > 0, g.choice_offsets[:-1])).any():
@@ -306,6 +304,27 @@ class Evaluator:
         infinite = ~csg_qualitative.almost_sure_eventually_always(g, minimiser, stay)
         what = "the total reward C of a csg" if isinstance(obj, P.CumulativeReward) else "a reachability reward Fc"
         return vi.total(opt, per_choice, target, infinite & ~target, what, conv=conv)
+
+
+    def _signed_reach_reward(self, opt: Concurrent, per_choice: np.ndarray, target: np.ndarray,
+                             infinite: np.ndarray) -> np.ndarray:
+        """``R[F phi]`` of a csg with negative rewards (PRISM-games' rps2_rounds: utilities of
+        +-1 per round). PRISM-games allows them and runs the same value iteration as for
+        non-negative rewards; that is the value where the game is *stopping* on its finite part:
+        every strategy profile that never moves into an infinite state reaches phi surely, so the
+        Bellman equations have one solution, whatever the signs (iterated from 0). Elsewhere a
+        cycle of negative rewards could be worth -infinity or no value at all, and iteration from
+        a bound proves nothing: unsupported."""
+        g = self.game
+        every_profile = TurnBased.uniform(g, False)  # each choice an adversary's option
+        into_infinite = every_profile.pattern @ infinite.astype(np.int32) > 0
+        surely = prob_one(every_profile, target, np.ones(g.n_states, bool), ~into_infinite)
+        if not (surely | infinite).all():
+            raise Unsupported("R[F phi] of a csg with negative rewards is supported only where every strategy "
+                              "profile that keeps the value finite reaches phi surely (else a negative cycle may "
+                              "have no value)")
+        return vi.total(opt, per_choice, target, infinite, "a reachability reward of a csg", stopping=True,
+                        conv=self.convergence)
 
 
 def _show(e: Expr) -> str:
