@@ -4,8 +4,9 @@ The family: ``tests/fixtures/csg/grid_crossing.prism`` (two robots crossing an N
 once, N^4 states) for growing N, with one property per objective kind — reachability, until,
 bounded until, the dual G, reachability reward, total reward — each coalition against the other
 robot. Prints per model the exploration time and each property's time and value with the
-embedded engine, and PRISM-games' time for the same model and property where ``prism-games``
-is installed ("not installed" otherwise).
+embedded engine, and PRISM-games' own time for the same model and property (its "Time for model
+checking" line; its build time beside it) where ``prism-games`` is installed ("not installed"
+otherwise), with the ratio ``pg/emb``.
 The whole run takes about 3 minutes on this project's 2-core machine, most of it the 18 x 18 grid
 (104,976 states).
 """
@@ -29,18 +30,27 @@ PROPERTIES = {
 }
 
 
-def prism_games_times(n: int) -> dict[str, float] | str:
-    """PRISM-games' wall time per property on the same model (one run per property), or why not."""
+def prism_games_times(n: int) -> dict[str, float | None] | str:
+    """PRISM-games' own times for the same model and properties (one run of all of them, as a user
+    would check the file), or why there are none."""
     from scmgc.engines import check_with_engine
     from scmgc.engines.prism_games import find_prism_games
 
     if find_prism_games() is None:
         return "not installed"
-    out = {}
-    for kind, text in PROPERTIES.items():
-        start = time.perf_counter()
-        check_with_engine("prism-games", MODEL, [text.replace("{steps}", str(2 * n))], {"N": str(n)})
-        out[kind] = time.perf_counter() - start
+    texts = [t.replace("{steps}", str(2 * n)) for t in PROPERTIES.values()]
+    return times_by_kind(check_with_engine("prism-games", MODEL, texts, {"N": str(n)}), list(PROPERTIES))
+
+
+def times_by_kind(result, kinds: list[str]) -> dict[str, float | None]:
+    """From an :class:`~scmgc.engines.result.EngineResult` of PRISM-games: each property's
+    ``Time for model checking`` (None where it gave no value) by kind, and under ``"build"`` its
+    ``Time for model construction`` — the times PRISM-games prints itself, so its JVM's start-up
+    and the parsing are not charged to it; comparable with ``embedded_s`` (checking only) and
+    ``explore_s`` (building)."""
+    out: dict[str, float | None] = {"build": result.build_time_s}
+    for kind, prop in zip(kinds, result.properties):
+        out[kind] = None if prop.unsupported is not None else prop.time_s
     return out
 
 
@@ -66,7 +76,8 @@ def run(sizes=SIZES, echo=None) -> list[dict]:
                          "transitions": explored.n_transitions, "explore_s": explore_s, "kind": kind,
                          "property": text, "embedded_s": time.perf_counter() - start,
                          "value": result.value, "unsupported": result.unsupported,
-                         "prism_games_s": external if isinstance(external, str) else external[kind]})
+                         "prism_games_s": external if isinstance(external, str) else external[kind],
+                         "prism_games_build_s": None if isinstance(external, str) else external["build"]})
             if echo is not None:
                 echo(rows[-1])
     return rows
@@ -74,11 +85,13 @@ def run(sizes=SIZES, echo=None) -> list[dict]:
 
 def print_header() -> None:
     print(f"{'model':<18} {'states':>8} {'transitions':>11} {'explore_s':>9} {'property':<44} "
-          f"{'embedded_s':>10} {'prism_games_s':>13}  value", flush=True)
+          f"{'embedded_s':>10} {'prism_games_s':>13} {'pg/emb':>7}  value", flush=True)
 
 
 def print_row(r: dict) -> None:
-    pg = r["prism_games_s"] if isinstance(r["prism_games_s"], str) else f"{r['prism_games_s']:.2f}"
+    pg = r["prism_games_s"]
+    pg_text = pg if isinstance(pg, str) else "-" if pg is None else f"{pg:.2f}"
+    ratio = f"{pg / r['embedded_s']:.1f}x" if isinstance(pg, float) and r["embedded_s"] > 0 else "-"
     value = r["unsupported"] if r["value"] is None else f"{r['value']:.6g}"
     print(f"{r['model']:<18} {r['states']:>8} {r['transitions']:>11} {r['explore_s']:>9.2f} "
-          f"{r['property']:<44} {r['embedded_s']:>10.3f} {pg:>13}  {value}", flush=True)
+          f"{r['property']:<44} {r['embedded_s']:>10.3f} {pg_text:>13} {ratio:>7}  {value}", flush=True)

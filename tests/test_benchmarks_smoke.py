@@ -99,3 +99,25 @@ def test_memory_quick_measures_both_engines_on_the_same_model(tmp_path: Path) ->
     assert rows["embedded"]["states"] == rows["storm"]["states"] == 1800
     assert rows["embedded"]["transitions"] == rows["storm"]["transitions"] > 0
     assert rows["embedded"]["model_b_per_t"] <= rows["storm"]["model_b_per_t"]
+
+
+REAL_LOGS = REPO.parent / "shared" / "reference" / "prism-games-logs"
+
+
+@pytest.mark.skipif(not (REAL_LOGS / "paper_listing.log").is_file(), reason=f"real PRISM-games logs not at {REAL_LOGS}")
+def test_zero_sum_reads_prism_games_own_times_from_its_real_log(capsys) -> None:
+    """``--zero-sum`` puts PRISM-games' own "Time for model checking" of each property beside the
+    embedded time: here read from real PRISM-games 3.2.5 output (the paper's csg, 4 properties)."""
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    import csg_zero_sum
+
+    from scmgc.engines import parse_prism_games_output
+
+    result = parse_prism_games_output((REAL_LOGS / "paper_listing.log").read_text(encoding="utf-8"))
+    times = csg_zero_sum.times_by_kind(result, ["P1", "P2", "P3", "S1"])
+    assert times == {"build": 28.018, "P1": 133.427, "P2": 46.8, "P3": 30.661, "S1": 82.722}
+    row = {"model": "paper-listing", "states": 54450, "transitions": 1317452, "explore_s": 0.5, "kind": "P1",
+           "property": "P1", "embedded_s": 0.5, "value": 1.0, "unsupported": None, "prism_games_s": times["P1"]}
+    csg_zero_sum.print_row(row)
+    printed = capsys.readouterr().out.split()
+    assert "133.43" in printed and "266.9x" in printed  # PRISM-games' seconds, then its time / ours
