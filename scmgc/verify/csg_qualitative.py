@@ -57,22 +57,26 @@ def _attractor(game: ExploredGame, groups: Groups, start: np.ndarray, eligible: 
     (``game.predecessors``), so the whole attractor costs one pass over the transitions."""
     cs = game.choice_state
     into = game.predecessors
+    group_of = np.full(game.n_states, -1, np.int64)
+    position = np.zeros(game.n_states, np.int64)
+    for g, (states, _) in enumerate(groups):
+        group_of[states], position[states] = g, np.arange(len(states))
     Y = start.copy()
     hits = np.zeros(game.n_choices, bool)
     layer = np.flatnonzero(start)
     while len(layer):
         choices = into[layer].indices
         hits[choices] = True
-        pending = np.zeros(game.n_states, bool)
-        pending[cs[choices]] = True
-        pending &= eligible & ~Y
-        joined = np.zeros(game.n_states, bool)
-        for states, grid in groups:
-            at = pending[states]
-            if at.any():
-                joined[states[at]] = joins(grid[at], hits)
-        Y |= joined
-        layer = np.flatnonzero(joined)
+        touched = np.zeros(game.n_states, bool)  # a mask, not np.unique: far cheaper per layer
+        touched[cs[choices]] = True
+        pending = np.flatnonzero(touched & eligible & ~Y)
+        joined = []
+        for g, (_, grid) in enumerate(groups):
+            at = pending[group_of[pending] == g]
+            if len(at):
+                joined.append(at[joins(grid[position[at]], hits)])
+        layer = np.concatenate(joined) if joined else np.zeros(0, np.int64)
+        Y[layer] = True
     return Y
 
 
@@ -145,17 +149,23 @@ def almost_sure_eventually_always(game: ExploredGame, groups: Groups, stay: np.n
             progress = [_apre(Sz, Hx) for Sz, Hx in zip(stays_z, hit)]
 
             def over_y(Y):
+                # every iterate lies between X (the mu iteration only grows) and Y & Z (the nu
+                # iterations only shrink): only the states in between need evaluating
                 in_y = pattern @ (~Y).astype(np.int32) == 0
-                out = np.zeros(n, bool)
+                out = X.copy()
+                open_ = Y & Z & ~X
                 for g, (states, grid) in enumerate(groups):
-                    Sy, Hx, safe = in_y[grid], hit[g], safe_z[g]
+                    at = open_[states]
+                    if not at.any():
+                        continue
+                    Sy, Hx, safe = in_y[grid[at]], hit[g][at], safe_z[g][at]
 
                     def keep(rows):
                         covered = _any(Hx & rows[:, :, None], 1)
                         return safe & _all(Sy | covered[:, None, :], 2)
-                    s = stay[states]
-                    out[states] = (s & _any(_fixpoint(keep, safe), 1)) | (~s & progress[g])
+                    s = stay[states[at]]
+                    out[states[at]] = (s & _any(_fixpoint(keep, safe), 1)) | (~s & progress[g][at])
                 return out
-            return _fixpoint(over_y, np.ones(n, bool))
+            return _fixpoint(over_y, Z.copy())
         return _fixpoint(over_x, np.zeros(n, bool))
     return _fixpoint(over_z, np.ones(n, bool))

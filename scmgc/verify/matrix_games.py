@@ -10,6 +10,7 @@ Every game goes down the cheapest path that decides it, all paths vectorised ove
    solved batched and accepted only if the two mixes are a certified equilibrium of the whole
    game (no row or column outside beats the value). Value iteration changes the entries a
    little per iteration, so the optimal supports rarely change: this is the warm start;
+   small games without one (3 x 3: 10 candidate supports) try every square support pair;
 4. the rest in one LP whose independent blocks are the games (HiGHS), whose solution also
    gives the supports for the next call.
 
@@ -20,6 +21,8 @@ and the value is infinite if one side has no other action.
 
 from __future__ import annotations
 
+import itertools
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,6 +35,8 @@ from scmgc.verify.errors import Unsupported
 CERTIFY = 1e-11
 #: LP probabilities below this are noise, not part of a support.
 SUPPORT_MIN = 1e-9
+#: Games with at most this many square support pairs (size >= 2) are tried on each before an LP.
+MAX_CANDIDATES = 64
 
 
 @dataclass
@@ -181,6 +186,14 @@ def _general(M: np.ndarray, hard: np.ndarray, cache: SupportCache | None) -> np.
             out[known] = _on_supports(M[hard[known]], cache.rows[hard[known]], cache.cols[hard[known]])[0]
     left = np.flatnonzero(np.isnan(out))
     if len(left):
+        found, rows, cols = enumerate_supports(M[hard[left]])
+        done = np.isfinite(found)
+        out[left[done]] = found[done]
+        if cache is not None:
+            g = hard[left[done]]
+            cache.rows[g], cache.cols[g], cache.known[g] = rows[done], cols[done], True
+        left = left[~done]
+    if len(left):
         values, xs, ys = solve_matrix_games(list(M[hard[left]]), with_columns=True)
         out[left] = values
         if cache is not None:
@@ -189,6 +202,37 @@ def _general(M: np.ndarray, hard: np.ndarray, cache: SupportCache | None) -> np.
             cache.cols[g] = np.array(ys) > SUPPORT_MIN
             cache.known[g] = True
     return out
+
+
+def enumerate_supports(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Values of small games (at most ``MAX_CANDIDATES`` square supports of size >= 2, e.g. 10 for
+    3 x 3) by trying every square support pair, batched: a game whose equalising mixes on one are
+    a certified equilibrium is decided without an LP (a nondegenerate game always has one). NaN
+    where none certifies (degenerate games: the LP decides them); the supports that did.
+
+    >>> rps = np.array([[0., -1., 1.], [1., 0., -1.], [-1., 1., 0.]])
+    >>> values, rows, cols = enumerate_supports(np.stack([rps, rps + 1]))
+    >>> values.round(12).tolist(), rows.tolist()
+    ([0.0, 1.0], [[True, True, True], [True, True, True]])
+    """
+    n, m, k = M.shape
+    out = np.full(n, np.nan)
+    rows, cols = np.zeros((n, m), bool), np.zeros((n, k), bool)
+    sizes = range(2, min(m, k) + 1)
+    if sum(math.comb(m, size) * math.comb(k, size) for size in sizes) > MAX_CANDIDATES:
+        return out, rows, cols
+    for size in sizes:
+        for R in itertools.combinations(range(m), size):
+            for C in itertools.combinations(range(k), size):
+                todo = np.flatnonzero(np.isnan(out))
+                if not len(todo):
+                    return out, rows, cols
+                r, c = np.zeros((len(todo), m), bool), np.zeros((len(todo), k), bool)
+                r[:, R], c[:, C] = True, True
+                values = _on_supports(M[todo], r, c)[0]
+                ok = np.isfinite(values)
+                out[todo[ok]], rows[todo[ok]], cols[todo[ok]] = values[ok], r[ok], c[ok]
+    return out, rows, cols
 
 
 def _on_supports(M: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
