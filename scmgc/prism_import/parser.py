@@ -63,8 +63,10 @@ SYNTAX_EXAMPLES: dict[str, tuple[str | None, str, tuple[str, ...]]] = {
 
 @cache
 def prism_parser() -> Lark:
+    # cache=True: Lark keeps the built LALR tables in a temporary file keyed by the grammar and its
+    # own version (a bad or stale file is rebuilt), so a `scmgc check` no longer spends ~1.3 s on them
     return Lark(grammar_text("prism"), parser="lalr", lexer="contextual", start=list(START_SYMBOLS),
-                propagate_positions=True, maybe_placeholders=False)
+                propagate_positions=True, maybe_placeholders=False, cache=True)
 
 
 def parse(text: str, start: str, file: str, register: bool = True) -> Tree:

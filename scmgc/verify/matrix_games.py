@@ -27,7 +27,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import linprog
 
 from scmgc.verify.errors import Unsupported
 
@@ -294,6 +293,8 @@ def solve_matrix_games(games: list[np.ndarray], with_columns: bool = False):
     >>> values.round(6).tolist(), [s.round(6).tolist() for s in strategies]
     ([0.0, 0.75], [[0.333333, 0.333333, 0.333333], [0.25, 0.75]])
     """
+    from scipy.optimize import linprog  # imported on first need: ~0.7 s, and most runs never need it
+
     ub_rows, ub_cols, ub_vals, eq_rows, eq_cols = [], [], [], [], []
     n_var = n_ub = 0
     starts, ub_starts, scales = [], [], []
