@@ -173,6 +173,18 @@ def test_blocks_are_solved_bottom_up():
     assert all(len(np.unique(g.states[p][:, [0, 3]].sum(axis=1))) == 1 for p in parts)
 
 
+def test_blocks_of_a_chain_deeper_than_the_level_rounds():
+    """A chain of 300 states (each moves to the one below; 0 is a sink): too deep for the level
+    relaxation, so the blocks are runs of components in topological order, still bottom-up."""
+    import scipy.sparse as sp
+
+    n = 300
+    P = sp.csr_matrix((np.ones(n), (np.arange(n), np.maximum(np.arange(n) - 1, 0))), shape=(n, n))
+    parts = topological.blocks(P, np.arange(n), np.ones(n, bool))
+    assert n // topological.MAX_LEVEL_ROUNDS > 1 and len(parts) > 1
+    assert np.array_equal(np.concatenate(parts), np.arange(n))  # sinks first: 0, 1, 2, ...
+
+
 @pytest.mark.parametrize("prop, mdp", [
     ('<<a>> Pmax=? [ !"crash" U "goalA" ]', '<<a,b>> Pmax=? [ !"crash" U "goalA" ]'),
     ('<<a>> Pmin=? [ F "crash" ]', '<<a,b>> Pmin=? [ F "crash" ]'),

@@ -26,7 +26,7 @@ from scipy.sparse.csgraph import connected_components
 MAX_BLOCKS = 64
 #: Levels are computed by relaxation over the condensation, at most this many rounds (deeper: blocks
 #: of consecutive components in topological order instead).
-MAX_LEVEL_ROUNDS = 256
+MAX_LEVEL_ROUNDS = 64
 
 
 def blocks(P: sp.csr_matrix, choice_state: np.ndarray, free: np.ndarray) -> list[np.ndarray]:
