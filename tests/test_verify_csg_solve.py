@@ -15,7 +15,7 @@ from scipy.optimize import linprog
 from scmgc import pipeline
 from scmgc.ir.expr import LabelRef
 from scmgc.prism_import import parse_properties
-from scmgc.verify import csg_qualitative, explore
+from scmgc.verify import csg_qualitative, explore, topological
 from scmgc.verify.check import check_explored
 from scmgc.verify.matrix_games import SupportCache, batch_values
 from scmgc.verify.properties import Evaluator
@@ -157,6 +157,34 @@ def test_grid_crossing_values_solve_the_bellman_equation_with_a_plain_lp():
                 assert reference_value(q[cells]) == pytest.approx(x[s], abs=1e-8)
 
 
+def test_blocks_are_solved_bottom_up():
+    """Topological value iteration's blocks: every transition leads into its own block or an
+    earlier one. In the grid crossing xa and yb never decrease: its levels are the 2N - 1 values
+    of xa + yb (N = 4)."""
+    _, g = load("grid_crossing")
+    parts = topological.blocks(g.matrix, g.choice_state, np.ones(g.n_states, bool))
+    block = np.full(g.n_states, -1)
+    for i, states in enumerate(parts):
+        block[states] = i
+    source = np.repeat(g.choice_state, np.diff(g.trans_offsets))
+    assert (block >= 0).all() and sum(map(len, parts)) == g.n_states
+    assert (block[g.targets] <= block[source]).all()
+    assert len(parts) == 7
+    assert all(len(np.unique(g.states[p][:, [0, 3]].sum(axis=1))) == 1 for p in parts)
+
+
+def test_blocks_of_a_chain_deeper_than_the_level_rounds():
+    """A chain of 300 states (each moves to the one below; 0 is a sink): too deep for the level
+    relaxation, so the blocks are runs of components in topological order, still bottom-up."""
+    import scipy.sparse as sp
+
+    n = 300
+    P = sp.csr_matrix((np.ones(n), (np.arange(n), np.maximum(np.arange(n) - 1, 0))), shape=(n, n))
+    parts = topological.blocks(P, np.arange(n), np.ones(n, bool))
+    assert n // topological.MAX_LEVEL_ROUNDS > 1 and len(parts) > 1
+    assert np.array_equal(np.concatenate(parts), np.arange(n))  # sinks first: 0, 1, 2, ...
+
+
 @pytest.mark.parametrize("prop, mdp", [
     ('<<a>> Pmax=? [ !"crash" U "goalA" ]', '<<a,b>> Pmax=? [ !"crash" U "goalA" ]'),
     ('<<a>> Pmin=? [ F "crash" ]', '<<a,b>> Pmin=? [ F "crash" ]'),
@@ -217,3 +245,89 @@ def test_reach_reward_with_a_zero_reward_cycle(tmp_path):
     assert rmin == pytest.approx(2.0, rel=1e-9)
     assert rmax == pytest.approx(2.0, rel=1e-9)  # the same game from p2's side
     assert by_p2 == np.inf  # p2 minimising cannot make p1 go: p1 idles, s=1 is never reached
+
+
+BIASED_ROUNDS = """csg
+player p1 m1 endplayer
+player p2 m2 endplayer
+const int k;
+module rounds
+	r : [0..k+1] init 0;
+	[] r<=k -> (r'=r+1);
+	[] r=k+1 -> true;
+endmodule
+module m1
+	[h1] r<k -> true;
+	[t1] r<k -> true;
+endmodule
+module m2 = m1[h1=h2,t1=t2] endmodule
+rewards "u"
+	[h1,h2] true : 3;
+	[h1,t2] true : -1;
+	[t1,h2] true : -2;
+	[t1,t2] true : 1;
+endrewards
+"""
+# a loop of negative rewards p1 may take as often as it likes before reaching s=1: no value
+NEGATIVE_LOOP = """csg
+player p1 m1 endplayer
+player p2 m2 endplayer
+module m1
+	[loop] true -> true;
+	[go] true -> true;
+endmodule
+module m2
+	[w] true -> true;
+endmodule
+module w
+	s : [0..1] init 0;
+	[go] s=0 -> (s'=1);
+endmodule
+rewards "r"
+	[loop] s=0 : -1;
+	[go] s=0 : 1;
+endrewards
+"""
+
+
+def _check_text(tmp_path, text: str, props: str, defines: dict[str, str]):
+    path = tmp_path / "model.prism"
+    path.write_text(text)
+    game, _, _ = pipeline.load_for_check(path, None, defines)
+    return check_explored(explore(game), parse_properties(props, game), TIGHT)
+
+
+@pytest.mark.parametrize("k", [1, 3, 5])
+def test_negative_rewards_over_rounds(tmp_path, k):
+    """A biased matching-pennies game ([[3, -1], [-2, 1]], value (3 - 2) / 7) played for k rounds:
+    R[F] with rewards of both signs is k / 7 from either side, as C<=k; the rounds are over for
+    ever at r = k + 1, where the value of reaching r = k is infinite."""
+    props = ('<<p1>> R{"u"}max=? [ F r=k ]\n<<p2>> R{"u"}min=? [ F r=k ]\n<<p1>> R{"u"}max=? [ C<=k ]\n'
+             'filter(max, <<p1>> R{"u"}max=? [ F r=k ], r=k+1)')
+    results = _check_text(tmp_path, BIASED_ROUNDS, props, {"k": str(k)})
+    assert [r.unsupported for r in results] == [None] * 4
+    p1, p2, bounded, after = (r.value for r in results)
+    assert p1 == pytest.approx(k / 7, rel=1e-9) and p2 == pytest.approx(k / 7, rel=1e-9)
+    assert bounded == pytest.approx(k / 7, rel=1e-9)
+    assert after == np.inf
+
+
+def test_rps2_rounds_as_prism_games_reads_it():
+    """PRISM-games' rps2_rounds (utilities +-1 per round): rock-paper-scissors is fair, so each
+    player's expected utility over k rounds is 0, and winning at least one of k rounds has
+    probability 1 - (2/3)^k."""
+    from scmgc.prism_import import load_model, read_properties
+    from scmgc.verify import check
+
+    fixture = Path(__file__).parent / "fixtures" / "prism_games_case_studies" / "rps2_rounds.prism"
+    game = load_model(fixture)
+    read = read_properties(Path(f"{fixture}.props").read_text(), game, "rps2_rounds.props", on_unsupported="collect")
+    for k in (1, 3):
+        values = [r.value for r in check(game, read.properties, {"k": k}).results]
+        assert values[:2] == pytest.approx([1 - (2 / 3) ** k] * 2, rel=1e-9)
+        assert values[2:] == pytest.approx([0.0, 0.0], abs=1e-9)
+
+
+def test_negative_rewards_without_a_value_are_unsupported(tmp_path):
+    result, = _check_text(tmp_path, NEGATIVE_LOOP, '<<p1>> R{"r"}min=? [ F s=1 ]', {})
+    assert result.value is None and "negative rewards" in result.unsupported
