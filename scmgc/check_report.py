@@ -34,7 +34,7 @@ class PropertyRow:
     unsupported: str | None
     time_s: float
     #: For a failed property whose failure is a reachable bad state: a shortest path there
-    #: (:class:`scmgc.refine.counterexample.Witness`).
+    #: (:class:`scmgc.analysis.counterexample.Witness`).
     witness: object | None = None
     #: With several initial states: the value in each (``CheckReport.initial_states``' order).
     initial_values: tuple[float | bool, ...] | None = None

@@ -193,9 +193,9 @@ def load_for_check(model: Path, props: Path | None, defines: dict[str, str]) -> 
         if props is not None:
             raise SpecError("a spec carries its own properties; give a PROPS file only with a PRISM model")
         return load(model, defines), (), None
-    from scmgc.check_expectations import expectations
     from scmgc.diagnostics import DiagnosticBag
     from scmgc.prism_import import define_constants, load_model, read_properties
+    from scmgc.prism_import.expectations import expectations
 
     # -D names constants of the model or of the properties file, as PRISM's -const does: the
     # model's own are defined on the model read once, the rest go to the properties file.
@@ -235,8 +235,8 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
     import tempfile
 
     from scmgc import check_report
-    from scmgc.property_selection import properties_from_text, select_properties
     from scmgc.passes.runtime_snapshot import at_runtime
+    from scmgc.property_selection import properties_from_text, select_properties
 
     defines = defines or {}
     if strategy is not None and engine != "embedded":
@@ -299,7 +299,7 @@ def _safety_expectations(game: Game) -> Game:
     """``game`` with each ``safety`` query that has no ``expect`` expecting what refinement
     requires of it (``P..[F bad]`` 0, ``P..[G good]`` 1, a cost 0), so that check and refine
     judge it alike; one refinement cannot read keeps no expectation (its value is only shown)."""
-    from scmgc.refine.goals import SafetyGoal
+    from scmgc.analysis.goals import SafetyGoal
 
     def judged(p):
         if p.tag != "safety" or p.expect is not None:
@@ -374,9 +374,9 @@ def _witness(explored, result):
     """A shortest path into the states that make a failed property fail, where failing means a
     bad state is reachable: ``P..[F bad]`` (or ``U``) above its bound or expected value, ``P..[G
     good]`` below; None for other failures (a goal missed has no finite witness)."""
+    from scmgc.analysis.counterexample import shortest_witness
+    from scmgc.analysis.goals import SafetyGoal
     from scmgc.ir.props import Eventually, Globally, ProbOp, Until
-    from scmgc.refine.counterexample import shortest_witness
-    from scmgc.refine.goals import SafetyGoal
 
     prop, f = result.property, result.property.formula
     if not isinstance(f, ProbOp) or not isinstance(f.path, (Eventually, Globally, Until)):

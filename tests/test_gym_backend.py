@@ -16,10 +16,10 @@ from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import parallel_api_test
 
 from scmgc.backends.gym import emit_env, write_gym
-from scmgc.backends.gym.literal import from_literal, to_literal
 from scmgc.cli import main
 from scmgc.diagnostics import SpecError
 from scmgc.envs import make_env
+from scmgc.envs.literal import from_literal, to_literal
 from scmgc.frontend import load_game
 from scmgc.ir.expr import Binary, Call, Ite, LabelRef, Lit, Ref, Unary
 from scmgc.ir.game import (

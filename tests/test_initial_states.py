@@ -14,9 +14,9 @@ import json
 
 import pytest
 
-from scmgc.pipeline import check_model
-from scmgc.refine.goals import SafetyGoal
+from scmgc.analysis.goals import SafetyGoal
 from scmgc.ir.props import Property
+from scmgc.pipeline import check_model
 from scmgc.prism_import import parse_model, parse_properties
 from scmgc.verify.check import check
 from scmgc.verify.results import ValueRange

@@ -11,15 +11,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from scmgc.analysis.counterexample import shortest_witness
+from scmgc.analysis.semantics import CsgSemantics
 from scmgc.diagnostics import SpecError
 from scmgc.ir.printer import print_expr
 from scmgc.passes import run_passes
 from scmgc.prism_import import load_model, load_properties, parse_model
-from scmgc.refine import refine, shortest_witness
+from scmgc.refine import refine
 from scmgc.refine.command import run_refine
 from scmgc.refine.examples import SMALL_GENERIC_SPEC, SMALL_SPEC, write_example
 from scmgc.refine.report import to_dict, to_markdown
-from scmgc.refine.semantics import CsgSemantics
 from scmgc.refine.writeback import MARKER
 from scmgc.syntax.parser import parse_expression
 from scmgc.verify import check, explore

@@ -2,7 +2,7 @@
 
 An emitted module holds the spec as constants (variables, agents, actions, costs, rewards, the
 warehouse layout), its cost, reward and label expressions as numpy functions, and the game IR as
-a literal (:mod:`scmgc.backends.gym.literal`) that the kernel steps. Its env classes are the
+a literal (:mod:`scmgc.envs.literal`) that the kernel steps. Its env classes are the
 model env (:mod:`scmgc.envs.model_env`) over that game, evaluating the emitted functions, and,
 for a warehouse spec, the warehouse env (:mod:`scmgc.envs.warehouse`) of the spec's warehouse
 layer, carried as a literal too.
@@ -17,7 +17,7 @@ from typing import Callable, Mapping
 import gymnasium
 import numpy as np
 
-from scmgc.backends.gym.literal import from_literal
+from scmgc.envs.literal import from_literal
 from scmgc.envs.model_dynamics import Emitted
 from scmgc.envs.model_env import ModelEnv, ModelParallelEnv, ModelVectorEnv
 from scmgc.envs.warehouse import WarehouseEnv, WarehouseParallelEnv, WarehouseVectorEnv

@@ -21,10 +21,10 @@ properties keep their values; this pass alone does not check them.
 
 from __future__ import annotations
 
+from scmgc.analysis.rewrite import apply_rules
+from scmgc.analysis.rounds import elimination_rules
 from scmgc.ir.game import Game
 from scmgc.passes import register
-from scmgc.refine.rewrite import apply_rules
-from scmgc.refine.rounds import elimination_rules
 
 
 @register("action-elimination")

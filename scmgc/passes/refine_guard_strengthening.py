@@ -2,7 +2,7 @@
 
 Every step of the explored csg from a reachable state into a bad state of a violated ``safety``
 property becomes a guard strengthening ``guard & !W`` of one player's action, ``W`` the weakest
-precondition of the bad step (see :mod:`scmgc.refine.rewrite`). A game whose safety properties
+precondition of the bad step (see :mod:`scmgc.analysis.rewrite`). A game whose safety properties
 hold (or that is not a csg) is returned unchanged. ``scmgc refine`` runs the same round in a loop,
 checks the functional properties, and writes the rules back into the spec.
 
@@ -22,10 +22,10 @@ True
 
 from __future__ import annotations
 
+from scmgc.analysis.rewrite import apply_rules
+from scmgc.analysis.rounds import strengthening_rules
 from scmgc.ir.game import Game
 from scmgc.passes import register
-from scmgc.refine.rewrite import apply_rules
-from scmgc.refine.rounds import strengthening_rules
 
 
 @register("guard-strengthening")

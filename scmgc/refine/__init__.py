@@ -5,5 +5,4 @@ counterexamples, writes ``forbid`` rules (guard strengthening, action eliminatio
 spec text and checks again, keeping the ``functional`` properties' values.
 """
 
-from scmgc.refine.counterexample import Witness, WitnessStep, shortest_witness  # noqa: F401
 from scmgc.refine.loop import DEFAULT_PASSES, Iteration, ModelSummary, RefineResult, refine  # noqa: F401

@@ -16,12 +16,12 @@ from typing import Sequence
 
 import numpy as np
 
+from scmgc.analysis.counterexample import Witness, shortest_witness
+from scmgc.analysis.goals import SafetyGoal, functional_ok, property_name, safety_goals
+from scmgc.analysis.rewrite import BadGroup, ForbidRule, bad_groups, eliminate, strengthen
+from scmgc.analysis.semantics import CsgSemantics
 from scmgc.diagnostics import SpecError
 from scmgc.ir.game import Game
-from scmgc.refine.counterexample import Witness, shortest_witness
-from scmgc.refine.goals import SafetyGoal, functional_ok, property_name, safety_goals
-from scmgc.refine.rewrite import BadGroup, ForbidRule, bad_groups, eliminate, strengthen
-from scmgc.refine.semantics import CsgSemantics
 from scmgc.refine.spec_text import LoadedSpec, SpecNames, load_spec, load_spec_text, profile_text
 from scmgc.refine.writeback import append_rules, forbid_line
 from scmgc.verify import check_explored, explore

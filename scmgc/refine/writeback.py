@@ -2,7 +2,7 @@
 comment line, then one ``forbid`` rule per line with a comment naming where it came from.
 
 >>> from scmgc.ir.expr import Binary, Lit, Ref
->>> from scmgc.refine.rewrite import ForbidRule
+>>> from scmgc.analysis.rewrite import ForbidRule
 >>> rule = ForbidRule(1, "robot2", "left2", Binary("=", Ref("r1_x"), Lit(3)), "S1", ("right1", "left2"),
 ...                   note="refine: S1, counterexample 1, step 4 (right1, left2)")
 >>> print(append_rules("scmg s\\n", [rule], SpecNames()), end="")
@@ -14,7 +14,7 @@ forbid robot2.left2 when r1_x = 3  // refine: S1, counterexample 1, step 4 (righ
 
 from __future__ import annotations
 
-from scmgc.refine.rewrite import ForbidRule
+from scmgc.analysis.rewrite import ForbidRule
 from scmgc.refine.spec_text import SpecNames
 
 MARKER = "// --- scmgc refine: forbid rules from counterexamples (edit or delete them like any rule) ---"

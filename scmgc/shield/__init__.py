@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
+from scmgc.analysis.goals import safety_goals
 from scmgc.diagnostics import SpecError
 from scmgc.ir.game import Game
-from scmgc.refine.goals import safety_goals
 from scmgc.shield.bounded import explore_bounded
 from scmgc.shield.shield import Shield, ShieldError  # noqa: F401
 from scmgc.verify import explore
@@ -57,8 +57,8 @@ def runtime_shield(game: Game, assignment: dict[str, int | bool], horizon: int) 
 def write_shield(spec: str | Path, output: str | Path, horizon: int | None = None, init: str | Path | None = None,
                  defines: dict[str, str] | None = None) -> Shield:
     """``scmgc shield SPEC -o shield.npz [--horizon k --init snapshot.json]``."""
-    from scmgc.pipeline import load
     from scmgc.passes.runtime_snapshot import instantiate, load_snapshot
+    from scmgc.pipeline import load
 
     game = load(Path(spec), defines)
     if init is not None:

@@ -147,7 +147,7 @@ def _cumulative(chain, per_state: np.ndarray, k: int) -> np.ndarray:
 
 def check_induced(game: Game, actors: Actors, encoder: ObsEncoder, max_steps: int, shield=None) -> list[PolicyCheck]:
     """The spec's properties, and each safety property's episode event, on the policy's chain."""
-    from scmgc.refine.goals import safety_goals
+    from scmgc.analysis.goals import safety_goals
     from scmgc.verify import explore
     from scmgc.verify.properties import Evaluator
 
@@ -185,7 +185,7 @@ def check_induced(game: Game, actors: Actors, encoder: ObsEncoder, max_steps: in
 def smc(env, game: Game, actors: Actors, encoder: ObsEncoder, episodes: int, cost_names: tuple[str, ...],
         seed: int = 0, confidence: float = 0.99) -> list[PolicyCheck]:
     """Statistical model checking on a vector env: ``episodes`` episodes (a multiple of its copies)."""
-    from scmgc.refine.goals import safety_goals
+    from scmgc.analysis.goals import safety_goals
     from scmgc.train.collector import Collector
     from scmgc.verify.kernel import Kernel
 

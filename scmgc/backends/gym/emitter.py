@@ -18,11 +18,11 @@ import jinja2
 
 from scmgc import __version__
 from scmgc.diagnostics import SpecError
+from scmgc.envs.literal import to_literal
 from scmgc.envs.model_dynamics import DEFAULT_MAX_STEPS, attribution
 from scmgc.ir.game import Game, RewardItem
 from scmgc.ir.numpy_printer import NumpyPrinter
 from scmgc.ir.printer import print_expr
-from scmgc.backends.gym.literal import to_literal
 from scmgc.verify.errors import Unsupported
 from scmgc.verify.kernel import Kernel
 

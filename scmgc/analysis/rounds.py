@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 
 from scmgc.ir.game import Game
-from scmgc.refine.goals import safety_goals
-from scmgc.refine.rewrite import BadGroup, ForbidRule, bad_groups, eliminate, strengthen
-from scmgc.refine.semantics import CsgSemantics
+from scmgc.analysis.goals import safety_goals
+from scmgc.analysis.rewrite import BadGroup, ForbidRule, bad_groups, eliminate, strengthen
+from scmgc.analysis.semantics import CsgSemantics
 from scmgc.verify import check_explored, explore
 from scmgc.verify.explore import ExploredGame
 

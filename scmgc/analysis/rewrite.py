@@ -5,7 +5,7 @@ the bad step) and action elimination (an action that leads into bad wherever it 
 A *bad step* is a choice of a reachable, not-yet-bad state (reached without passing a bad
 state) with a successor in the bad states. Bad steps are grouped by joint action and by the
 commands they fire; each group has one symbolic condition ``W`` (see
-:meth:`scmgc.refine.semantics.CsgSemantics.weakest_precondition`) that holds exactly in the
+:meth:`scmgc.analysis.semantics.CsgSemantics.weakest_precondition`) that holds exactly in the
 states where that joint action, firing those commands, can go bad.
 
 Who yields. A rule forbids one player's part ``a_i`` of the joint action where ``W`` holds.
@@ -24,11 +24,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from scmgc.analysis.counterexample import bfs_from_initial
+from scmgc.analysis.semantics import CsgSemantics, FiredCommand, Profile, inline
+from scmgc.analysis.simplify import Domain, simplify
 from scmgc.ir.expr import TRUE, Expr, conj, disj, free_names, neg
 from scmgc.ir.game import Game
-from scmgc.refine.counterexample import bfs_from_initial
-from scmgc.refine.semantics import CsgSemantics, FiredCommand, Profile, inline
-from scmgc.refine.simplify import Domain, simplify
 from scmgc.verify.explore import ExploredGame
 
 

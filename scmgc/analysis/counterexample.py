@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order
 
-from scmgc.refine.semantics import CsgSemantics, FiredCommand, Profile
+from scmgc.analysis.semantics import CsgSemantics, FiredCommand, Profile
 from scmgc.verify.explore import DEADLOCK_ACTION, ExploredGame
 
 
