@@ -46,14 +46,14 @@ def prism_games_times(n: int) -> dict[str, float] | str:
 
 def run(sizes=SIZES, echo=None) -> list[dict]:
     """Measure every size; ``echo(row)`` is called as each row is measured."""
-    from scmgc import pipeline
+    from scmgc import models
     from scmgc.prism_import import parse_properties
     from scmgc.verify import explore
     from scmgc.verify.check import check_explored
 
     rows = []
     for n in sizes:
-        game, _, _ = pipeline.load_for_check(MODEL, None, {"N": str(n)})
+        game, _, _ = models.load_for_check(MODEL, None, {"N": str(n)})
         start = time.perf_counter()
         explored = explore(game)
         explore_s = time.perf_counter() - start

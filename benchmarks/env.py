@@ -86,7 +86,7 @@ def storm_rows(spec: Path, seconds: float) -> list[dict]:
     except ImportError:
         return [_row(f"{spec.stem} (mdp)", "Storm simulator", 1, 1, None, note="stormpy not installed")]
     from scmgc.backends.prism import write_prism
-    from scmgc.pipeline import compile_game
+    from scmgc.models import compile_game
 
     game = compile_game(spec, None, "mdp")
     with tempfile.TemporaryDirectory(prefix="scmgc-bench-") as tmp:

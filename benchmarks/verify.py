@@ -246,10 +246,11 @@ class Measurement:
 def measure(spec: Path, engine: str, model_type: str, repeats: int, timeout_s: float, out: Measurement) -> None:
     """Run one engine on one model type of a spec, best of ``repeats`` (see ``LARGE_RUN_S``);
     fills ``out`` as it goes, so a failure shows how far it got (``frontend_s`` set or not)."""
-    from scmgc import pipeline
+    from scmgc.models import load
+    from scmgc.passes import derive
 
     start = time.perf_counter()
-    game = pipeline.derive(pipeline.load(spec, {}), model_type)
+    game = derive(load(spec, {}), model_type)
     out.frontend_s = time.perf_counter() - start
     if engine == "embedded":
         _measure_embedded(game, repeats, out)

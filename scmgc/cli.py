@@ -147,8 +147,9 @@ def compile_cmd(spec: Path, outdir: Path, target: str, model_type: str | None, e
         return
     if emit == "ir":
         from scmgc.ir.dump import dump_game
+        from scmgc.models import compile_game
 
-        click.echo(dump_game(pipeline.compile_game(spec, consts, model_type)), nl=False)
+        click.echo(dump_game(compile_game(spec, consts, model_type)), nl=False)
         return
     targets = ("prism", "gym", "config") if target == "all" else (target,)
     for t in targets:
@@ -307,7 +308,8 @@ def verify_policy_cmd(run: Path, updates: int | None, episodes: int, as_json: bo
     """Verify a trained policy (Algorithm 1, line 14): the induced chain on the model env, SMC on any env."""
     import json
 
-    from scmgc.train.verify_policy import format_checks, report_json, verify_run
+    from scmgc.train.command import verify_run
+    from scmgc.train.verify_policy import format_checks, report_json
 
     k, checks, path = verify_run(run, updates, episodes)
     click.echo(json.dumps(report_json(checks), indent=2) if as_json else f"policy after update {k}:\n{format_checks(checks)}")

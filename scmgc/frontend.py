@@ -11,26 +11,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from scmgc.diagnostics import DiagnosticBag, SpecError
+from scmgc.diagnostics import DiagnosticBag
 from scmgc.ir.game import Game
 from scmgc.syntax import ast as A
 from scmgc.syntax.includes import resolve_includes
-from scmgc.syntax.limits import check_file_size
 from scmgc.syntax.parser import parse_text
-
-YAML_SUFFIXES = (".yaml", ".yml")
-
-
-def read_source(path: Path) -> str:
-    check_file_size(path)
-    try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SpecError(f"spec file `{path}` does not exist") from None
-    except UnicodeDecodeError as err:
-        raise SpecError(f"spec file `{path}` is not UTF-8 text (byte {err.start})") from None
-    except OSError as err:
-        raise SpecError(f"cannot read spec file `{path}`: {err.strerror}") from None
+from scmgc.syntax.source import YAML_SUFFIXES, read_source
 
 
 def parse_source(text: str, path: str | Path) -> A.Spec:
@@ -47,30 +33,39 @@ def parse_file(path: Path) -> A.Spec:
     return parse_source(read_source(path), path)
 
 
-def parse_spec(path: str | Path) -> A.Spec:
-    """The AST of the spec at ``path`` (syntax only), includes spliced in."""
+def parse_spec(path: str | Path, text: str | None = None) -> A.Spec:
+    """The AST of the spec at ``path`` (syntax only), includes spliced in; with ``text``, that
+    text read as if it were the file at ``path`` (its includes resolve relative to ``path``)."""
     path = Path(path)
-    spec = parse_file(path)
+    spec = parse_file(path) if text is None else parse_source(text, path)
     bag = DiagnosticBag()
     spec = resolve_includes(spec, path, parse_file, bag)
     bag.raise_if_errors()
     return spec
 
 
-def check(path: str | Path, defines: dict[str, str] | None = None):
-    """The checked spec (:class:`scmgc.sema.check.CheckedSpec`) at ``path``."""
+def check(path: str | Path, defines: dict[str, str] | None = None, text: str | None = None):
+    """The checked spec (:class:`scmgc.sema.check.CheckedSpec`) at ``path`` (``text``: as in
+    :func:`parse_spec`)."""
     from scmgc.sema.check import check_spec
 
-    return check_spec(parse_spec(path), defines)
+    return check_spec(parse_spec(path, text), defines)
 
 
-def load_game(path: str | Path, defines: dict[str, str] | None = None) -> Game:
-    """Parse, check and lower the spec at ``path`` to a validated csg; ``defines`` are ``-D``
-    overrides of constants (``{"max_shelf": "1"}``)."""
+def load_checked(path: str | Path, defines: dict[str, str] | None = None, text: str | None = None):
+    """The checked spec at ``path`` and its game: parsed, checked and lowered to a validated csg;
+    ``defines`` are ``-D`` overrides of constants (``{"max_shelf": "1"}``), ``text`` as in
+    :func:`parse_spec`. The one front-end driver: every loader goes through it."""
     from scmgc.ir.validate import validate_or_raise
     from scmgc.lower.game import lower_spec
 
-    return validate_or_raise(lower_spec(check(path, defines)))
+    checked = check(path, defines, text)
+    return checked, validate_or_raise(lower_spec(checked))
+
+
+def load_game(path: str | Path, defines: dict[str, str] | None = None, text: str | None = None) -> Game:
+    """The validated csg of the spec at ``path`` (see :func:`load_checked`)."""
+    return load_checked(path, defines, text)[1]
 
 
 def declared_model_types(path: str | Path) -> tuple[str, ...]:

@@ -11,15 +11,10 @@ from pathlib import Path
 
 from scmgc.diagnostics import SpecError
 from scmgc.ir.game import Game
+from scmgc.models import is_prism_model, load, load_for_check, model_types
+from scmgc.passes import derive
 
 log = logging.getLogger(__name__)
-
-#: The pass that derives each model type from the concurrent game the front end produces.
-MODEL_TYPE_PASSES: dict[str, tuple[str, ...]] = {"csg": (), "mdp": ("to-mdp",), "smg": ("to-smg",)}
-
-
-def is_prism_model(path: Path) -> bool:
-    return path.suffix in (".prism", ".nm", ".smg", ".csg")
 
 
 def dump_ast(spec: Path) -> str:
@@ -27,46 +22,6 @@ def dump_ast(spec: Path) -> str:
     from scmgc.syntax.ast import dump
 
     return dump(parse_spec(spec))
-
-
-def load(spec: Path, defines: dict[str, str] | None = None) -> Game:
-    """The game IR of a spec (``.scmg``/``.yaml``) or of a PRISM-games model file."""
-    if is_prism_model(spec):
-        from scmgc.prism_import import load_model
-
-        return load_model(spec, defines)
-    from scmgc.frontend import load_game
-
-    return load_game(spec, defines)
-
-
-def derive(game: Game, model_type: str | None) -> Game:
-    """``game`` (a csg from the front end) turned into ``model_type`` by that type's passes."""
-    from scmgc.passes import run_passes
-
-    target = model_type or game.model_type
-    if target == game.model_type:
-        return game
-    if game.model_type != "csg":
-        raise SpecError(f"cannot derive a {target} from a {game.model_type} model; only from a csg")
-    return run_passes(game, MODEL_TYPE_PASSES[target])
-
-
-def compile_game(spec: Path, defines: dict[str, str] | None, model_type: str | None) -> Game:
-    """The game of ``spec`` as ``model_type`` (default: the first model type the spec declares)."""
-    return derive(load(spec, defines), model_types(spec, model_type)[0])
-
-
-def model_types(spec: Path, model_type: str | None) -> tuple[str, ...]:
-    """The model types to compile ``spec`` for: ``model_type`` when given, else those the spec's
-    ``targets`` declares (a PRISM model file: its own type)."""
-    if model_type is not None:
-        return (model_type,)
-    if is_prism_model(spec):
-        return (None,)
-    from scmgc.frontend import declared_model_types
-
-    return declared_model_types(spec)
 
 
 def compile_targets(spec: Path, defines: dict[str, str] | None, model_type: str | None, target: str,
@@ -167,7 +122,8 @@ def convert_spec(spec: Path, output: Path | None = None) -> Path:
     """`scmgc convert`: write ``spec`` (.scmg or .yaml) in the other form, to ``output`` (default:
     beside it, with the other suffix), includes renamed to stay valid from there; the result is
     parsed back before it is reported. Returns its path."""
-    from scmgc.frontend import YAML_SUFFIXES, parse_file
+    from scmgc.frontend import parse_file
+    from scmgc.syntax.source import YAML_SUFFIXES
     from scmgc.syntax.convert import to_dsl, to_yaml
     from scmgc.syntax.includes import moved_includes
 
@@ -182,42 +138,6 @@ def convert_spec(spec: Path, output: Path | None = None) -> Path:
     output.write_text((to_dsl if output.suffix == ".scmg" else to_yaml)(ast), encoding="utf-8")
     parse_file(output)
     return output
-
-
-def load_for_check(model: Path, props: Path | None, defines: dict[str, str]) -> tuple[Game, tuple, Path | None]:
-    """The game to check, the properties the importer had to skip (with reasons), and the
-    properties file read.
-
-    A PRISM model takes its properties from ``props`` or, when omitted, ``MODEL.props`` beside it."""
-    if not is_prism_model(model):
-        if props is not None:
-            raise SpecError("a spec carries its own properties; give a PROPS file only with a PRISM model")
-        return load(model, defines), (), None
-    from scmgc.diagnostics import DiagnosticBag
-    from scmgc.prism_import import define_constants, load_model, read_properties
-    from scmgc.prism_import.expectations import expectations
-
-    # -D names constants of the model or of the properties file, as PRISM's -const does: the
-    # model's own are defined on the model read once, the rest go to the properties file.
-    game = load_model(model)
-    bag = DiagnosticBag()
-    game = define_constants(game, {k: v for k, v in defines.items() if game.constant(k) is not None}, str(model), bag)
-    bag.raise_if_errors()
-    props = props or next((p for p in (model.with_suffix(".props"), Path(f"{model}.props")) if p.exists()), None)
-    if props is None:
-        return game, (), None
-    try:
-        text = props.read_text(encoding="utf-8")
-    except OSError as err:
-        raise SpecError(f"cannot read properties file `{props}`: {err.strerror}") from None
-    prop_defines = {k: v for k, v in defines.items() if game.constant(k) is None}
-    read = read_properties(text, game, str(props), prop_defines, on_unsupported="collect")
-    expected = expectations(text, defines)
-    properties = tuple(replace(p, expect=expected[i]) if p.expect is None and i in expected else p
-                       for i, p in zip(read.indices, read.properties))
-    game = replace(game, constants=game.constants + read.constants, labels=game.labels + read.labels,
-                   properties=game.properties + properties)
-    return game, read.skipped, props
 
 
 def check_model(model: Path, props: Path | None = None, defines: dict[str, str] | None = None, *,

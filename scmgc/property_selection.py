@@ -49,11 +49,11 @@ def properties_from_text(model: Path, game: Game, texts: tuple[str, ...], define
     language for a ``.scmg`` spec (appended to its text and loaded through the whole front end,
     so labels, predicates and ``r1.x`` work), in PRISM's syntax for a PRISM model or a YAML spec."""
     if model.suffix == ".scmg":
-        from scmgc.frontend import read_source
-        from scmgc.refine.spec_text import load_spec_text
+        from scmgc.frontend import load_game
+        from scmgc.syntax.source import read_source
 
         extra = "".join(f'\nproperty "--pf {i + 1}": {text}' for i, text in enumerate(texts))
-        loaded = load_spec_text(model, read_source(model) + "\n" + extra + "\n", defines).game
+        loaded = load_game(model, defines, read_source(model) + "\n" + extra + "\n")
         ours = loaded.properties[len(loaded.properties) - len(texts):]
         return replace(loaded, properties=tuple(replace(p, name=None) for p in ours))
     from scmgc.prism_import import read_properties

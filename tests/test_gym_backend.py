@@ -27,7 +27,8 @@ from scmgc.ir.game import (
     Update, Variable,
 )
 from scmgc.ir.numpy_printer import NumpyPrinter
-from scmgc.pipeline import compile_game, write_target
+from scmgc.models import compile_game
+from scmgc.pipeline import write_target
 from scmgc.verify.compile import ExprCompiler
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -76,7 +76,8 @@ def test_horizon_bounds_only_unbounded_operators():
 def test_horizon_explores_only_k_steps_and_keeps_every_value(horizon):
     from pathlib import Path
 
-    from scmgc.pipeline import _check_embedded, check_model, load
+    from scmgc.models import load
+    from scmgc.pipeline import _check_embedded, check_model
     from scmgc.passes.runtime_snapshot import at_runtime
 
     root = Path(__file__).resolve().parents[1]

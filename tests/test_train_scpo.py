@@ -19,7 +19,7 @@ set_threads(1)
 
 
 def scpo(shield: bool, **settings) -> SCPO:
-    from scmgc.pipeline import load
+    from scmgc.models import load
 
     cfg = resolve("scpo", {"num_envs": 16, "max_steps": 20, "rollout_length": 40, "shield": shield,
                            "critic_epochs": 1, **settings})

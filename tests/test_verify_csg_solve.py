@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from scmgc import pipeline
+from scmgc import models
 from scmgc.ir.expr import LabelRef
 from scmgc.prism_import import parse_properties
 from scmgc.verify import csg_qualitative, explore
@@ -62,7 +62,7 @@ def test_known_and_infinite_games(game, value):
 
 
 def load(name: str, **defines: str):
-    game, _, _ = pipeline.load_for_check(FIXTURES / f"{name}.prism", None, defines)
+    game, _, _ = models.load_for_check(FIXTURES / f"{name}.prism", None, defines)
     return game, explore(game)
 
 
@@ -209,7 +209,7 @@ def test_reach_reward_with_a_zero_reward_cycle(tmp_path):
     stay at 0 (idling looks free); the engine starts from the value with zero rewards made small."""
     path = tmp_path / "idle_or_go.prism"
     path.write_text(IDLE_OR_GO)
-    game, _, _ = pipeline.load_for_check(path, None, {})
+    game, _, _ = models.load_for_check(path, None, {})
     g = explore(game)
     props = parse_properties('<<p1>> R{"r"}min=? [ F s=1 ]\n<<p2>> R{"r"}max=? [ F s=1 ]\n'
                              '<<p2>> R{"r"}min=? [ F s=1 ]', game)

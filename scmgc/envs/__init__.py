@@ -34,7 +34,7 @@ def make_env(spec_path: str | Path, kind: str = "warehouse", num_envs: int | Non
     if not path.exists():
         raise SpecError(f"spec file `{path}` does not exist")
     if kind == "model":
-        from scmgc.pipeline import compile_game
+        from scmgc.models import compile_game
 
         return model_env(compile_game(path, defines, model_type), None, num_envs, parallel, **overrides)
     try:

@@ -309,7 +309,7 @@ def from_prism(model: str | Path | Game, props: str | Path | None = None, consta
     if isinstance(model, Game):
         game = model
     else:
-        from scmgc.pipeline import load_for_check
+        from scmgc.models import load_for_check
 
         game, _, _ = load_for_check(Path(model), None if props is None else Path(props),
                                     {k: str(v) for k, v in (constants or {}).items()})

@@ -46,7 +46,7 @@ def _base(env):
 def simulate(spec: Path, actors, steps: int, seed: int, shield: bool) -> tuple[list[str], list[dict]]:
     """``steps`` steps of one env copy; (cost names, one row per state: ``step``, the variables,
     each cost of the step that led to it and ``collision`` yes/no)."""
-    from scmgc.pipeline import load
+    from scmgc.models import load
     from scmgc.train.collector import Collector, build_env, cost_info
 
     game = load(spec)

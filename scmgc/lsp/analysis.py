@@ -14,11 +14,12 @@ from pathlib import Path
 from typing import Callable
 
 from scmgc.diagnostics import Diagnostic, DiagnosticBag, SpecError
-from scmgc.frontend import YAML_SUFFIXES, parse_source, read_source
+from scmgc.frontend import parse_source
 from scmgc.lsp.incremental import IncrementalParser
 from scmgc.lsp.index import Index, build_index
 from scmgc.syntax import ast as A
 from scmgc.syntax.includes import resolve_includes
+from scmgc.syntax.source import YAML_SUFFIXES, read_source
 
 #: The text of an open document by path, or None (then the file on disk is read).
 Overlay = Callable[[str], "str | None"]

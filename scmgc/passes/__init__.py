@@ -15,6 +15,12 @@ from scmgc.ir.game import Game
 
 PassFn = Callable[[Game], Game]
 
+#: The one table of pass names. The pass deriving each model type from the csg the front end
+#: produces, with the model types it derives that type from (to-mdp also reads an smg).
+DERIVING_PASSES: dict[str, tuple[str, tuple[str, ...]]] = {"mdp": ("to-mdp", ("csg", "smg")), "smg": ("to-smg", ("csg",))}
+#: The refinement passes ``scmgc refine --passes`` chooses from, in the order the loop runs them.
+REFINEMENT_PASSES: tuple[str, ...] = ("guard-strengthening", "action-elimination")
+
 
 @dataclass(frozen=True)
 class Pass:
@@ -55,6 +61,18 @@ def run_passes(game: Game, names: Iterable[str]) -> Game:
         game = get_pass(name).fn(game)
         validate_or_raise(game, after=name)
     return game
+
+
+def derive(game: Game, model_type: str | None) -> Game:
+    """``game`` as ``model_type`` (None, or its own type: unchanged), by the pass of
+    :data:`DERIVING_PASSES` that derives it."""
+    if model_type is None or model_type == game.model_type:
+        return game
+    name, sources = DERIVING_PASSES.get(model_type, ("", ()))
+    if game.model_type not in sources:
+        raise SpecError(f"cannot derive a {model_type} from a {game.model_type}",
+                        hint="the passes derive an mdp or an smg from a csg, and an mdp from an smg")
+    return run_passes(game, [name])
 
 
 def _load_builtin_passes() -> None:

@@ -45,10 +45,11 @@ from scmgc.diagnostics import SpecError
 from scmgc.ir import props as P
 from scmgc.ir.expr import FALSE, Binary, Expr, Lit, conj, disj, eq, neg, transform
 from scmgc.ir.game import Assignment, Command, Game, IntType, Module, Player, Update, Variable
+from scmgc.ir.players import Players, csg_players
 from scmgc.ir.printer import print_property
 from scmgc.passes import register
 from scmgc.passes.to_mdp import (
-    NotPreserved, Players, coalition_side, csg_players, idle_guard, joint_labels, joint_rewards, module_part,
+    NotPreserved, coalition_side, idle_guard, joint_labels, joint_rewards, module_part,
 )
 
 TURN = "turn"

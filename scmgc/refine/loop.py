@@ -22,14 +22,14 @@ from scmgc.analysis.rewrite import BadGroup, ForbidRule, bad_groups, eliminate, 
 from scmgc.analysis.semantics import CsgSemantics
 from scmgc.diagnostics import SpecError
 from scmgc.ir.game import Game
+from scmgc.passes import REFINEMENT_PASSES
 from scmgc.refine.spec_text import LoadedSpec, SpecNames, load_spec, load_spec_text, profile_text
 from scmgc.refine.writeback import append_rules, forbid_line
 from scmgc.verify import check_explored, explore
 from scmgc.verify.explore import ExploredGame
 from scmgc.verify.results import PropertyResult, format_value
 
-PASSES = ("guard-strengthening", "action-elimination")
-DEFAULT_PASSES = PASSES
+PASSES = DEFAULT_PASSES = REFINEMENT_PASSES
 
 log = logging.getLogger(__name__)
 

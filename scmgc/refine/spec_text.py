@@ -10,14 +10,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from scmgc.diagnostics import DiagnosticBag, SpecError
-from scmgc.frontend import YAML_SUFFIXES, parse_spec, read_source
+from scmgc.diagnostics import SpecError
+from scmgc.frontend import load_checked
 from scmgc.ir.expr import Expr, Ref, transform
 from scmgc.ir.game import Game
 from scmgc.ir.printer import print_expr
-from scmgc.sema.check import CheckedSpec, check_spec
-from scmgc.syntax.includes import resolve_includes
-from scmgc.syntax.parser import parse_text
+from scmgc.sema.check import CheckedSpec
+from scmgc.syntax.source import YAML_SUFFIXES, read_source
 from scmgc.warehouse.predicates import ATTRIBUTES, module_name, swap_var, var
 
 
@@ -30,18 +29,11 @@ class LoadedSpec:
 
 def load_spec_text(path: Path, text: str, defines: dict[str, str] | None = None) -> LoadedSpec:
     """``text`` as if it were the file at ``path`` (includes resolve relative to ``path``)."""
-    from scmgc.ir.validate import validate_or_raise
-    from scmgc.lower.game import lower_spec
-
     if path.suffix in YAML_SUFFIXES:
         raise SpecError(f"refinement writes forbid rules back into `.scmg` specs; `{path}` is YAML",
                         hint=f"convert it first: `scmgc convert {path} -o {path.with_suffix('.scmg')}`, then refine that")
-    spec = parse_text(text, str(path))
-    bag = DiagnosticBag()
-    spec = resolve_includes(spec, path, lambda p: parse_spec(p), bag)
-    bag.raise_if_errors()
-    checked = check_spec(spec, defines)
-    return LoadedSpec(text, checked, validate_or_raise(lower_spec(checked)))
+    checked, game = load_checked(path, defines, text)
+    return LoadedSpec(text, checked, game)
 
 
 def load_spec(path: Path, defines: dict[str, str] | None = None) -> LoadedSpec:

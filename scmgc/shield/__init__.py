@@ -58,7 +58,7 @@ def write_shield(spec: str | Path, output: str | Path, horizon: int | None = Non
                  defines: dict[str, str] | None = None) -> Shield:
     """``scmgc shield SPEC -o shield.npz [--horizon k --init snapshot.json]``."""
     from scmgc.passes.runtime_snapshot import instantiate, load_snapshot
-    from scmgc.pipeline import load
+    from scmgc.models import load
 
     game = load(Path(spec), defines)
     if init is not None:

@@ -180,7 +180,7 @@ TERMINAL_NAMES = {
 
 @cache
 def _terminal_texts() -> dict[str, str]:
-    from scmgc.syntax.parser import lark_parser
+    from scmgc.syntax.grammar import lark_parser
 
     out = {}
     for t in lark_parser().terminals:
@@ -202,8 +202,6 @@ def _expected_text(expected: set[str]) -> str:
 def syntax_diagnostic(err: UnexpectedInput, text: str, span_of: Callable[..., Span], start: str) -> Diagnostic:
     """The diagnostic for one Lark error: a message from the example table where one matches,
     else a generic "unexpected ..." one; always with the position and what was expected."""
-    from scmgc.syntax.parser import lark_parser
-
     line, column = getattr(err, "line", 1) or 1, getattr(err, "column", 1) or 1
     if isinstance(err, UnexpectedEOF) or (isinstance(err, UnexpectedToken) and err.token.type == "$END"):
         line, column = _end_position(text)
@@ -244,7 +242,7 @@ def syntax_diagnostic(err: UnexpectedInput, text: str, span_of: Callable[..., Sp
 @cache
 def _example_table() -> dict[tuple[int, str | None], str]:
     """(LALR state, offending token type or None) -> message, from the example table."""
-    from scmgc.syntax.parser import lark_parser
+    from scmgc.syntax.grammar import lark_parser
 
     table: dict[tuple[int, str | None], str] = {}
     for message, (_, examples) in SYNTAX_EXAMPLES.items():
@@ -261,7 +259,7 @@ def _example_table() -> dict[tuple[int, str | None], str]:
 
 def examples_that_parse() -> list[str]:
     """Examples of the table that are not errors at all (a test keeps this empty)."""
-    from scmgc.syntax.parser import lark_parser
+    from scmgc.syntax.grammar import lark_parser
 
     out = []
     for _, examples in SYNTAX_EXAMPLES.values():
@@ -293,7 +291,7 @@ TEMPORAL = ("X", "F", "G", "U")
 
 def spec_keywords() -> frozenset[str]:
     """The words the spec grammar reserves (its keyword terminals), e.g. ``P``, ``min``, ``any``."""
-    from scmgc.syntax.parser import lark_parser
+    from scmgc.syntax.grammar import lark_parser
 
     return frozenset(t.pattern.value for t in lark_parser().terminals
                      if t.pattern.type == "str" and t.pattern.value.isidentifier())

@@ -9,8 +9,8 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from scmgc.diagnostics import SpecError
-from scmgc.frontend import YAML_SUFFIXES, read_source
 from scmgc.syntax.format import format_checked
+from scmgc.syntax.source import YAML_SUFFIXES, read_source
 
 EXIT_WOULD_CHANGE = 1
 

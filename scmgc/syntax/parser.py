@@ -13,26 +13,18 @@ from __future__ import annotations
 
 import math
 import re
-from functools import cache
 
-from lark import Lark, Token, Transformer, v_args
+from lark import Token, Transformer, v_args
 from lark.exceptions import UnexpectedInput, VisitError
 
 from scmgc.diagnostics import SOURCES, Span, SpecError
-from scmgc.grammar_files import grammar_text
 from scmgc.ir import props as P
 from scmgc.ir.expr import Binary, Call, Expr, Ite, LabelRef, Lit, Ref, Unary
 from scmgc.syntax import ast as A
+from scmgc.syntax.grammar import lark_parser
 from scmgc.syntax.limits import MAX_EXPR_DEPTH, balance_chains, deepest_beyond, node_position
 
 PRISM_INT_MAX = 2**31 - 1
-START_SYMBOLS = ("start", "expr_only", "prop_only", "command_only", "reward_item_only")
-
-
-@cache
-def lark_parser() -> Lark:
-    return Lark(grammar_text("scmg"), parser="lalr", lexer="contextual", propagate_positions=True,
-                start=list(START_SYMBOLS), maybe_placeholders=False, cache=True)
 
 
 class _Offset:
@@ -573,4 +565,4 @@ def parse_property(text: str, file: str = "<property>", line: int = 1, column: i
     return parse_text(text, file, "prop_only", line, column)
 
 
-__all__ = ["parse_text", "parse_expression", "parse_property", "lark_parser"]
+__all__ = ["parse_text", "parse_expression", "parse_property"]

@@ -53,7 +53,7 @@ def build_env(spec: Path, kind: str, num_envs: int, shield: bool, max_steps: int
 
     env = make_env(spec, kind, num_envs, max_steps=max_steps)
     if shield:
-        from scmgc.pipeline import load
+        from scmgc.models import load
         from scmgc.shield import shield_for_game
 
         env = ShieldedVector(env, shield_for_game(game if game is not None else load(spec)))

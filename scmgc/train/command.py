@@ -62,3 +62,22 @@ def run_train(spec: Path | None, algo: str, env: str | None, config_file: Path |
             echo(f"interrupted after update {r.updates}; continue with: scmgc train --resume {r.run}")
             return 130
     return 0
+
+
+def verify_run(run: Path, updates: int | None = None, episodes: int = 1000) -> tuple[int, list, Path]:
+    """``scmgc verify-policy RUN [--checkpoint K]``: the policy of checkpoint K (default: the
+    latest) verified; the report is written to ``RUN/verify/update_K.json`` and ``RUN/verify.log``."""
+    from scmgc.train import checkpoint
+    from scmgc.train.trainer import Trainer, read_run
+    from scmgc.train.verify_policy import format_checks, verify_trainer, write_report
+
+    meta = read_run(run)
+    state = checkpoint.load(run, updates)
+    trainer = Trainer(Path(meta["spec"]), meta["algo"], resolve(meta["algo"], meta["config"]), meta["seed"], run,
+                      meta["env"])
+    trainer.algorithm.load_state_dict(state["algorithm"])
+    checks = verify_trainer(trainer, episodes)
+    path = write_report(run, state["updates"], checks)
+    with (Path(run) / "verify.log").open("a") as log:
+        log.write(f"update {state['updates']}\n{format_checks(checks)}\n")
+    return state["updates"], checks, path

@@ -93,7 +93,7 @@ class Trainer:
 
     def __init__(self, spec: Path, algo: str, cfg: CommonConfig, seed: int, run: Path, env_kind: str = "model",
                  echo: Callable[[str], None] | None = None, progress_bar: bool = False):
-        from scmgc.pipeline import load
+        from scmgc.models import load
 
         self.spec, self.algo, self.cfg, self.seed, self.run = Path(spec), algo, cfg, int(seed), Path(run)
         self.env_kind, self.echo, self.progress_bar = env_kind, echo or (lambda s: None), progress_bar

@@ -265,22 +265,3 @@ def format_checks(checks: list[PolicyCheck]) -> str:
         n = f", {c.episodes} episodes" if c.episodes else ""
         lines.append(f"{c.name:<16} {c.method:<13} {value}{extra}{n}   {c.what}")
     return "\n".join(lines)
-
-
-def verify_run(run: Path, updates: int | None = None, episodes: int = 1000) -> tuple[int, list[PolicyCheck], Path]:
-    """``scmgc verify-policy RUN [--checkpoint K]``: the policy of checkpoint K (default: the
-    latest) verified; the report is written to ``RUN/verify/update_K.json`` and ``RUN/verify.log``."""
-    from scmgc.train import checkpoint
-    from scmgc.train.config import resolve
-    from scmgc.train.trainer import Trainer, read_run
-
-    meta = read_run(run)
-    state = checkpoint.load(run, updates)
-    trainer = Trainer(Path(meta["spec"]), meta["algo"], resolve(meta["algo"], meta["config"]), meta["seed"], run,
-                      meta["env"])
-    trainer.algorithm.load_state_dict(state["algorithm"])
-    checks = verify_trainer(trainer, episodes)
-    path = write_report(run, state["updates"], checks)
-    with (Path(run) / "verify.log").open("a") as log:
-        log.write(f"update {state['updates']}\n{format_checks(checks)}\n")
-    return state["updates"], checks, path

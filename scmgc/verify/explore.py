@@ -28,8 +28,8 @@ import scipy.sparse as sp
 from scmgc.diagnostics import Diagnostic, SpecError
 from scmgc.ir.expr import Binary, Expr, LabelRef, Primed, Ref
 from scmgc.ir.game import BoolType, Command, Game
+from scmgc.ir.players import csg_players
 from scmgc.ir.printer import print_expr
-from scmgc.passes.to_mdp import csg_players
 from scmgc.verify.compile import Compiled, ExprCompiler, Scalar, constant_values
 from scmgc.verify.errors import Unsupported
 
