@@ -5,7 +5,6 @@ algorithms' lines; report.md links everything; bad input is a diagnostic."""
 from __future__ import annotations
 
 import csv
-import json
 import math
 from pathlib import Path
 

@@ -21,7 +21,7 @@ from scmgc.envs.literal import from_literal
 from scmgc.envs.model_dynamics import Emitted
 from scmgc.envs.model_env import ModelEnv, ModelParallelEnv, ModelVectorEnv
 from scmgc.envs.warehouse import WarehouseEnv, WarehouseParallelEnv, WarehouseVectorEnv
-from scmgc.verify.compile import CALLS
+from scmgc.ir.operators import CALLS
 
 
 class rt:  # noqa: N801 (the short namespace emitted expressions call)

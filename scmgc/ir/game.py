@@ -24,8 +24,13 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from scmgc.diagnostics import Span
-from scmgc.ir.expr import Expr, TRUE
+from scmgc.ir.expr import Expr
 from scmgc.ir.props import Property
+
+#: How far a command's probabilities may sum from 1 and still be one distribution: PRISM's
+#: default (its `-sumroundoff`, 1e-5). The one tolerance: the spec's checks, the IR's validation,
+#: the explorer and the env kernel all accept and refuse the same sums.
+PROBABILITY_TOLERANCE = 1e-5
 
 ModelType = Literal["csg", "smg", "mdp"]
 MODEL_TYPES: tuple[ModelType, ...] = ("csg", "smg", "mdp")
@@ -206,6 +211,3 @@ class Game:
     def player_of_action(self, action: str) -> Player | None:
         return next((p for p in self.players if action in p.actions), None)
 
-
-def always(guard: Expr | None) -> Expr:
-    return TRUE if guard is None else guard

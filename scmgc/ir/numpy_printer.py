@@ -1,5 +1,5 @@
 """Printing IR expressions as vectorised numpy code over a state matrix (the gym backend's
-expressions), with the semantics of :mod:`scmgc.verify.compile` (PRISM's).
+expressions), with the semantics of :mod:`scmgc.ir.operators` (PRISM's).
 
 A variable is a column of a matrix named by the caller (``S[:, 3]``; a boolean one compared with
 0), a constant its folded value, a formula or label its body inlined. Operators print as numpy
@@ -31,7 +31,7 @@ BINARY = {
     "&": "np.logical_and", "|": "np.logical_or", "=>": "rt.implies", "<=>": "np.equal",
 }
 UNARY = {"!": "np.logical_not", "-": "np.negative"}
-#: Calls: the runtime's implementation of each PRISM function (scmgc.verify.compile.CALLS).
+#: Calls: the runtime's implementation of each PRISM function (scmgc.ir.operators.CALLS).
 CALLS = {"min": "rt.min", "max": "rt.max", "floor": "rt.floor", "ceil": "rt.ceil", "round": "rt.round",
          "pow": "rt.pow", "mod": "rt.mod", "log": "rt.log"}
 

@@ -15,13 +15,11 @@ from typing import Iterable
 
 from scmgc.diagnostics import Diagnostic, DiagnosticBag, SpecError, Span, did_you_mean
 from scmgc.ir.expr import PRISM_FUNCTIONS, Call, Expr, LabelRef, Lit, Primed, Ref
-from scmgc.ir.game import MODEL_TYPES, BoolType, Game, IntType
+from scmgc.ir.game import MODEL_TYPES, PROBABILITY_TOLERANCE, BoolType, Game, IntType
 from scmgc.ir.printer import print_expr
 from scmgc.ir.props import CumulativeReward, InstantReward, ProbOp, RewardOp
 
 BUILTIN_LABELS = ("init", "deadlock")
-#: How far literal probabilities may sum from 1: PRISM's default (`-sumroundoff`, 1e-5).
-PROBABILITY_TOLERANCE = 1e-5
 
 
 def validate(game: Game) -> list[Diagnostic]:

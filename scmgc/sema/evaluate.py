@@ -1,4 +1,6 @@
-"""Evaluating constant expressions (constant values, ranges, cells, limits) to Python values.
+"""Evaluating constant expressions (constant values, ranges, cells, limits) to Python values,
+by the operators of :mod:`scmgc.ir.operators` (PRISM's, as the engine computes them); a value
+that is no finite number (``1/0``, ``log(0, 2)``) is refused with its position.
 
 >>> from scmgc.ir.expr import Binary, Lit, Ref
 >>> evaluate(Binary("+", Ref("n"), Lit(2)), {"n": 3})
@@ -10,34 +12,19 @@
 from __future__ import annotations
 
 import math
+import operator
 from typing import Mapping
+
+import numpy as np
 
 from scmgc.diagnostics import SpecError
 from scmgc.ir.expr import Binary, Call, Expr, Ite, Lit, Ref, Unary
+from scmgc.ir.operators import BINARY_OPS, CALLS, UNARY_OPS
 
 Value = int | float | bool
 
-_ARITH = {
-    "+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b,
-    "<": lambda a, b: a < b, "<=": lambda a, b: a <= b, ">": lambda a, b: a > b, ">=": lambda a, b: a >= b,
-    "=": lambda a, b: a == b, "!=": lambda a, b: a != b,
-    "&": lambda a, b: a and b, "|": lambda a, b: a or b, "=>": lambda a, b: (not a) or b, "<=>": lambda a, b: a == b,
-}
-
-_FUNCS = {
-    "min": min, "max": max, "floor": lambda a: int(math.floor(a)), "ceil": lambda a: int(math.ceil(a)),
-    "round": lambda a: int(math.floor(a + 0.5)), "pow": lambda a, b: a ** b, "mod": lambda a, b: a % b,
-    "log": lambda a, b: math.log(a, b),
-}
-
-
-def _pow(a: Value, b: Value) -> Value:
-    if abs(b) > 1024 and abs(a) > 1:
-        raise OverflowError("the result is too large")
-    return a ** b
-
-
-_FUNCS["pow"] = _pow
+#: Integer arithmetic on constants is exact (numpy's int64 would wrap silently past 2**63).
+_EXACT = {"+": operator.add, "-": operator.sub, "*": operator.mul}
 
 
 def evaluate(e: Expr, env: Mapping[str, Value]) -> Value:
@@ -50,24 +37,32 @@ def evaluate(e: Expr, env: Mapping[str, Value]) -> Value:
             return env[e.name]
         raise SpecError(f"`{e.name}` is not a constant here", getattr(e, "span", None))
     if isinstance(e, Unary):
-        v = evaluate(e.operand, env)
-        return (not v) if e.op == "!" else -v
+        return _python(UNARY_OPS[e.op](evaluate(e.operand, env)))
     if isinstance(e, Binary):
         a, b = evaluate(e.left, env), evaluate(e.right, env)
-        if e.op == "/":
-            if b == 0:
-                raise SpecError("division by zero in a constant expression", e.span)
-            return a / b
-        return _ARITH[e.op](a, b)
+        if e.op == "/" and b == 0:
+            raise SpecError("division by zero in a constant expression", e.span)
+        if e.op in _EXACT and type(a) is int and type(b) is int:
+            return _EXACT[e.op](a, b)
+        return _python(BINARY_OPS[e.op](a, b))
     if isinstance(e, Ite):
         return evaluate(e.then if evaluate(e.cond, env) else e.else_, env)
-    if isinstance(e, Call) and e.func in _FUNCS:
+    if isinstance(e, Call) and e.func in CALLS:
         args = [evaluate(a, env) for a in e.args]
         try:
-            return _FUNCS[e.func](*args)
-        except (ValueError, TypeError, ZeroDivisionError, OverflowError, ArithmeticError) as err:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                value = _python(CALLS[e.func](*args))
+        except (ValueError, TypeError, ArithmeticError) as err:
             raise SpecError(f"cannot compute `{e.func}` here: {err}", e.span) from None
+        if isinstance(value, float) and not math.isfinite(value):
+            raise SpecError(f"cannot compute `{e.func}` here: the result is not a finite number ({value})", e.span)
+        return value
     raise SpecError("expected a constant expression", getattr(e, "span", None))
+
+
+def _python(value) -> Value:
+    """A numpy scalar as the Python value it holds."""
+    return value.item() if isinstance(value, np.generic) else value
 
 
 def try_evaluate(e: Expr, env: Mapping[str, Value]) -> Value | None:

@@ -7,6 +7,7 @@ from dataclasses import replace
 
 from scmgc.diagnostics import DiagnosticBag, did_you_mean
 from scmgc.ir.expr import Expr, Ref
+from scmgc.ir.game import PROBABILITY_TOLERANCE
 from scmgc.sema.evaluate import Value, try_evaluate
 from scmgc.sema.types import Checker, Where
 from scmgc.syntax import ast as A
@@ -166,7 +167,7 @@ def check_command(c: A.CommandDecl, module: A.ModuleDecl, checker: Checker, valu
                 continue
             wanted = "bool" if var.type == "bool" else "int"
             checker.expect(a.value, wanted, Where(f"new value of `{a.variable}`"), a.span)
-    if total is not None and abs(total - 1.0) > 1e-9:
+    if total is not None and abs(total - 1.0) > PROBABILITY_TOLERANCE:
         bag.error(f"the probabilities of this command sum to {total:g}, not 1", c.span,
                   hint="the updates of a command form one distribution", code="probability")
 

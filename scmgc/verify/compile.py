@@ -3,8 +3,8 @@
 A state matrix has one row per state and one column per variable (booleans stored as 0/1).
 :class:`ExprCompiler` turns an expression into a closure tree ``f(S) -> array | scalar``;
 constants are folded to their values and formulas inlined, so a compiled guard costs a few numpy
-calls per batch of states, whatever the batch size. Semantics are PRISM's: ``/`` is real
-division, ``floor``/``ceil``/``round`` return integers, ``pow`` of two integers is an integer.
+calls per batch of states, whatever the batch size. Semantics are PRISM's, as
+:mod:`scmgc.ir.operators` defines them for every evaluator.
 
 >>> from scmgc.ir.expr import Binary, Lit, Ref
 >>> c = ExprCompiler(columns={"x": 0}, constants={"k": 2})
@@ -22,73 +22,11 @@ import numpy as np
 from scmgc.diagnostics import Diagnostic, SpecError
 from scmgc.ir.expr import Binary, Call, Expr, Ite, LabelRef, Lit, Primed, Ref, Unary
 from scmgc.ir.game import Game
+from scmgc.ir.operators import ARITHMETIC, BINARY_OPS, CALLS, UNARY_OPS, OperatorError
 from scmgc.ir.printer import print_expr
 
 Scalar = int | float | bool
 Compiled = Callable[[np.ndarray], "np.ndarray | Scalar"]
-
-
-def _implies(a, b):
-    return np.logical_or(np.logical_not(a), b)
-
-
-BINARY_OPS: dict[str, Callable] = {
-    "+": np.add, "-": np.subtract, "*": np.multiply, "/": np.true_divide,
-    "=": np.equal, "!=": np.not_equal, "<": np.less, "<=": np.less_equal,
-    ">": np.greater, ">=": np.greater_equal,
-    "&": np.logical_and, "|": np.logical_or, "=>": _implies, "<=>": np.equal,
-}
-UNARY_OPS: dict[str, Callable] = {"!": np.logical_not, "-": np.negative}
-ARITHMETIC = frozenset("+-*/")
-
-
-def _is_int(x) -> bool:
-    return np.asarray(x).dtype.kind in "iub"
-
-
-def _as_int(x):
-    return np.asarray(x).astype(np.int64) if np.ndim(x) else int(x)
-
-
-def _pow(a, b):
-    if _is_int(a) and _is_int(b) and np.all(np.asarray(b) >= 0):
-        return np.power(np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64))
-    return np.power(np.asarray(a, dtype=float), b)
-
-
-def _mod(a, b):
-    return np.mod(_as_int(a), _as_int(b))
-
-
-def _reduce(fn):
-    def apply(*args):
-        out = args[0]
-        for a in args[1:]:
-            out = fn(out, a)
-        return out
-    return apply
-
-
-CALLS: dict[str, Callable] = {
-    "min": _reduce(np.minimum),
-    "max": _reduce(np.maximum),
-    "floor": lambda a: _as_int(np.floor(a)),
-    "ceil": lambda a: _as_int(np.ceil(a)),
-    "round": lambda a: _as_int(np.floor(np.add(a, 0.5))),
-    "pow": _pow,
-    "mod": _mod,
-    "log": lambda a, b: np.log(a) / np.log(b),
-}
-
-
-def apply_op(op: str, *values):
-    """Apply an IR operator (binary, unary or call name) to already evaluated operands."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        if len(values) == 2 and op in BINARY_OPS:
-            return BINARY_OPS[op](*values)
-        if len(values) == 1 and op in UNARY_OPS:
-            return UNARY_OPS[op](values[0])
-        return CALLS[op](*values)
 
 
 class ExprCompiler:
@@ -147,7 +85,10 @@ class ExprCompiler:
 
             def call(S):
                 with np.errstate(divide="ignore", invalid="ignore"):
-                    return fn(*(f(S) for f in fs))
+                    try:
+                        return fn(*(f(S) for f in fs))
+                    except OperatorError as err:  # as PRISM-games, an error, not a wrapped value
+                        raise SpecError(Diagnostic(f"cannot evaluate `{_show(e)}`: {err}", e.span)) from None
             return call
         handled = self.extra(e) if self.extra is not None else None
         if handled is None:

@@ -27,6 +27,7 @@ import scipy.sparse as sp
 
 from scmgc.diagnostics import Diagnostic, SpecError
 from scmgc.ir.expr import Binary, Expr, LabelRef, Primed, Ref
+from scmgc.ir.game import PROBABILITY_TOLERANCE as PROB_TOLERANCE
 from scmgc.ir.game import BoolType, Command, Game
 from scmgc.ir.players import csg_players
 from scmgc.ir.printer import print_expr
@@ -41,8 +42,6 @@ MAX_INIT_ENUMERATION = 10_000_000
 BATCH = 1 << 15
 #: Up to this many combinations of the players' actions, joint moves are enumerated directly.
 DIRECT_JOINT_MOVES = 1024
-#: How far a distribution may sum from 1: PRISM's default (its `-sumroundoff`, 1e-5).
-PROB_TOLERANCE = 1e-5
 #: Bits of a state code word (int64, kept non-negative).
 WORD_BITS = 63
 

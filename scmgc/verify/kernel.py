@@ -45,10 +45,10 @@ import numpy as np
 
 from scmgc.diagnostics import Diagnostic, SpecError
 from scmgc.ir.expr import Expr
-from scmgc.ir.game import Game, RewardStructure
+from scmgc.ir.game import PROBABILITY_TOLERANCE, Game, RewardStructure
 from scmgc.verify.compile import ExprCompiler, Scalar, constant_values
 from scmgc.verify.errors import Unsupported
-from scmgc.verify.explore import PROB_TOLERANCE, _command_name, _conjuncts, _describe, _Explorer
+from scmgc.verify.explore import _command_name, _conjuncts, _describe, _Explorer
 
 #: The action name of an mdp/smg agent's unlabelled commands.
 TAU = "[]"
@@ -397,7 +397,7 @@ class Kernel:
         return fired, label
 
     def _check_distribution(self, ci: int, probs: np.ndarray, X: np.ndarray) -> None:
-        bad = (probs < 0).any(axis=1) | ~np.isfinite(probs).all(axis=1) | (np.abs(probs.sum(axis=1) - 1) > PROB_TOLERANCE)
+        bad = (probs < 0).any(axis=1) | ~np.isfinite(probs).all(axis=1) | (np.abs(probs.sum(axis=1) - 1) > PROBABILITY_TOLERANCE)
         if bad.any():
             j = int(np.flatnonzero(bad)[0])
             raise SpecError(Diagnostic(

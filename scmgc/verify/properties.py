@@ -32,7 +32,7 @@ from scmgc.verify.filters import Filtered, apply_filter
 from scmgc.verify.results import ValueRange
 from scmgc.verify.rewards_zero import zero_reach_reward
 from scmgc.verify.solve_csg import Concurrent
-from scmgc.verify.solve_smg import TurnBased, can_reach, infinite_reward, prob_one, prob_positive
+from scmgc.verify.solve_smg import TurnBased, infinite_reward, prob_one, prob_positive
 
 class Evaluator:
     """Evaluates state formulas of one explored game; results are cached per formula."""

@@ -32,18 +32,16 @@ import json
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Literal, Mapping
+from typing import Literal
 
 import numpy as np
 
 from scmgc.diagnostics import SpecError
 from scmgc.ir import props as P
 from scmgc.ir.expr import Expr, Unary
-from scmgc.ir.game import Game
 from scmgc.ir.printer import print_expr
-from scmgc.verify.compile import Scalar
 from scmgc.verify.errors import Unsupported
-from scmgc.verify.explore import DEADLOCK_ACTION, UNLABELLED, ExploredGame, explore
+from scmgc.verify.explore import DEADLOCK_ACTION, UNLABELLED, ExploredGame
 from scmgc.verify.properties import Evaluator
 from scmgc.verify.strategy_csg import MatrixStrategies, guaranteed_values, matrix_strategies
 
@@ -165,15 +163,6 @@ def write_strategy(strategy: Strategy, path: str | Path) -> None:
                 csv.writer(f).writerows(strategy.csv_rows())
     except OSError as err:
         raise SpecError(f"cannot write the strategy to `{path}`: {err.strerror}") from None
-
-
-def export_strategy(game: Game, path: str | Path, property_name: str | None = None,
-                    constants: Mapping[str, Scalar] | None = None) -> Strategy:
-    """``scmgc check --export-strategy PATH``: explore ``game``, synthesise the strategy of the
-    property called ``property_name`` (default: the first P/R property) and write it to ``path``."""
-    strategy = synthesize(explore(game, constants), select_property(game.properties, property_name))
-    write_strategy(strategy, path)
-    return strategy
 
 
 def select_property(properties: tuple[P.Property, ...] | list[P.Property], name: str | None = None) -> P.Property:

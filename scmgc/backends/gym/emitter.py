@@ -23,7 +23,6 @@ from scmgc.envs.model_dynamics import DEFAULT_MAX_STEPS, attribution
 from scmgc.ir.game import Game, RewardItem
 from scmgc.ir.numpy_printer import NumpyPrinter
 from scmgc.ir.printer import print_expr
-from scmgc.verify.errors import Unsupported
 from scmgc.verify.kernel import Kernel
 
 LAYOUT_CODES = {"corridor": 0, "shelf": 1, "goal": 2, "wall": 3}
