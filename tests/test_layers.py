@@ -18,7 +18,7 @@ LINT_IMPORTS = Path(sys.executable).with_name("lint-imports")
 
 def lint_imports(root: Path) -> subprocess.CompletedProcess:
     """``lint-imports`` on the package under ``root`` (found there first on the path)."""
-    env = {**os.environ, "PYTHONPATH": str(root)}
+    env = {**os.environ, "PYTHONPATH": str(root), "COLUMNS": "200"}  # no wrapped report lines
     return subprocess.run([str(LINT_IMPORTS), "--no-cache", "--config", str(ROOT / "pyproject.toml")], cwd=root,
                           env=env, capture_output=True, text=True, timeout=120)
 
@@ -26,7 +26,7 @@ def lint_imports(root: Path) -> subprocess.CompletedProcess:
 def test_the_package_keeps_its_layers():
     run = lint_imports(ROOT)
     assert run.returncode == 0, run.stdout + run.stderr
-    assert "Contracts: 2 kept, 0 broken." in run.stdout
+    assert "Contracts: 3 kept, 0 broken." in run.stdout
 
 
 #: (module, the import planted at its end, the contract it breaks, the line the report names).
@@ -45,6 +45,9 @@ PLANTED = [
      "scmgc.syntax.format_files -> scmgc.frontend"),
     # siblings of one layer that must stay independent
     ("lsp/server.py", "from scmgc.experiments import sweep\n", "scmgc layers BROKEN", "scmgc.lsp.server -> scmgc.experiments"),
+    # the analysis reading a spec itself (refinement's reload lived beside the witnesses)
+    ("analysis/goals.py", "def _f():\n    from scmgc.frontend import load_game\n",
+     "engine, analysis and passes read no spec: the game IR only BROKEN", "scmgc.analysis.goals -> scmgc.frontend"),
     # a cycle inside one package, which no layer covers
     ("train/verify_policy.py", "def _f():\n    from scmgc.train.trainer import Trainer\n",
      "no import cycles between the modules of any scmgc package BROKEN", ".verify_policy -> .trainer"),
