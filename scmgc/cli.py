@@ -249,7 +249,7 @@ def refine_cmd(spec: Path, output: Path | None, max_iters: int, report: Path | N
 @with_verbosity
 def shield_cmd(spec: Path, output: Path, horizon: int | None, snapshot: Path | None, defines: tuple[str, ...]) -> None:
     """Export the maximally permissive safe joint-action sets of SPEC's model (docs/refinement.md)."""
-    from scmgc.shield import write_shield
+    from scmgc.pipeline import write_shield
 
     shield = write_shield(spec, output, horizon, snapshot, parse_defines(defines))
     click.echo(shield.summary())

@@ -76,7 +76,6 @@ def run_main_job(spec: Path, defines: dict[str, str], outdir: Path, echo, train_
     cannot; ``train_steps`` 0 skips the training)."""
     from scmgc.frontend import declared_model_types
     from scmgc.refine.command import run_refine
-    from scmgc.shield import write_shield
 
     base = load(spec, defines)
     for model_type in declared_model_types(spec):
@@ -98,6 +97,21 @@ def run_main_job(spec: Path, defines: dict[str, str], outdir: Path, echo, train_
     if train_steps and not defines:
         _short_training(refined, outdir / "train", train_steps, echo)
     return 1 if report.failed else 0
+
+
+def write_shield(spec: str | Path, output: str | Path, horizon: int | None = None, init: str | Path | None = None,
+                 defines: dict[str, str] | None = None):
+    """``scmgc shield SPEC -o shield.npz [--horizon k --init snapshot.json]``: the shield of the
+    spec's (or PRISM model's) safety properties, written to ``output``; returns the Shield."""
+    from scmgc.passes.runtime_snapshot import instantiate, load_snapshot
+    from scmgc.shield import shield_for_game
+
+    game = load(Path(spec), defines)
+    if init is not None:
+        game = instantiate(game, load_snapshot(Path(init)))
+    shield = shield_for_game(game, horizon)
+    shield.save(output)
+    return shield
 
 
 def _short_training(spec: Path, outdir: Path, steps: int, echo) -> None:

@@ -299,7 +299,7 @@ def test_plain_accounting_equals_the_lowerings_reading(spec, reward_type):
 def test_runtime_shield_from_a_snapshot_masks_the_env_state(tmp_path):
     """`scmgc shield --init` reads snapshot() output; the shield, asked about env.model_state(),
     forbids the joint move into one cell and allows the others."""
-    from scmgc.shield import write_shield
+    from scmgc.pipeline import write_shield
 
     env = make_warehouse_env(TINY)
     env.reset(seed=0)

@@ -47,7 +47,7 @@ PLANTED = [
     ("lsp/server.py", "from scmgc.experiments import sweep\n", "scmgc layers BROKEN", "scmgc.lsp.server -> scmgc.experiments"),
     # the analysis reading a spec itself (refinement's reload lived beside the witnesses)
     ("analysis/goals.py", "def _f():\n    from scmgc.frontend import load_game\n",
-     "engine, analysis and passes read no spec: the game IR only BROKEN", "scmgc.analysis.goals -> scmgc.frontend"),
+     "engine, analysis, passes, shields read no spec: the game IR only BROKEN", "scmgc.analysis.goals -> scmgc.frontend"),
     # a cycle inside one package, which no layer covers
     ("train/verify_policy.py", "def _f():\n    from scmgc.train.trainer import Trainer\n",
      "no import cycles between the modules of any scmgc package BROKEN", ".verify_policy -> .trainer"),

@@ -12,8 +12,9 @@ import pytest
 
 from scmgc.frontend import load_game
 from scmgc.passes.runtime_snapshot import instantiate
+from scmgc.pipeline import write_shield
 from scmgc.refine.examples import SMALL_GENERIC_SPEC, SMALL_SPEC, write_example
-from scmgc.shield import Shield, ShieldError, bad_states, runtime_shield, shield_for_game, write_shield
+from scmgc.shield import Shield, ShieldError, bad_states, runtime_shield, shield_for_game
 from scmgc.shield.bounded import explore_bounded
 from scmgc.verify import explore
 

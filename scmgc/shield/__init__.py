@@ -13,8 +13,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
 from scmgc.analysis.goals import safety_goals
@@ -52,17 +50,3 @@ def runtime_shield(game: Game, assignment: dict[str, int | bool], horizon: int) 
     from scmgc.passes.runtime_snapshot import instantiate
 
     return shield_for_game(instantiate(game, assignment), horizon)
-
-
-def write_shield(spec: str | Path, output: str | Path, horizon: int | None = None, init: str | Path | None = None,
-                 defines: dict[str, str] | None = None) -> Shield:
-    """``scmgc shield SPEC -o shield.npz [--horizon k --init snapshot.json]``."""
-    from scmgc.passes.runtime_snapshot import instantiate, load_snapshot
-    from scmgc.models import load
-
-    game = load(Path(spec), defines)
-    if init is not None:
-        game = instantiate(game, load_snapshot(Path(init)))
-    shield = shield_for_game(game, horizon)
-    shield.save(output)
-    return shield
