@@ -37,31 +37,31 @@ def evaluate(e: Expr, env: Mapping[str, Value]) -> Value:
             return env[e.name]
         raise SpecError(f"`{e.name}` is not a constant here", getattr(e, "span", None))
     if isinstance(e, Unary):
-        return _python(UNARY_OPS[e.op](evaluate(e.operand, env)))
+        return _apply(UNARY_OPS[e.op], e.op, [evaluate(e.operand, env)], e)
     if isinstance(e, Binary):
         a, b = evaluate(e.left, env), evaluate(e.right, env)
         if e.op == "/" and b == 0:
             raise SpecError("division by zero in a constant expression", e.span)
         if e.op in _EXACT and type(a) is int and type(b) is int:
             return _EXACT[e.op](a, b)
-        return _python(BINARY_OPS[e.op](a, b))
+        return _apply(BINARY_OPS[e.op], e.op, [a, b], e)
     if isinstance(e, Ite):
         return evaluate(e.then if evaluate(e.cond, env) else e.else_, env)
     if isinstance(e, Call) and e.func in CALLS:
-        args = [evaluate(a, env) for a in e.args]
-        try:
-            with np.errstate(divide="ignore", invalid="ignore"):
-                value = _python(CALLS[e.func](*args))
-        except (ValueError, TypeError, ArithmeticError) as err:
-            raise SpecError(f"cannot compute `{e.func}` here: {err}", e.span) from None
+        value = _apply(CALLS[e.func], e.func, [evaluate(a, env) for a in e.args], e)
         if isinstance(value, float) and not math.isfinite(value):
             raise SpecError(f"cannot compute `{e.func}` here: the result is not a finite number ({value})", e.span)
         return value
     raise SpecError("expected a constant expression", getattr(e, "span", None))
 
 
-def _python(value) -> Value:
-    """A numpy scalar as the Python value it holds."""
+def _apply(fn, name: str, args: list[Value], e: Expr) -> Value:
+    """``fn(*args)`` as a Python value; an operand it cannot take is a :class:`SpecError` at ``e``."""
+    try:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            value = fn(*args)
+    except (ValueError, TypeError, ArithmeticError) as err:
+        raise SpecError(f"cannot compute `{name}` here: {err}", e.span) from None
     return value.item() if isinstance(value, np.generic) else value
 
 
