@@ -1,5 +1,6 @@
 """One definition of each thing several stages use (issue 10): the pass names, the front-end
-driver, the expression evaluator, the probability tolerance. Each table row is a case where two copies used to disagree."""
+driver, the expression evaluator, the probability tolerance. Each table row is a case where two
+copies used to disagree."""
 
 from __future__ import annotations
 
@@ -56,6 +57,12 @@ def test_compile_and_the_backend_derive_alike(model, asked, expected):
         except SpecError as err:
             results.append(err.diagnostics[0].message)
     assert results == [expected, expected]
+
+
+def test_compile_derives_an_mdp_from_an_smg():
+    # the fixture's counts, derived by hand in its header: to-mdp keeps every state and choice
+    game = explore(compile_game(FIXTURES / "engines" / "turns.smg", {}, "mdp"))
+    assert (game.model_type, game.n_states, game.n_choices, game.n_transitions) == ("mdp", 6, 9, 11)
 
 
 def test_refine_names_an_unknown_pass_from_the_table():
