@@ -68,9 +68,10 @@ def verify_run(run: Path, updates: int | None = None, episodes: int = 1000) -> t
     """``scmgc verify-policy RUN [--checkpoint K]``: the policy of checkpoint K (default: the
     latest) verified; the report is written to ``RUN/verify/update_K.json`` and ``RUN/verify.log``."""
     from scmgc.train import checkpoint
-    from scmgc.train.trainer import Trainer, read_run
+    from scmgc.train.trainer import Trainer, read_run, set_threads
     from scmgc.train.verify_policy import format_checks, verify_trainer, write_report
 
+    set_threads()  # as training does: torch's default threads spin-wait on a loaded machine (20-50x slower)
     meta = read_run(run)
     state = checkpoint.load(run, updates)
     trainer = Trainer(Path(meta["spec"]), meta["algo"], resolve(meta["algo"], meta["config"]), meta["seed"], run,
