@@ -62,7 +62,7 @@ class Trajectory:
 
 def simulate(spec: Path, actors, steps: int, seed: int, shield: bool, env_kind: str = "model") -> Trajectory:
     """``steps`` steps of one copy of ``spec``'s ``env_kind`` env under ``actors``."""
-    from scmgc.pipeline import load
+    from scmgc.models import load
     from scmgc.train.collector import Collector, build_env, cost_info
 
     game = load(spec)

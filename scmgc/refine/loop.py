@@ -16,20 +16,20 @@ from typing import Sequence
 
 import numpy as np
 
+from scmgc.analysis.counterexample import Witness, shortest_witness
+from scmgc.analysis.goals import SafetyGoal, functional_ok, property_name, safety_goals
+from scmgc.analysis.rewrite import BadGroup, ForbidRule, bad_groups, eliminate, strengthen
+from scmgc.analysis.semantics import CsgSemantics
 from scmgc.diagnostics import SpecError
 from scmgc.ir.game import Game
-from scmgc.refine.counterexample import Witness, shortest_witness
-from scmgc.refine.goals import SafetyGoal, functional_ok, property_name, safety_goals
-from scmgc.refine.rewrite import BadGroup, ForbidRule, bad_groups, eliminate, strengthen
-from scmgc.refine.semantics import CsgSemantics
+from scmgc.passes import REFINEMENT_PASSES
 from scmgc.refine.spec_text import LoadedSpec, SpecNames, load_spec, load_spec_text, profile_text
 from scmgc.refine.writeback import append_rules, forbid_line
 from scmgc.verify import check_explored, explore
 from scmgc.verify.explore import ExploredGame
 from scmgc.verify.results import PropertyResult, format_value
 
-PASSES = ("guard-strengthening", "action-elimination")
-DEFAULT_PASSES = PASSES
+PASSES = DEFAULT_PASSES = REFINEMENT_PASSES
 
 log = logging.getLogger(__name__)
 

@@ -147,7 +147,7 @@ def _cumulative(chain, per_state: np.ndarray, k: int) -> np.ndarray:
 
 def check_induced(game: Game, actors: Actors, encoder: ObsEncoder, max_steps: int, shield=None) -> list[PolicyCheck]:
     """The spec's properties, and each safety property's episode event, on the policy's chain."""
-    from scmgc.refine.goals import safety_goals
+    from scmgc.analysis.goals import safety_goals
     from scmgc.verify import explore
     from scmgc.verify.properties import Evaluator
 
@@ -185,7 +185,7 @@ def check_induced(game: Game, actors: Actors, encoder: ObsEncoder, max_steps: in
 def smc(env, game: Game, actors: Actors, encoder: ObsEncoder, episodes: int, cost_names: tuple[str, ...],
         seed: int = 0, confidence: float = 0.99) -> list[PolicyCheck]:
     """Statistical model checking on a vector env: ``episodes`` episodes (a multiple of its copies)."""
-    from scmgc.refine.goals import safety_goals
+    from scmgc.analysis.goals import safety_goals
     from scmgc.train.collector import Collector
     from scmgc.verify.kernel import Kernel
 
@@ -265,23 +265,3 @@ def format_checks(checks: list[PolicyCheck]) -> str:
         n = f", {c.episodes} episodes" if c.episodes else ""
         lines.append(f"{c.name:<16} {c.method:<13} {value}{extra}{n}   {c.what}")
     return "\n".join(lines)
-
-
-def verify_run(run: Path, updates: int | None = None, episodes: int = 1000) -> tuple[int, list[PolicyCheck], Path]:
-    """``scmgc verify-policy RUN [--checkpoint K]``: the policy of checkpoint K (default: the
-    latest) verified; the report is written to ``RUN/verify/update_K.json`` and ``RUN/verify.log``."""
-    from scmgc.train import checkpoint
-    from scmgc.train.config import resolve
-    from scmgc.train.trainer import Trainer, read_run, set_threads
-
-    set_threads()  # as training does: torch's default threads spin-wait on a loaded machine (20-50x slower)
-    meta = read_run(run)
-    state = checkpoint.load(run, updates)
-    trainer = Trainer(Path(meta["spec"]), meta["algo"], resolve(meta["algo"], meta["config"]), meta["seed"], run,
-                      meta["env"])
-    trainer.algorithm.load_state_dict(state["algorithm"])
-    checks = verify_trainer(trainer, episodes)
-    path = write_report(run, state["updates"], checks)
-    with (Path(run) / "verify.log").open("a") as log:
-        log.write(f"update {state['updates']}\n{format_checks(checks)}\n")
-    return state["updates"], checks, path
