@@ -164,6 +164,20 @@ class RewardStructure:
 
 
 @dataclass(frozen=True)
+class Cancellable:
+    """An action whose effect the model takes but the real system may cancel, with the effect of
+    ``becomes`` instead, in states where ``when`` holds. The warehouse layer drops where shelves
+    stand, so a loaded rware robot's ``forward`` into a shelf cell, or an empty one's
+    ``toggle_load`` under a shelf cell, may be cancelled by a shelf the model does not track (its
+    effect is then ``noop``'s). Model checking is unaffected (every real step is a model step);
+    a shield must keep every outcome safe (scmgc/shield/cancellation.py)."""
+
+    action: str
+    when: Expr
+    becomes: str
+
+
+@dataclass(frozen=True)
 class Game:
     """A whole model with its properties."""
 
@@ -180,6 +194,8 @@ class Game:
     properties: tuple[Property, ...] = ()
     #: Free-form notes that backends print as a header comment (e.g. the abstraction kept).
     notes: tuple[str, ...] = ()
+    #: Actions the real system may cancel (see :class:`Cancellable`); read by shields only.
+    cancellable: tuple[Cancellable, ...] = ()
 
     # --- lookups (derived, never stored) ---
 

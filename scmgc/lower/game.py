@@ -62,7 +62,7 @@ def lower_spec(spec: CheckedSpec) -> Game:
         globals=parts.globals + game.globals, modules=parts.modules + game.modules,
         players=parts.players + game.players, formulas=parts.formulas + game.formulas,
         labels=parts.labels + game.labels, rewards=parts.rewards + game.rewards,
-        init=conj(*both) if both else None, notes=parts.notes + game.notes,
+        init=conj(*both) if both else None, notes=parts.notes + game.notes, cancellable=parts.cancellable,
     )
 
 

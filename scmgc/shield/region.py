@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from scmgc.shield.cancellation import Realisations, realised
 from scmgc.verify.explore import ExploredGame
 
 
@@ -27,21 +28,24 @@ def _any_per_state(explored: ExploredGame, per_choice: np.ndarray) -> np.ndarray
     return np.maximum.reduceat(per_choice.astype(np.int8), explored.choice_offsets[:-1]).astype(bool)
 
 
-def safe_region(explored: ExploredGame, bad: np.ndarray, horizon: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+def safe_region(explored: ExploredGame, bad: np.ndarray, horizon: int | None = None,
+                realisations: Realisations | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``(region, allowed)``: the states from which the bad states can be avoided (forever, or
-    for ``horizon`` steps) and, per choice, whether it is allowed (see the module doc)."""
+    for ``horizon`` steps) and, per choice, whether it is allowed (see the module doc). With
+    ``realisations``, a choice counts only when every outcome the real system may turn it into
+    does (scmgc/shield/cancellation.py)."""
     if horizon is not None and horizon < 1:
         raise ValueError(f"a shield's horizon is at least 1 step, not {horizon}")
     region = ~np.asarray(bad, dtype=bool)
     previous = region
     steps = 0
     while horizon is None or steps < horizon:
-        ok = _choices_inside(explored, region)
+        ok = realised(_choices_inside(explored, region), realisations)
         new = region & _any_per_state(explored, ok)
         steps += 1
         previous, region = region, new
         if np.array_equal(new, previous):
             break
     successors_in = previous if horizon is not None else region
-    allowed = _choices_inside(explored, successors_in) & region[explored.choice_state]
+    allowed = realised(_choices_inside(explored, successors_in), realisations) & region[explored.choice_state]
     return region, allowed

@@ -29,6 +29,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from scmgc.diagnostics import SpecError
+from scmgc.shield.cancellation import realisations
 from scmgc.shield.region import safe_region
 from scmgc.verify.explore import ExploredGame
 
@@ -61,7 +62,7 @@ class Shield:
         """The maximally permissive shield of ``explored`` avoiding ``bad`` (csg: joint actions)."""
         if explored.model_type != "csg":
             raise SpecError(f"a shield is built from a csg's joint actions, not from a {explored.model_type}")
-        region, allowed = safe_region(explored, bad, horizon)
+        region, allowed = safe_region(explored, bad, horizon, realisations(explored))
         # one row per distinct (state, joint action): a joint action may be split by command sets
         rows = np.unique(np.column_stack([explored.choice_state[allowed], explored.choice_joint[allowed]]), axis=0)
         offsets = np.searchsorted(rows[:, 0], np.append(np.flatnonzero(region), explored.n_states)).astype(np.int64)

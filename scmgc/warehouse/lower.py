@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from scmgc.diagnostics import Diagnostic, DiagnosticBag, Span, SpecError, did_you_mean
 from scmgc.ir.expr import FALSE, TRUE, Binary, Expr, Lit, Ref, conj, disj, eq, free_names, neg
 from scmgc.ir.game import (
-    Assignment, BoolType, Command, Constant, Formula, Game, IntType, Label, Module, Player, RewardItem,
+    Assignment, BoolType, Cancellable, Command, Constant, Formula, Game, IntType, Label, Module, Player, RewardItem,
     RewardStructure, Update, Variable,
 )
 from scmgc.ir.props import Property
@@ -64,12 +64,13 @@ class WarehouseParts:
     #: (then no variable has an ``init``); None when every variable has its own initial value.
     init: Expr | None = None
     notes: tuple[str, ...] = ()
+    cancellable: tuple[Cancellable, ...] = ()
 
     def game(self, name: str, constants: tuple[Constant, ...] = (), formulas: tuple[Formula, ...] = (),
              labels: tuple[Label, ...] = (), properties: tuple[Property, ...] = ()) -> Game:
         """A csg of these parts plus the spec's own constants, formulas, labels and properties."""
         return Game(name, "csg", constants, self.globals, self.modules, self.players, self.formulas + formulas,
-                    self.labels + labels, self.rewards, self.init, properties, self.notes)
+                    self.labels + labels, self.rewards, self.init, properties, self.notes, self.cancellable)
 
 
 @dataclass(frozen=True)
@@ -113,6 +114,7 @@ def lower_warehouse(wh: Warehouse) -> WarehouseParts:
         rewards=tuple(rewards),
         init=None if fixed else _init_predicate(wh),
         notes=(_abstraction_note(wh),),
+        cancellable=tuple(c for r in wh.robots for c in _cancellable(wh, r)),
     )
 
 
@@ -264,6 +266,21 @@ def _heading_cases(wh: Warehouse, robot: Robot) -> dict[str, list[_Case]]:
         "right": [_Case(eq(direction, c), (_set(var(r, "dir"), Lit(RIGHT_TURN[c])),)) for c in range(4)],
         "toggle_load": [c for c in toggle if c.guard != FALSE],
     }
+
+
+def _cancellable(wh: Warehouse, robot: Robot) -> list[Cancellable]:
+    """The two heading-kinematics actions whose rware outcome depends on where shelves stand (see
+    :func:`_heading_cases`): the model takes them, rware may cancel them (then ``noop``'s effect)."""
+    if wh.kinematics != "heading":
+        return []
+    lay, r = wh.layout, robot.name
+    direction, load = Ref(var(r, "dir")), Ref(var(r, "load"))
+    facing_shelf = disj(*(conj(eq(direction, code), cells_expr(lay, r, shelf_entries(lay, name)))
+                          for name, code in HEADING_CODES.items()))
+    out = [Cancellable(action_label(r, "forward"), conj(Binary(">", load, Lit(0)), facing_shelf), action_label(r, "noop")),
+           Cancellable(action_label(r, "toggle_load"), conj(eq(load, 0), cells_expr(lay, r, lay.shelves)),
+                       action_label(r, "noop"))]
+    return [c for c in out if c.when != FALSE]
 
 
 def _step(name: str, delta: int) -> Update:
