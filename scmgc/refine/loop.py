@@ -12,7 +12,7 @@ import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import Iterator, Sequence
 
 import numpy as np
 
@@ -80,6 +80,8 @@ class Iteration:
     #: rewrites tried and rejected, with why
     rejected: tuple[str, ...] = ()
     after: ModelSummary | None = None
+    #: seconds from the start of the run until this iteration's model was checked
+    elapsed_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -244,8 +246,16 @@ class _Refinement:
             return (new, new_explored, new_results, rules, ModelSummary.of(new_explored)), rejected
         return None, rejected
 
-    def _attempts(self, explored, semantics, groups) -> list[list[ForbidRule]]:
-        out: list[list[ForbidRule]] = []
+    def _attempts(self, explored, semantics, groups) -> Iterator[list[ForbidRule]]:
+        """The candidate rewrites in order, each computed only once the ones before it are
+        rejected (most rounds keep the first), repeats skipped."""
+        seen: list[list[ForbidRule]] = []
+        for rules in self._candidates(explored, semantics, groups):
+            if rules and rules not in seen:
+                seen.append(rules)
+                yield rules
+
+    def _candidates(self, explored, semantics, groups) -> Iterator[list[ForbidRule]]:
         if "action-elimination" in self.passes:
             gone = eliminate(explored, groups, self._bad_union(explored, groups))
             if gone:
@@ -253,15 +263,13 @@ class _Refinement:
                 rest = [g for g in groups if not any(
                     g.profile[i] >= 0 and (i, explored.player_actions[i][g.profile[i]]) in removed for i in range(len(g.profile)))]
                 extra = strengthen(explored, semantics, rest) if "guard-strengthening" in self.passes else []
-                out.append(gone + extra)
+                yield gone + extra
         if "guard-strengthening" in self.passes:
+            relaxed = any(g.relaxed is not None for g in groups)
             for k in range(max((len(g.yielders) for g in groups), default=0)):
-                out.append(strengthen(explored, semantics, groups, k))
-        unique: list[list[ForbidRule]] = []
-        for rules in out:
-            if rules and rules not in unique:
-                unique.append(rules)
-        return unique
+                if relaxed:  # shorter rules that forbid a little more; the exact ones if they break something
+                    yield strengthen(explored, semantics, groups, k, relaxed=True)
+                yield strengthen(explored, semantics, groups, k)
 
     def _bad_union(self, explored: ExploredGame, groups: list[BadGroup]) -> np.ndarray:
         bad = np.zeros(explored.n_states, bool)
@@ -291,7 +299,8 @@ class _Refinement:
     def _iteration(self, explored, results, violated: Sequence[SafetyGoal], index: int = 1) -> Iteration:
         values = {property_name(r.property, k): r.value for k, r in enumerate(results)}
         return Iteration(index, ModelSummary.of(explored), values,
-                         tuple(property_name(g.property, 0) for g in violated))
+                         tuple(property_name(g.property, 0) for g in violated),
+                         elapsed_s=time.perf_counter() - self.start)
 
     def _result(self, loaded: LoadedSpec, ok: bool, message: str, results, conflict=None) -> RefineResult:
         return RefineResult(self.path, ok, message, self.original, loaded.text, tuple(self.iterations), loaded.game,

@@ -28,7 +28,7 @@ from scmgc.ir.expr import TRUE, Expr, conj, disj, free_names, neg
 from scmgc.ir.game import Game
 from scmgc.refine.counterexample import bfs_from_initial
 from scmgc.refine.semantics import CsgSemantics, FiredCommand, Profile, inline
-from scmgc.refine.simplify import Domain, simplify
+from scmgc.refine.simplify import Domain, Simplifier
 from scmgc.verify.explore import ExploredGame
 
 
@@ -43,6 +43,9 @@ class BadGroup:
     condition: Expr  # W: where this step can reach a bad state
     yielders: tuple[int, ...]  # candidate players, in priority order
     causes: tuple[int, ...] = ()  # the players whose moves the bad states depend on
+    #: a profile with an idling player: W without the step's condition, only "these updates
+    #: reach bad" (a superset of W's states, see CsgSemantics.weakest_precondition); else None
+    relaxed: Expr | None = None
 
 
 @dataclass(frozen=True)
@@ -86,18 +89,24 @@ def bad_groups(explored: ExploredGame, semantics: CsgSemantics, bad: np.ndarray,
     sources = explored.choice_state[mask]
     depends = free_names(inline(bad_expr, explored.game))
     groups = []
+    guards: dict[tuple[str, int], np.ndarray] = {}  # a command's guard in every state, evaluated once
+
+    def guard(f: FiredCommand) -> np.ndarray:
+        key = (f.module, f.index)
+        if key not in guards:
+            guards[key] = explored.evaluate(f.command.guard).astype(bool)
+        return guards[key]
+
     profiles, inverse = np.unique(joints, axis=0, return_inverse=True)
     for k, row in enumerate(profiles):
         profile = tuple(int(a) for a in row)
         states = np.unique(sources[inverse.reshape(-1) == k])
-        S = explored.states[states]
         candidates = semantics.candidates(profile)
         picks = []
         for options in candidates:
             pick = np.full(len(states), -1)
             for j, f in enumerate(options):
-                on = np.broadcast_to(np.asarray(explored.compiler.compile(f.command.guard)(S), bool), (len(S),))
-                pick[on & (pick < 0)] = j
+                pick[guard(f)[states] & (pick < 0)] = j
             picks.append(pick)
         keys = np.stack(picks, axis=1)
         for key in np.unique(keys, axis=0):
@@ -105,9 +114,12 @@ def bad_groups(explored: ExploredGame, semantics: CsgSemantics, bad: np.ndarray,
             fired = tuple(options[j] for options, j in zip(candidates, key) if j >= 0)
             causing = causes(explored.game, profile, fired, depends)
             acting = [i for i, a in enumerate(profile) if a >= 0 and i not in causing]
+            idles = any(a < 0 for a in profile)
             groups.append(BadGroup(goal, profile, fired, states[at],
                                    semantics.weakest_precondition(profile, fired, bad_expr),
-                                   causing + tuple(sorted(acting, reverse=True)), causing))
+                                   causing + tuple(sorted(acting, reverse=True)), causing,
+                                   semantics.weakest_precondition(profile, fired, bad_expr, exact=False)
+                                   if idles else None))
     return groups
 
 
@@ -141,24 +153,27 @@ def profile_names(explored: ExploredGame, profile: Profile) -> tuple[str, ...]:
     return tuple(explored.player_actions[i][a] if a >= 0 else "idle" for i, a in enumerate(profile))
 
 
-def strengthen(explored: ExploredGame, semantics: CsgSemantics, groups: list[BadGroup], choice: int = 0) -> list[ForbidRule]:
+def strengthen(explored: ExploredGame, semantics: CsgSemantics, groups: list[BadGroup], choice: int = 0,
+               relaxed: bool = False) -> list[ForbidRule]:
     """Guard strengthening: in each group its ``choice``-th yielder (the last one where it has
     fewer) gives up its action; one rule per (yielder, action, joint action), its condition the
-    disjunction of the groups' ``W`` (one per set of fired commands), simplified. Identical
-    rules are dropped, and a rule ``when true`` absorbs the others for its action."""
-    domain = domain_of(explored)
+    disjunction of the groups' ``W`` (one per set of fired commands; with ``relaxed``, a group's
+    relaxed ``W`` where it has one), simplified. Identical rules are dropped, and a rule ``when
+    true`` absorbs the others for its action."""
+    simplifier = Simplifier(domain_of(explored))
     conditions: dict[tuple[int, Profile, str], list[Expr]] = {}
     for g in groups:
         if g.yielders:
             i = g.yielders[min(choice, len(g.yielders) - 1)]
-            conditions.setdefault((i, g.profile, g.goal), []).append(g.condition)
+            w = g.relaxed if relaxed and g.relaxed is not None else g.condition
+            conditions.setdefault((i, g.profile, g.goal), []).append(w)
     rules: dict[tuple, ForbidRule] = {}
     for (i, profile, goal), parts in conditions.items():
         action = explored.player_actions[i][profile[i]]
         module = owner_module(explored.game, i, action)
         own = explored.game.module(module)
         context = disj(*(c.guard for c in own.commands if action in c.actions))  # type: ignore[union-attr]
-        cond = simplify(disj(*(simplify(w, context, domain) for w in parts)), context, domain)
+        cond = simplifier.simplify(disj(*(simplifier.simplify(w, context) for w in parts)), context)
         rules.setdefault((i, action, cond), ForbidRule(i, module, action, cond, goal, profile_names(explored, profile)))
     everywhere = {(r.player, r.action) for r in rules.values() if r.condition == TRUE}
     return [r for r in rules.values() if r.condition == TRUE or (r.player, r.action) not in everywhere]

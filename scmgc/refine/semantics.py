@@ -89,10 +89,17 @@ class CsgSemantics:
                 parts.append(f.command.guard if (f.module, f.index) in picked else neg(f.command.guard))
         return conj(*dict.fromkeys(parts))
 
-    def weakest_precondition(self, profile: Profile, fired: tuple[FiredCommand, ...], target: Expr) -> Expr:
+    def weakest_precondition(self, profile: Profile, fired: tuple[FiredCommand, ...], target: Expr,
+                             exact: bool = True) -> Expr:
         """Where choosing ``profile`` (firing ``fired``) reaches a ``target`` state with positive
         probability: the step's condition and ``target`` with the assigned variables replaced by
-        their updates, disjoined over the update combinations of positive probability."""
+        their updates, disjoined over the update combinations of positive probability.
+
+        ``exact=False`` drops the step's condition (who may choose what, who has no enabled
+        action, which commands fire): "the updates of ``fired`` would reach ``target``". That
+        holds in a superset of the states, and it mentions no guard: guards carry every earlier
+        forbid rule, and "has no enabled action" negates all of them, so the exact condition of a
+        step with an idling player grows with each round (rules of kilobytes)."""
         target = inline(target, self.game)
         reach = []
         for combo in itertools.product(*(f.command.updates for f in fired)):
@@ -108,4 +115,4 @@ class CsgSemantics:
                 mapping.update({a.variable: inline(a.value, self.game) for a in u.assignments})
             else:
                 reach.append(conj(*positive, substitute(target, mapping)))
-        return conj(self.step_condition(profile, fired), disj(*reach))
+        return conj(self.step_condition(profile, fired), disj(*reach)) if exact else disj(*reach)
