@@ -18,6 +18,7 @@ import click
 from scmgc import __version__
 from scmgc.deadline import TimedOut, deadline
 from scmgc.diagnostics import SOURCES, SpecError, SpecWarning
+from scmgc.progress import log_reporter, reporting
 
 EXIT_SPEC_ERROR = 2
 TARGETS = ("prism", "gym", "config", "all")
@@ -85,7 +86,7 @@ def with_verbosity(fn: Callable) -> Callable:
         level = logger.level
         logger.setLevel(logging.DEBUG if verbose else logging.INFO if show else logging.WARNING)
         try:
-            with warnings.catch_warnings():
+            with warnings.catch_warnings(), reporting(log_reporter(logger) if show else lambda *_: None):
                 if quiet:
                     warnings.simplefilter("ignore", SpecWarning)
                 return fn(*args, **kwargs)

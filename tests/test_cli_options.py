@@ -109,6 +109,13 @@ def test_verbose_shows_progress_and_quiet_hides_warnings(tmp_path: Path, spec: P
     assert run("compile", str(noshelf), "-o", str(tmp_path / "o"), "-q")[2] == ""
 
 
+def test_verbose_reports_the_exploration_as_it_goes_and_quiet_does_not(spec: Path) -> None:
+    err = run("check", str(spec), "-v")[2]
+    # the first BFS round is reported (later ones at most once a second)
+    assert "exploring: 7 states, 6 frontier, 1 depth" in err.splitlines()
+    assert "exploring:" not in run("check", str(spec), "-q")[2]
+
+
 def test_refine_reports_each_iteration_with_verbose(spec: Path, tmp_path: Path) -> None:
     code, _, err = run("refine", str(spec), "-o", str(tmp_path / "r.scmg"), "-v")
     assert code == 0

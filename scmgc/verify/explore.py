@@ -30,6 +30,7 @@ from scmgc.ir.expr import Binary, Expr, LabelRef, Primed, Ref
 from scmgc.ir.game import BoolType, Command, Game
 from scmgc.ir.printer import print_expr
 from scmgc.passes.to_mdp import csg_players
+from scmgc.progress import report
 from scmgc.verify.compile import Compiled, ExprCompiler, Scalar, constant_values
 from scmgc.verify.errors import Unsupported
 
@@ -474,6 +475,7 @@ class _Explorer:
             new = new[~np.isin(new, visited, assume_unique=True)]
             visited = np.union1d(visited, new)
             frontier = new
+            report("exploring", states=len(visited), frontier=len(frontier), depth=rounds)
         return self._assemble(visited, initial, batches)
 
     def _horizon(self, frontier: np.ndarray) -> list[tuple[np.ndarray, _Batch]]:
