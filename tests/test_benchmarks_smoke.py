@@ -84,3 +84,17 @@ def test_zero_sum_family_quick(tmp_path: Path) -> None:
     assert rows["reward F"]["value"] == pytest.approx(3 / 0.8, rel=1e-6)
     assert rows["safety (G, dual)"]["value"] == pytest.approx(1 - rows["reach"]["value"], abs=1e-6)
     assert 0 < rows["bounded"]["value"] < rows["until"]["value"] < 1
+
+
+def test_refine_benchmark_quick_run_refines_and_rechecks(tmp_path: Path) -> None:
+    """benchmarks/refine.py --quick: the two-robot spec refines in two rounds (522 -> 862 -> 824
+    states, 20 + 4 rules) and its refined spec, checked again, is safe with P1 kept."""
+    out = tmp_path / "refine.json"
+    run = subprocess.run([sys.executable, str(REPO / "benchmarks" / "refine.py"), "--quick", "--json", str(out)],
+                         cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    (row,) = json.loads(out.read_text())
+    assert row["ok"] and row["recheck_agrees"]
+    assert [(it["states"], it["rules"]) for it in row["iterations"]] == [(522, 20), (862, 4), (824, 0)]
+    assert {n: (v["value"], v["holds"]) for n, v in row["recheck"].items()} == {"P1": (1.0, True), "S1": (0.0, True)}
+    assert "two-robots-5x3.scmg: ok" in run.stdout
