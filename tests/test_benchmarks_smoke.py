@@ -121,3 +121,17 @@ def test_zero_sum_reads_prism_games_own_times_from_its_real_log(capsys) -> None:
     csg_zero_sum.print_row(row)
     printed = capsys.readouterr().out.split()
     assert "133.43" in printed and "266.9x" in printed  # PRISM-games' seconds, then its time / ours
+
+
+def test_refine_benchmark_quick_run_refines_and_rechecks(tmp_path: Path) -> None:
+    """benchmarks/refine.py --quick: the two-robot spec refines in two rounds (522 -> 862 -> 824
+    states, 20 + 4 rules) and its refined spec, checked again, is safe with P1 kept."""
+    out = tmp_path / "refine.json"
+    run = subprocess.run([sys.executable, str(REPO / "benchmarks" / "refine.py"), "--quick", "--json", str(out)],
+                         cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    (row,) = json.loads(out.read_text())
+    assert row["ok"] and row["recheck_agrees"]
+    assert [(it["states"], it["rules"]) for it in row["iterations"]] == [(522, 20), (862, 4), (824, 0)]
+    assert {n: (v["value"], v["holds"]) for n, v in row["recheck"].items()} == {"P1": (1.0, True), "S1": (0.0, True)}
+    assert "two-robots-5x3.scmg: ok" in run.stdout

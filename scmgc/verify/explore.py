@@ -32,6 +32,7 @@ from scmgc.ir.game import PROBABILITY_TOLERANCE as PROB_TOLERANCE
 from scmgc.ir.game import BoolType, Command, Game
 from scmgc.ir.players import csg_players
 from scmgc.ir.printer import print_expr
+from scmgc.progress import report
 from scmgc.verify.compile import Compiled, ExprCompiler, Scalar, constant_values
 from scmgc.verify.errors import Unsupported
 
@@ -516,6 +517,7 @@ class _Explorer:
             new = new[~np.isin(new, visited, assume_unique=True)]
             visited = np.union1d(visited, new)
             frontier = new
+            report("exploring", states=len(visited), frontier=len(frontier), depth=rounds)
         return self._assemble(visited, initial, batches)
 
     def _horizon(self, frontier: np.ndarray) -> list[tuple[np.ndarray, _Batch]]:
