@@ -31,6 +31,11 @@ def report(stage: str, **numbers) -> None:
         reporter(stage, numbers)
 
 
+def watching() -> bool:
+    """Whether a reporter is installed (to skip work done only to report, e.g. a residual)."""
+    return _reporter.get() is not None
+
+
 @contextmanager
 def reporting(reporter: Reporter) -> Iterator[None]:
     token = _reporter.set(reporter)
@@ -50,6 +55,12 @@ def log_reporter(logger: logging.Logger, every_s: float = 1.0) -> Reporter:
         if now - last.get(stage, -every_s) < every_s:
             return
         last[stage] = now
-        logger.info("%s: %s", stage, ", ".join(f"{v:,} {k}" if isinstance(v, int) else f"{k} {v}"
-                                               for k, v in numbers.items()))
+        logger.info("%s: %s", stage, ", ".join(_shown(k, v) for k, v in numbers.items()))
     return write
+
+
+def _shown(key: str, value) -> str:
+    """``1,234 states`` for counts, ``residual 3.2e-05`` for measures, else ``key value``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return f"{key} {value}"
+    return f"{value:,} {key}" if isinstance(value, int) else f"{key} {value:.3g}"

@@ -116,6 +116,14 @@ def test_verbose_reports_the_exploration_as_it_goes_and_quiet_does_not(spec: Pat
     assert "exploring:" not in run("check", str(spec), "-q")[2]
 
 
+def test_verbose_reports_value_iteration_with_its_residual() -> None:
+    """The paper's case study's reward property runs value iteration: its first iteration is
+    shown (later ones at most once a second) with the residual the convergence test reads."""
+    err = run("check", str(bundled_spec("paper-warehouse.scmg")), "-v")[2].splitlines()
+    assert "solving: 1 iterations, residual 1, property the total reward C" in err
+    assert "solving:" not in run("check", str(bundled_spec("paper-warehouse.scmg")), "-q")[2]
+
+
 def test_refine_reports_each_iteration_with_verbose(spec: Path, tmp_path: Path) -> None:
     code, _, err = run("refine", str(spec), "-o", str(tmp_path / "r.scmg"), "-v")
     assert code == 0

@@ -23,6 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from scmgc.progress import report, watching
 from scmgc.verify import topological
 from scmgc.verify.errors import Unsupported
 from scmgc.verify.explore import ExploredGame
@@ -79,12 +80,29 @@ def converged(new: np.ndarray, old: np.ndarray, epsilon: float = EPSILON) -> boo
     return bool((diff <= epsilon * np.maximum(np.abs(new[finite]), ABSOLUTE_FLOOR)).all())
 
 
+def residual(new: np.ndarray, old: np.ndarray) -> float:
+    """The largest difference between successive iterates, relative as :func:`converged` reads it.
+
+    >>> residual(np.array([1.0, 0.5, np.inf]), np.array([0.75, 0.5, np.inf]))
+    0.25
+    """
+    finite = np.isfinite(new) & np.isfinite(old)
+    diff = np.abs(new[finite] - old[finite]) / np.maximum(np.abs(new[finite]), ABSOLUTE_FLOOR)
+    return float(diff.max()) if diff.size else 0.0
+
+
+def _report_iteration(what: str, i: int, new: np.ndarray, old: np.ndarray, **where) -> None:
+    if watching():  # the residual costs an array pass: only when someone shows it
+        report("solving", **where, iterations=i, residual=residual(new, old), property=what)
+
+
 def iterate(opt: Optimiser, step, x: np.ndarray, what: str, exact=None, conv: Convergence = DEFAULT) -> np.ndarray:
     """Apply ``x <- step(x)`` until converged. Every ``POLISH_EVERY`` iterations ``exact(x)``
     (if given) may return the exact solution, which ends the iteration (policy iteration's
     shortcut on slowly converging models)."""
     for i in range(1, conv.max_iters + 1):
         new = step(x)
+        _report_iteration(what, i, new, x)
         if converged(new, x, conv.tolerance(opt)):
             return new
         x = new
@@ -106,7 +124,7 @@ def by_blocks(opt, choice_reward: np.ndarray, fixed: np.ndarray, x: np.ndarray, 
     g = opt.game
     P = g.matrix
     x = x.copy()
-    for states in topological.blocks(P, g.choice_state, ~fixed):
+    for block, states in enumerate(topological.blocks(P, g.choice_state, ~fixed), 1):
         choices = topological.choices_of(g.choice_offsets, states)
         rows = P[choices]
         inside = np.zeros(g.n_states, bool)
@@ -116,8 +134,9 @@ def by_blocks(opt, choice_reward: np.ndarray, fixed: np.ndarray, x: np.ndarray, 
         inner = rows[:, states]
         local = opt.restricted(states, choices)
         v = x[states]
-        for _ in range(conv.max_iters):
+        for i in range(1, conv.max_iters + 1):
             new = local.optimise(base + inner @ v)
+            _report_iteration(what, i, new, v, block=block)
             if converged(new, v, conv.tolerance(opt)):
                 break
             v = new
