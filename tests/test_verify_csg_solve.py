@@ -293,7 +293,7 @@ endrewards
 def _check_text(tmp_path, text: str, props: str, defines: dict[str, str]):
     path = tmp_path / "model.prism"
     path.write_text(text)
-    game, _, _ = pipeline.load_for_check(path, None, defines)
+    game, _, _ = models.load_for_check(path, None, defines)
     return check_explored(explore(game), parse_properties(props, game), TIGHT)
 
 

@@ -26,7 +26,7 @@ from scmgc.warehouse import model as W
 NODES = {cls.__name__: cls for cls in (
     E.Lit, E.Ref, E.LabelRef, E.Unary, E.Binary, E.Ite, E.Call,
     G.Constant, G.IntType, G.BoolType, G.Variable, G.Assignment, G.Update, G.Command, G.Module, G.Player,
-    G.Formula, G.Label, G.RewardItem, G.RewardStructure, G.Game,
+    G.Formula, G.Label, G.RewardItem, G.RewardStructure, G.Cancellable, G.Game,
     # The warehouse layer, for the warehouse env of a warehouse spec.
     Quantifier, W.Layout, W.Robot, W.Requests, W.CostSpec, W.RewardSpec, W.Forbid, W.Abstraction, W.Warehouse,
 )}
