@@ -25,7 +25,7 @@ sys.path.insert(0, str(ROOT))
 
 from scmgc.experiments.report import write_report  # noqa: E402
 from scmgc.experiments.sweep import plan, sweep  # noqa: E402
-from scmgc.train import checkpoint  # noqa: E402
+from scmgc.train import run_folder  # noqa: E402
 from scmgc.train.command import verify_run  # noqa: E402
 
 ALGOS = "scpo,scpo-noshield,seac,snac,iac,mappo-lag"
@@ -47,7 +47,7 @@ def chunks(total: int, chunk: int) -> list[int]:
 def verify_final_policies(folders: list[Path], episodes: int) -> None:
     """``verify-policy`` on each run's latest checkpoint that has no report yet (a rerun skips them)."""
     for folder in folders:
-        latest = checkpoint.available(folder)[-1]
+        latest = run_folder.latest(folder)
         if not (folder / "verify" / f"update_{latest}.json").exists():
             updates, checks, path = verify_run(folder, latest, episodes)
             print(f"verified {folder} (update {updates}): wrote {path}", flush=True)

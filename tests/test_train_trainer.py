@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from scmgc.diagnostics import SpecError
-from scmgc.train import checkpoint, trainer as T
+from scmgc.train import run_folder, trainer as T
 from scmgc.train.config import read_yaml, resolve, spec_train_block
 
 CORRIDOR = Path(__file__).resolve().parents[1] / "examples" / "corridor-2ag.scmg"
@@ -59,7 +59,7 @@ def test_resumed_run_equals_uninterrupted_run(algo, tmp_path, monkeypatch):
     interrupt_at(cut, 3)
     stopped = cut.train()
     assert stopped.interrupted and stopped.updates == 3
-    assert checkpoint.available(cut.run) == [2, 3]  # every 2 updates, and on the signal
+    assert run_folder.checkpoints(cut.run) == [2, 3]  # every 2 updates, and on the signal
     resumed = T.Trainer.resume(cut.run)
     assert resumed.updates == 3
     final = resumed.train()

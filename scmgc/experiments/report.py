@@ -14,7 +14,6 @@
 from __future__ import annotations
 
 import csv
-import json
 import math
 from pathlib import Path
 
@@ -165,16 +164,16 @@ def plot_curves(groups: dict[str, list[Run]], column: str, ylabel: str, title: s
 def verification_results(groups: dict[str, list[Run]]) -> str:
     """A markdown table of each run's latest policy verification (``RUN/verify/update_K.json``,
     what ``scmgc verify-policy`` and ``train --verify-every`` write), or a note that none has one."""
+    from scmgc.train.run_folder import read_latest_verify_report
+
     lines = []
     for label, runs in groups.items():
         for r in runs:
-            reports = sorted((r.folder / "verify").glob("update_*.json"),
-                             key=lambda p: int(p.stem.split("_")[1]) if p.stem.split("_")[1].isdigit() else -1)
-            if not reports:
+            data = read_latest_verify_report(r.folder)
+            if data is None:
                 continue
-            data = json.loads(reports[-1].read_text())
-            checks = "; ".join(_check_text(c) for c in data.get("checks", []))
-            lines.append(f"| {label} | {r.seed} | {data.get('updates', '?')} | {checks} |")
+            checks = "; ".join(_check_text(c) for c in data["checks"])
+            lines.append(f"| {label} | {r.seed} | {data['updates']} | {checks} |")
     if not lines:
         return ("No run carries policy-verification results (`RUN/verify/update_K.json`); run "
                 "`scmgc verify-policy RUN`, or train with `--verify-every N`.\n")

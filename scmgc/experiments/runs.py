@@ -3,7 +3,6 @@ their progress curves put on a common grid of env steps."""
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,13 +36,13 @@ class Run:
         NaN when the run has not reached ``steps``."""
         if self.last_step < steps:
             return math.nan
-        values = [r[column] for r in self.rows if r["env_steps"] <= steps and not math.isnan(r[column])]
+        values = [r[column] for r in self.rows if r["env_steps"] <= steps and not math.isnan(r.get(column, math.nan))]
         return values[-1] if values else math.nan
 
     def curve(self, column: str, grid: np.ndarray) -> np.ndarray:
         """``column`` linearly interpolated onto ``grid`` (env steps), NaN rows skipped; NaN outside
         the logged values (not the last value held: a row without finished episodes says nothing)."""
-        pts = [(r["env_steps"], r[column]) for r in self.rows if not math.isnan(r[column])]
+        pts = [(r["env_steps"], r[column]) for r in self.rows if not math.isnan(r.get(column, math.nan))]
         if not pts:
             return np.full(len(grid), math.nan)
         x, y = np.array(pts).T
@@ -69,20 +68,19 @@ def label_of(algo: str, shield: bool) -> str:
 
 def read_runs(paths: list[Path]) -> list[Run]:
     """Every run folder (one with run.json) at or under ``paths``, in path order."""
-    from scmgc.train.trainer import read_progress
+    from scmgc.train.run_folder import RUN_JSON, is_run, read_progress, read_run
 
     folders: list[Path] = []
     for p in map(Path, paths):
-        found = [p] if (p / "run.json").exists() else sorted(f.parent for f in p.rglob("run.json"))
+        found = [p] if is_run(p) else sorted(f.parent for f in p.rglob(RUN_JSON) if f.is_file())
         if not found:
             raise SpecError(f"`{p}` holds no training run (no run.json at or under it)",
                             hint="give run folders of scmgc train / scmgc sweep, or the folder holding them")
         folders += [f for f in found if f not in folders]
     runs = []
     for f in folders:
-        meta = json.loads((f / "run.json").read_text())
-        runs.append(Run(f, label_of(meta["algo"], bool(meta["config"]["shield"])), int(meta["seed"]),
-                        meta["spec"], tuple(read_progress(f / "progress.csv"))))
+        meta = read_run(f)
+        runs.append(Run(f, label_of(meta.algo, meta.shield), meta.seed, meta.spec, tuple(read_progress(f))))
     return runs
 
 

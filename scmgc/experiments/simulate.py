@@ -35,12 +35,11 @@ class RandomActors:
         return masked_log_probs(torch.zeros(mask.shape), mask)
 
 
-def load_actors(run: Path):
-    """The actors of run folder ``run`` at its latest checkpoint, and the run's metadata."""
-    from scmgc.train.trainer import Trainer, read_run
+def load_actors(run: Path, meta=None):
+    """The actors of run folder ``run`` at its latest checkpoint (the folder left as it is)."""
+    from scmgc.train.trainer import Trainer
 
-    meta = read_run(run)
-    return Trainer.resume(run).algorithm.actors, meta
+    return Trainer.from_run(run, meta=meta).algorithm.actors
 
 
 def _base(env):
@@ -201,17 +200,19 @@ def run_simulate(spec: Path, policy_run: Path | None, steps: int, seed: int, shi
         raise SpecError(f"--steps must be at least 1, not {steps}")
     set_threads()  # one torch thread, as training: the nets are small
     if policy_run is not None:
-        actors, meta = load_actors(policy_run)
-        if Path(meta["spec"]).resolve() != Path(spec).resolve():
-            raise SpecError(f"run `{policy_run}` was trained on `{meta['spec']}`, not `{spec}`",
+        from scmgc.train.run_folder import read_run
+
+        meta = read_run(policy_run)  # checked against SPEC before any checkpoint is read
+        if Path(meta.spec).resolve() != Path(spec).resolve():
+            raise SpecError(f"run `{policy_run}` was trained on `{meta.spec}`, not `{spec}`",
                             hint="simulate the spec the run was trained on")
-        trained_on = meta.get("env", "model")
-        if env_kind is not None and env_kind != trained_on:
-            raise SpecError(f"run `{policy_run}` was trained on the {trained_on} env, not the {env_kind} env",
-                            hint=f"leave --env out, or pass --env {trained_on}: a policy reads its own env's observations")
-        env_kind = trained_on
-        shield = bool(meta["config"]["shield"]) if shield is None else shield
-        who = f"policy of {policy_run} ({meta['algo']})"
+        if env_kind is not None and env_kind != meta.env:
+            raise SpecError(f"run `{policy_run}` was trained on the {meta.env} env, not the {env_kind} env",
+                            hint=f"leave --env out, or pass --env {meta.env}: a policy reads its own env's observations")
+        env_kind = meta.env
+        shield = meta.shield if shield is None else shield
+        actors = load_actors(policy_run, meta)
+        who = f"policy of {policy_run} ({meta.algo})"
     else:
         from scmgc.train.command import default_env
 

@@ -14,7 +14,6 @@ torch thread; the parent prints one line per run (steps, return, cost, steps/s) 
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import shutil
@@ -26,6 +25,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from scmgc.diagnostics import SpecError
+from scmgc.train import run_folder
 
 ALGORITHMS = ("scpo", "mappo-lag", "seac", "snac", "iac")
 SHIELD_SUFFIXES = {"-shield": True, "-noshield": False}
@@ -103,25 +103,18 @@ def plan(spec: Path, algos: str, seeds: str, out: Path, overrides: dict[str, Any
 
 # -- one run (in a worker process) -------------------------------------------------------------
 def run_status(folder: Path, steps: int | None = None) -> str:
-    """``done``, ``partial`` (has a checkpoint), ``broken`` (no checkpoint yet) or ``new``."""
-    if not (folder / "run.json").exists():
+    """``done``, ``partial`` (has a checkpoint), ``broken`` (no checkpoint yet) or ``new``. The
+    checkpoint files decide, not the ``latest`` marker (a kill between a checkpoint's rename and
+    the marker's leaves a complete checkpoint and a stale or missing marker)."""
+    if not run_folder.is_run(folder):
         return "new"
-    summary = folder / "summary.json"
-    if summary.exists():
-        data = json.loads(summary.read_text())
-        target = steps if steps is not None else json.loads((folder / "run.json").read_text())["config"]["steps"]
-        if not data["interrupted"] and data["env_steps"] >= target:
+    meta = run_folder.read_run(folder)  # a damaged run.json is an error, never a reason to delete
+    summary = run_folder.read_summary(folder)
+    if summary is not None:
+        target = steps if steps is not None else meta.resolved().steps
+        if not summary["interrupted"] and summary["env_steps"] >= target:
             return "done"
-    return "partial" if (folder / "checkpoints" / "latest").exists() else "broken"
-
-
-def _extend_budget(folder: Path, steps: int) -> None:
-    """Raise a run's step budget (run.json) so a resume trains on to ``steps``."""
-    meta_path = folder / "run.json"
-    meta = json.loads(meta_path.read_text())
-    if meta["config"]["steps"] < steps:
-        meta["config"]["steps"] = steps
-        meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+    return "partial" if run_folder.checkpoints(folder) else "broken"
 
 
 def execute(run: RunSpec, log_every: int | None = None) -> dict[str, Any]:
@@ -138,9 +131,7 @@ def execute(run: RunSpec, log_every: int | None = None) -> dict[str, Any]:
     if status == "done":
         return _skipped(run)
     if status == "partial":
-        if steps is not None:
-            _extend_budget(run.folder, steps)
-        result = T.Trainer.resume(run.folder).train()
+        result = T.Trainer.resume(run.folder, steps).train()
     else:
         if status == "broken":  # killed before its first checkpoint: nothing to resume from
             shutil.rmtree(run.folder)
@@ -156,16 +147,17 @@ def execute(run: RunSpec, log_every: int | None = None) -> dict[str, Any]:
 
 
 def _skipped(run: RunSpec) -> dict[str, Any]:
-    return {**json.loads((run.folder / "summary.json").read_text()), "status": "skipped"}
+    return {**run_folder.read_summary(run.folder), "status": "skipped"}
 
 
 # -- progress ----------------------------------------------------------------------------------
 def progress_line(run: RunSpec) -> str:
     """``label s<seed>: <steps> steps  return R  cost/<name> C  <sps> steps/s`` from progress.csv."""
-    from scmgc.train.trainer import read_progress
-
     head = f"{run.label} s{run.seed}"
-    rows = read_progress(run.folder / "progress.csv") if run.folder.exists() else []
+    try:
+        rows = run_folder.read_progress(run.folder) if run.folder.exists() else []
+    except SpecError:  # a progress line is only shown; the run itself reports a damaged file
+        rows = []
     if not rows:
         return f"{head}: waiting"
     last = rows[-1]
@@ -250,8 +242,7 @@ class _stop_signals_interrupt:
 
 def _interrupted(run: RunSpec) -> dict[str, Any]:
     """The summary of a run the stopped sweep did not get to (or of its earlier, partial part)."""
-    path = run.folder / "summary.json"
-    data = json.loads(path.read_text()) if path.exists() else {
+    data = run_folder.read_summary(run.folder) or {
         "env_steps": 0, "mean_return": math.nan, "mean_costs": {}, "steps_per_second": 0.0}
     return {**data, "interrupted": True, "status": "not started"}
 

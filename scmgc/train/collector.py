@@ -9,7 +9,7 @@ truncated step bootstraps from the value of its final observation, a terminated 
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from scmgc.train.policy import Actors, ObsEncoder, sample
+from scmgc.train.state_codec import StateError, check_like
 
 
 @dataclass(frozen=True)
@@ -169,14 +170,24 @@ class Collector:
     def state_dict(self) -> dict[str, Any]:
         return {"env": env_state(self.env), "generator": self.generator.get_state(), "obs": self.obs,
                 "mask": self.mask, "prev_ended": self.prev_ended, "ep_return": self.ep_return,
-                "ep_cost": self.ep_cost, "ep_len": self.ep_len, "episodes": copy.deepcopy(self.episodes),
+                "ep_cost": self.ep_cost, "ep_len": self.ep_len, "episodes": asdict(self.episodes),
                 "env_steps": self.env_steps}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore a saved state, each value checked against this collector's own (a checkpoint is data)."""
+        if set(state) != set(self.state_dict()):
+            raise StateError("collector", f"has fields {sorted(state)}, not {sorted(self.state_dict())}")
+        for key in ("obs", "mask", "prev_ended", "ep_return", "ep_cost", "ep_len", "env_steps"):
+            check_like(state[key], getattr(self, key), f"collector.{key}")
+        episodes = state["episodes"]
+        if not isinstance(episodes, dict) or set(episodes) != {"returns", "costs", "lengths"} \
+                or not all(isinstance(v, list) for v in episodes.values()):
+            raise StateError("collector.episodes", "is not lists of `returns`, `costs` and `lengths`")
         load_env_state(self.env, state["env"])
         self.generator.set_state(state["generator"])
-        for key in ("obs", "mask", "prev_ended", "ep_return", "ep_cost", "ep_len", "episodes", "env_steps"):
+        for key in ("obs", "mask", "prev_ended", "ep_return", "ep_cost", "ep_len", "env_steps"):
             setattr(self, key, copy.deepcopy(state[key]))
+        self.episodes = Episodes(**copy.deepcopy(episodes))
 
 
 def _layers(env):
@@ -198,7 +209,17 @@ def env_state(env) -> list[dict[str, Any]]:
 
 
 def load_env_state(env, state: list[dict[str, Any]]) -> None:
-    for layer, saved in zip(_layers(env), state):
+    """Set a saved :func:`env_state` back: only attributes the env has, each like its own value."""
+    layers = list(_layers(env))
+    if not isinstance(state, list) or len(state) != len(layers) or not all(isinstance(s, dict) for s in state):
+        raise StateError("collector.env", f"is not one mapping per env layer ({len(layers)})")
+    current = env_state(env)
+    for i, (saved, own) in enumerate(zip(state, current)):
+        for k, v in saved.items():
+            if k not in own:
+                raise StateError(f"collector.env[{i}].{k}", "is not a field of this run's env")
+            check_like(v, own[k], f"collector.env[{i}].{k}")
+    for layer, saved in zip(layers, state):
         for k, v in saved.items():
             setattr(layer, k, copy.deepcopy(v))
 

@@ -67,18 +67,13 @@ def run_train(spec: Path | None, algo: str, env: str | None, config_file: Path |
 def verify_run(run: Path, updates: int | None = None, episodes: int = 1000) -> tuple[int, list, Path]:
     """``scmgc verify-policy RUN [--checkpoint K]``: the policy of checkpoint K (default: the
     latest) verified; the report is written to ``RUN/verify/update_K.json`` and ``RUN/verify.log``."""
-    from scmgc.train import checkpoint
-    from scmgc.train.trainer import Trainer, read_run, set_threads
+    from scmgc.train.trainer import Trainer, set_threads
     from scmgc.train.verify_policy import format_checks, verify_trainer, write_report
 
     set_threads()  # as training does: torch's default threads spin-wait on a loaded machine (20-50x slower)
-    meta = read_run(run)
-    state = checkpoint.load(run, updates)
-    trainer = Trainer(Path(meta["spec"]), meta["algo"], resolve(meta["algo"], meta["config"]), meta["seed"], run,
-                      meta["env"])
-    trainer.algorithm.load_state_dict(state["algorithm"])
+    trainer = Trainer.from_run(run, updates)
     checks = verify_trainer(trainer, episodes)
-    path = write_report(run, state["updates"], checks)
+    path = write_report(run, trainer.updates, checks)
     with (Path(run) / "verify.log").open("a") as log:
-        log.write(f"update {state['updates']}\n{format_checks(checks)}\n")
-    return state["updates"], checks, path
+        log.write(f"update {trainer.updates}\n{format_checks(checks)}\n")
+    return trainer.updates, checks, path

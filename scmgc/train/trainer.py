@@ -2,19 +2,18 @@
 
 A run is a folder: ``run.json`` (spec, algorithm, env, seed, the resolved config), ``config.yaml``
 (the same, documented), ``progress.csv`` (one row per log interval), ``checkpoints/``,
-``summary.json`` at the end, and TensorBoard scalars in ``tb/`` when tensorboard is installed.
-Ctrl-C or SIGTERM finishes the current update, writes a checkpoint and stops; ``resume`` continues
-from the latest checkpoint exactly as if the run had not stopped.
+``summary.json`` at the end, and TensorBoard scalars in ``tb/`` when tensorboard is installed; its
+format is :mod:`scmgc.train.run_folder`'s. Ctrl-C or SIGTERM finishes the current update, writes a
+checkpoint and stops; ``resume`` continues from the latest checkpoint exactly as if the run had not
+stopped (a kill loses at most the updates since the last checkpoint).
 """
 
 from __future__ import annotations
 
-import csv
-import json
 import math
 import signal
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -22,9 +21,11 @@ import numpy as np
 import torch
 
 from scmgc.diagnostics import SpecError
-from scmgc.train import checkpoint
+from scmgc.train import run_folder
 from scmgc.train.collector import Collector, CostInfo, build_env, cost_info
-from scmgc.train.config import CommonConfig, render_yaml, resolve, to_plain
+from scmgc.train.config import CommonConfig, render_yaml, to_plain
+from scmgc.train.run_folder import read_progress, read_run  # noqa: F401 (their home before run_folder)
+from scmgc.train.state_codec import StateError, check_structure
 
 #: Rows of progress.csv come every this many env steps (at least one update apart).
 LOG_EVERY_STEPS = 4096
@@ -106,7 +107,7 @@ class Trainer:
         self.updates = 0
         self._rows_since: dict[str, list] = {"returns": [], "costs": []}
         self._episodes = 0
-        self._tb = _tensorboard(self.run)
+        self._tb = None  # opened by train(): building a trainer (verify-policy, simulate) writes nothing
 
     @classmethod
     def create(cls, spec: Path, algo: str, cfg: CommonConfig, seed: int, out: Path, env_kind: str = "model",
@@ -117,18 +118,35 @@ class Trainer:
         while run.exists():
             run, n = base.with_name(f"{base.name}-{n}"), n + 1
         run.mkdir(parents=True)
-        meta = {"spec": str(spec), "algo": algo, "env": env_kind, "seed": seed, "config": to_plain(cfg)}
-        (run / "run.json").write_text(json.dumps(meta, indent=2) + "\n")
-        (run / "config.yaml").write_text(render_yaml(algo, cfg, f"scmgc train {spec} --algo {algo} (seed {seed})"))
+        run_folder.write_run(run, str(spec), algo, env_kind, seed, to_plain(cfg))
+        run_folder.write_config_yaml(run, render_yaml(algo, cfg, f"scmgc train {spec} --algo {algo} (seed {seed})"))
         return cls(spec, algo, cfg, seed, run, env_kind, **kw)
 
     @classmethod
-    def resume(cls, run: Path, **kw) -> "Trainer":
-        """The run in folder ``run``, restored from its latest checkpoint."""
-        meta = read_run(run)
-        cfg = resolve(meta["algo"], meta["config"])
-        trainer = cls(Path(meta["spec"]), meta["algo"], cfg, meta["seed"], run, meta["env"], **kw)
-        trainer.load(checkpoint.load(run))
+    def from_run(cls, run: Path, updates: int | None = None, meta: run_folder.RunMeta | None = None,
+                 steps: int | None = None, **kw) -> "Trainer":
+        """The run in folder ``run`` at checkpoint ``updates`` (default: the latest), its budget
+        raised to ``steps`` if given, the folder left as it is (verify-policy and simulate read
+        runs; only :meth:`resume` changes one)."""
+        meta = meta or read_run(run)
+        cfg = meta.resolved()
+        if steps is not None and cfg.steps < steps:
+            cfg = replace(cfg, steps=steps)
+        ckpt = run_folder.read_checkpoint(run, updates)
+        trainer = cls(Path(meta.spec), meta.algo, cfg, meta.seed, Path(run), meta.env, **kw)
+        trainer.restore(ckpt)
+        return trainer
+
+    @classmethod
+    def resume(cls, run: Path, steps: int | None = None, **kw) -> "Trainer":
+        """The run in folder ``run``, restored from its latest checkpoint, to train on (to ``steps``
+        env steps when that is more than its budget, which run.json then records). The progress
+        rows after that checkpoint are dropped (the run writes them again). The run is changed only
+        once its checkpoint has been read and fits."""
+        trainer = cls.from_run(run, steps=steps, **kw)
+        run_folder.prepare_resume(trainer.run, trainer.updates)
+        if steps is not None:
+            run_folder.extend_budget(trainer.run, steps)
         return trainer
 
     # -- state -------------------------------------------------------------------------------
@@ -138,15 +156,31 @@ class Trainer:
                 "pending": {k: list(v) for k, v in self._rows_since.items()}}
 
     def load(self, state: dict[str, Any]) -> None:
+        check_structure(state["algorithm"], self.algorithm.state_dict(), "algorithm")
+        check_structure(state["torch_rng"], torch.get_rng_state(), "torch_rng")
+        check_structure(state["collector"]["generator"], self.collector.generator.get_state(), "collector.generator")
         self.algorithm.load_state_dict(state["algorithm"])
         self.collector.load_state_dict(state["collector"])
         torch.set_rng_state(state["torch_rng"])
         self.updates, self._episodes = state["updates"], state["episodes"]
         self._rows_since = {k: list(v) for k, v in state["pending"].items()}
-        _truncate_progress(self.run / "progress.csv", self.updates)
+
+    def restore(self, ckpt: run_folder.Checkpoint) -> None:
+        """:meth:`load` a checkpoint read by run_folder, or an error naming it: a checkpoint of
+        another spec, algorithm or config (or a tampered one) does not fit this run's objects."""
+        try:
+            self.load(dict(ckpt.state))
+        except StateError as err:
+            raise SpecError(f"`{ckpt.path}`: field `{err.field}` {err.what}",
+                            hint="a checkpoint of another run, or a damaged one") from None
+        except (RuntimeError, KeyError, ValueError, TypeError, AttributeError, IndexError) as err:
+            # load_state_dict's own checks (keys, shapes, optimiser groups) on a foreign checkpoint
+            reason = (str(err).strip().splitlines() or [type(err).__name__])[0][:160]
+            raise SpecError(f"`{ckpt.path}` does not fit run `{self.run}` ({self.algo}): {reason}",
+                            hint="a checkpoint of another spec, algorithm or config, or a damaged one") from None
 
     def save(self) -> Path:
-        return checkpoint.save(self.run, self.updates, self.state_dict())
+        return run_folder.save_checkpoint(self.run, self.updates, self.state_dict())
 
     # -- the loop ----------------------------------------------------------------------------
     def train(self) -> RunResult:
@@ -155,6 +189,7 @@ class Trainer:
         start, start_steps = time.perf_counter(), self.collector.env_steps
         last_row = self.collector.env_steps
         interrupted, sps = False, 0.0
+        self._tb = _tensorboard(self.run)
         with _StopFlag() as stop:
             while self.collector.env_steps < cfg.steps:
                 before = self.collector.env_steps
@@ -209,7 +244,7 @@ class Trainer:
         row.update({k: float(v) for k, v in stats.items()})
         row["sps"] = round(sps, 1)
         self._rows_since = {"returns": [], "costs": []}
-        _append_row(self.run / "progress.csv", row)
+        run_folder.append_progress(self.run, row)
         if self._tb is not None:
             step = self.collector.env_steps
             if returns:
@@ -224,48 +259,15 @@ class Trainer:
         return row
 
     def _summary(self, sps: float, interrupted: bool) -> RunResult:
-        rows = read_progress(self.run / "progress.csv")
+        rows = read_progress(self.run)
         recent = [r for r in rows if not math.isnan(r["mean_return"])][-3:]
         mean_return = float(np.mean([r["mean_return"] for r in recent])) if recent else math.nan
         costs = {n: float(np.mean([r[f"cost/{n}"] for r in recent])) if recent else math.nan for n in self.costs.names}
         result = RunResult(self.run, self.updates, self.collector.env_steps, mean_return, costs, sps, interrupted)
-        (self.run / "summary.json").write_text(json.dumps(
-            {"updates": self.updates, "env_steps": self.collector.env_steps, "mean_return": mean_return,
-             "mean_costs": costs, "steps_per_second": sps, "interrupted": interrupted}, indent=2) + "\n")
+        run_folder.write_summary(self.run, {
+            "updates": self.updates, "env_steps": self.collector.env_steps, "mean_return": mean_return,
+            "mean_costs": costs, "steps_per_second": sps, "interrupted": interrupted})
         return result
-
-
-def read_run(run: Path) -> dict[str, Any]:
-    path = Path(run) / "run.json"
-    if not path.exists():
-        raise SpecError(f"`{run}` is not a training run (it has no run.json)", hint="give a folder scmgc train made")
-    return json.loads(path.read_text())
-
-
-def _append_row(path: Path, row: dict[str, Any]) -> None:
-    new = not path.exists()
-    with path.open("a", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(row))
-        if new:
-            writer.writeheader()
-        writer.writerow(row)
-
-
-def read_progress(path: Path) -> list[dict[str, float]]:
-    """progress.csv as rows of floats."""
-    if not path.exists():
-        return []
-    with path.open(newline="") as f:
-        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
-
-
-def _truncate_progress(path: Path, updates: int) -> None:
-    """Drop the rows a resumed run will write again (those after its checkpoint)."""
-    if not path.exists():
-        return
-    lines = path.read_text().splitlines(keepends=True)
-    keep = lines[:1] + [ln for ln in lines[1:] if int(ln.split(",", 1)[0]) <= updates]
-    path.write_text("".join(keep))
 
 
 def _tensorboard(run: Path):

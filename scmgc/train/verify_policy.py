@@ -22,7 +22,6 @@ cost's mean per episode.
 from __future__ import annotations
 
 import itertools
-import json
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -234,10 +233,9 @@ def report_json(checks: list[PolicyCheck]) -> list[dict]:
 
 
 def write_report(run: Path, updates: int, checks: list[PolicyCheck]) -> Path:
-    path = Path(run) / "verify" / f"update_{updates}.json"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"updates": updates, "checks": report_json(checks)}, indent=2) + "\n")
-    return path
+    from scmgc.train.run_folder import write_verify_report
+
+    return write_verify_report(run, updates, report_json(checks))
 
 
 def verify_trainer(trainer, episodes: int = 1000) -> list[PolicyCheck]:
