@@ -25,7 +25,7 @@ from scmgc.train import run_folder
 ROOT = Path(__file__).resolve().parents[1]
 CORRIDOR = ROOT / "examples" / "corridor-2ag.scmg"
 OTHER_SPEC = ROOT / "examples" / "forbid-zones.scmg"
-STEPS = 120  # 3 updates of 8 copies x 5 steps, a checkpoint after each
+STEPS = 120  # the trained run's: 3 updates of 8 copies x 5 steps, a checkpoint after each
 
 
 class Payload:
@@ -39,16 +39,9 @@ class Payload:
 
 
 @pytest.fixture(scope="module")
-def pristine(tmp_path_factory) -> Path:
-    """A real run of `scmgc train` (iac on the corridor): checkpoints after updates 1, 2 and 3."""
-    out = tmp_path_factory.mktemp("pristine")
-    (out / "cfg.yaml").write_text("max_steps: 10\ncheckpoint_every: 1\n")
-    res = CliRunner().invoke(main, ["train", str(CORRIDOR), "--algo", "iac", "--steps", str(STEPS), "--envs", "8",
-                                    "--config", str(out / "cfg.yaml"), "--out", str(out / "runs")])
-    assert res.exit_code == 0, res.output
-    run = out / "runs" / "corridor-2ag-iac-s0"
-    assert run_folder.checkpoints(run) == [1, 2, 3]
-    return run
+def pristine(trained_run) -> Path:
+    assert run_folder.checkpoints(trained_run) == [1, 2, 3]
+    return trained_run
 
 
 @pytest.fixture
