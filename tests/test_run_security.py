@@ -13,6 +13,7 @@ import pickle
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from click.testing import CliRunner
@@ -111,9 +112,18 @@ def test_a_pickled_payload_never_runs(work, command, wrapped):
     assert files(root) == before
 
 
-def test_an_old_pickled_checkpoint_is_refused_with_the_reason(work):
+@pytest.mark.parametrize("kind", ["payload", "old-format"])
+def test_a_pickled_checkpoint_is_refused_with_the_reason(work, kind):
     root, run = work
-    plant_pickle(run / "checkpoints" / "update_3.pt", root / "PWNED")
+    path = run / "checkpoints" / "update_3.pt"
+    if kind == "payload":
+        plant_pickle(path, root / "PWNED")
+    else:  # what scmgc wrote before checkpoints were data: numpy arrays and an Episodes object
+        from scmgc.train.collector import Episodes
+
+        torch.save({"updates": 3, "collector": {"obs": np.zeros((8, 2, 71), np.float32), "episodes": Episodes()},
+                    "algorithm": {}, "torch_rng": torch.get_rng_state(), "episodes": 0,
+                    "pending": {"returns": [], "costs": []}}, path)
     code, out = invoke("verify-policy", run, "--episodes", "8")
     assert code == 2 and "holds pickled Python objects, which scmgc does not load" in out
 
