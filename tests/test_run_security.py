@@ -163,7 +163,7 @@ def tamper(path: Path, where: str, value) -> None:
     """Set the field at ``where`` (keys joined by ``/``) of the checkpoint at ``path``."""
     data = torch.load(path, weights_only=True)
     target = data
-    *parents, last = where.split("/")
+    *parents, last = (int(k) if k.isdigit() else k for k in where.split("/"))
     for p in parents:
         target = target[p]
     target[last] = value
@@ -183,6 +183,11 @@ def tamper(path: Path, where: str, value) -> None:
     ("collector/obs/__scmgc__", "module", "has the unknown tag 'module'"),
     ("algorithm/optimizer/param_groups", [{"lr": "fast"}], "field `algorithm.optimizer.param_groups[0].lr`"),
     ("algorithm/actors", {}, "does not fit run"),
+    ("algorithm/optimizer/state/0/exp_avg", torch.zeros(1), "field `algorithm.optimizer.state[0.0].exp_avg` has shape"),
+    ("algorithm/optimizer/state/0/exp_avg_sq", "big", "field `algorithm.optimizer.state[0.0].exp_avg_sq` is a str"),
+    ("pending/costs", [[0.0, 1.0]], "field `pending.costs` is not a list of 1 numbers per episode"),
+    ("collector/episodes/costs", [[]], "field `collector.episodes.costs` is not a list of 1 numbers"),
+    ("collector/episodes/lengths", [-4], "field `collector.episodes.lengths`"),
 ])
 def test_tampered_checkpoint_fields_are_named(work, where, value, message):
     root, run = work
@@ -328,3 +333,28 @@ def test_no_pickle_is_read_from_files_anywhere_in_the_package():
                     offenders.append(f"{path}:{node.lineno}: torch.load without weights_only=True")
     assert not offenders, offenders
     assert "torch.load(" in (ROOT / "scmgc" / "train" / "run_folder.py").read_text()  # the scan sees the one
+
+
+@pytest.fixture(scope="module")
+def scpo_run(tmp_path_factory) -> Path:
+    """SCPO's state has what IAC's lacks: the critics' replay and the Lagrange multipliers."""
+    out = tmp_path_factory.mktemp("scpo")
+    (out / "cfg.yaml").write_text("max_steps: 10\nrollout_length: 5\ncritic_epochs: 1\n")
+    res = CliRunner().invoke(main, ["train", str(CORRIDOR), "--algo", "scpo", "--steps", "80", "--envs", "8",
+                                    "--config", str(out / "cfg.yaml"), "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    return out / "corridor-2ag-scpo-s0"
+
+
+@pytest.mark.parametrize("where, value, message", [
+    ("algorithm/critics/replay", [(torch.zeros(3, 2),) * 4], "field `algorithm.critics.replay[0]` has shapes"),
+    ("algorithm/critics/replay", [torch.zeros(1)] * 99, "field `algorithm.critics.replay` is not a list of at most"),
+    ("algorithm/lagrange", torch.zeros(5), "field `algorithm.lagrange` is a torch.float32 tensor of shape (5,)"),
+])
+def test_tampered_scpo_state_is_named(tmp_path, scpo_run, where, value, message):
+    run = tmp_path / scpo_run.name
+    shutil.copytree(scpo_run, run)
+    (ckpt,) = (run / "checkpoints").glob("update_*.pt")
+    tamper(ckpt, where, value)
+    code, out = invoke("train", "--resume", run)
+    assert code == 2 and message in out and ckpt.name in out, out

@@ -21,6 +21,7 @@ from torch import nn
 from scmgc.train.collector import Collector, CostInfo, gae
 from scmgc.train.config import A2CConfig
 from scmgc.train.policy import Actors, agent_critics, masked_log_probs
+from scmgc.train.state_codec import check_optimizer
 
 
 class A2C:
@@ -85,3 +86,4 @@ class A2C:
         self.actors.load_state_dict(state["actors"])
         self.critics.load_state_dict(state["critics"])
         self.optimizer.load_state_dict(state["optimizer"])
+        check_optimizer(self.optimizer, "algorithm.optimizer")

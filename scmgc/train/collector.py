@@ -183,11 +183,26 @@ class Collector:
         if not isinstance(episodes, dict) or set(episodes) != {"returns", "costs", "lengths"} \
                 or not all(isinstance(v, list) for v in episodes.values()):
             raise StateError("collector.episodes", "is not lists of `returns`, `costs` and `lengths`")
+        check_episodes(episodes["returns"], episodes["costs"], self.n_costs, "collector.episodes")
+        if not all(isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in episodes["lengths"]):
+            raise StateError("collector.episodes.lengths", "is not a list of non-negative integers")
         load_env_state(self.env, state["env"])
         self.generator.set_state(state["generator"])
         for key in ("obs", "mask", "prev_ended", "ep_return", "ep_cost", "ep_len", "env_steps"):
             setattr(self, key, copy.deepcopy(state[key]))
         self.episodes = Episodes(**copy.deepcopy(episodes))
+
+
+def check_episodes(returns, costs, n_costs: int, field: str) -> None:
+    """Saved episode records: ``returns`` numbers, ``costs`` one list of ``n_costs`` numbers each."""
+    def number(x) -> bool:
+        return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+    if not isinstance(returns, list) or not all(map(number, returns)):
+        raise StateError(f"{field}.returns", "is not a list of numbers")
+    if not isinstance(costs, list) or not all(isinstance(c, list) and len(c) == n_costs and all(map(number, c))
+                                              for c in costs):
+        raise StateError(f"{field}.costs", f"is not a list of {n_costs} numbers per episode")
 
 
 def _layers(env):

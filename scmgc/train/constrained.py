@@ -14,6 +14,7 @@ import torch
 
 from scmgc.train.collector import Rollout, gae
 from scmgc.train.policy import Critic
+from scmgc.train.state_codec import StateError, check_optimizer
 
 
 @dataclass(frozen=True, eq=False)
@@ -30,7 +31,7 @@ class ConstrainedCritics:
     """A reward critic (1 output) and a cost critic (costs x agents outputs), with their replay."""
 
     def __init__(self, state_dim: int, n_costs: int, n_agents: int, hidden: int, lr: float, replay: int):
-        self.K, self.A = n_costs, n_agents
+        self.K, self.A, self.state_dim = n_costs, n_agents, state_dim
         self.reward = Critic(state_dim, 1, hidden)
         self.cost = Critic(state_dim, max(1, n_costs * n_agents), hidden)
         self.optimizer = torch.optim.Adam([*self.reward.parameters(), *self.cost.parameters()], lr=lr)
@@ -79,8 +80,28 @@ class ConstrainedCritics:
         self.reward.load_state_dict(state["reward"])
         self.cost.load_state_dict(state["cost"])
         self.optimizer.load_state_dict(state["optimizer"])
+        check_optimizer(self.optimizer, "algorithm.critics.optimizer")
+        self._check_replay(state["replay"])
         self.replay.clear()
-        self.replay.extend(state["replay"])
+        self.replay.extend(tuple(entry) for entry in state["replay"])
+
+    def _check_replay(self, replay) -> None:
+        """Saved replay entries as :meth:`advantages` stores them: (states (N, D), reward targets
+        (N, 1), cost targets (N, costs x agents), valid (N,) booleans), at most the buffer's length."""
+        field = "algorithm.critics.replay"
+        if not isinstance(replay, (list, tuple)) or len(replay) > self.replay.maxlen:
+            raise StateError(field, f"is not a list of at most {self.replay.maxlen} rollouts")
+        for i, entry in enumerate(replay):
+            if not (isinstance(entry, (list, tuple)) and len(entry) == 4 and all(isinstance(t, torch.Tensor) for t in entry)):
+                raise StateError(f"{field}[{i}]", "is not 4 tensors (states, reward targets, cost targets, valid)")
+            state, ret_r, ret_c, valid = entry
+            n = state.shape[0] if state.dim() == 2 else -1
+            shapes_ok = (state.dim() == 2 and state.shape[1] == self.state_dim and ret_r.shape == (n, 1)
+                         and ret_c.dim() == 2 and ret_c.shape[0] == n and ret_c.shape[1] == self.K * self.A
+                         and valid.shape == (n,) and valid.dtype == torch.bool)
+            if not shapes_ok or not all(t.is_floating_point() for t in (state, ret_r, ret_c)):
+                raise StateError(f"{field}[{i}]", f"has shapes {[tuple(t.shape) for t in entry]}, not "
+                                 f"[(N, {self.state_dim}), (N, 1), (N, {self.K * self.A}), (N,)] of floats and booleans")
 
 
 class Lagrange:

@@ -21,6 +21,7 @@ from scmgc.train.collector import Collector, CostInfo
 from scmgc.train.config import MAPPOLagConfig
 from scmgc.train.constrained import ConstrainedCritics, Lagrange, normalise
 from scmgc.train.policy import Actors, masked_log_probs
+from scmgc.train.state_codec import check_optimizer
 
 
 class MAPPOLag:
@@ -73,7 +74,8 @@ class MAPPOLag:
 
     def load_state_dict(self, state: dict) -> None:
         self.actors.load_state_dict(state["actors"])
-        for o, s in zip(self.optimizers, state["optimizers"]):
+        for i, (o, s) in enumerate(zip(self.optimizers, state["optimizers"])):
             o.load_state_dict(s)
+            check_optimizer(o, f"algorithm.optimizers[{i}]")
         self.critics.load_state_dict(state["critics"])
         self.lagrange.values = state["lagrange"].clone()

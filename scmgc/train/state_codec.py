@@ -169,3 +169,16 @@ def check_structure(saved: Any, current: Any, field: str) -> None:
             isinstance(saved, kinds[type(current)]) and (isinstance(current, bool) or not isinstance(saved, bool)))
         if not ok:
             raise StateError(field, f"is {type(saved).__name__}, not {type(current).__name__}")
+
+
+def check_optimizer(optimizer: torch.optim.Optimizer, field: str) -> None:
+    """After ``optimizer.load_state_dict``: each parameter's saved moments are float tensors of
+    its shape (torch takes them as given, and a wrong one fails only at the next step)."""
+    for i, group in enumerate(optimizer.param_groups):
+        for j, p in enumerate(group["params"]):
+            for key, value in optimizer.state.get(p, {}).items():
+                where = f"{field}.state[{i}.{j}].{key}"
+                if not isinstance(value, torch.Tensor) or not value.is_floating_point():
+                    raise StateError(where, f"is a {type(value).__name__}, not a float tensor")
+                if value.dim() and value.shape != p.shape:
+                    raise StateError(where, f"has shape {tuple(value.shape)}, not its parameter's {tuple(p.shape)}")

@@ -22,7 +22,7 @@ import torch
 
 from scmgc.diagnostics import SpecError
 from scmgc.train import run_folder
-from scmgc.train.collector import Collector, CostInfo, build_env, cost_info
+from scmgc.train.collector import Collector, CostInfo, build_env, check_episodes, cost_info
 from scmgc.train.config import CommonConfig, render_yaml, to_plain
 from scmgc.train.run_folder import read_progress, read_run  # noqa: F401 (their home before run_folder)
 from scmgc.train.state_codec import StateError, check_structure
@@ -159,6 +159,7 @@ class Trainer:
         check_structure(state["algorithm"], self.algorithm.state_dict(), "algorithm")
         check_structure(state["torch_rng"], torch.get_rng_state(), "torch_rng")
         check_structure(state["collector"]["generator"], self.collector.generator.get_state(), "collector.generator")
+        check_episodes(state["pending"]["returns"], state["pending"]["costs"], len(self.costs.names), "pending")
         self.algorithm.load_state_dict(state["algorithm"])
         self.collector.load_state_dict(state["collector"])
         torch.set_rng_state(state["torch_rng"])
