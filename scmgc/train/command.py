@@ -24,8 +24,12 @@ def default_env(spec: Path) -> str:
     return "warehouse"
 
 
-def resolve_config(spec: Path, algo: str, config_file: Path | None, overrides: dict[str, Any]) -> CommonConfig:
-    """Defaults < the spec's ``train ALGO`` block < ``--config FILE`` < the command line."""
+def resolve_config(spec: Path, algo: str, config_file: Path | None, overrides: dict[str, Any],
+                   env_kind: str | None = None) -> CommonConfig:
+    """Defaults < the spec's ``train ALGO`` block < ``--config FILE`` < the command line; then
+    checked against the spec's costs and the machine's memory (``env_kind``: default the spec's)."""
+    from scmgc.train.config_check import check_against_spec
+
     block, spans = spec_train_block(spec, algo)
     layers, all_spans = [block], dict(spans)
     if config_file is not None:
@@ -33,7 +37,9 @@ def resolve_config(spec: Path, algo: str, config_file: Path | None, overrides: d
         layers.append(data)
         all_spans.update(file_spans)
     layers.append({k: v for k, v in overrides.items() if v is not None})
-    return resolve(algo, *layers, spans=all_spans)
+    cfg = resolve(algo, *layers, spans=all_spans)
+    check_against_spec(spec, algo, cfg, env_kind or default_env(spec), all_spans)
+    return cfg
 
 
 def run_train(spec: Path | None, algo: str, env: str | None, config_file: Path | None, out: Path,
@@ -47,8 +53,8 @@ def run_train(spec: Path | None, algo: str, env: str | None, config_file: Path |
     else:
         if spec is None or not spec.exists():
             raise SpecError(f"spec file `{spec}` does not exist" if spec else "train needs a SPEC (or --resume RUN)")
-        cfg = resolve_config(spec, algo, config_file, overrides)
         kind = env or default_env(spec)
+        cfg = resolve_config(spec, algo, config_file, overrides, kind)
         results = []
         for seed in cfg.seeds:
             results.append(Trainer.create(spec, algo, cfg, seed, out, kind, progress_bar=True).train())

@@ -17,11 +17,13 @@ scmgc.diagnostics.SpecError: error: `kl_bound` of `train scpo` is a float, not '
 from __future__ import annotations
 
 import dataclasses
+import reprlib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Mapping
 
 from scmgc.diagnostics import Diagnostic, DiagnosticBag, SpecError, Span, did_you_mean
+from scmgc.train.config_ranges import MAX_SEEDS, MEMORY_SIZED, RANGES, problem
 
 ALGORITHMS = ("scpo", "mappo-lag", "seac", "snac", "iac")
 
@@ -145,34 +147,59 @@ def config_fields(cls: type) -> dict[str, dataclasses.Field]:
     return {f.name: f for f in fields(cls)}
 
 
+#: Values in messages are shown bounded: a config's value may be a huge (or alias-expanded) structure.
+_SHOW = reprlib.Repr()
+_SHOW.maxlevel, _SHOW.maxlist, _SHOW.maxtuple, _SHOW.maxdict, _SHOW.maxstring, _SHOW.maxother = 2, 4, 4, 4, 40, 40
+
+
+def shown(value: Any) -> str:
+    """``value`` for a message, at most about a line long whatever its size."""
+    return _SHOW.repr(value)
+
+
 def _coerce(algo: str, name: str, value: Any, default: Any) -> Any:
-    """``value`` as the type of the field's default, or a clear error."""
+    """``value`` as the type of the field's default, in the field's range, or a clear error."""
     what = f"`{name}` of `train {algo}`"
     if isinstance(default, bool):
         if isinstance(value, bool):
             return value
         if value in ("on", "off"):
             return value == "on"
-        raise SpecError(f"{what} is true or false, not {value!r}")
+        raise SpecError(f"{what} is true or false, not {shown(value)}")
+    kind = type(default) if isinstance(default, (int, float)) else None
     if isinstance(default, int):
         if isinstance(value, float) and value.is_integer():  # `steps = 2e6`
-            return int(value)
-        if isinstance(value, int) and not isinstance(value, bool):
-            return value
-        raise SpecError(f"{what} is an integer, not {value!r}")
-    if isinstance(default, float):
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            return float(value)
-        raise SpecError(f"{what} is a float, not {value!r}")
+            value = int(value)
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise SpecError(f"{what} is an integer, not {shown(value)}")
+    elif isinstance(default, float):
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            raise SpecError(f"{what} is a float, not {shown(value)}")
+        value = float(value)
+    if kind is not None:
+        accepted = problem(kind, RANGES.get(name), value)
+        if accepted:
+            raise SpecError(f"{what} must be {accepted}, not {shown(value)}")
+        return value
     if isinstance(default, tuple):
         items = value if isinstance(value, (list, tuple)) else [value]
         if not all(isinstance(v, int) and not isinstance(v, bool) for v in items):
-            raise SpecError(f"{what} is a list of integers, not {value!r}")
+            raise SpecError(f"{what} is a list of integers, not {shown(value)}")
+        if not 1 <= len(items) <= MAX_SEEDS:
+            raise SpecError(f"{what} lists 1 to {MAX_SEEDS} seeds, not {len(items)}")
+        for v in items:
+            accepted = problem(int, RANGES.get(name), v)
+            if accepted:
+                raise SpecError(f"{what}: each seed must be {accepted}, not {shown(v)}")
         return tuple(items)
     if isinstance(value, Mapping) and all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                           for v in value.values()):
+        for key, v in value.items():
+            accepted = problem(float, RANGES.get(name), float(v))
+            if accepted:
+                raise SpecError(f"`{name}.{str(key)[:40]}` of `train {algo}` must be {accepted}, not {shown(v)}")
         return {str(k): float(v) for k, v in value.items()}
-    raise SpecError(f"{what} maps cost names to limits, e.g. {{ collision = 0 }}, not {value!r}")
+    raise SpecError(f"{what} maps cost names to limits, e.g. {{ collision = 0 }}, not {shown(value)}")
 
 
 def resolve(algo: str, *layers: Mapping[str, Any], spans: Mapping[str, Span] | None = None) -> CommonConfig:
@@ -189,8 +216,9 @@ def resolve(algo: str, *layers: Mapping[str, Any], spans: Mapping[str, Span] | N
         for key, value in layer.items():
             span = (spans or {}).get(key)
             if key not in known:
-                bag.error(f"`train {algo}` has no setting `{key}`", span,
-                          hint=did_you_mean(key, list(known)) or f"settings: {', '.join(known)}")
+                name = str(key)[:60]
+                bag.error(f"`train {algo}` has no setting `{name}`", span,
+                          hint=did_you_mean(name, list(known)) or f"settings: {', '.join(known)}")
                 continue
             try:
                 values[key] = _coerce(algo, key, value, getattr(defaults, key))
@@ -214,28 +242,55 @@ def spec_train_block(spec: Path, algo: str) -> tuple[dict[str, Any], dict[str, S
     return {}, {}
 
 
+#: A config file larger than this is refused unread (a resolved config is about 3 KB).
+MAX_CONFIG_BYTES = 100_000
+
+
 def read_yaml(path: Path) -> tuple[dict[str, Any], dict[str, Span]]:
-    """A YAML config file's top-level mapping and each key's position."""
+    """A YAML config file's top-level mapping and each key's position. Aliases (``*name``) are
+    refused: a config has no use for them, and nested ones expand exponentially (a "billion
+    laughs" file of a few hundred bytes)."""
     import yaml
 
     try:
+        size = path.stat().st_size
+        if size > MAX_CONFIG_BYTES:
+            raise SpecError(f"config file `{path}` is {size:,} bytes; scmgc reads configs of at most "
+                            f"{MAX_CONFIG_BYTES:,} bytes", Span(str(path), 1, 1))
         text = path.read_text(encoding="utf-8")
-        node = yaml.compose(text)
+        alias = next((e for e in yaml.parse(text, Loader=yaml.SafeLoader) if isinstance(e, yaml.AliasEvent)), None)
+        if alias is not None:
+            raise SpecError(f"config file `{path}` uses the YAML alias `*{str(alias.anchor)[:40]}`; configs take "
+                            f"no anchors or aliases", _mark_span(path, alias.start_mark),
+                            hint="write each setting's value out")
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        data = yaml.safe_load(text)
     except OSError as err:
         raise SpecError(f"cannot read config file `{path}`: {err.strerror}") from None
+    except UnicodeDecodeError as err:
+        raise SpecError(f"config file `{path}` is not UTF-8 text (byte {err.start})") from None
+    except RecursionError:
+        raise SpecError(f"config file `{path}` nests too deep to be a config", Span(str(path), 1, 1)) from None
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
-        span = Span(str(path), mark.line + 1, mark.column + 1) if mark else None
-        raise SpecError(f"config file `{path}` is not valid YAML: {getattr(err, 'problem', err)}", span) from None
+        problem_text = str(getattr(err, "problem", None) or err)[:200]
+        raise SpecError(f"config file `{path}` is not valid YAML: {problem_text}", _mark_span(path, mark)) from None
     if node is None:
         return {}, {}
-    if not isinstance(node, yaml.MappingNode):
-        raise SpecError(f"config file `{path}` must be a mapping of settings",
-                        Span(str(path), node.start_mark.line + 1, node.start_mark.column + 1))
-    data = yaml.safe_load(text)
-    spans = {k.value: Span(str(path), k.start_mark.line + 1, k.start_mark.column + 1) for k, _ in node.value}
+    if not isinstance(node, yaml.MappingNode) or not isinstance(data, dict):
+        raise SpecError(f"config file `{path}` must be a mapping of settings", _mark_span(path, node.start_mark))
+    spans = {}
+    for key, _ in node.value:
+        if not isinstance(key, yaml.ScalarNode):
+            raise SpecError(f"config file `{path}`: a setting's name is a word, not a {key.id}",
+                            _mark_span(path, key.start_mark))
+        spans[key.value] = _mark_span(path, key.start_mark)
     data.pop("algo", None)
-    return data, spans
+    return {str(k): v for k, v in data.items()}, spans
+
+
+def _mark_span(path: Path, mark) -> Span | None:
+    return Span(str(path), mark.line + 1, mark.column + 1) if mark is not None else None
 
 
 def to_plain(cfg: CommonConfig) -> dict[str, Any]:
@@ -255,6 +310,30 @@ def render_yaml(algo: str, cfg: CommonConfig, header: str = "") -> str:
         text = yaml.safe_dump(value, default_flow_style=True, width=10_000).strip().removesuffix("...").strip()
         lines.append(f"{key}: {text}")
     return "\n".join(lines) + "\n"
+
+
+def settings_table() -> list[tuple[str, str, str, str]]:
+    """Every setting of every algorithm once: (name, type, accepted values, documentation), the
+    rows of docs/training.md's table of settings (a test holds the doc to it)."""
+    rows: dict[str, tuple[str, str, str, str]] = {}
+    for cls in dict.fromkeys((CommonConfig, ConstrainedConfig, *CONFIGS.values())):
+        docs, defaults = field_docs(cls), cls()
+        for f in fields(cls):
+            if f.name in rows:
+                continue
+            default, rng = getattr(defaults, f.name), RANGES.get(f.name)
+            if isinstance(default, bool):
+                kind, accepted = "boolean", "true, false"
+            elif isinstance(default, (int, float)):
+                kind, accepted = ("integer" if isinstance(default, int) else "number"), rng.describe(type(default))
+                if f.name in MEMORY_SIZED:
+                    accepted += " that fits in memory"
+            elif isinstance(default, tuple):
+                kind, accepted = "list of integers", f"1 to {MAX_SEEDS} seeds, each {rng.describe(int)}"
+            else:
+                kind, accepted = "cost name: number", f"each limit {rng.describe(float)}"
+            rows[f.name] = (f.name, kind, accepted, docs.get(f.name, ""))
+    return list(rows.values())
 
 
 def field_docs(cls: type) -> dict[str, str]:

@@ -14,6 +14,7 @@ from pathlib import Path
 from scmgc.ir.game import Game
 from scmgc.train.collector import cost_info
 from scmgc.train.config import render_yaml, resolve, spec_train_block
+from scmgc.train.config_check import check_cost_names
 
 
 def spec_algorithms(spec: Path) -> list[str]:
@@ -36,6 +37,7 @@ def write_config(spec: Path, game: Game, outdir: Path) -> list[Path]:
     for n, algo in enumerate(algos):
         block, spans = spec_train_block(spec, algo)
         cfg = resolve(algo, block, spans=spans)
+        check_cost_names(algo, cfg.cost_limit, cost_info(game).names, spans)
         limits = dict(zip(*(lambda c: (c.names, c.limits))(cost_info(game, dict(cfg.cost_limit)))))
         cfg = replace(cfg, cost_limit=limits)
         header = (f"scmgc train {spec} --algo {algo} --env {env} --config THIS_FILE\n"
