@@ -10,6 +10,8 @@ it never shows a Python traceback for bad input.
 from __future__ import annotations
 
 import difflib
+import json
+import reprlib
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -152,6 +154,37 @@ def spec_value(value: object) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     return str(value)
+
+
+class _Brief(reprlib.Repr):
+    """A bounded repr in JSON's and YAML's spelling (``true``, ``null``, ``"text"``)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.maxlevel, self.maxlist, self.maxtuple, self.maxdict, self.maxstring, self.maxother = 2, 4, 4, 4, 40, 40
+
+    def repr_bool(self, value: bool, level: int) -> str:
+        return "true" if value else "false"
+
+    def repr_NoneType(self, value: None, level: int) -> str:
+        return "null"
+
+    def repr_str(self, value: str, level: int) -> str:
+        return json.dumps(value if len(value) <= self.maxstring else value[:self.maxstring] + "...")
+
+
+_BRIEF = _Brief()
+
+
+def brief(value: object) -> str:
+    """A value from a user's file for a message: at most a line, however large the value (a
+    config's or snapshot's value may be megabytes, or an alias-expanded structure), in the
+    spelling of JSON and YAML.
+
+    >>> brief(True), brief(None), brief("up"), brief(1.5), brief(list(range(10**6)))
+    ('true', 'null', '"up"', '1.5', '[0, 1, 2, 3, ...]')
+    """
+    return _BRIEF.repr(value)
 
 
 def did_you_mean(name: str, candidates: Iterable[str]) -> str | None:

@@ -103,12 +103,17 @@ def write_shield(spec: str | Path, output: str | Path, horizon: int | None = Non
                  defines: dict[str, str] | None = None):
     """``scmgc shield SPEC -o shield.npz [--horizon k --init snapshot.json]``: the shield of the
     spec's (or PRISM model's) safety properties, written to ``output``; returns the Shield."""
-    from scmgc.passes.runtime_snapshot import instantiate, load_snapshot
+    from scmgc.passes.runtime_snapshot import at_runtime
     from scmgc.shield import shield_for_game
 
     game = load(Path(spec), defines)
-    if init is not None:
-        game = instantiate(game, load_snapshot(Path(init)))
+    if init is not None:  # checked as `check --init` checks it: the spec's robots, walls and shelves too
+        warehouse = None
+        if not is_prism_model(Path(spec)):
+            from scmgc.frontend import check
+
+            warehouse = check(Path(spec), defines).warehouse
+        game = at_runtime(game, Path(init), None, warehouse)
     shield = shield_for_game(game, horizon)
     shield.save(output)
     return shield

@@ -27,7 +27,7 @@ def test_train_runs_each_seed_and_reports(tmp_path):
 
 @pytest.mark.parametrize("config, message", [
     ("steps: 100\nlr: 0.1\nlearning_rate: 1\n", "cfg.yaml:3:1: error: `train scpo` has no setting `learning_rate`"),
-    ("shield: maybe\n", "cfg.yaml:1:1: error: `shield` of `train scpo` is true or false, not 'maybe'"),
+    ("shield: maybe\n", "cfg.yaml:1:1: error: `shield` of `train scpo` is true or false, not \"maybe\""),
 ])
 def test_bad_config_file_is_a_diagnostic(tmp_path, config, message):
     path = tmp_path / "cfg.yaml"

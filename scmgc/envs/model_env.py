@@ -36,7 +36,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from pettingzoo import ParallelEnv
 
-from scmgc.diagnostics import SpecError, did_you_mean
+from scmgc.diagnostics import DiagnosticBag, SpecError, brief, did_you_mean
 from scmgc.envs import streams
 from scmgc.envs.model_dynamics import DEFAULT_MAX_STEPS, ModelDynamics
 from scmgc.ir.game import Game
@@ -59,30 +59,45 @@ class _ModelBase:
         self.single_action_space = spaces.Tuple(tuple(spaces.Discrete(n) for n in self.dynamics.n_actions))
 
     def _read_snapshot(self, snap: Any) -> tuple[np.ndarray, int]:
-        """A snapshot's state row and step, checked against the model."""
+        """A snapshot's state row and step, checked against the model: every variable given, an
+        integer variable an integer in its range, a boolean one true/false (or 0/1, as observations
+        write it), the step an integer in 0..max_steps; every mistake reported at once."""
         if not isinstance(snap, Mapping) or "variables" not in snap or set(snap) - {"step", "variables"}:
             raise SpecError('a model-env snapshot is {"step": t, "variables": {name: value}}',
                             hint="use what snapshot() returned")
         values = snap["variables"]
+        if not isinstance(values, Mapping):
+            raise SpecError(f"snapshot `variables` must map each model variable to its value, not {brief(values)}",
+                            hint="use what snapshot() returned")
         unknown = [n for n in values if n not in self.variables]
         missing = [n for n in self.variables if n not in values]
         if unknown:
-            raise SpecError(f"snapshot sets `{unknown[0]}`, which is not a variable of the model",
-                            hint=did_you_mean(unknown[0], self.variables))
+            raise SpecError(f"snapshot sets `{str(unknown[0])[:40]}`, which is not a variable of the model",
+                            hint=did_you_mean(str(unknown[0]), self.variables))
         if missing:
             raise SpecError(f"snapshot gives no value to {', '.join(missing)}",
                             hint="a model-env snapshot lists every variable")
-        row = np.array([int(values[n]) for n in self.variables], dtype=np.int64)
         k = self.dynamics.kernel
-        bad = np.flatnonzero((row < k.lows) | (row > k.highs))
-        if len(bad):
-            i = int(bad[0])
-            raise SpecError(f"snapshot gives `{self.variables[i]}` the value {row[i]}, outside its range "
-                            f"[{k.lows[i]}..{k.highs[i]}]")
-        step = int(snap.get("step", 0))
-        if not 0 <= step <= self.max_steps:
-            raise SpecError(f"snapshot step {step} is outside 0..{self.max_steps} (max_steps)")
-        return row, step
+        booleans = k.compiler.booleans
+        bag = DiagnosticBag()
+        row = np.zeros(len(self.variables), dtype=np.int64)
+        for i, name in enumerate(self.variables):
+            value = values[name]
+            if name in booleans and not (isinstance(value, bool) or (isinstance(value, int) and value in (0, 1))):
+                bag.error(f"snapshot key `variables.{name}`: `{name}` is a boolean variable, not {brief(value)}",
+                          hint="give true or false")
+            elif name not in booleans and (isinstance(value, bool) or not isinstance(value, (int, np.integer))):
+                bag.error(f"snapshot key `variables.{name}`: `{name}` is an integer variable in "
+                          f"[{k.lows[i]}..{k.highs[i]}], not {brief(value)}")
+            elif not k.lows[i] <= value <= k.highs[i]:
+                bag.error(f"snapshot gives `{name}` the value {value}, outside its range [{k.lows[i]}..{k.highs[i]}]")
+            else:
+                row[i] = int(value)
+        step = snap.get("step", 0)
+        if isinstance(step, bool) or not isinstance(step, (int, np.integer)) or not 0 <= step <= self.max_steps:
+            bag.error(f"snapshot key `step`: {brief(step)} is not an integer in 0..{self.max_steps} (max_steps)")
+        bag.raise_if_errors()
+        return row, int(step)
 
     def _snapshot(self, row: np.ndarray, t: int) -> dict:
         return {"step": int(t), "variables": self.dynamics.kernel.state_dict(row)}

@@ -11,18 +11,17 @@ position.
 >>> resolve("scpo", {"kl_bound": "big"})
 Traceback (most recent call last):
 ...
-scmgc.diagnostics.SpecError: error: `kl_bound` of `train scpo` is a float, not 'big'
+scmgc.diagnostics.SpecError: error: `kl_bound` of `train scpo` is a float, not "big"
 """
 
 from __future__ import annotations
 
 import dataclasses
-import reprlib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Mapping
 
-from scmgc.diagnostics import Diagnostic, DiagnosticBag, SpecError, Span, did_you_mean
+from scmgc.diagnostics import Diagnostic, DiagnosticBag, SpecError, Span, brief, did_you_mean
 from scmgc.train.config_ranges import MAX_SEEDS, MEMORY_SIZED, RANGES, problem
 
 ALGORITHMS = ("scpo", "mappo-lag", "seac", "snac", "iac")
@@ -147,16 +146,6 @@ def config_fields(cls: type) -> dict[str, dataclasses.Field]:
     return {f.name: f for f in fields(cls)}
 
 
-#: Values in messages are shown bounded: a config's value may be a huge (or alias-expanded) structure.
-_SHOW = reprlib.Repr()
-_SHOW.maxlevel, _SHOW.maxlist, _SHOW.maxtuple, _SHOW.maxdict, _SHOW.maxstring, _SHOW.maxother = 2, 4, 4, 4, 40, 40
-
-
-def shown(value: Any) -> str:
-    """``value`` for a message, at most about a line long whatever its size."""
-    return _SHOW.repr(value)
-
-
 def _coerce(algo: str, name: str, value: Any, default: Any) -> Any:
     """``value`` as the type of the field's default, in the field's range, or a clear error."""
     what = f"`{name}` of `train {algo}`"
@@ -165,41 +154,41 @@ def _coerce(algo: str, name: str, value: Any, default: Any) -> Any:
             return value
         if value in ("on", "off"):
             return value == "on"
-        raise SpecError(f"{what} is true or false, not {shown(value)}")
+        raise SpecError(f"{what} is true or false, not {brief(value)}")
     kind = type(default) if isinstance(default, (int, float)) else None
     if isinstance(default, int):
         if isinstance(value, float) and value.is_integer():  # `steps = 2e6`
             value = int(value)
         if not isinstance(value, int) or isinstance(value, bool):
-            raise SpecError(f"{what} is an integer, not {shown(value)}")
+            raise SpecError(f"{what} is an integer, not {brief(value)}")
     elif isinstance(default, float):
         if not isinstance(value, (int, float)) or isinstance(value, bool):
-            raise SpecError(f"{what} is a float, not {shown(value)}")
+            raise SpecError(f"{what} is a float, not {brief(value)}")
         value = float(value)
     if kind is not None:
         accepted = problem(kind, RANGES.get(name), value)
         if accepted:
-            raise SpecError(f"{what} must be {accepted}, not {shown(value)}")
+            raise SpecError(f"{what} must be {accepted}, not {brief(value)}")
         return value
     if isinstance(default, tuple):
         items = value if isinstance(value, (list, tuple)) else [value]
         if not all(isinstance(v, int) and not isinstance(v, bool) for v in items):
-            raise SpecError(f"{what} is a list of integers, not {shown(value)}")
+            raise SpecError(f"{what} is a list of integers, not {brief(value)}")
         if not 1 <= len(items) <= MAX_SEEDS:
             raise SpecError(f"{what} lists 1 to {MAX_SEEDS} seeds, not {len(items)}")
         for v in items:
             accepted = problem(int, RANGES.get(name), v)
             if accepted:
-                raise SpecError(f"{what}: each seed must be {accepted}, not {shown(v)}")
+                raise SpecError(f"{what}: each seed must be {accepted}, not {brief(v)}")
         return tuple(items)
     if isinstance(value, Mapping) and all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                           for v in value.values()):
         for key, v in value.items():
             accepted = problem(float, RANGES.get(name), float(v))
             if accepted:
-                raise SpecError(f"`{name}.{str(key)[:40]}` of `train {algo}` must be {accepted}, not {shown(v)}")
+                raise SpecError(f"`{name}.{str(key)[:40]}` of `train {algo}` must be {accepted}, not {brief(v)}")
         return {str(k): float(v) for k, v in value.items()}
-    raise SpecError(f"{what} maps cost names to limits, e.g. {{ collision = 0 }}, not {shown(value)}")
+    raise SpecError(f"{what} maps cost names to limits, e.g. {{ collision = 0 }}, not {brief(value)}")
 
 
 def resolve(algo: str, *layers: Mapping[str, Any], spans: Mapping[str, Span] | None = None) -> CommonConfig:

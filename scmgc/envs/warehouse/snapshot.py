@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from scmgc.diagnostics import Diagnostic, SpecError, did_you_mean
+from scmgc.diagnostics import Diagnostic, SpecError, brief, did_you_mean
 from scmgc.envs.warehouse.core import Dynamics, State
 from scmgc.envs.warehouse.settings import HEADING_NAMES
 
@@ -46,12 +46,12 @@ def from_snapshot(dyn: Dynamics, data: Any, seeds: np.ndarray, where: str = "sna
         raise SpecError(f"{where}: a snapshot is an object with keys {', '.join(KEYS)}")
     for key in data:
         if key not in KEYS:
-            bad(f"unknown key {key!r}", did_you_mean(key, KEYS) or f"keys: {', '.join(KEYS)}")
+            bad(f"unknown key {str(key)[:40]!r}", did_you_mean(str(key), KEYS) or f"keys: {', '.join(KEYS)}")
     for key in KEYS:
         if key not in data:
             bad(f"missing key {key!r}")
     if problems:
-        raise SpecError(*problems)
+        raise SpecError(problems)
     t, W, H = dyn.t, dyn.t.width, dyn.t.height
     names = [r.name for r in dyn.wh.robots]
     n_shelves = len(t.shelf_home)
@@ -59,7 +59,7 @@ def from_snapshot(dyn: Dynamics, data: Any, seeds: np.ndarray, where: str = "sna
     def cell(xy: Any, what: str) -> int:
         if (not isinstance(xy, (list, tuple)) or len(xy) != 2
                 or not all(isinstance(v, int) and not isinstance(v, bool) for v in xy)):
-            bad(f"{what} must be [x, y] with integers, not {xy!r}")
+            bad(f"{what} must be [x, y] with integers, not {brief(xy)}")
             return 0
         x, y = xy
         if not (0 <= x < W and 0 <= y < H):
@@ -72,23 +72,32 @@ def from_snapshot(dyn: Dynamics, data: Any, seeds: np.ndarray, where: str = "sna
     robots = data["robots"]
     if not isinstance(robots, dict) or list(robots) != names:
         got = list(robots) if isinstance(robots, dict) else robots
-        raise SpecError(f"{where}: \"robots\" must map the spec's robots {names}, in that order, to their state; got {got!r}")
+        raise SpecError(f"{where}: \"robots\" must map the spec's robots {names}, in that order, to their state; "
+                        f"got {brief(got)}")
     pos, heading, carry, load = [], [], [], []
-    for name, attrs in robots.items():
+    for robot, (name, attrs) in zip(dyn.wh.robots, robots.items()):
         if not isinstance(attrs, dict) or set(attrs) - {"x", "y", "heading", "carrying", "load"} or not {"x", "y", "heading", "carrying"} <= set(attrs):
-            bad(f"robot `{name}` must have x, y, heading and carrying, not {attrs!r}")
+            bad(f"`robots.{name}`: robot `{name}` must have x, y, heading and carrying (and load), not {brief(attrs)}")
             pos.append(0); heading.append(0); carry.append(-1); load.append(0)  # noqa: E702
             continue
         pos.append(cell([attrs["x"], attrs["y"]], f"robot `{name}`"))
-        if attrs["heading"] not in HEADING_NAMES:
-            bad(f"robot `{name}` has heading {attrs['heading']!r}", "one of up, down, left, right")
-        heading.append(HEADING_NAMES.index(attrs["heading"]) if attrs["heading"] in HEADING_NAMES else 0)
+        h = attrs["heading"]
+        if not isinstance(h, str) or h not in HEADING_NAMES:
+            shown = repr(h[:40]) if isinstance(h, str) else brief(h)
+            bad(f"robot `{name}` has heading {shown} (`robots.{name}.heading`)", "one of up, down, left, right")
+        heading.append(HEADING_NAMES.index(h) if isinstance(h, str) and h in HEADING_NAMES else 0)
         c = attrs["carrying"]
         if c is not None and (not isinstance(c, int) or isinstance(c, bool) or not 0 <= c < n_shelves):
-            bad(f"robot `{name}` carries {c!r}", f"null or a shelf index in 0..{n_shelves - 1}")
+            bad(f"`robots.{name}.carrying` is {brief(c)}: robot `{name}` carries null or a shelf index in "
+                f"0..{n_shelves - 1}", "an index into \"shelves\", or null for none")
             c = None
         carry.append(-1 if c is None else c)
-        load.append(int(attrs.get("load", 0 if c is None else 1)))
+        n = attrs.get("load", 0 if c is None else 1)
+        if not isinstance(n, int) or isinstance(n, bool) or not 0 <= n <= robot.capacity:
+            bad(f"`robots.{name}.load` is {brief(n)}: robot `{name}` carries 0..{robot.capacity} shelves "
+                f"(its capacity)", "an integer count of the shelves it carries")
+            n = 0
+        load.append(n)
     if t.kinematics == "heading":
         for i in range(len(pos)):
             for j in range(i):
@@ -111,12 +120,13 @@ def from_snapshot(dyn: Dynamics, data: Any, seeds: np.ndarray, where: str = "sna
     requests = data["requests"]
     if (not isinstance(requests, list) or len(requests) != dyn.queue_size or len(set(map(repr, requests))) != len(requests)
             or not all(isinstance(r, int) and not isinstance(r, bool) and 0 <= r < dyn.requestable for r in requests)):
-        bad(f"\"requests\" must list {dyn.queue_size} distinct shelf indices in 0..{dyn.requestable - 1}, not {requests!r}")
+        bad(f"\"requests\" must list {dyn.queue_size} distinct shelf indices in 0..{dyn.requestable - 1}, "
+            f"not {brief(requests)}")
     step = data["step"]
     if not isinstance(step, int) or isinstance(step, bool) or step < 0:
-        bad(f"\"step\" must be a non-negative integer, not {step!r}")
+        bad(f"\"step\" must be a non-negative integer, not {brief(step)}")
     if problems:
-        raise SpecError(*problems)
+        raise SpecError(problems)
 
     def row(values, dtype=np.int64) -> np.ndarray:
         return np.array([values], dtype=dtype)
