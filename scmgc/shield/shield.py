@@ -85,18 +85,31 @@ class Shield:
         return path
 
     @staticmethod
-    def load(path: str | Path) -> "Shield":
+    def load(path: str | Path, game=None) -> "Shield":
+        """The shield in ``path``, every array checked (scmgc/shield/shield_file.py); with ``game``,
+        also checked to be a shield of that game. Problems are :class:`ShieldError` naming the
+        file and the array."""
+        from scmgc.shield.shield_file import check_against_game, read_arrays
+
         try:
-            data = np.load(Path(path), allow_pickle=False)
-        except (OSError, ValueError) as err:
-            raise ShieldError(f"cannot read shield `{path}`: {err}") from None
+            data = read_arrays(Path(path))
+        except SpecError as err:
+            raise ShieldError(err.diagnostics) from None
         names = [str(a) for a in data["action_names"]]
-        o = data["action_offsets"]
+        o = data["action_offsets"].astype(np.int64)
         horizon = int(data["horizon"])
-        return Shield(tuple(str(v) for v in data["variables"]), data["lows"], data["highs"], data["states"],
-                      data["offsets"], data["joint"], tuple(str(p) for p in data["players"]),
-                      tuple(tuple(names[o[i]:o[i + 1]]) for i in range(len(o) - 1)),
-                      None if horizon < 0 else horizon, tuple(str(p) for p in data["properties"]))
+        shield = Shield(tuple(str(v) for v in data["variables"]), data["lows"].astype(np.int64),
+                        data["highs"].astype(np.int64), data["states"].astype(np.int64),
+                        data["offsets"].astype(np.int64), data["joint"].astype(np.int64),
+                        tuple(str(p) for p in data["players"]),
+                        tuple(tuple(names[o[i]:o[i + 1]]) for i in range(len(o) - 1)),
+                        None if horizon < 0 else horizon, tuple(str(p) for p in data["properties"]))
+        if game is not None:
+            try:
+                check_against_game(shield, game, f"shield `{path}`")
+            except SpecError as err:
+                raise ShieldError(err.diagnostics) from None
+        return shield
 
     # --- queries ---
 
