@@ -135,3 +135,14 @@ def test_the_documented_settings_are_the_table():
     assert set(name for name, *_ in rows) == set(RANGES) | {"shield"}
     for row in (f"| `{name}` | {kind} | {accepted} |" for name, kind, accepted, _ in rows):
         assert row in doc, row
+
+
+def test_a_bad_spec_value_is_reported_in_the_spec_though_the_config_sets_it_too(tmp_path):
+    spec = tmp_path / "bad.scmg"
+    spec.write_text(SPEC.read_text().replace("max_steps = 50", "max_steps = 0"))
+    config = tmp_path / "c.yaml"
+    config.write_text("max_steps: 50\n")
+    result = CliRunner().invoke(main, ["train", str(spec), "--config", str(config), "--out", str(tmp_path / "runs")])
+    assert result.exit_code == 2
+    assert result.stderr.splitlines()[0] == (
+        f"{spec}:34:29: error: `max_steps` of `train scpo` must be an integer >= 1, not 0")

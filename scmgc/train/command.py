@@ -31,14 +31,18 @@ def resolve_config(spec: Path, algo: str, config_file: Path | None, overrides: d
     from scmgc.train.config_check import check_against_spec
 
     block, spans = spec_train_block(spec, algo)
-    layers, all_spans = [block], dict(spans)
+    layers, layer_spans = [block], [spans]
     if config_file is not None:
         data, file_spans = read_yaml(config_file)
         layers.append(data)
-        all_spans.update(file_spans)
+        layer_spans.append(file_spans)
     layers.append({k: v for k, v in overrides.items() if v is not None})
-    cfg = resolve(algo, *layers, spans=all_spans)
-    check_against_spec(spec, algo, cfg, env_kind or default_env(spec), all_spans)
+    layer_spans.append({})  # the command line has no position
+    cfg = resolve(algo, *layers, layer_spans=layer_spans)
+    # each setting's position is that of the layer whose value won
+    effective = {k: where.get(k) for layer, where in zip(layers, layer_spans) for k in layer}
+    check_against_spec(spec, algo, cfg, env_kind or default_env(spec),
+                       {k: span for k, span in effective.items() if span is not None})
     return cfg
 
 

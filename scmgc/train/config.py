@@ -19,7 +19,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 from scmgc.diagnostics import Diagnostic, DiagnosticBag, SpecError, Span, brief, did_you_mean
 from scmgc.train.config_ranges import MAX_SEEDS, MEMORY_SIZED, RANGES, problem
@@ -191,9 +191,12 @@ def _coerce(algo: str, name: str, value: Any, default: Any) -> Any:
     raise SpecError(f"{what} maps cost names to limits, e.g. {{ collision = 0 }}, not {brief(value)}")
 
 
-def resolve(algo: str, *layers: Mapping[str, Any], spans: Mapping[str, Span] | None = None) -> CommonConfig:
+def resolve(algo: str, *layers: Mapping[str, Any], spans: Mapping[str, Span] | None = None,
+            layer_spans: Sequence[Mapping[str, Span]] | None = None) -> CommonConfig:
     """The ``algo`` config with ``layers`` of settings applied in order. ``spans`` gives a key's
-    position (the spec's or the YAML's) for the error it causes."""
+    position (the spec's or the YAML's) for the error it causes; ``layer_spans``, one mapping per
+    layer, gives it per layer (a key set in both the spec and the YAML is then reported where
+    the bad value is)."""
     if algo not in CONFIGS:
         raise SpecError(f"unknown algorithm `{algo}`", hint=f"one of: {', '.join(ALGORITHMS)}")
     cls = CONFIGS[algo]
@@ -201,9 +204,10 @@ def resolve(algo: str, *layers: Mapping[str, Any], spans: Mapping[str, Span] | N
     defaults = cls()
     values: dict[str, Any] = {}
     bag = DiagnosticBag()
-    for layer in layers:
+    for n, layer in enumerate(layers):
+        where = layer_spans[n] if layer_spans is not None else (spans or {})
         for key, value in layer.items():
-            span = (spans or {}).get(key)
+            span = where.get(key)
             if key not in known:
                 name = str(key)[:60]
                 bag.error(f"`train {algo}` has no setting `{name}`", span,

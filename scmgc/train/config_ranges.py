@@ -75,7 +75,7 @@ RANGES: dict[str, Range] = {
     "max_steps": AT_LEAST_1,
     "checkpoint_every": AT_LEAST_1,
     "verify_every": AT_LEAST_0,
-    "verify_episodes": AT_LEAST_1,
+    "verify_episodes": Range(1, 10**6),  # each outcome is kept; at 10**6 a 99% interval is +-0.0013
     "cost_limit": AT_LEAST_0,  # each limit: costs are non-negative, so a negative limit is never met
     # ConstrainedConfig
     "rollout_length": AT_LEAST_1,
