@@ -52,6 +52,10 @@ def _train(tmp_path: Path, config_text: str, *args: str) -> tuple[int, str, Path
     ("shield: 3\n", 1, "`shield` of `train seac` is true or false, not 3"),
     ("n_steps: [" + ", ".join(["1"] * 5000) + "]\n", 1, "`n_steps` of `train seac` is an integer, not [1, 1, 1, 1, ...]"),
     (_bomb(), 2, "uses the YAML alias `*a0`; configs take no anchors or aliases"),
+    ("lr: " + "[" * 500 + "]" * 500 + "\n", 1, "nests deeper than 8 levels; a config's settings nest at most two"),
+    ("lr: " + "[" * 40_000 + "]" * 40_000 + "\n", 1, "nest"),  # PyYAML's own scanner is quadratic here
+    ('lr: !!python/object/apply:os.system ["echo hi"]\n', 1, "could not determine a constructor for the tag"),
+    ("steps: 2001-12-14\n", 1, "`steps` of `train seac` is an integer, not datetime.date(2001, 12, 14)"),
     ("[1, 2]\n", 1, "must be a mapping of settings"),
     ("lr: [\n", 2, "is not valid YAML"),
     # sizes within their ranges that no machine holds: refused with the estimate, before allocating

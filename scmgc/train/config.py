@@ -251,13 +251,10 @@ def read_yaml(path: Path) -> tuple[dict[str, Any], dict[str, Span]]:
             raise SpecError(f"config file `{path}` is {size:,} bytes; scmgc reads configs of at most "
                             f"{MAX_CONFIG_BYTES:,} bytes", Span(str(path), 1, 1))
         text = path.read_text(encoding="utf-8")
-        alias = next((e for e in yaml.parse(text, Loader=yaml.SafeLoader) if isinstance(e, yaml.AliasEvent)), None)
-        if alias is not None:
-            raise SpecError(f"config file `{path}` uses the YAML alias `*{str(alias.anchor)[:40]}`; configs take "
-                            f"no anchors or aliases", _mark_span(path, alias.start_mark),
-                            hint="write each setting's value out")
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
+        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: linear where PyYAML's scanner is not
+        _check_events(path, yaml.parse(text, Loader=loader))
+        node = yaml.compose(text, Loader=loader)
+        data = yaml.load(text, Loader=loader)
     except OSError as err:
         raise SpecError(f"cannot read config file `{path}`: {err.strerror}") from None
     except UnicodeDecodeError as err:
@@ -280,6 +277,30 @@ def read_yaml(path: Path) -> tuple[dict[str, Any], dict[str, Span]]:
         spans[key.value] = _mark_span(path, key.start_mark)
     data.pop("algo", None)
     return {str(k): v for k, v in data.items()}, spans
+
+
+#: Settings nest at most two deep (``cost_limit: {collision: 0}``); deeper input is refused early.
+MAX_CONFIG_DEPTH = 8
+
+
+def _check_events(path: Path, events) -> None:
+    """Refuse an alias or nesting past :data:`MAX_CONFIG_DEPTH` from the event stream, before
+    anything is composed (the parser is lazy: a hostile file costs what it takes to reach the problem)."""
+    import yaml
+
+    depth = 0
+    for event in events:
+        if isinstance(event, yaml.AliasEvent):
+            raise SpecError(f"config file `{path}` uses the YAML alias `*{str(event.anchor)[:40]}`; configs take "
+                            f"no anchors or aliases", _mark_span(path, event.start_mark),
+                            hint="write each setting's value out")
+        if isinstance(event, yaml.CollectionStartEvent):
+            depth += 1
+            if depth > MAX_CONFIG_DEPTH:
+                raise SpecError(f"config file `{path}` nests deeper than {MAX_CONFIG_DEPTH} levels; a config's "
+                                f"settings nest at most two", _mark_span(path, event.start_mark))
+        elif isinstance(event, yaml.CollectionEndEvent):
+            depth -= 1
 
 
 def _mark_span(path: Path, mark) -> Span | None:
