@@ -32,7 +32,7 @@ def _train(tmp_path: Path, config_text: str, *args: str) -> tuple[int, str, Path
     out = tmp_path / "runs"
     result = CliRunner().invoke(main, ["train", str(SPEC), "--algo", "seac", "--config", str(config),
                                        "--out", str(out), *args])
-    assert not isinstance(result.exception, Exception) or isinstance(result.exception, SystemExit), \
+    assert result.exception is None or isinstance(result.exception, SystemExit), \
         result.exception  # a traceback is an exception other than the CLI's exit
     return result.exit_code, result.stderr, config, out
 

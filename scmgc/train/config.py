@@ -259,8 +259,6 @@ def read_yaml(path: Path) -> tuple[dict[str, Any], dict[str, Span]]:
         raise SpecError(f"cannot read config file `{path}`: {err.strerror}") from None
     except UnicodeDecodeError as err:
         raise SpecError(f"config file `{path}` is not UTF-8 text (byte {err.start})") from None
-    except RecursionError:
-        raise SpecError(f"config file `{path}` nests too deep to be a config", Span(str(path), 1, 1)) from None
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         problem_text = str(getattr(err, "problem", None) or err)[:200]
