@@ -164,3 +164,12 @@ def test_the_warehouse_env_reports_every_mistake_at_once():
     messages = [d.message for d in info.value.diagnostics]
     assert len(messages) == 3
     assert ["robots.r1.load" in messages[0], "robots.r2.carrying" in messages[1], '"step"' in messages[2]] == [True] * 3
+
+
+def test_a_robot_the_spec_lacks_is_one_error_beside_the_others(tmp_path):
+    code, err, snap = _cli(tmp_path, '{"robots": {"r9": {"x": 1, "y": 2}, "r1": {"x": 99}}}', "check")
+    assert code == 2
+    assert err.splitlines() == [
+        f"error: {snap}: snapshot key `robots.r9`: `r9` is not a robot of the spec (robots: r1, r2)",
+        f"error: {snap}: snapshot key `robots.r1.x`: 99 is outside the range [0..9] of `r1_x`",
+        "2 errors"]

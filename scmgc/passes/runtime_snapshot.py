@@ -310,6 +310,11 @@ def at_runtime(game: Game, snapshot: Path | None, horizon: int | None, warehouse
     if snapshot is not None:
         assignment = load_snapshot(snapshot)
         walls = robot_cell_errors(warehouse, assignment) if warehouse is not None else []
+        if warehouse is not None:  # a robot the spec lacks is reported once, not again per attribute
+            robots = {r.name for r in warehouse.robots}
+            for name in [n for n, key in assignment.sources.items()
+                         if key.startswith("robots.") and key.split(".")[1] not in robots]:
+                assignment.pop(name, None)
         try:  # every mistake of the snapshot at once: the wall cells with the variables' checks
             game = instantiate(game, assignment)
         except SpecError as err:
