@@ -24,16 +24,26 @@ def default_env(spec: Path) -> str:
     return "warehouse"
 
 
-def resolve_config(spec: Path, algo: str, config_file: Path | None, overrides: dict[str, Any]) -> CommonConfig:
-    """Defaults < the spec's ``train ALGO`` block < ``--config FILE`` < the command line."""
+def resolve_config(spec: Path, algo: str, config_file: Path | None, overrides: dict[str, Any],
+                   env_kind: str | None = None) -> CommonConfig:
+    """Defaults < the spec's ``train ALGO`` block < ``--config FILE`` < the command line; then
+    checked against the spec's costs and the machine's memory (``env_kind``: default the spec's)."""
+    from scmgc.train.config_check import check_against_spec
+
     block, spans = spec_train_block(spec, algo)
-    layers, all_spans = [block], dict(spans)
+    layers, layer_spans = [block], [spans]
     if config_file is not None:
         data, file_spans = read_yaml(config_file)
         layers.append(data)
-        all_spans.update(file_spans)
+        layer_spans.append(file_spans)
     layers.append({k: v for k, v in overrides.items() if v is not None})
-    return resolve(algo, *layers, spans=all_spans)
+    layer_spans.append({})  # the command line has no position
+    cfg = resolve(algo, *layers, layer_spans=layer_spans)
+    # each setting's position is that of the layer whose value won
+    effective = {k: where.get(k) for layer, where in zip(layers, layer_spans) for k in layer}
+    check_against_spec(spec, algo, cfg, env_kind or default_env(spec),
+                       {k: span for k, span in effective.items() if span is not None})
+    return cfg
 
 
 def run_train(spec: Path | None, algo: str, env: str | None, config_file: Path | None, out: Path,
@@ -47,8 +57,8 @@ def run_train(spec: Path | None, algo: str, env: str | None, config_file: Path |
     else:
         if spec is None or not spec.exists():
             raise SpecError(f"spec file `{spec}` does not exist" if spec else "train needs a SPEC (or --resume RUN)")
-        cfg = resolve_config(spec, algo, config_file, overrides)
         kind = env or default_env(spec)
+        cfg = resolve_config(spec, algo, config_file, overrides, kind)
         results = []
         for seed in cfg.seeds:
             results.append(Trainer.create(spec, algo, cfg, seed, out, kind, progress_bar=True).train())

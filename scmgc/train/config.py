@@ -11,7 +11,7 @@ position.
 >>> resolve("scpo", {"kl_bound": "big"})
 Traceback (most recent call last):
 ...
-scmgc.diagnostics.SpecError: error: `kl_bound` of `train scpo` is a float, not 'big'
+scmgc.diagnostics.SpecError: error: `kl_bound` of `train scpo` is a float, not "big"
 """
 
 from __future__ import annotations
@@ -19,9 +19,10 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
-from scmgc.diagnostics import Diagnostic, DiagnosticBag, SpecError, Span, did_you_mean
+from scmgc.diagnostics import Diagnostic, DiagnosticBag, SpecError, Span, brief, did_you_mean
+from scmgc.train.config_ranges import MAX_SEEDS, MEMORY_SIZED, RANGES, problem
 
 ALGORITHMS = ("scpo", "mappo-lag", "seac", "snac", "iac")
 
@@ -146,38 +147,56 @@ def config_fields(cls: type) -> dict[str, dataclasses.Field]:
 
 
 def _coerce(algo: str, name: str, value: Any, default: Any) -> Any:
-    """``value`` as the type of the field's default, or a clear error."""
+    """``value`` as the type of the field's default, in the field's range, or a clear error."""
     what = f"`{name}` of `train {algo}`"
     if isinstance(default, bool):
         if isinstance(value, bool):
             return value
         if value in ("on", "off"):
             return value == "on"
-        raise SpecError(f"{what} is true or false, not {value!r}")
+        raise SpecError(f"{what} is true or false, not {brief(value)}")
+    kind = type(default) if isinstance(default, (int, float)) else None
     if isinstance(default, int):
         if isinstance(value, float) and value.is_integer():  # `steps = 2e6`
-            return int(value)
-        if isinstance(value, int) and not isinstance(value, bool):
-            return value
-        raise SpecError(f"{what} is an integer, not {value!r}")
-    if isinstance(default, float):
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            return float(value)
-        raise SpecError(f"{what} is a float, not {value!r}")
+            value = int(value)
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise SpecError(f"{what} is an integer, not {brief(value)}")
+    elif isinstance(default, float):
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            raise SpecError(f"{what} is a float, not {brief(value)}")
+        value = float(value)
+    if kind is not None:
+        accepted = problem(kind, RANGES.get(name), value)
+        if accepted:
+            raise SpecError(f"{what} must be {accepted}, not {brief(value)}")
+        return value
     if isinstance(default, tuple):
         items = value if isinstance(value, (list, tuple)) else [value]
         if not all(isinstance(v, int) and not isinstance(v, bool) for v in items):
-            raise SpecError(f"{what} is a list of integers, not {value!r}")
+            raise SpecError(f"{what} is a list of integers, not {brief(value)}")
+        if not 1 <= len(items) <= MAX_SEEDS:
+            raise SpecError(f"{what} lists 1 to {MAX_SEEDS} seeds, not {len(items)}")
+        for v in items:
+            accepted = problem(int, RANGES.get(name), v)
+            if accepted:
+                raise SpecError(f"{what}: each seed must be {accepted}, not {brief(v)}")
         return tuple(items)
     if isinstance(value, Mapping) and all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                           for v in value.values()):
+        for key, v in value.items():
+            accepted = problem(float, RANGES.get(name), float(v))
+            if accepted:
+                raise SpecError(f"`{name}.{str(key)[:40]}` of `train {algo}` must be {accepted}, not {brief(v)}")
         return {str(k): float(v) for k, v in value.items()}
-    raise SpecError(f"{what} maps cost names to limits, e.g. {{ collision = 0 }}, not {value!r}")
+    raise SpecError(f"{what} maps cost names to limits, e.g. {{ collision = 0 }}, not {brief(value)}")
 
 
-def resolve(algo: str, *layers: Mapping[str, Any], spans: Mapping[str, Span] | None = None) -> CommonConfig:
+def resolve(algo: str, *layers: Mapping[str, Any], spans: Mapping[str, Span] | None = None,
+            layer_spans: Sequence[Mapping[str, Span]] | None = None) -> CommonConfig:
     """The ``algo`` config with ``layers`` of settings applied in order. ``spans`` gives a key's
-    position (the spec's or the YAML's) for the error it causes."""
+    position (the spec's or the YAML's) for the error it causes; ``layer_spans``, one mapping per
+    layer, gives it per layer (a key set in both the spec and the YAML is then reported where
+    the bad value is)."""
     if algo not in CONFIGS:
         raise SpecError(f"unknown algorithm `{algo}`", hint=f"one of: {', '.join(ALGORITHMS)}")
     cls = CONFIGS[algo]
@@ -185,12 +204,14 @@ def resolve(algo: str, *layers: Mapping[str, Any], spans: Mapping[str, Span] | N
     defaults = cls()
     values: dict[str, Any] = {}
     bag = DiagnosticBag()
-    for layer in layers:
+    for n, layer in enumerate(layers):
+        where = layer_spans[n] if layer_spans is not None else (spans or {})
         for key, value in layer.items():
-            span = (spans or {}).get(key)
+            span = where.get(key)
             if key not in known:
-                bag.error(f"`train {algo}` has no setting `{key}`", span,
-                          hint=did_you_mean(key, list(known)) or f"settings: {', '.join(known)}")
+                name = str(key)[:60]
+                bag.error(f"`train {algo}` has no setting `{name}`", span,
+                          hint=did_you_mean(name, list(known)) or f"settings: {', '.join(known)}")
                 continue
             try:
                 values[key] = _coerce(algo, key, value, getattr(defaults, key))
@@ -214,28 +235,74 @@ def spec_train_block(spec: Path, algo: str) -> tuple[dict[str, Any], dict[str, S
     return {}, {}
 
 
+#: A config file larger than this is refused unread (a resolved config is about 3 KB).
+MAX_CONFIG_BYTES = 100_000
+
+
 def read_yaml(path: Path) -> tuple[dict[str, Any], dict[str, Span]]:
-    """A YAML config file's top-level mapping and each key's position."""
+    """A YAML config file's top-level mapping and each key's position. Aliases (``*name``) are
+    refused: a config has no use for them, and nested ones expand exponentially (a "billion
+    laughs" file of a few hundred bytes)."""
     import yaml
 
     try:
+        size = path.stat().st_size
+        if size > MAX_CONFIG_BYTES:
+            raise SpecError(f"config file `{path}` is {size:,} bytes; scmgc reads configs of at most "
+                            f"{MAX_CONFIG_BYTES:,} bytes", Span(str(path), 1, 1))
         text = path.read_text(encoding="utf-8")
-        node = yaml.compose(text)
+        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: linear where PyYAML's scanner is not
+        _check_events(path, yaml.parse(text, Loader=loader))
+        node = yaml.compose(text, Loader=loader)
+        data = yaml.load(text, Loader=loader)
     except OSError as err:
         raise SpecError(f"cannot read config file `{path}`: {err.strerror}") from None
+    except UnicodeDecodeError as err:
+        raise SpecError(f"config file `{path}` is not UTF-8 text (byte {err.start})") from None
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
-        span = Span(str(path), mark.line + 1, mark.column + 1) if mark else None
-        raise SpecError(f"config file `{path}` is not valid YAML: {getattr(err, 'problem', err)}", span) from None
+        problem_text = str(getattr(err, "problem", None) or err)[:200]
+        raise SpecError(f"config file `{path}` is not valid YAML: {problem_text}", _mark_span(path, mark)) from None
     if node is None:
         return {}, {}
-    if not isinstance(node, yaml.MappingNode):
-        raise SpecError(f"config file `{path}` must be a mapping of settings",
-                        Span(str(path), node.start_mark.line + 1, node.start_mark.column + 1))
-    data = yaml.safe_load(text)
-    spans = {k.value: Span(str(path), k.start_mark.line + 1, k.start_mark.column + 1) for k, _ in node.value}
+    if not isinstance(node, yaml.MappingNode) or not isinstance(data, dict):
+        raise SpecError(f"config file `{path}` must be a mapping of settings", _mark_span(path, node.start_mark))
+    spans = {}
+    for key, _ in node.value:
+        if not isinstance(key, yaml.ScalarNode):
+            raise SpecError(f"config file `{path}`: a setting's name is a word, not a {key.id}",
+                            _mark_span(path, key.start_mark))
+        spans[key.value] = _mark_span(path, key.start_mark)
     data.pop("algo", None)
-    return data, spans
+    return {str(k): v for k, v in data.items()}, spans
+
+
+#: Settings nest at most two deep (``cost_limit: {collision: 0}``); deeper input is refused early.
+MAX_CONFIG_DEPTH = 8
+
+
+def _check_events(path: Path, events) -> None:
+    """Refuse an alias or nesting past :data:`MAX_CONFIG_DEPTH` from the event stream, before
+    anything is composed (the parser is lazy: a hostile file costs what it takes to reach the problem)."""
+    import yaml
+
+    depth = 0
+    for event in events:
+        if isinstance(event, yaml.AliasEvent):
+            raise SpecError(f"config file `{path}` uses the YAML alias `*{str(event.anchor)[:40]}`; configs take "
+                            f"no anchors or aliases", _mark_span(path, event.start_mark),
+                            hint="write each setting's value out")
+        if isinstance(event, yaml.CollectionStartEvent):
+            depth += 1
+            if depth > MAX_CONFIG_DEPTH:
+                raise SpecError(f"config file `{path}` nests deeper than {MAX_CONFIG_DEPTH} levels; a config's "
+                                f"settings nest at most two", _mark_span(path, event.start_mark))
+        elif isinstance(event, yaml.CollectionEndEvent):
+            depth -= 1
+
+
+def _mark_span(path: Path, mark) -> Span | None:
+    return Span(str(path), mark.line + 1, mark.column + 1) if mark is not None else None
 
 
 def to_plain(cfg: CommonConfig) -> dict[str, Any]:
@@ -255,6 +322,30 @@ def render_yaml(algo: str, cfg: CommonConfig, header: str = "") -> str:
         text = yaml.safe_dump(value, default_flow_style=True, width=10_000).strip().removesuffix("...").strip()
         lines.append(f"{key}: {text}")
     return "\n".join(lines) + "\n"
+
+
+def settings_table() -> list[tuple[str, str, str, str]]:
+    """Every setting of every algorithm once: (name, type, accepted values, documentation), the
+    rows of docs/training.md's table of settings (a test holds the doc to it)."""
+    rows: dict[str, tuple[str, str, str, str]] = {}
+    for cls in dict.fromkeys((CommonConfig, ConstrainedConfig, *CONFIGS.values())):
+        docs, defaults = field_docs(cls), cls()
+        for f in fields(cls):
+            if f.name in rows:
+                continue
+            default, rng = getattr(defaults, f.name), RANGES.get(f.name)
+            if isinstance(default, bool):
+                kind, accepted = "boolean", "true, false"
+            elif isinstance(default, (int, float)):
+                kind, accepted = ("integer" if isinstance(default, int) else "number"), rng.describe(type(default))
+                if f.name in MEMORY_SIZED:
+                    accepted += " that fits in memory"
+            elif isinstance(default, tuple):
+                kind, accepted = "list of integers", f"1 to {MAX_SEEDS} seeds, each {rng.describe(int)}"
+            else:
+                kind, accepted = "cost name: number", f"each limit {rng.describe(float)}"
+            rows[f.name] = (f.name, kind, accepted, docs.get(f.name, ""))
+    return list(rows.values())
 
 
 def field_docs(cls: type) -> dict[str, str]:
