@@ -126,3 +126,64 @@ def test_cli_stdin_yaml_and_syntax_errors(tmp_path: Path) -> None:
     broken = runner.invoke(main, ["fmt", str(bad)])
     assert broken.exit_code == 2 and f"{bad}:2:14: error: equality is written with a single `=`" in broken.output
     assert bad.read_text() == "scmg m\nlabel a = x == 1\n"
+
+
+#: Line endings and the final newline, as bytes on disk: the first line's ending is used
+#: throughout, and the file ends with exactly one of it (docs/editors.md).
+ENDINGS = {
+    "LF": (b"scmg m\n  const n = 1 ;\n", b"scmg m\nconst n = 1;\n"),
+    "LF, canonical": (b"scmg m\nconst n = 1\n", b"scmg m\nconst n = 1\n"),
+    "LF, no final newline": (b"scmg m\nconst n = 1", b"scmg m\nconst n = 1\n"),
+    "CRLF": (b"scmg m\r\n  const n = 1 ;\r\n\r\n\r\nlabel a = true\r\n", b"scmg m\r\nconst n = 1;\r\n\r\nlabel a = true\r\n"),
+    "CRLF, canonical": (b"scmg m\r\nconst n = 1\r\n", b"scmg m\r\nconst n = 1\r\n"),
+    "CRLF, no final newline": (b"scmg m\r\nconst n = 1 ;", b"scmg m\r\nconst n = 1;\r\n"),
+    "CRLF first, then LF": (b"scmg m\r\nconst n = 1\nlabel a = true\n", b"scmg m\r\nconst n = 1\r\nlabel a = true\r\n"),
+    "CRLF, grid kept": (b'scmg m\r\nlayout g = """\r\n  .g  \r\n"""\r\n', b'scmg m\r\nlayout g = """\r\n  .g  \r\n"""\r\n'),
+    "lone CR": (b"scmg m\r  const n = 1 ;\r\r\rlabel a = true\r", b"scmg m\rconst n = 1;\r\rlabel a = true\r"),
+    "empty": (b"", b""),
+}
+
+
+@pytest.mark.parametrize("source, expected", ENDINGS.values(), ids=ENDINGS.keys())
+def test_fmt_file_keeps_line_endings(source: bytes, expected: bytes, tmp_path: Path) -> None:
+    spec = tmp_path / "m.scmg"
+    spec.write_bytes(source)
+    runner = CliRunner()
+    checked = runner.invoke(main, ["fmt", "--check", str(spec)])
+    assert checked.exit_code == (0 if source == expected else 1), checked.output
+    assert spec.read_bytes() == source  # --check writes nothing
+    assert runner.invoke(main, ["fmt", str(spec)]).exit_code == 0
+    assert spec.read_bytes() == expected
+    assert runner.invoke(main, ["fmt", "--check", str(spec)]).exit_code == 0
+
+
+@pytest.mark.parametrize("source, expected", ENDINGS.values(), ids=ENDINGS.keys())
+def test_fmt_stdin_keeps_line_endings(source: bytes, expected: bytes) -> None:
+    piped = CliRunner().invoke(main, ["fmt", "-"], input=source)
+    assert piped.exit_code == 0 and piped.stdout_bytes == expected
+
+
+@pytest.fixture(scope="module")
+def lsp(tmp_path_factory):
+    from scmgc.lsp.client import LspClient
+
+    client = LspClient(cwd=ROOT)
+    client.root = tmp_path_factory.mktemp("workspace")
+    client.initialize(client.root, {"expectCheck": False})
+    yield client
+    client.close()
+
+
+@pytest.mark.parametrize("n, source, expected", [(n, *case) for n, case in enumerate(ENDINGS.values())],
+                         ids=ENDINGS.keys())
+def test_lsp_formatting_keeps_line_endings(lsp, n: int, source: bytes, expected: bytes) -> None:
+    uri = (lsp.root / f"doc{n}.scmg").as_uri()
+    text = source.decode("utf-8")
+    lsp.notify("textDocument/didOpen", {"textDocument": {"uri": uri, "languageId": "scmg", "version": 1, "text": text}})
+    edits = lsp.request("textDocument/formatting", {"textDocument": {"uri": uri},
+                                                    "options": {"tabSize": 2, "insertSpaces": True}})
+    if source == expected:
+        assert edits == []
+    else:
+        assert [e["newText"] for e in edits] == [expected.decode("utf-8")]
+        assert edits[0]["range"]["start"] == {"line": 0, "character": 0}

@@ -14,7 +14,8 @@ the author's):
 - the ``expect`` clauses of adjacent one-line properties share one column: the group's existing
   column if it clears every property by a space, else two spaces after the longest;
 - layout grids and block comments are left byte for byte; every comment is kept;
-- line endings are kept (CRLF files stay CRLF).
+- line endings are kept: the first line's (LF, CRLF or a lone CR) is used throughout, the final
+  newline included.
 
 >>> print(format_text("scmg m\\n\\n\\n   const int n = 3 ;\\nmodule a\\nx : bool ;\\n endmodule\\n"), end="")
 scmg m
@@ -89,12 +90,28 @@ def _respace(tokens: list[Token]) -> str:
 
 
 def format_text(text: str) -> str:
-    """``text`` in the canonical layout (see the module docstring), keeping its line endings
-    (a file whose first line ends in ``\\r\\n`` keeps ``\\r\\n`` throughout, as black does)."""
-    first = text.find("\n")
-    if first > 0 and text[first - 1] == "\r":
-        return _format_lf(text.replace("\r\n", "\n")).replace("\n", "\r\n")
-    return _format_lf(text)
+    """``text`` in the canonical layout (see the module docstring), keeping its line endings:
+    the first line's ending (``\\n``, ``\\r\\n`` or a lone ``\\r``) is used throughout, as
+    black does, the final newline included."""
+    ending = line_ending(text)
+    if ending == "\n":
+        return _format_lf(text)
+    lf = text.replace("\r\n", "\n")
+    if ending == "\r":
+        lf = lf.replace("\r", "\n")
+    return _format_lf(lf).replace("\n", ending)
+
+
+def line_ending(text: str) -> str:
+    """The ending of ``text``'s first line: ``\\r\\n``, ``\\r`` or (also for one line) ``\\n``.
+
+    >>> [line_ending(t) for t in ("a\\r\\nb\\n", "a\\rb", "a\\nb\\r\\n", "a")]
+    ['\\r\\n', '\\r', '\\n', '\\n']
+    """
+    cr, lf = text.find("\r"), text.find("\n")
+    if cr < 0 or 0 <= lf < cr:
+        return "\n"
+    return "\r\n" if lf == cr + 1 else "\r"
 
 
 def _format_lf(text: str) -> str:

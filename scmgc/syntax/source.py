@@ -11,10 +11,13 @@ from scmgc.syntax.limits import check_file_size
 YAML_SUFFIXES = (".yaml", ".yml")
 
 
-def read_source(path: Path) -> str:
+def read_source(path: Path, newline: str | None = None) -> str:
+    """The file's text; ``newline=""`` keeps its line endings as written (``scmgc fmt``), the
+    default reads every ending as ``\\n`` (Python's universal newlines)."""
     check_file_size(path)
     try:
-        return path.read_text(encoding="utf-8")
+        with path.open(encoding="utf-8", newline=newline) as file:
+            return file.read()
     except FileNotFoundError:
         raise SpecError(f"spec file `{path}` does not exist") from None
     except UnicodeDecodeError as err:
