@@ -59,18 +59,21 @@ class Analyzer:
         self._parsers: dict[str, IncrementalParser] = {}
         self._included: dict[str, tuple[str, A.Spec]] = {}  # path -> (text, AST) of included files
 
-    def analyse(self, path: str, text: str) -> Analysis:
+    def analyse(self, path: str, text: str, checkpoint: Callable[[], None] = lambda: None) -> Analysis:
+        """``text``'s analysis as ``path``; ``checkpoint`` is called between declarations and
+        stages, and may raise to stop a stale analysis (the server's, off its event loop)."""
         if Path(path).suffix in YAML_SUFFIXES:
             return self._analyse_yaml(path, text)
         parser = self._parsers.setdefault(path, IncrementalParser(path))
         texts = {path: text}
         try:
-            spec = parser.parse(text)
+            spec = parser.parse(text, checkpoint)
         except SpecError as err:
-            partial = self._with_includes(parser.parse_tolerant(text), path, texts, DiagnosticBag())
+            partial = self._with_includes(parser.parse_tolerant(text, checkpoint), path, texts, DiagnosticBag())
             return Analysis(path, text, list(err.diagnostics), None, partial, texts=texts)
         bag = DiagnosticBag()
         spec = self._with_includes(spec, path, texts, bag)
+        checkpoint()
         return self._checked(Analysis(path, text, list(bag.items), spec, texts=texts))
 
     def _with_includes(self, spec: A.Spec, path: str, texts: dict[str, str], bag: DiagnosticBag) -> A.Spec:
@@ -108,7 +111,7 @@ class Analyzer:
         spec = spec if spec is not None else analysis.spec
         if any(d.severity.value == "error" for d in analysis.diagnostics):
             return analysis
-        with warnings.catch_warnings(record=True) as caught:  # the handlers run on one thread
+        with warnings.catch_warnings(record=True) as caught:  # analyses run on one thread (scheduler.py)
             warnings.simplefilter("always")
             try:
                 analysis.checked = check_spec(spec, {})  # type: ignore[arg-type]

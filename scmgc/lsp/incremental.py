@@ -11,6 +11,10 @@ that chunk to the end is parsed in one piece, so the syntax error is the one the
 (a chunk alone would end early, and an error at its end would read "unexpected end of input");
 if that text parses after all (a keyword that continued the declaration before it), the whole
 text is parsed.
+
+Between chunks the parser calls its ``checkpoint``, which the language server makes raise once
+the text is stale (a newer edit arrived); the chunks parsed until then stay cached, so the next
+parse does not pay for them again.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from dataclasses import dataclass
 import io
 import pickle
 import re
+from typing import Callable
 
 from scmgc.diagnostics import SOURCES, Span, SpecError
 from scmgc.syntax import ast as A
@@ -89,12 +94,17 @@ class IncrementalParser:
         self._cache: dict[tuple[str, int], _Entry] = {}  # by chunk (text, column)
         self.parsed_chunks = 0  # how many chunks the last call parsed (the rest came from the cache)
 
-    def parse(self, text: str) -> A.Spec:
+    def parse(self, text: str, checkpoint: Callable[[], None] = lambda: None) -> A.Spec:
         SOURCES.add(self.file, text)
         cache: dict[tuple[str, int], _Entry] = {}
         parts: list[A.Spec] = []
         self.parsed_chunks = 0
         for n, chunk in enumerate(chunks(text)):
+            try:
+                checkpoint()
+            except BaseException:
+                self._cache = {**self._cache, **cache}  # keep the work done; a whole parse prunes it
+                raise
             entry = self._cached(chunk)
             if entry is None:
                 self.parsed_chunks += 1
@@ -116,11 +126,12 @@ class IncrementalParser:
             return entry
         return entry.moved_to(chunk.line)
 
-    def parse_tolerant(self, text: str) -> A.Spec:
+    def parse_tolerant(self, text: str, checkpoint: Callable[[], None] = lambda: None) -> A.Spec:
         """The declarations of every chunk that parses, the others left out: what completion and
         navigation can use while the text is mid-edit. (Not for checking: it is not the text.)"""
         parts = []
         for chunk in chunks(text):
+            checkpoint()
             entry = self._cached(chunk)
             if entry is None:
                 try:

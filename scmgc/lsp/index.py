@@ -113,7 +113,7 @@ def _declare_renamed(item: A.RenamedModuleDecl, index: Index, by_position) -> No
     if start is None:
         return
     code = []
-    for tok in toks[start:]:
+    for tok in _from(toks, start):
         if tok.kind not in ("space", "newline", "comment", "block_comment"):
             code.append(tok)
         if tok.text == "endmodule":
@@ -145,7 +145,7 @@ def _name_token(toks: list[Token], i: int | None, node: object) -> Token | None:
         return None
     if isinstance(node, A.VarDecl):
         return toks[i]
-    for tok in toks[i + 1:]:
+    for tok in _from(toks, i + 1):
         if tok.kind in ("space", "newline", "comment", "block_comment"):
             continue
         if tok.kind == "name" and tok.text in _TYPE_WORDS and isinstance(node, A.ConstDecl):
@@ -154,6 +154,13 @@ def _name_token(toks: list[Token], i: int | None, node: object) -> Token | None:
             continue
         return tok if tok.kind in ("name", "string") else None
     return None
+
+
+def _from(toks: list[Token], start: int):
+    """``toks[start:]`` without the copy (or islice's skipping): per declaration, either is
+    quadratic in the file's length (minutes for a 20,000-line spec)."""
+    for i in range(start, len(toks)):
+        yield toks[i]
 
 
 def _binders(item: object) -> list[tuple[str, str, tuple[int, int], tuple[int, int]]]:

@@ -1,7 +1,11 @@
 """``scmgc lsp``: the language server (pygls, stdio).
 
 Each open document is analysed on open and on every change (:mod:`scmgc.lsp.analysis`) and its
-diagnostics published; documents that include a changed one are analysed again. After an
+diagnostics published; documents that include a changed one are analysed again. Analyses run
+on a worker thread, debounced, a stale one stopped by the next edit (:mod:`scmgc.lsp.scheduler`),
+so requests are answered meanwhile from the last analysis; formatting and semantic tokens run
+on threads too. A document over ``maxDocumentSize`` bytes (an initialization option; the CLI's
+limit by default) is not analysed: it gets one diagnostic saying so. After an
 analysis without errors, once typing pauses, a fast check runs in a child process
 (:mod:`scmgc.lsp.expect_check`) and a failed ``expect`` is published as a warning; the next edit
 cancels or kills it, a time cap stops it, and ``initializationOptions`` / ``scmg`` settings
@@ -30,8 +34,10 @@ from scmgc.lsp.completion import complete
 from scmgc.lsp.convert import lsp_diagnostic, occurrence_range, span_range
 from scmgc.lsp.docs import word_doc
 from scmgc.lsp.hover import definition_markdown
+from scmgc.lsp.scheduler import CheckScheduler, Job
 from scmgc.lsp.semantic import LEGEND, semantic_tokens
 from scmgc.syntax.format import format_checked
+from scmgc.syntax.limits import MAX_SPEC_BYTES
 
 COMPLETION_KINDS = {
     "keyword": T.CompletionItemKind.Keyword, "predicate": T.CompletionItemKind.Function,
@@ -51,8 +57,10 @@ SYMBOL_KINDS = {
 }
 NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 WORD_AT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*|<<")
+TOO_LARGE = "document-too-large"
 EXPECT_CHECK_TIMEOUT_S = 20.0
 EXPECT_CHECK_DELAY_S = 0.5  # after the last edit
+CHECK_DELAY_S = 0.05  # an analysis starts once a document's text is left alone this long
 
 
 class ScmgServer(LanguageServer):
@@ -60,6 +68,9 @@ class ScmgServer(LanguageServer):
         super().__init__("scmgc", __version__)
         self.analyses: dict[str, Analysis] = {}
         self.analyzer = Analyzer(self._open_text)
+        self.checks = CheckScheduler(self._check, self._hand_over, CHECK_DELAY_S)
+        self.max_document_size = MAX_SPEC_BYTES
+        self._loop: asyncio.AbstractEventLoop | None = None
         self.expect_check = True
         self.expect_timeout = EXPECT_CHECK_TIMEOUT_S
         self.expect_delay = EXPECT_CHECK_DELAY_S
@@ -77,17 +88,46 @@ class ScmgServer(LanguageServer):
         return None
 
     def refresh(self, uri: str) -> None:
+        """Schedule the document's analysis (on the event loop: it returns at once)."""
         doc = self.workspace.get_text_document(uri)
-        path = doc.path
-        self._analyse(path, doc.source)
-        for other in self.includers(path):  # their diagnostics and names depend on this text
-            text = self._open_text(other.path)
-            if text is not None:
-                self._analyse(other.path, text)
+        try:
+            self._loop = asyncio.get_running_loop()
+        except RuntimeError:
+            self._loop = None  # called outside the server (a test): results are taken at once
+        size = len(doc.source.encode("utf-8"))
+        if size > self.max_document_size:
+            self.checks.cancel(doc.path)
+            self._kill_check(doc.path)
+            self._accept(Analysis(doc.path, doc.source, [too_large(doc.path, size, self.max_document_size)], None,
+                                  texts={doc.path: doc.source}))
+            return
+        self.checks.submit(doc.path, doc.source)
 
-    def _analyse(self, path: str, text: str) -> None:
-        analysis = self.analyzer.analyse(path, text)
-        self.analyses[path] = analysis
+    def _check(self, job: Job, checkpoint) -> Analysis:
+        """The analysis of ``job`` (on the worker thread), its index built there too."""
+        analysis = self.analyzer.analyse(job.path, job.text, checkpoint)
+        checkpoint()
+        analysis.index  # noqa: B018 - built here, not on the first request
+        return analysis
+
+    def _hand_over(self, job: Job, analysis: Analysis) -> None:
+        if self._loop is None:
+            self._take(job, analysis)
+        else:
+            self._loop.call_soon_threadsafe(self._take, job, analysis)
+
+    def _take(self, job: Job, analysis: Analysis) -> None:
+        if not self.checks.is_current(job):
+            return  # a newer edit came in while the result was on its way
+        self._accept(analysis)
+        if job.refresh_includers:
+            for other in self.includers(job.path):  # their diagnostics and names depend on this text
+                text = self._open_text(other.path)
+                if text is not None:
+                    self.checks.submit(other.path, text, refresh_includers=False)
+
+    def _accept(self, analysis: Analysis) -> None:
+        self.analyses[analysis.path] = analysis
         self.publish(analysis)
         self._start_expect_check(analysis)
 
@@ -119,6 +159,7 @@ class ScmgServer(LanguageServer):
 
     def close(self, uri: str) -> None:
         path = to_fs_path(uri)
+        self.checks.cancel(path)
         self._kill_check(path)
         self.analyses.pop(path, None)
         self.analyzer.forget(path)
@@ -209,6 +250,20 @@ class ScmgServer(LanguageServer):
         return self.includer(path) or self.analyses.get(path)
 
 
+    def too_large(self, uri: str) -> bool:
+        """Whether the open document ``uri`` is over the size limit (its analysis says so)."""
+        analysis = self.analyses.get(to_fs_path(uri))
+        return analysis is not None and any(d.code == TOO_LARGE for d in analysis.diagnostics)
+
+
+def too_large(path: str, size: int, limit: int) -> Diagnostic:
+    return Diagnostic(f"this document is {size:,} bytes, over the language server's limit of {limit:,} bytes: "
+                      "it is not checked", Span(path, 1, 1), Severity.WARNING, code=TOO_LARGE,
+                      hint='raise the limit with the initialization option `maxDocumentSize` (bytes), e.g. '
+                           f'{{"maxDocumentSize": {max(2 * limit, 2 * size):d}}}; `scmgc` itself reads specs of '
+                           f"at most {MAX_SPEC_BYTES:,} bytes")
+
+
 def _call(fn, *args) -> None:
     fn(*args)
 
@@ -232,14 +287,25 @@ def did_change_configuration(ls: ScmgServer, params: T.DidChangeConfigurationPar
 
 
 def _configure(ls: ScmgServer, options: object) -> None:
-    """``expectCheck`` (bool) and ``expectCheckTimeout`` (seconds); a value of another type is ignored."""
+    """``expectCheck`` (bool), ``expectCheckTimeout`` (seconds, > 0), ``maxDocumentSize`` (bytes,
+    > 0) and ``checkDelay`` (seconds, >= 0); a value of another type or range is ignored."""
     if not isinstance(options, dict):
         return
     if isinstance(options.get("expectCheck"), bool):
         ls.expect_check = options["expectCheck"]
     timeout = options.get("expectCheckTimeout")
-    if isinstance(timeout, (int, float)) and not isinstance(timeout, bool) and timeout > 0:
+    if _number(timeout) and timeout > 0:
         ls.expect_timeout = float(timeout)
+    size = options.get("maxDocumentSize")
+    if isinstance(size, int) and not isinstance(size, bool) and size > 0:
+        ls.max_document_size = size
+    delay = options.get("checkDelay")
+    if _number(delay) and 0 <= delay <= 10:
+        ls.checks.delay = float(delay)
+
+
+def _number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and value == value  # not NaN
 
 
 @server.feature(T.TEXT_DOCUMENT_DID_OPEN)
@@ -353,29 +419,30 @@ def document_symbols(ls: ScmgServer, params: T.DocumentSymbolParams) -> list[T.D
 
 
 @server.feature(T.TEXT_DOCUMENT_FORMATTING)
-def formatting(ls: ScmgServer, params: T.DocumentFormattingParams) -> list[T.TextEdit] | None:
+async def formatting(ls: ScmgServer, params: T.DocumentFormattingParams) -> list[T.TextEdit] | None:
     doc = ls.workspace.get_text_document(params.text_document.uri)
-    if not doc.path.endswith(".scmg"):
+    if not doc.path.endswith(".scmg") or ls.too_large(params.text_document.uri):
         return None
-    try:
-        formatted = format_checked(doc.source, doc.path)
+    source = doc.source
+    try:  # a parse and a re-parse: on a thread, so that other requests are answered meanwhile
+        formatted = await asyncio.to_thread(format_checked, source, doc.path)
     except SpecError:
         return None  # text that does not parse is not formatted; its diagnostics say why
-    if formatted == doc.source:
+    if formatted == source:
         return []
-    end = T.Position(len(doc.lines), 0)
+    end = T.Position(len(source.splitlines(True)), 0)
     return [T.TextEdit(T.Range(T.Position(0, 0), end), formatted)]
 
 
 @server.feature(T.TEXT_DOCUMENT_SEMANTIC_TOKENS_FULL, LEGEND)
-def semantic_tokens_full(ls: ScmgServer, params: T.SemanticTokensParams) -> T.SemanticTokens:
+async def semantic_tokens_full(ls: ScmgServer, params: T.SemanticTokensParams) -> T.SemanticTokens:
     path = to_fs_path(params.text_document.uri)
     analysis = ls.analysis_for(params.text_document.uri)
     index = ls.last_index(analysis)
     doc = ls.workspace.get_text_document(params.text_document.uri)
-    if not path.endswith(".scmg"):
-        return T.SemanticTokens(data=[])  # YAML keeps its own highlighting
-    return T.SemanticTokens(data=semantic_tokens(doc.source, path, index))
+    if not path.endswith(".scmg") or ls.too_large(params.text_document.uri):
+        return T.SemanticTokens(data=[])  # YAML keeps its own highlighting; an unchecked document gets none
+    return T.SemanticTokens(data=await asyncio.to_thread(semantic_tokens, doc.source, path, index))
 
 
 _NAMED = re.compile(r"`([^`]+)`")
