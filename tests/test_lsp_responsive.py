@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import queue
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -178,12 +179,28 @@ def test_the_scheduler_stops_a_superseded_check_and_delivers_only_the_newest() -
     scheduler = CheckScheduler(check, lambda job, result: delivered.put(result), delay=0)
     scheduler.submit("a.scmg", "v1")
     assert started.wait(ANSWER_S)
+    # while the worker is busy with v1:
+    scheduler.submit("b.scmg", "w1")
+    scheduler.cancel("b.scmg")  # closed before its check started: never checked
+    scheduler.submit("d.scmg", "y1")
+    scheduler.submit("d.scmg", "y2")  # only the newest text is checked
     scheduler.submit("a.scmg", "v2")
     edited.set()
-    assert delivered.get(timeout=ANSWER_S) == "V2"
-    assert seen == ["v1", "v2"] and scheduler.superseded == 1
-    scheduler.delay = 0.5  # so that the cancel comes before the check starts
-    scheduler.submit("b.scmg", "w1")
-    scheduler.cancel("b.scmg")  # closed before it started: never checked
+    assert {delivered.get(timeout=ANSWER_S), delivered.get(timeout=ANSWER_S)} == {"V2", "Y2"}
     scheduler.submit("c.scmg", "x1")
-    assert delivered.get(timeout=ANSWER_S) == "X1" and "w1" not in seen
+    assert delivered.get(timeout=ANSWER_S) == "X1"
+    assert sorted(seen) == ["v1", "v2", "x1", "y2"] and scheduler.superseded == 1 and delivered.empty()
+
+
+def test_a_burst_of_edits_is_checked_once_it_pauses() -> None:
+    delivered: queue.Queue = queue.Queue()
+    scheduler = CheckScheduler(lambda job, checkpoint: job.text, lambda job, result: delivered.put(result), delay=60)
+    before = time.monotonic()
+    first = scheduler.submit("a.scmg", "t1")  # after a pause: due at once
+    assert first.due <= time.monotonic() and delivered.get(timeout=ANSWER_S) == "t1"
+    second = scheduler.submit("a.scmg", "t2")  # within 60 s of the last: waits for the burst to pause
+    third = scheduler.submit("a.scmg", "t3")
+    assert second.due >= before + 60 and third.due >= second.due
+    assert not scheduler.is_current(second) and scheduler.is_current(third)
+    scheduler.cancel("a.scmg")
+    assert not scheduler.is_current(third) and delivered.empty()

@@ -44,6 +44,11 @@ class Analysis:
             self._index = build_index(source, self.texts)
         return self._index
 
+    @property
+    def index_ready(self) -> bool:
+        """Whether reading :attr:`index` is free (built, or nothing to build it from)."""
+        return self._index is not None or (self.spec is None and self.partial is None)
+
     def diagnostics_by_file(self) -> dict[str, list[Diagnostic]]:
         out: dict[str, list[Diagnostic]] = {path: [] for path in self.texts} | {self.path: []}
         for d in self.diagnostics:

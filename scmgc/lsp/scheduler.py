@@ -4,8 +4,9 @@ document's newest text only.
 pygls runs the handlers on its event loop, so a check run there holds every other request
 (hover, completion, formatting, shutdown) until it ends: half a minute and more for a
 100,000-line document. Here a change only records the document's newest text
-(:meth:`CheckScheduler.submit`) and returns. The worker starts a document's check once its text
-has been left alone for ``delay`` seconds (typing debounced), and the check calls its
+(:meth:`CheckScheduler.submit`) and returns. The worker starts a document's check at once
+after a pause, and during a burst of edits (each within ``delay`` seconds of the one before)
+once the text has been left alone for ``delay`` seconds (typing debounced); the check calls its
 ``checkpoint`` between declarations, which raises :class:`Superseded` once a newer text was
 submitted or the document closed: a stale check stops within one declaration's parse. Every
 job carries its document's generation; a result is delivered only while that generation is
@@ -54,6 +55,7 @@ class CheckScheduler:
         self.delay = delay
         self._generations: dict[str, int] = {}
         self._pending: dict[str, Job] = {}
+        self._submitted: dict[str, float] = {}  # when each document's last text came
         self._wake = threading.Condition()
         self._worker: threading.Thread | None = None
         self.superseded = 0  # checks stopped by a newer text (for tests and benchmarks)
@@ -61,8 +63,11 @@ class CheckScheduler:
     def submit(self, path: str, text: str, refresh_includers: bool = True) -> Job:
         """Check ``text`` as ``path``'s newest text, replacing a pending one and stopping a
         running one."""
+        now = time.monotonic()
         with self._wake:
-            job = Job(path, text, self._bump(path), time.monotonic() + self.delay, refresh_includers)
+            burst = now - self._submitted.get(path, float("-inf")) < self.delay
+            self._submitted[path] = now
+            job = Job(path, text, self._bump(path), now + self.delay if burst else now, refresh_includers)
             self._pending[path] = job
             if self._worker is None:
                 self._worker = threading.Thread(target=self._run, name="scmgc-lsp-check", daemon=True)

@@ -3,8 +3,8 @@
 Each open document is analysed on open and on every change (:mod:`scmgc.lsp.analysis`) and its
 diagnostics published; documents that include a changed one are analysed again. Analyses run
 on a worker thread, debounced, a stale one stopped by the next edit (:mod:`scmgc.lsp.scheduler`),
-so requests are answered meanwhile from the last analysis; formatting and semantic tokens run
-on threads too. A document over ``maxDocumentSize`` bytes (an initialization option; the CLI's
+so requests are answered meanwhile from the last analysis; the name index a request reads, the
+formatting and the semantic tokens are built on threads too. A document over ``maxDocumentSize`` bytes (an initialization option; the CLI's
 limit by default) is not analysed: it gets one diagnostic saying so. After an
 analysis without errors, once typing pauses, a fast check runs in a child process
 (:mod:`scmgc.lsp.expect_check`) and a failed ``expect`` is published as a warning; the next edit
@@ -60,7 +60,7 @@ WORD_AT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*|<<")
 TOO_LARGE = "document-too-large"
 EXPECT_CHECK_TIMEOUT_S = 20.0
 EXPECT_CHECK_DELAY_S = 0.5  # after the last edit
-CHECK_DELAY_S = 0.05  # an analysis starts once a document's text is left alone this long
+CHECK_DELAY_S = 0.05  # in a burst of edits, an analysis waits until the text is left alone this long
 
 
 class ScmgServer(LanguageServer):
@@ -104,11 +104,18 @@ class ScmgServer(LanguageServer):
         self.checks.submit(doc.path, doc.source)
 
     def _check(self, job: Job, checkpoint) -> Analysis:
-        """The analysis of ``job`` (on the worker thread), its index built there too."""
-        analysis = self.analyzer.analyse(job.path, job.text, checkpoint)
-        checkpoint()
-        analysis.index  # noqa: B018 - built here, not on the first request
-        return analysis
+        """The analysis of ``job`` (on the worker thread; its index is built when a request needs it)."""
+        return self.analyzer.analyse(job.path, job.text, checkpoint)
+
+    async def indexed(self, uri: str) -> None:
+        """Build, on a thread, the index of every analysis a request on ``uri`` reads (seconds
+        for a large document: never on the event loop); newer analyses may come in meanwhile."""
+        path = to_fs_path(uri)
+        for _ in range(3):
+            pending = [a for a in [*self.includers(path), self.analyses.get(path)] if a is not None and not a.index_ready]
+            if not pending:
+                return
+            await asyncio.to_thread(lambda: [a.index for a in pending])
 
     def _hand_over(self, job: Job, analysis: Analysis) -> None:
         if self._loop is None:
@@ -331,7 +338,8 @@ def _occurrence(ls: ScmgServer, uri: str, pos: T.Position):
 
 
 @server.feature(T.TEXT_DOCUMENT_HOVER)
-def hover(ls: ScmgServer, params: T.HoverParams) -> T.Hover | None:
+async def hover(ls: ScmgServer, params: T.HoverParams) -> T.Hover | None:
+    await ls.indexed(params.text_document.uri)
     analysis, occ = _occurrence(ls, params.text_document.uri, params.position)
     if occ is not None:
         text = definition_markdown(analysis.index.definitions[occ.name], analysis)  # type: ignore[union-attr]
@@ -348,7 +356,8 @@ def hover(ls: ScmgServer, params: T.HoverParams) -> T.Hover | None:
 
 
 @server.feature(T.TEXT_DOCUMENT_COMPLETION, T.CompletionOptions(trigger_characters=["<", ",", "(", " "]))
-def completion(ls: ScmgServer, params: T.CompletionParams) -> T.CompletionList:
+async def completion(ls: ScmgServer, params: T.CompletionParams) -> T.CompletionList:
+    await ls.indexed(params.text_document.uri)
     doc = ls.workspace.get_text_document(params.text_document.uri)
     lines = doc.lines
     line = lines[params.position.line] if params.position.line < len(lines) else ""
@@ -366,7 +375,8 @@ def completion(ls: ScmgServer, params: T.CompletionParams) -> T.CompletionList:
 
 
 @server.feature(T.TEXT_DOCUMENT_DEFINITION)
-def definition(ls: ScmgServer, params: T.DefinitionParams) -> T.Location | None:
+async def definition(ls: ScmgServer, params: T.DefinitionParams) -> T.Location | None:
+    await ls.indexed(params.text_document.uri)
     analysis, occ = _occurrence(ls, params.text_document.uri, params.position)
     if occ is None:
         return None
@@ -375,7 +385,8 @@ def definition(ls: ScmgServer, params: T.DefinitionParams) -> T.Location | None:
 
 
 @server.feature(T.TEXT_DOCUMENT_REFERENCES)
-def references(ls: ScmgServer, params: T.ReferenceParams) -> list[T.Location]:
+async def references(ls: ScmgServer, params: T.ReferenceParams) -> list[T.Location]:
+    await ls.indexed(params.text_document.uri)
     analysis, occ = _occurrence(ls, params.text_document.uri, params.position)
     if occ is None:
         return []
@@ -384,13 +395,15 @@ def references(ls: ScmgServer, params: T.ReferenceParams) -> list[T.Location]:
 
 
 @server.feature(T.TEXT_DOCUMENT_PREPARE_RENAME)
-def prepare_rename(ls: ScmgServer, params: T.PrepareRenameParams) -> T.Range | None:
+async def prepare_rename(ls: ScmgServer, params: T.PrepareRenameParams) -> T.Range | None:
+    await ls.indexed(params.text_document.uri)
     _, occ = _occurrence(ls, params.text_document.uri, params.position)
     return None if occ is None else occurrence_range(occ)
 
 
 @server.feature(T.TEXT_DOCUMENT_RENAME)
-def rename(ls: ScmgServer, params: T.RenameParams) -> T.WorkspaceEdit | None:
+async def rename(ls: ScmgServer, params: T.RenameParams) -> T.WorkspaceEdit | None:
+    await ls.indexed(params.text_document.uri)
     analysis, occ = _occurrence(ls, params.text_document.uri, params.position)
     if occ is None:
         return None
@@ -405,7 +418,8 @@ def rename(ls: ScmgServer, params: T.RenameParams) -> T.WorkspaceEdit | None:
 
 
 @server.feature(T.TEXT_DOCUMENT_DOCUMENT_SYMBOL)
-def document_symbols(ls: ScmgServer, params: T.DocumentSymbolParams) -> list[T.DocumentSymbol]:
+async def document_symbols(ls: ScmgServer, params: T.DocumentSymbolParams) -> list[T.DocumentSymbol]:
+    await ls.indexed(params.text_document.uri)
     path = to_fs_path(params.text_document.uri)
     analysis = ls.analyses.get(path)
     if analysis is None or analysis.index is None:
@@ -437,6 +451,7 @@ async def formatting(ls: ScmgServer, params: T.DocumentFormattingParams) -> list
 @server.feature(T.TEXT_DOCUMENT_SEMANTIC_TOKENS_FULL, LEGEND)
 async def semantic_tokens_full(ls: ScmgServer, params: T.SemanticTokensParams) -> T.SemanticTokens:
     path = to_fs_path(params.text_document.uri)
+    await ls.indexed(params.text_document.uri)
     analysis = ls.analysis_for(params.text_document.uri)
     index = ls.last_index(analysis)
     doc = ls.workspace.get_text_document(params.text_document.uri)
