@@ -27,7 +27,8 @@ def test_manifest_names_existing_files_and_the_servers_settings() -> None:
     assert [p for p in paths if not (EXTENSION / p).is_file()] == []
     assert contributes["grammars"][0]["scopeName"] == GRAMMAR["scopeName"] == "source.scmg"
     settings = set(contributes["configuration"]["properties"])
-    assert settings == {"scmg.server.command", "scmg.server.args", "scmg.expectCheck", "scmg.expectCheckTimeout"}
+    assert settings == {"scmg.server.command", "scmg.server.args", "scmg.expectCheck", "scmg.expectCheckTimeout",
+                        "scmg.maxDocumentSize"}
     client = (EXTENSION / "extension.js").read_text(encoding="utf-8")
     assert "expectCheck:" in client and "expectCheckTimeout:" in client  # what scmgc.lsp.server reads
 

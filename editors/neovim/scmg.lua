@@ -17,7 +17,8 @@ vim.api.nvim_create_autocmd("FileType", {
       name = "scmgc",
       cmd = { vim.g.scmgc_command or "scmgc", "lsp" },
       root_dir = vim.fn.fnamemodify(vim.api.nvim_buf_get_name(args.buf), ":p:h"),
-      init_options = { expectCheck = vim.g.scmgc_expect_check ~= false },
+      init_options = { expectCheck = vim.g.scmgc_expect_check ~= false,
+                       maxDocumentSize = vim.g.scmgc_max_document_size }, -- nil: the server's 1 MB
     }
     if vim.lsp.start then -- 0.8+
       vim.lsp.start(config)

@@ -20,6 +20,7 @@ function activate(context) {
     initializationOptions: {
       expectCheck: config.get("expectCheck", true),
       expectCheckTimeout: config.get("expectCheckTimeout", 20),
+      maxDocumentSize: config.get("maxDocumentSize", 1000000),
     },
     synchronize: { configurationSection: "scmg" },
   };
