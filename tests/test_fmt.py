@@ -187,3 +187,8 @@ def test_lsp_formatting_keeps_line_endings(lsp, n: int, source: bytes, expected:
     else:
         assert [e["newText"] for e in edits] == [expected.decode("utf-8")]
         assert edits[0]["range"]["start"] == {"line": 0, "character": 0}
+
+
+def test_fmt_stdin_that_is_not_utf8_is_a_clear_error() -> None:
+    piped = CliRunner().invoke(main, ["fmt", "-"], input=b"scmg m\n\xff\n")
+    assert piped.exit_code == 2 and "standard input is not UTF-8 text (byte 7)" in piped.output
