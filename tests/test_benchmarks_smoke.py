@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.benchmark  # runs benchmarks/*.py --quick in subprocesses (docs/testing.md)
+
 REPO = Path(__file__).resolve().parent.parent
 SCRIPT = REPO / "benchmarks" / "verify.py"
 COLUMNS = ("model", "type", "states", "transitions", "embedded_s", "explore_s", "prism_games_s", "storm_s",
@@ -104,7 +106,7 @@ def test_memory_quick_measures_both_engines_on_the_same_model(tmp_path: Path) ->
 REAL_LOGS = REPO.parent / "shared" / "reference" / "prism-games-logs"
 
 
-@pytest.mark.skipif(not (REAL_LOGS / "paper_listing.log").is_file(), reason=f"real PRISM-games logs not at {REAL_LOGS}")
+@pytest.mark.usefixtures("shared_reference")
 def test_zero_sum_reads_prism_games_own_times_from_its_real_log(capsys) -> None:
     """``--zero-sum`` puts PRISM-games' own "Time for model checking" of each property beside the
     embedded time: here read from real PRISM-games 3.2.5 output (the paper's csg, 4 properties)."""

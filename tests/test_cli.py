@@ -110,7 +110,7 @@ def test_check_fails_with_exit_1_when_expect_is_wrong(small_spec):
     assert "NO" in out
 
 
-@pytest.mark.skipif(not REFERENCE.exists(), reason="shared/reference not present")
+@pytest.mark.usefixtures("shared_reference")
 def test_check_prism_model_with_props_constants():
     model = REFERENCE / "smgs" / "smg_example.prism"
     code, out, err = run("check", str(model), "-D", "k=3", "--json")

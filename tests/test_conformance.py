@@ -2,7 +2,8 @@
 engine supports must match the file's ``// RESULT`` within 1e-5 (relative; true/false exactly).
 
 The suite lives outside the repository (GPL data, see ../shared/reference/README.md); without it
-this module is skipped. ``pytest -s tests/test_conformance.py`` prints what is unsupported.
+this module fails to load, naming the path (CI has a copy: a missing one is an error, not a skip).
+``pytest -s tests/test_conformance.py`` prints what is unsupported.
 Constants: ``// RESULT (k=3): v`` pins a value; the others come from ``X.args`` / ``X.props.args``
 (``-const k=0:5`` is a range; every value is checked).
 """
@@ -21,7 +22,8 @@ import pytest
 
 REFERENCE = Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "prism-games-tests"
 if not REFERENCE.is_dir():
-    pytest.skip(f"PRISM-games test suite not found at {REFERENCE}", allow_module_level=True)
+    pytest.fail(f"{REFERENCE} not found: copy shared/ (PRISM-games reference data) beside the clone, "
+                "see docs/testing.md", pytrace=False)
 from scmgc.prism_import import properties as prism_import  # noqa: E402
 from scmgc.prism_import.model import load_model  # noqa: E402
 from scmgc.prism_import.results import parse_result_annotations  # noqa: E402

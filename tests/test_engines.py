@@ -30,6 +30,9 @@ ENGINE_FIXTURES = FIXTURES / "engines"
 PRISM_GAMES_OUTPUT = FIXTURES / "prism_games_output"
 REFERENCE = Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "prism-games-tests"
 MDP_REWARDS = REFERENCE / "smgs" / "rewards" / "mdp_rewards.nm"
+if not REFERENCE.is_dir():  # the cases below are read from it at collection; CI has a copy
+    pytest.fail(f"{REFERENCE} not found: copy shared/ (PRISM-games reference data) beside the clone, "
+                "see docs/testing.md", pytrace=False)
 
 ROBOT = ENGINE_FIXTURES / "robot_choice.nm"
 TURNS = ENGINE_FIXTURES / "turns.smg"
@@ -64,20 +67,16 @@ def recorded_output(path: Path) -> str:
 
 # --- Storm ---------------------------------------------------------------------------------------
 
-REFERENCE_CASES = annotated_properties(Path(f"{MDP_REWARDS}.props")) if MDP_REWARDS.exists() else []
+REFERENCE_CASES = annotated_properties(Path(f"{MDP_REWARDS}.props"))
 
 
 @pytest.fixture(scope="module")
 def mdp_rewards_result():
     pytest.importorskip("stormpy")
-    if not MDP_REWARDS.exists():
-        pytest.skip(f"reference tests not found at {REFERENCE}")
     return check_with_storm(MDP_REWARDS, [prop for prop, _ in REFERENCE_CASES])
 
 
 def test_reference_cases_were_read():
-    if not MDP_REWARDS.exists():
-        pytest.skip(f"reference tests not found at {REFERENCE}")
     # 24 annotated properties; the 4 commented out (C without bound) must not shift the pairing.
     assert len(REFERENCE_CASES) == 24
     assert REFERENCE_CASES[4] == ('R{"a"}max=? [ I=0 ]', 2.0)
@@ -97,7 +96,7 @@ def test_storm_reference_model_size(mdp_rewards_result):
     assert mdp_rewards_result.model == EngineModelStats(states=4, transitions=10, choices=7, model_type="smg")
 
 
-REFERENCE_PROPS = sorted(REFERENCE.rglob("*.props")) if REFERENCE.exists() else []
+REFERENCE_PROPS = sorted(REFERENCE.rglob("*.props"))
 
 
 def reference_constants(model: Path) -> dict[str, str] | None:
@@ -312,7 +311,7 @@ REAL_OUTPUT = {
 }
 
 
-@pytest.mark.skipif(not REAL_LOGS.is_dir(), reason=f"real PRISM-games logs not found at {REAL_LOGS}")
+@pytest.mark.usefixtures("shared_reference")
 @pytest.mark.parametrize("name", sorted(REAL_OUTPUT))
 def test_prism_games_real_output(name):
     stats, values, build_time = REAL_OUTPUT[name]
@@ -370,6 +369,7 @@ def test_prism_games_timeout_stops_the_whole_process_group(tmp_path):
 
 
 @pytest.mark.skipif(find_prism_games() is None, reason="PRISM-games is not installed")
+@pytest.mark.external
 def test_prism_games_end_to_end():
     robot = check_with_prism_games(ROBOT, ["const int k", *(p for p, _ in ROBOT_CASES[:7])], ROBOT_CONSTANTS,
                                    timeout_s=120)
@@ -389,8 +389,6 @@ def test_prism_games_end_to_end():
 def test_storm_smg_it_cannot_parse_is_unsupported():
     pytest.importorskip("stormpy")
     model = REFERENCE / "smgs" / "rewards" / "r0test.prism"
-    if not model.exists():
-        pytest.skip(f"reference tests not found at {REFERENCE}")
     # PRISM-games accepts a player that owns nothing (`player player2 endplayer`); Storm does not.
     result = check_with_storm(model, ['<<1>> R{"r0"}max=? [F0 m=2]'])
     assert result.model is None
@@ -477,13 +475,12 @@ def test_storm_lists_what_the_mdp_target_cannot_express(tmp_path):
     assert "to-mdp target cannot express it" in rows["alone"].unsupported and "<<r1>>" in rows["alone"].text
 
 
+@pytest.mark.usefixtures("shared_reference")
 def test_prism_games_property_it_rejects_is_checked_alone(tmp_path):
     """PRISM-games stops at a properties file with one property it cannot read; the adapter then
     checks them one at a time. A stand-in launcher replays the real matching-pennies log for a
     file without `<<>>` and fails like a properties-file error otherwise (that message is ours)."""
     real_log = REAL_LOGS / "matching_pennies.log"
-    if not real_log.exists():
-        pytest.skip(f"real PRISM-games logs not found at {REAL_LOGS}")
     launcher = tmp_path / "prism"
     launcher.write_text(
         "#!/bin/sh\n"

@@ -26,7 +26,8 @@ PAPER = ROOT / "specs" / "paper-warehouse.scmg"
 def _reference(name: str) -> Path:
     path = REFERENCE / name
     if not path.exists():
-        pytest.skip(f"reference model not found at {path}")
+        pytest.fail(f"{path} not found: copy shared/ (PRISM-games reference data) beside the clone, "
+                    "see docs/testing.md", pytrace=False)
     return path
 
 
@@ -226,6 +227,7 @@ def test_model_env_of_a_derived_mdp_has_one_agent_choosing_joint_actions():
     assert enabled == ["r1_down__r2_down", "r1_down__r2_left", "r1_right__r2_down", "r1_right__r2_left"]
 
 
+@pytest.mark.slow
 def test_initial_states_of_an_init_predicate_are_drawn_uniformly_from_it():
     game = load_game(ROOT / "specs" / "rware-tiny-2ag.scmg")
     n = 20_000

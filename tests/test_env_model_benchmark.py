@@ -8,6 +8,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.benchmark  # runs benchmarks/env.py in a subprocess (docs/testing.md)
+
 REPO = Path(__file__).resolve().parent.parent
 
 

@@ -24,7 +24,8 @@ REFERENCE = ROOT.parent / "shared" / "reference" / "prism-games-tests"
 def _reference(name: str):
     path = REFERENCE / name
     if not path.exists():
-        pytest.skip(f"reference model not found at {path}")
+        pytest.fail(f"{path} not found: copy shared/ (PRISM-games reference data) beside the clone, "
+                    "see docs/testing.md", pytrace=False)
     return load_model(path)
 
 

@@ -90,7 +90,8 @@ def test_every_bundled_spec_has_golden_files_and_a_storm_cross_check():
     assert {(s.stem, t) for s, t in STORM_CASES} == set(STORM_STATES)
 
 
-@pytest.mark.parametrize("spec, model_type", STORM_CASES, ids=[f"{s.stem}.{t}" for s, t in STORM_CASES])
+@pytest.mark.parametrize("spec, model_type", [  # Storm builds the 386,262-state smg in seconds
+    pytest.param(s, t, marks=[pytest.mark.slow] if t == "smg" else [], id=f"{s.stem}.{t}") for s, t in STORM_CASES])
 def test_storm_builds_the_derived_model(spec: Path, model_type: str, monkeypatch, tmp_path):
     stormpy = pytest.importorskip("stormpy")
     model, _ = _emit(spec, model_type, monkeypatch)
@@ -121,13 +122,12 @@ def test_state_counts_agree_with_the_explorer(spec: Path, monkeypatch):
 MDP_CASES = [spec for spec, t in STORM_CASES if t == "mdp"]
 
 
-@pytest.mark.skipif(not MDP_CASES, reason="no spec with a measured mdp")
-@pytest.mark.parametrize("spec", MDP_CASES, ids=lambda s: s.stem)
+@pytest.mark.parametrize("spec", MDP_CASES, ids=lambda s: s.stem)  # none: a collection error
 def test_storm_on_the_mdp_agrees_with_the_engine_on_the_csg(spec: Path, monkeypatch, tmp_path):
     """Coalitions of all players are exactly the mdp's P/R: Storm's values on the derived mdp equal
     scmgc's engine's on the csg."""
     stormpy = pytest.importorskip("stormpy")
-    check = pytest.importorskip("scmgc.verify.check").check
+    from scmgc.verify.check import check
     model, props = _emit(spec, "mdp", monkeypatch)
     path = tmp_path / "model.prism"
     path.write_text(model)

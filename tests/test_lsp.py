@@ -13,6 +13,8 @@ from scmgc.lsp.client import LspClient
 from scmgc.syntax.format import format_text
 from scmgc.syntax.parser import parse_text
 
+pytestmark = pytest.mark.editor  # drives the language server over stdio (docs/testing.md)
+
 ROOT = Path(__file__).resolve().parent.parent
 WAREHOUSE = (ROOT / "specs/paper-warehouse.scmg").read_text(encoding="utf-8")
 

@@ -6,6 +6,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = [pytest.mark.benchmark, pytest.mark.editor]  # benchmarks/lsp.py in a subprocess (docs/testing.md)
+
 REPO = Path(__file__).resolve().parent.parent
 
 

@@ -19,6 +19,8 @@ from scmgc.lsp.semantic import semantic_tokens
 from scmgc.syntax.format import format_checked, format_text
 from scmgc.syntax.parser import parse_text
 
+pytestmark = pytest.mark.editor  # the language server's analysis under hypothesis (docs/testing.md)
+
 ROOT = Path(__file__).resolve().parent.parent
 
 

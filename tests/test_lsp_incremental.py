@@ -13,6 +13,8 @@ from scmgc.diagnostics import SpecError
 from scmgc.lsp.incremental import IncrementalParser
 from scmgc.syntax.parser import parse_text
 
+pytestmark = pytest.mark.editor  # the language server's incremental parser (docs/testing.md)
+
 ROOT = Path(__file__).resolve().parent.parent
 BUNDLED = sorted((ROOT / "specs").glob("*.scmg")) + sorted((ROOT / "examples").rglob("*.scmg"))
 

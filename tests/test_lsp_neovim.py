@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = [pytest.mark.editor, pytest.mark.external]  # Neovim (docs/testing.md)
+
 ROOT = Path(__file__).resolve().parent.parent
 PROBE = """
 local client = vim.lsp.start_client({

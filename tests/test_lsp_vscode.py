@@ -15,6 +15,8 @@ import pytest
 
 from scmgc.warehouse.model import BUILTIN_PREDICATES
 
+pytestmark = pytest.mark.editor  # the VS Code extension (its grammar test needs npx) (docs/testing.md)
+
 EXTENSION = Path(__file__).resolve().parent.parent / "editors/vscode"
 MANIFEST = json.loads((EXTENSION / "package.json").read_text(encoding="utf-8"))
 GRAMMAR = json.loads((EXTENSION / "syntaxes/scmg.tmLanguage.json").read_text(encoding="utf-8"))

@@ -23,7 +23,8 @@ REFERENCE = Path(__file__).parents[1] / "../shared/reference/prism-games-tests"
 def reference(relative: str) -> Path:
     path = REFERENCE / relative
     if not path.exists():
-        pytest.skip(f"PRISM-games reference tests not present ({REFERENCE})")
+        pytest.fail(f"{path} not found: copy shared/ (PRISM-games reference data) beside the clone, "
+                    "see docs/testing.md", pytrace=False)
     return path
 
 

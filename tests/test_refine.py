@@ -202,6 +202,7 @@ def test_report_markdown_lists_every_iteration(tmp_path: Path) -> None:
     ("paper-listing.scmg", 12, (54450, 54010)),
     ("paper-warehouse.scmg", 28, (24828, 47872)),
 ])
+@pytest.mark.slow
 def test_paper_refinement(spec: str, rules: int, states: tuple[int, int], tmp_path: Path) -> None:
     run = run_refine(SPECS / spec, output=tmp_path / spec)
     result = run.result

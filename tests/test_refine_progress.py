@@ -5,8 +5,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from scmgc.refine.command import partial_output, run_refine
 from scmgc.refine.loop import refine
+
+pytestmark = pytest.mark.slow  # two refinements, two seconds each (docs/testing.md)
 
 ADJACENT = ("robot r1 at (0, 0)\nrobot r2 at (1, 0)\n"
             "safety s1: <<r1, r2>> Pmax=? [F collision]\n"

@@ -16,6 +16,8 @@ from scmgc.refine.spec_text import SpecNames, load_spec_text
 from scmgc.refine.writeback import forbid_line
 from scmgc.verify import explore
 
+pytestmark = pytest.mark.slow  # three-robot refinements: about 40 s (docs/testing.md)
+
 THREE_ROBOTS = '''scmg three_tiny
 layout l = """
   .x.

@@ -17,6 +17,8 @@ from scmgc.cli import main
 from scmgc.train import trainer as T
 from scmgc.train.config import resolve
 
+pytestmark = pytest.mark.learning  # its fixture trains eight short runs (docs/testing.md)
+
 CORRIDOR = Path(__file__).resolve().parents[1] / "examples" / "corridor-2ag.scmg"
 COMMON = {"num_envs": 8, "max_steps": 20, "steps": 800, "checkpoint_every": 100}
 ALGOS = {"seac": {}, "scpo": {"rollout_length": 10, "critic_epochs": 1, "shield": False}}

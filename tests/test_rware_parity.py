@@ -42,6 +42,7 @@ def snapshot_of(env: "rw.Warehouse") -> dict:
 
 # 20 copies x 1,000 steps: 20,000 random joint actions on each spec (benchmarks/env_warehouse.py --parity runs longer)
 @pytest.mark.parametrize("spec, shelf_rows, agents, steps", [("rware-tiny-2ag", 1, 2, 1000), ("rware-small-4ag", 2, 4, 1000)])
+@pytest.mark.slow
 def test_random_joint_actions_match_rware(spec, shelf_rows, agents, steps):
     B, episode = 20, 200  # episodes end at rware's max_steps
     rwares = [rware_env(shelf_rows, agents) for _ in range(B)]
@@ -71,6 +72,7 @@ def test_random_joint_actions_match_rware(spec, shelf_rows, agents, steps):
     assert dones == B * (steps // episode)  # every episode ended exactly when rware said done
 
 
+@pytest.mark.slow
 def test_single_env_matches_rware():
     """The single env (plain-Python step, scalar.py) against rware on small-4ag, whose four robots
     meet often enough to exercise the resolver: 2,000 random joint actions."""

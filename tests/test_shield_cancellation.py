@@ -53,6 +53,7 @@ def test_the_heading_model_lists_each_robots_cancellable_actions(game):
         ("r1_forward", "r1_noop"), ("r1_toggle_load", "r1_noop"), ("r2_forward", "r2_noop"), ("r2_toggle_load", "r2_noop")]
 
 
+@pytest.mark.slow
 def test_a_robot_a_shelf_may_stop_is_not_counted_on_to_clear_the_way(game):
     # r1, loaded, at (1,3) facing the shelf cell (1,2); r2, loaded, at (0,3) facing r1
     state = {"r1_x": 1, "r1_y": 3, "r1_load": 1, "r1_dir": UP, "r2_x": 0, "r2_y": 3, "r2_load": 1, "r2_dir": RIGHT,
@@ -77,6 +78,7 @@ def _shielded_collision_cost(spec: Path, game, steps: int) -> float:
     return total
 
 
+@pytest.mark.slow
 def test_shielded_random_robots_on_the_warehouse_env_never_collide(spec, game):
     assert _shielded_collision_cost(spec, game, 500) == 0.0  # 32,000 env steps
     assert _shielded_collision_cost(spec, replace(game, cancellable=()), 500) > 0  # what the old shield let through

@@ -103,6 +103,7 @@ def test_a_shield_of_another_model_is_refused(small, paper):
         Shielded(ModelEnv(game), renamed)
 
 
+@pytest.mark.slow
 def test_a_million_shielded_random_steps_on_the_paper_case_study_never_collide(paper):
     game, shield = paper
     B, T = 1000, 1000

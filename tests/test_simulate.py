@@ -86,6 +86,7 @@ def test_shield_removes_every_collision(tmp_path):
     assert len({cell(r, "r1") for r in rows}) > 3  # the robots still move
 
 
+@pytest.mark.slow
 def test_gif_has_a_frame_per_state(tmp_path):
     gif = tmp_path / "run.gif"
     out, _ = simulate(tmp_path, "--steps", "12", "--gif", str(gif))
@@ -108,12 +109,14 @@ def warehouse_run(tmp_path_factory) -> Path:
     return T.Trainer.create(CORRIDOR, "iac", cfg, 0, tmp_path_factory.mktemp("runs"), "warehouse").train().run
 
 
+@pytest.mark.learning
 def test_learned_policy_runs_as_trained(tmp_path, seac_run):
     out, rows = simulate(tmp_path, "--policy", str(seac_run), "--steps", "30")
     assert f"30 steps of the policy of {seac_run} (seac) on the model env, seed 0, shield on: 0 collision step(s)" in out
     assert len(rows) == 31
 
 
+@pytest.mark.learning
 def test_policy_trained_on_the_warehouse_env_runs_there(tmp_path, warehouse_run):
     gif = tmp_path / "w.gif"
     out, rows = simulate(tmp_path, "--policy", str(warehouse_run), "--steps", "20", "--gif", str(gif))
@@ -126,6 +129,7 @@ def test_policy_trained_on_the_warehouse_env_runs_there(tmp_path, warehouse_run)
     (["--policy", "{run}", "--spec", str(OTHER_SPEC)], "was trained on"),
     (["--policy", "{run}", "--env", "warehouse"], "was trained on the model env, not the warehouse env"),
 ])
+@pytest.mark.learning
 def test_bad_simulate_input_is_a_diagnostic(tmp_path, seac_run, args, message):
     argv = [a.format(run=seac_run) for a in args]
     spec = str(CORRIDOR)

@@ -20,7 +20,7 @@ from scmgc.verify.strategy import Strategy, select_property, synthesize, write_s
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT.parent / "shared" / "reference" / "prism-games-tests"
-needs_reference = pytest.mark.skipif(not REFERENCE.is_dir(), reason="PRISM-games reference tests absent")
+needs_reference = pytest.mark.usefixtures("shared_reference")  # fails, naming the path, where it is absent
 
 TRAP = """mdp
 module trap

@@ -48,6 +48,7 @@ def cfg(tmp_path) -> Path:
     return path
 
 
+@pytest.mark.learning
 def test_killed_sweep_resumes_and_skips_finished_runs(tmp_path, cfg):
     out = tmp_path / "runs"
     first = out / "seac" / "corridor-2ag-seac-s0"
@@ -74,6 +75,7 @@ def test_killed_sweep_resumes_and_skips_finished_runs(tmp_path, cfg):
     assert sum(f"{r}: skipped" in res.output for r in runs) == len(done_before)
 
 
+@pytest.mark.learning
 def test_sweep_extends_a_finished_run(tmp_path, cfg):
     out = tmp_path / "runs"
     args = ["sweep", str(CORRIDOR), "--algos", "iac", "--seeds", "0", "--envs", "8", "--jobs", "1",
@@ -86,6 +88,8 @@ def test_sweep_extends_a_finished_run(tmp_path, cfg):
     assert [r["env_steps"] for r in read_progress(folder / "progress.csv")] == [40.0 * k for k in range(1, 11)]
 
 
+@pytest.mark.learning
+@pytest.mark.external
 def test_ray_backend_runs_the_sweep(tmp_path, cfg):
     pytest.importorskip("ray")  # the optional extra (CI installs it)
     out = tmp_path / "runs"
@@ -107,6 +111,7 @@ def test_bad_sweep_arguments_are_diagnostics(tmp_path, args, message):
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.learning
 def test_a_stopped_sweep_checkpoints_its_running_run_and_starts_no_other(tmp_path, cfg, sig):
     """Ctrl-C (or a scheduler's SIGTERM) sent to the sweep alone: the run in training checkpoints and
     stops, no queued run starts, and the sweep exits 130 (it used to keep training every queued

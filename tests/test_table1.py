@@ -15,6 +15,8 @@ from scmgc.frontend import load_game
 from scmgc.passes import run_passes
 from scmgc.verify import check
 
+pytestmark = pytest.mark.slow  # checks both case studies' csg and mdp: about 25 s (docs/testing.md)
+
 ROOT = Path(__file__).resolve().parents[1]
 TABLE_1 = {"P1": 1.0, "P2": 0.0, "P3": 1.0, "S1": 1.0}
 #: States and transitions of each case study's csg (and, by construction, of its mdp).

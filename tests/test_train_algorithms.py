@@ -4,6 +4,7 @@ finishes episodes, changes every agent's policy and logs finite losses."""
 
 from __future__ import annotations
 
+import copy
 import math
 from pathlib import Path
 
@@ -12,6 +13,8 @@ import torch
 
 from scmgc.train.config import resolve
 from scmgc.train.trainer import Trainer, read_progress, set_threads
+
+pytestmark = pytest.mark.learning  # twenty smoke trainings (docs/testing.md)
 
 CORRIDOR = Path(__file__).resolve().parents[1] / "examples" / "corridor-2ag.scmg"
 SMALL = {"num_envs": 8, "max_steps": 10, "steps": 400}
@@ -30,14 +33,19 @@ set_threads(1)
 def test_smoke_run(algo, shield, env, tmp_path):
     cfg = resolve(algo, SMALL, PER_ALGO[algo], {"shield": shield})
     tr = Trainer.create(CORRIDOR, algo, cfg, 0, tmp_path, env)
-    start = [p.detach().clone() for p in tr.algorithm.actors.parameters()]
+    start = copy.deepcopy(tr.algorithm.actors)
     result = tr.train()
     assert result.env_steps >= 400 and not result.interrupted
     rows = read_progress(tr.run / "progress.csv")
     assert rows[-1]["episodes"] >= 8 * 3  # 10-step episodes
     losses = [v for k, v in rows[-1].items() if k.startswith("losses/")]
     assert losses and all(math.isfinite(v) for v in losses)
-    moved = [not torch.equal(a, b) for a, b in zip(start, tr.algorithm.actors.parameters())]
-    assert any(moved)
+    # every agent's policy, not just some parameter: each agent's logits on fixed observations
+    # (SNAC's agents share one network and differ by their one-hot index, so compare outputs)
+    obs = torch.randn(16, tr.collector.encoder.obs_dim, generator=torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        unchanged = [i for i in range(start.n_agents)
+                     if torch.equal(start.agent_logits(i, obs), tr.algorithm.actors.agent_logits(i, obs))]
+    assert start.n_agents == 2 and not unchanged, f"{algo}: agents {unchanged} kept their initial policy"
     if shield:
         assert rows[-1]["cost/collision"] == 0.0

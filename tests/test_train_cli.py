@@ -13,6 +13,7 @@ from scmgc.train.trainer import read_progress
 CORRIDOR = str(Path(__file__).resolve().parents[1] / "examples" / "corridor-2ag.scmg")
 
 
+@pytest.mark.learning
 def test_train_runs_each_seed_and_reports(tmp_path):
     (tmp_path / "cfg.yaml").write_text("max_steps: 10\nsteps: 100000\n")  # the command line wins over steps
     res = CliRunner().invoke(main, ["train", CORRIDOR, "--algo", "iac", "--steps", "400", "--envs", "8",

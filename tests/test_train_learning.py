@@ -14,6 +14,8 @@ from scmgc.train.config import resolve
 from scmgc.train.policy import Actors
 from scmgc.train.trainer import Trainer, set_threads
 
+pytestmark = pytest.mark.learning  # fixed training budgets, about 20 s per algorithm (docs/testing.md)
+
 CORRIDOR = Path(__file__).resolve().parents[1] / "examples" / "corridor-2ag.scmg"
 ENV = {"num_envs": 64, "max_steps": 50}
 #: The budgets and the one departure from the defaults: SEAC's step size, 0.002 instead of the

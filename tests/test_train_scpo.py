@@ -31,6 +31,7 @@ def scpo(shield: bool, **settings) -> SCPO:
 
 
 @pytest.mark.parametrize("shield, hard_cost_zero", [(True, True), (False, False)])
+@pytest.mark.learning
 def test_shield_keeps_every_episodes_hard_cost_at_zero(shield, hard_cost_zero):
     algo = scpo(shield)
     costs = []

@@ -48,6 +48,7 @@ def interrupt_at(tr: T.Trainer, update: int) -> None:
 
 
 @pytest.mark.parametrize("algo", ["scpo", "seac"])
+@pytest.mark.learning
 def test_resumed_run_equals_uninterrupted_run(algo, tmp_path, monkeypatch):
     monkeypatch.setattr(T, "LOG_EVERY_STEPS", 0)  # a progress row per update
     cfg = config(algo)
@@ -69,6 +70,7 @@ def test_resumed_run_equals_uninterrupted_run(algo, tmp_path, monkeypatch):
     assert all(torch.equal(a, b) for a, b in zip(params(whole), params(resumed)))
 
 
+@pytest.mark.learning
 def test_runs_are_deterministic_per_seed(tmp_path, monkeypatch):
     monkeypatch.setattr(T, "LOG_EVERY_STEPS", 0)
     cfg = config("scpo")

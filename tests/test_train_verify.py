@@ -31,6 +31,7 @@ def close_start(tmp_path_factory) -> Path:
 
 @pytest.mark.parametrize("spec, shield", [("close", False), ("examples/corridor-2ag.scmg", True)],
                          ids=["paper-listing-no-shield", "corridor-shield"])
+@pytest.mark.learning
 def test_induced_chain_agrees_with_monte_carlo(close_start, tmp_path, spec, shield):
     # the shielded run also verifies during training (--verify-every 2), after updates 2 and 4
     cfg = resolve("iac", {"steps": 640, "num_envs": 32, "max_steps": 20, "shield": shield,
@@ -62,6 +63,7 @@ def test_clopper_pearson_95(k, n, low, high):
 
 @pytest.mark.parametrize("spec, shield", [("examples/forbid-zones.scmg", False), ("specs/paper-warehouse.scmg", True)],
                          ids=["forbid-zones-no-shield", "paper-warehouse-shield"])
+@pytest.mark.learning
 def test_statistical_model_checking_on_the_warehouse_env(tmp_path, spec, shield):
     # The warehouse env has no explored chain to check: verify-policy estimates each safety
     # property's event over episodes, with a Clopper-Pearson interval, on the env's model state.

@@ -184,6 +184,7 @@ def test_state_count_open_3x3_absolute(starts, states, same_cell, swapped):
     assert sum(s["swap_r1_r2"] for s in reached) == swapped
 
 
+@pytest.mark.slow
 def test_state_count_open_3x3_heading():
     # rware's robots can wait and turn: all 81 position pairs with all 4 x 4 headings, plus, for each
     # of the 24 ordered adjacent pairs, the one state right after a swap (headings then opposite).
