@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import pytest
 
+ROOT = Path(__file__).resolve().parents[1]
 SMALL_GRID = '''scmg t
 layout small = """
   .....
@@ -26,7 +28,7 @@ def grid_spec():
 
 #: PRISM-games' test suite and real logs: GPL data kept outside the repository, beside the clone
 #: (../shared/reference/README.md). CI has a copy, so its absence is an error, never a skip.
-SHARED_REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference"
+SHARED_REFERENCE = ROOT.parent / "shared" / "reference"
 
 
 @pytest.fixture(scope="session")
@@ -36,3 +38,31 @@ def shared_reference() -> Path:
         pytest.fail(f"{SHARED_REFERENCE} not found: the PRISM-games reference data must sit beside the "
                     "clone (copy shared/ next to the repository, see docs/testing.md)", pytrace=False)
     return SHARED_REFERENCE
+
+
+class CaseStudies:
+    """The bundled case studies (``specs/<name>.scmg``: paper-listing, paper-warehouse), each
+    loaded, derived and checked at most once per session: several modules assert on the same
+    54,450- and 24,828-state models, and a check of the listing alone takes seconds. Games are
+    frozen IR and results are read only, so sharing them changes no test's inputs."""
+
+    @functools.cache
+    def game(self, name: str, model_type: str = "csg"):
+        """The spec's game as the front end builds it (``csg``), or the derived ``mdp``."""
+        from scmgc.frontend import load_game
+        from scmgc.passes import run_passes
+
+        csg = load_game(ROOT / "specs" / f"{name}.scmg")
+        return csg if model_type == "csg" else run_passes(csg, [f"to-{model_type}"])
+
+    @functools.cache
+    def checked(self, name: str, model_type: str = "csg"):
+        """``scmgc.verify.check`` of that game: every property of the spec."""
+        from scmgc.verify import check
+
+        return check(self.game(name, model_type))
+
+
+@pytest.fixture(scope="session")
+def case_studies() -> CaseStudies:
+    return CaseStudies()

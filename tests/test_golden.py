@@ -123,11 +123,10 @@ MDP_CASES = [spec for spec, t in STORM_CASES if t == "mdp"]
 
 
 @pytest.mark.parametrize("spec", MDP_CASES, ids=lambda s: s.stem)  # none: a collection error
-def test_storm_on_the_mdp_agrees_with_the_engine_on_the_csg(spec: Path, monkeypatch, tmp_path):
+def test_storm_on_the_mdp_agrees_with_the_engine_on_the_csg(spec: Path, monkeypatch, tmp_path, case_studies):
     """Coalitions of all players are exactly the mdp's P/R: Storm's values on the derived mdp equal
     scmgc's engine's on the csg."""
     stormpy = pytest.importorskip("stormpy")
-    from scmgc.verify.check import check
     model, props = _emit(spec, "mdp", monkeypatch)
     path = tmp_path / "model.prism"
     path.write_text(model)
@@ -143,6 +142,6 @@ def test_storm_on_the_mdp_agrees_with_the_engine_on_the_csg(spec: Path, monkeypa
     from scmgc.passes.to_mdp import to_mdp
 
     csg = _frontend().load_game(spec)
-    engine = {r.property.name: r.value for r in check(csg).results}
+    engine = {r.property.name: r.value for r in case_studies.checked(spec.stem).results}  # check(csg)
     mdp_names = [p.name for p in to_mdp(csg).properties]
     assert storm == pytest.approx([engine[name] for name in mdp_names], abs=1e-6)

@@ -145,10 +145,8 @@ def test_rware_tasks_match_rware_registration(spec: str, task: str) -> None:
     assert (len(wh.robots), wh.requests.size, wh.kinematics) == (env.n_agents, env.request_queue_size, "heading")
 
 
-def test_listing_reproduces_table_1() -> None:
-    from scmgc.verify.check import check as verify
-
-    result = verify(load_game(LISTING))
+def test_listing_reproduces_table_1(case_studies) -> None:
+    result = case_studies.checked("paper-listing")  # check(load_game(LISTING)), shared with test_table1
     assert result.stats.states == 54450
     values = {r.property.name: r.value for r in result.results}
     assert values["P1"] == pytest.approx(1.0) and values["P2"] == pytest.approx(0.0)

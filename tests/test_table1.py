@@ -6,27 +6,23 @@ P3 = Pmin=? [F "safe"] = 1.0. Before refinement S1 (a collision is reachable) is
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
 from scmgc.backends.prism import write_prism
-from scmgc.frontend import load_game
-from scmgc.passes import run_passes
-from scmgc.verify import check
 
 pytestmark = pytest.mark.slow  # checks both case studies' csg and mdp: about 25 s (docs/testing.md)
 
-ROOT = Path(__file__).resolve().parents[1]
 TABLE_1 = {"P1": 1.0, "P2": 0.0, "P3": 1.0, "S1": 1.0}
 #: States and transitions of each case study's csg (and, by construction, of its mdp).
 SIZES = {"paper-listing": (54_450, 1_317_452), "paper-warehouse": (24_828, 278_364)}
 
 
-@pytest.fixture(scope="module", params=sorted(SIZES))
-def case(request):
-    csg = load_game(ROOT / "specs" / f"{request.param}.scmg")
-    return request.param, csg, run_passes(csg, ["to-mdp"])
+@pytest.fixture(params=sorted(SIZES))
+def case(request, case_studies):
+    """(name, csg, mdp, check of the csg, check of the mdp): conftest's, shared with other modules."""
+    name = request.param
+    return (name, case_studies.game(name), case_studies.game(name, "mdp"),
+            case_studies.checked(name), case_studies.checked(name, "mdp"))
 
 
 def _values(result):
@@ -34,9 +30,8 @@ def _values(result):
 
 
 def test_table_1_on_the_csg_and_the_mdp(case):
-    name, csg, mdp = case
-    for game in (csg, mdp):
-        result = check(game)
+    name, _, _, *results = case
+    for result in results:
         assert (result.stats.states, result.stats.transitions) == SIZES[name]
         assert _values(result) == pytest.approx(TABLE_1, abs=1e-9)
 
@@ -46,11 +41,11 @@ def test_storm_agrees_on_the_mdp_target(case, tmp_path):
     from scmgc.engines import check_with_storm
     from scmgc.ir.printer import print_property
 
-    name, _, mdp = case
+    name, _, mdp, _, checked_mdp = case
     model_path, _ = write_prism(mdp, tmp_path)
     storm = check_with_storm(model_path, [print_property(p) for p in mdp.properties])
     assert (storm.model.states, storm.model.transitions) == SIZES[name]
     checked = [p for p in storm.properties if p.unsupported is None]
     assert len(checked) == len(mdp.properties)
-    embedded = _values(check(mdp))
+    embedded = _values(checked_mdp)
     assert {p.name: p.value for p in checked} == pytest.approx(embedded, abs=1e-6)
