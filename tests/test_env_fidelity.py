@@ -22,6 +22,8 @@ from scmgc.frontend import load_game
 from scmgc.ir.expr import Ref
 from scmgc.verify.explore import explore
 
+pytestmark = pytest.mark.slow  # random warehouse-env episodes replayed on the explored model (docs/testing.md)
+
 ROOT = Path(__file__).resolve().parent.parent
 
 HEADING_SPEC = '''

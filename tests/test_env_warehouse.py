@@ -261,6 +261,7 @@ def test_render_draws_the_warehouse():
     # far apart, 3 steps: no collision possible
     (TINY, [(0, 0, "up", None), (9, 10, "down", None)], {"S1": 0.0}),
 ], ids=["adjacent", "far"])
+@pytest.mark.slow
 def test_check_accepts_snapshots_as_written(tmp_path, spec, robots, expected):
     from scmgc.pipeline import check_model
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -17,6 +18,8 @@ from scmgc.lower.game import lower_spec
 from scmgc.sema.check import check_spec
 from scmgc.syntax.parser import parse_text
 from scmgc.syntax.yaml_form import parse_yaml
+
+pytestmark = pytest.mark.slow  # hypothesis: 320 mutated or random specs through the front end (docs/testing.md)
 
 ROOT = Path(__file__).resolve().parent.parent
 SOURCES = [p for p in sorted((ROOT / "specs").glob("*.scmg")) + sorted((ROOT / "examples").glob("*.scmg"))]

@@ -123,6 +123,7 @@ MDP_CASES = [spec for spec, t in STORM_CASES if t == "mdp"]
 
 
 @pytest.mark.parametrize("spec", MDP_CASES, ids=lambda s: s.stem)  # none: a collection error
+@pytest.mark.slow
 def test_storm_on_the_mdp_agrees_with_the_engine_on_the_csg(spec: Path, monkeypatch, tmp_path, case_studies):
     """Coalitions of all players are exactly the mdp's P/R: Storm's values on the derived mdp equal
     scmgc's engine's on the csg."""

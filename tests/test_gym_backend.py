@@ -72,6 +72,7 @@ def test_emitted_env_passes_the_checkers(spec, emitted):
 
 
 @pytest.mark.parametrize("spec", SPECS, ids=lambda p: p.name)
+@pytest.mark.slow
 def test_emitted_env_steps_exactly_as_the_model_env(spec, emitted):
     module = emitted[spec.name]
     B = 16

@@ -145,6 +145,7 @@ def test_rware_tasks_match_rware_registration(spec: str, task: str) -> None:
     assert (len(wh.robots), wh.requests.size, wh.kinematics) == (env.n_agents, env.request_queue_size, "heading")
 
 
+@pytest.mark.slow
 def test_listing_reproduces_table_1(case_studies) -> None:
     result = case_studies.checked("paper-listing")  # check(load_game(LISTING)), shared with test_table1
     assert result.stats.states == 54450

@@ -42,6 +42,7 @@ def test_resume_needs_a_run_folder(tmp_path):
     assert res.exit_code == 2 and "is not a training run" in res.output
 
 
+@pytest.mark.learning
 def test_verify_policy_of_a_missing_checkpoint(tmp_path):
     res = CliRunner().invoke(main, ["train", CORRIDOR, "--algo", "iac", "--steps", "80", "--envs", "8",
                                     "--out", str(tmp_path)])
