@@ -116,6 +116,7 @@ def test_verbose_reports_the_exploration_as_it_goes_and_quiet_does_not(spec: Pat
     assert "exploring:" not in run("check", str(spec), "-q")[2]
 
 
+@pytest.mark.slow
 def test_verbose_reports_value_iteration_with_its_residual() -> None:
     """The paper's case study's reward property runs value iteration: its first iteration is
     shown (later ones at most once a second) with the residual the convergence test reads."""
@@ -124,6 +125,7 @@ def test_verbose_reports_value_iteration_with_its_residual() -> None:
     assert "solving:" not in run("check", str(bundled_spec("paper-warehouse.scmg")), "-q")[2]
 
 
+@pytest.mark.slow
 def test_refine_reports_each_iteration_with_verbose(spec: Path, tmp_path: Path) -> None:
     code, _, err = run("refine", str(spec), "-o", str(tmp_path / "r.scmg"), "-v")
     assert code == 0
@@ -146,6 +148,7 @@ def test_an_unwritable_output_is_a_clear_error(spec: Path, tmp_path: Path, comma
     assert err.startswith("error: cannot write `") and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_python_m_scmgc_is_the_cli(spec: Path) -> None:
     done = subprocess.run([sys.executable, "-m", "scmgc", "check", str(spec), "--property", "p"],
                           capture_output=True, text=True, timeout=120)
@@ -153,6 +156,7 @@ def test_python_m_scmgc_is_the_cli(spec: Path) -> None:
     assert _rows(done.stdout)[0][:2] == ["p", "1"]
 
 
+@pytest.mark.slow
 def test_the_bundled_specs_are_found_from_any_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(tmp_path)
     path = bundled_spec()
