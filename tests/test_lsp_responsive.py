@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.editor
+
 from scmgc.lsp.client import LspClient
 from scmgc.lsp.incremental import IncrementalParser, chunks
 from scmgc.lsp.scheduler import CheckScheduler, Superseded
