@@ -181,6 +181,8 @@ def tamper(path: Path, where: str, value) -> None:
     ("collector/obs/dtype", "|O", "field `collector.obs` has dtype '|O', not a numeric numpy dtype"),
     ("collector/obs/shape", [10 ** 12], "field `collector.obs` has"),
     ("collector/obs/__scmgc__", "module", "has the unknown tag 'module'"),
+    ("collector/env/sim/pos/dtype", "<f8", "field `collector.env.sim.pos` is a float64 array"),
+    ("collector/env/autoreset", [True], "field `collector.env.autoreset` is a list, not a bool array"),
     ("algorithm/optimizer/param_groups", [{"lr": "fast"}], "field `algorithm.optimizer.param_groups[0].lr`"),
     ("algorithm/actors", {}, "does not fit run"),
     ("algorithm/optimizer/state/0/exp_avg", torch.zeros(1), "field `algorithm.optimizer.state[0.0].exp_avg` has shape"),
@@ -204,10 +206,33 @@ def test_collector_env_state_cannot_set_new_attributes(work):
     root, run = work
     path = run / "checkpoints" / "update_3.pt"
     data = torch.load(path, weights_only=True)
-    data["collector"]["env"][0]["step"] = 0  # would shadow a method of the env
+    data["collector"]["env"]["step"] = 0  # would shadow a method of the env if set as an attribute
     torch.save(data, path)
     code, out = invoke("train", "--resume", run)
-    assert code == 2 and "collector.env[0].step` is not a field of this run's env" in out
+    assert code == 2 and "field `collector.env` has fields" in out and "not this run's env's" in out
+
+
+def _env_array(run: Path, name: str, values) -> None:
+    """Replace the warehouse state's array ``name`` in checkpoint 3 by ``values`` (its dtype and shape kept)."""
+    path = run / "checkpoints" / "update_3.pt"
+    data = torch.load(path, weights_only=True)
+    record = data["collector"]["env"]["sim"][name]
+    old = np.frombuffer(record["data"].numpy().tobytes(), dtype=np.dtype(record["dtype"])).reshape(record["shape"])
+    record["data"] = torch.frombuffer(bytearray(np.full_like(old, values).tobytes()), dtype=torch.uint8)
+    torch.save(data, path)
+
+
+@pytest.mark.parametrize("name, value, message", [
+    ("pos", 10 ** 9, "warehouse state field `pos` holds 1000000000, not 0..14"),
+    ("carry", -7, "warehouse state field `carry` holds -7, not -1..1"),
+    ("requests", 5, "warehouse state field `requests` holds 5, not 0..1"),
+    ("step", -1, "warehouse state field `step` holds -1, not at least 0"),
+])
+def test_warehouse_state_out_of_range_is_refused(work, name, value, message):
+    root, run = work
+    _env_array(run, name, value)
+    code, out = invoke("train", "--resume", run)
+    assert code == 2 and message in out and "update_3.pt" in out, out
 
 
 def test_a_checkpoint_of_another_algorithm_does_not_fit(work, pristine):

@@ -15,8 +15,9 @@ from scmgc.train import run_folder, trainer as T
 from scmgc.train.config import read_yaml, resolve, spec_train_block
 
 CORRIDOR = Path(__file__).resolve().parents[1] / "examples" / "corridor-2ag.scmg"
-SMALL = {"num_envs": 8, "max_steps": 15, "checkpoint_every": 2}
-PER_ALGO = {"scpo": {"rollout_length": 20, "critic_epochs": 1}, "seac": {"n_steps": 5}}
+SMALL = {"num_envs": 8, "max_steps": 12, "checkpoint_every": 2}  # the cut at update 3 is mid-episode
+PER_ALGO = {"scpo": {"rollout_length": 20, "critic_epochs": 1}, "mappo-lag": {"rollout_length": 20},
+            "seac": {"n_steps": 5}, "snac": {"n_steps": 5}, "iac": {"n_steps": 5}}
 UPDATES = 6
 
 T.set_threads(1)
@@ -36,6 +37,14 @@ def params(tr: T.Trainer) -> list[torch.Tensor]:
     return [p.detach().clone() for p in tr.algorithm.actors.parameters()]
 
 
+def tensors(state) -> list[tuple[str, torch.Tensor]]:
+    """Every tensor of a nested state dict (parameters, optimiser moments, replay), by path."""
+    if isinstance(state, torch.Tensor):
+        return [("", state)]
+    items = state.items() if isinstance(state, dict) else enumerate(state) if isinstance(state, (list, tuple)) else ()
+    return [(f"{k}/{path}", t) for k, v in items for path, t in tensors(v)]
+
+
 def interrupt_at(tr: T.Trainer, update: int) -> None:
     """SIGTERM the process during update ``update``, as `kill` would."""
     inner = tr.algorithm.iteration
@@ -47,15 +56,16 @@ def interrupt_at(tr: T.Trainer, update: int) -> None:
     tr.algorithm.iteration = iteration
 
 
-@pytest.mark.parametrize("algo", ["scpo", "seac"])
-def test_resumed_run_equals_uninterrupted_run(algo, tmp_path, monkeypatch):
+@pytest.mark.parametrize("env", ["model", "warehouse"])
+@pytest.mark.parametrize("algo", list(PER_ALGO))
+def test_resumed_run_equals_uninterrupted_run(algo, env, tmp_path, monkeypatch):
     monkeypatch.setattr(T, "LOG_EVERY_STEPS", 0)  # a progress row per update
     cfg = config(algo)
-    whole = T.Trainer.create(CORRIDOR, algo, cfg, 0, tmp_path / "a")
+    whole = T.Trainer.create(CORRIDOR, algo, cfg, 0, tmp_path / "a", env)
     result = whole.train()
     assert result.updates == UPDATES and not result.interrupted
 
-    cut = T.Trainer.create(CORRIDOR, algo, cfg, 0, tmp_path / "b")
+    cut = T.Trainer.create(CORRIDOR, algo, cfg, 0, tmp_path / "b", env)
     interrupt_at(cut, 3)
     stopped = cut.train()
     assert stopped.interrupted and stopped.updates == 3
@@ -66,7 +76,10 @@ def test_resumed_run_equals_uninterrupted_run(algo, tmp_path, monkeypatch):
 
     assert final.updates == UPDATES and final.env_steps == result.env_steps
     assert rows(cut.run) == rows(whole.run) and len(rows(whole.run)) == UPDATES
-    assert all(torch.equal(a, b) for a, b in zip(params(whole), params(resumed)))
+    assert int(rows(whole.run)[-1]["episodes"]) > 0  # episodes ended: their counters were carried over
+    mine, theirs = tensors(resumed.algorithm.state_dict()), tensors(whole.algorithm.state_dict())
+    assert [p for p, _ in mine] == [p for p, _ in theirs] and len(mine) > 4
+    assert all(torch.equal(a, b) for (_, a), (_, b) in zip(mine, theirs))
 
 
 def test_runs_are_deterministic_per_seed(tmp_path, monkeypatch):

@@ -26,6 +26,7 @@ Spaces and conventions (all three classes):
 
 from __future__ import annotations
 
+import copy
 from functools import cached_property
 from pathlib import Path
 from typing import Any, Mapping
@@ -238,6 +239,26 @@ class ModelVectorEnv(_ModelBase, VectorEnv):
 
     def _infos(self, S: np.ndarray, mask: np.ndarray) -> dict:
         return {"action_mask": mask.copy(), "labels": self.dynamics.labels(S)}
+
+    def get_state(self) -> dict[str, Any]:
+        """The whole state a step depends on, as copies: every copy's model state, step count and
+        random key, the masks, which copies reset next step, and the generator an unseeded first
+        reset draws from. :meth:`set_state` of it makes this env step on exactly as it would have."""
+        return {"states": self._states.copy(), "t": self._t.copy(), "keys": self._keys.copy(),
+                "mask": self._mask.copy(), "autoreset": self._autoreset.copy(), "started": self._started,
+                "np_random": copy.deepcopy(self.np_random)}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a :meth:`get_state` of an env of the same game and ``num_envs`` (the caller checks
+        dtypes and shapes; the values are checked here: a checkpoint is data)."""
+        space = self.single_observation_space
+        states, t = np.asarray(state["states"]), np.asarray(state["t"])
+        if ((states < space.low) | (states > space.high)).any() or (t < 0).any():
+            raise ValueError("model env state holds a variable outside its range or a negative step count")
+        self._states, self._t = np.array(state["states"]), np.array(state["t"])
+        self._keys, self._mask = np.array(state["keys"]), np.array(state["mask"])
+        self._autoreset, self._started = np.array(state["autoreset"], dtype=bool), bool(state["started"])
+        self._np_random = copy.deepcopy(state["np_random"])
 
     @property
     def autoresetting(self) -> np.ndarray:

@@ -171,6 +171,21 @@ class ShieldedVector(_ShieldLogic, VectorWrapper):
         infos.update(intervened=changed, interventions=self.interventions, unshielded=outside)
         return obs, rewards, terminated, truncated, infos
 
+    def get_state(self) -> dict:
+        """The wrapped env's :meth:`get_state` with what the shield carries between steps (the
+        model states and env masks it enforces on next, its intervention count)."""
+        state = {"env": self.env.get_state(), "interventions": self.interventions, "states": self._states.copy()}
+        if self._env_mask is not None:
+            state["env_mask"] = self._env_mask.copy()
+        return state
+
+    def set_state(self, state: dict) -> None:
+        """Restore a :meth:`get_state` of the same env and shield."""
+        self.env.set_state(state["env"])
+        self.interventions = int(state["interventions"])
+        self._states = np.array(state["states"])
+        self._env_mask = np.array(state["env_mask"]) if "env_mask" in state else None
+
 
 def _stack_masks(masks) -> np.ndarray:
     """Per-agent masks of different lengths as one (agents, max_actions) bool array."""

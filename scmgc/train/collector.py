@@ -168,7 +168,7 @@ class Collector:
         return out
 
     def state_dict(self) -> dict[str, Any]:
-        return {"env": env_state(self.env), "generator": self.generator.get_state(), "obs": self.obs,
+        return {"env": self.env.get_state(), "generator": self.generator.get_state(), "obs": self.obs,
                 "mask": self.mask, "prev_ended": self.prev_ended, "ep_return": self.ep_return,
                 "ep_cost": self.ep_cost, "ep_len": self.ep_len, "episodes": asdict(self.episodes),
                 "env_steps": self.env_steps}
@@ -186,7 +186,8 @@ class Collector:
         check_episodes(episodes["returns"], episodes["costs"], self.n_costs, "collector.episodes")
         if not all(isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in episodes["lengths"]):
             raise StateError("collector.episodes.lengths", "is not a list of non-negative integers")
-        load_env_state(self.env, state["env"])
+        check_env_state(state["env"], self.env.get_state())
+        self.env.set_state(copy.deepcopy(state["env"]))
         self.generator.set_state(state["generator"])
         for key in ("obs", "mask", "prev_ended", "ep_return", "ep_cost", "ep_len", "env_steps"):
             setattr(self, key, copy.deepcopy(state[key]))
@@ -205,38 +206,18 @@ def check_episodes(returns, costs, n_costs: int, field: str) -> None:
         raise StateError(f"{field}.costs", f"is not a list of {n_costs} numbers per episode")
 
 
-def _layers(env):
-    """The env and every wrapper below it, outermost first."""
-    while env is not None:
-        yield env
-        env = getattr(env, "env", None)
-
-
-def _plain_state(value) -> bool:
-    return isinstance(value, (np.ndarray, np.random.Generator, bool, int, float, np.integer))
-
-
-def env_state(env) -> list[dict[str, Any]]:
-    """What a vector env (and its wrappers) carries from step to step, as copies: every numpy
-    array, generator and number among its attributes. The envs keep their whole state so
-    (random streams are counter keys); this is how a run is resumed exactly without an env API."""
-    return [{k: copy.deepcopy(v) for k, v in vars(layer).items() if _plain_state(v)} for layer in _layers(env)]
-
-
-def load_env_state(env, state: list[dict[str, Any]]) -> None:
-    """Set a saved :func:`env_state` back: only attributes the env has, each like its own value."""
-    layers = list(_layers(env))
-    if not isinstance(state, list) or len(state) != len(layers) or not all(isinstance(s, dict) for s in state):
-        raise StateError("collector.env", f"is not one mapping per env layer ({len(layers)})")
-    current = env_state(env)
-    for i, (saved, own) in enumerate(zip(state, current)):
-        for k, v in saved.items():
-            if k not in own:
-                raise StateError(f"collector.env[{i}].{k}", "is not a field of this run's env")
-            check_like(v, own[k], f"collector.env[{i}].{k}")
-    for layer, saved in zip(layers, state):
-        for k, v in saved.items():
-            setattr(layer, k, copy.deepcopy(v))
+def check_env_state(saved: Any, own: Any, field: str = "collector.env") -> None:
+    """A saved env state (``get_state()`` of the envs, nested for wrappers) has the fields of this
+    run's env's own and each value is like its own (same dtype and shape, same kind of number or
+    generator): what ``set_state`` then sets on the live env is checked, not trusted."""
+    if isinstance(own, dict):
+        if not isinstance(saved, dict) or set(saved) != set(own):
+            got = sorted(saved) if isinstance(saved, dict) else type(saved).__name__
+            raise StateError(field, f"has fields {got}, not this run's env's {sorted(own)}")
+        for key in own:
+            check_env_state(saved[key], own[key], f"{field}.{key}")
+    else:
+        check_like(saved, own, field)
 
 
 def gae(rewards: torch.Tensor, values: torch.Tensor, next_values: torch.Tensor, r: Rollout,

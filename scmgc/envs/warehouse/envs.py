@@ -175,6 +175,18 @@ class WarehouseVectorEnv(_Named, VectorEnv):
         info = {"cost": out.costs, "action_mask": out.action_mask, "model_actions": out.model_actions}
         return out.obs, out.rewards, terminated, out.truncated, info
 
+    def get_state(self) -> dict[str, Any]:
+        """The whole state a step depends on (every copy's simulator state, random states and
+        counters included, and which copies reset next step), as copies: :meth:`set_state` of it
+        makes this env step on exactly as it would have (how a training run resumes exactly)."""
+        return {"sim": self.sim.get_state(), "autoreset": self._autoreset.copy(), "seeded": self._seeded}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a :meth:`get_state` of an env of the same spec, settings and ``num_envs``."""
+        self.sim.set_state(state["sim"])
+        self._autoreset = np.array(state["autoreset"], dtype=bool)
+        self._seeded = bool(state["seeded"])
+
     def snapshot(self, index: int = 0) -> dict[str, Any]:
         return self.sim.snapshot(index)
 

@@ -45,6 +45,10 @@ def _pick(tree: Any, b: int, i: int) -> Any:
     return tree[b, i]
 
 
+#: The fields of :class:`State` a saved state holds (not the grids: caches of the positions).
+_SAVED = tuple(f for f in State.__dataclass_fields__ if f not in ("agent_grid", "shelf_grid"))
+
+
 class Simulator:
     def __init__(self, spec: str | Path | Warehouse, overrides: dict[str, Any]):
         wh, train, self.name, self.spec_path = load_warehouse(spec)
@@ -86,6 +90,31 @@ class Simulator:
             self.state = self.dynamics.reset(seeds)
         self._forbidden_mask = None
         return self.observe()
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        """Every copy's state as array copies: positions, headings, loads, shelves, requests, the
+        step and inactivity counters and the random states: what :meth:`set_state` needs to go
+        on exactly (the grids are caches of positions, rebuilt from them)."""
+        if self.state is None:
+            raise RuntimeError("the warehouse has no state before its first reset")
+        return {name: getattr(self.state, name).copy() for name in _SAVED}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        """Restore a :meth:`get_state` of a simulator of the same spec and copies. The caller
+        checks dtypes and shapes; the values are checked here (a checkpoint is data, and an
+        index out of range would fail steps later, far from its cause)."""
+        t, n_shelves = self.tables, len(self.tables.shelf_home)
+        ranges = {"pos": (0, t.n_cells - 1), "heading": (0, 3), "carry": (-1, n_shelves - 1),
+                  "load": (0, int(self.dynamics.capacity.max())), "shelf_pos": (0, t.n_cells - 1),
+                  "requests": (0, self.dynamics.requestable - 1), "step": (0, None), "inactive": (0, None)}
+        for name, (low, high) in ranges.items():
+            a = np.asarray(state[name])
+            outside = (a < low) | (a > (np.inf if high is None else high))
+            if outside.any():
+                within = f"{low}..{high}" if high is not None else f"at least {low}"
+                raise ValueError(f"warehouse state field `{name}` holds {a[outside].flat[0]}, not {within}")
+        self.state = State(**{name: np.array(state[name]) for name in _SAVED})
+        self._forbidden_mask = None
 
     def reset_where(self, mask: np.ndarray) -> None:
         """Copies where ``mask`` holds afresh, each from its own random stream."""
