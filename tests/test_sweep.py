@@ -4,6 +4,7 @@ the same sweep on Ray; bad arguments are diagnostics."""
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import signal
@@ -84,6 +85,24 @@ def test_sweep_extends_a_finished_run(tmp_path, cfg):
     folder = out / "iac" / "corridor-2ag-iac-s0"
     assert json.loads((folder / "run.json").read_text())["config"]["steps"] == 400
     assert [r["env_steps"] for r in read_progress(folder / "progress.csv")] == [40.0 * k for k in range(1, 11)]
+
+
+def test_a_sweep_extended_in_chunks_equals_one_run(tmp_path, cfg):
+    def sweep(out: Path, steps: int) -> None:
+        res = CliRunner().invoke(main, ["sweep", str(CORRIDOR), "--algos", "seac", "--seeds", "0", "--envs", "8",
+                                        "--jobs", "1", "--log-every", "40", "--config", str(cfg), "--out", str(out),
+                                        "--steps", str(steps)])
+        assert res.exit_code == 0, res.output
+
+    def progress(out: Path) -> list[dict]:  # as written (text: NaN rows compare equal), less wall time
+        with (out / "seac" / "corridor-2ag-seac-s0" / "progress.csv").open() as f:
+            return [{k: v for k, v in r.items() if k != "sps"} for r in csv.DictReader(f)]
+
+    for steps in (120, 280, 400):  # chunks that end mid-episode (episodes are 20 steps and a reset step)
+        sweep(tmp_path / "chunked", steps)
+    sweep(tmp_path / "whole", 400)
+    assert progress(tmp_path / "chunked") == progress(tmp_path / "whole")
+    assert len(progress(tmp_path / "whole")) == 10 and progress(tmp_path / "whole")[-1]["episodes"] == "16"
 
 
 def test_ray_backend_runs_the_sweep(tmp_path, cfg):
