@@ -38,6 +38,23 @@ def parse_defines(values: tuple[str, ...]) -> dict[str, str]:
     return out
 
 
+class Count(click.ParamType):
+    """A count on the command line: ``50000``, ``5e4``, ``2.5e5`` (whole values only, as in specs)."""
+
+    name = "N"
+
+    def convert(self, value, param, ctx):
+        from scmgc.train.counts import parse_count
+
+        try:
+            return parse_count(value)
+        except ValueError as err:
+            self.fail(str(err), param, ctx)
+
+
+COUNT = Count()
+
+
 def reports_spec_errors(fn: Callable) -> Callable:
     """Turn a :class:`SpecError` into rendered diagnostics on stderr and exit status 2."""
 
@@ -276,10 +293,10 @@ def convert_cmd(spec: Path, output: Path | None) -> None:
 @click.option("--env", type=click.Choice(("warehouse", "model")), default=None,
               help="Env kind (default: warehouse for a spec with a warehouse layer, else model).")
 @click.option("--shield", type=click.Choice(("on", "off")), default=None, help="Shield rollouts (default: on for scpo).")
-@click.option("--steps", type=int, default=None, help="Env steps per run.")
+@click.option("--steps", type=COUNT, default=None, help="Env steps per run.")
 @click.option("--seeds", default=None, metavar="0,1,2", help="Seeds, one run each.")
-@click.option("--envs", "num_envs", type=int, default=None, help="Env copies stepped together.")
-@click.option("--verify-every", type=int, default=None, help="Verify the policy every N updates.")
+@click.option("--envs", "num_envs", type=COUNT, default=None, help="Env copies stepped together.")
+@click.option("--verify-every", type=COUNT, default=None, help="Verify the policy every N updates.")
 @click.option("--config", "config_file", type=click.Path(dir_okay=False, exists=True, path_type=Path), default=None,
               help="A YAML config (e.g. from compile --target config).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("runs"), show_default=True)
@@ -302,7 +319,7 @@ def train_cmd(spec, algo, env, shield, steps, seeds, num_envs, verify_every, con
 @main.command("verify-policy")
 @click.argument("run", type=click.Path(file_okay=False, exists=True, path_type=Path))
 @click.option("--checkpoint", "updates", type=int, default=None, help="The checkpoint after K updates (default: latest).")
-@click.option("--episodes", type=int, default=1000, show_default=True, help="Episodes of statistical model checking.")
+@click.option("--episodes", type=COUNT, default=1000, show_default=True, help="Episodes of statistical model checking.")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 @reports_spec_errors
 def verify_policy_cmd(run: Path, updates: int | None, episodes: int, as_json: bool) -> None:
@@ -312,7 +329,7 @@ def verify_policy_cmd(run: Path, updates: int | None, episodes: int, as_json: bo
     from scmgc.train.command import verify_run
     from scmgc.train.verify_policy import format_checks, report_json
 
-    k, checks, path = verify_run(run, updates, episodes)
+    k, checks, path = verify_run(run, updates, episodes, lambda line: click.echo(line, err=True))
     click.echo(json.dumps(report_json(checks), indent=2) if as_json else f"policy after update {k}:\n{format_checks(checks)}")
     click.echo(f"wrote {path}", err=True)
 
@@ -379,12 +396,12 @@ def schema_cmd(output: Path | None) -> None:
 @click.option("--algos", default="scpo,seac,snac,iac,mappo-lag", show_default=True,
               help="Algorithms, each optionally -shield/-noshield (e.g. scpo-noshield).")
 @click.option("--seeds", default="0..2", show_default=True, help="A range 0..4 (inclusive) or 0,1,2.")
-@click.option("--steps", type=int, default=None, help="Env steps per run (more than a finished run's extends it).")
-@click.option("--envs", "num_envs", type=int, default=None, help="Env copies per run.")
+@click.option("--steps", type=COUNT, default=None, help="Env steps per run (more than a finished run's extends it).")
+@click.option("--envs", "num_envs", type=COUNT, default=None, help="Env copies per run.")
 @click.option("--backend", type=click.Choice(("local", "ray")), default="local", show_default=True)
 @click.option("--address", default=None, help="An existing Ray cluster (with --backend ray).")
 @click.option("--jobs", type=int, default=None, help="Runs at once (default: the cores).")
-@click.option("--log-every", type=int, default=None, help="A progress.csv row every N env steps (default 4096).")
+@click.option("--log-every", type=COUNT, default=None, help="A progress.csv row every N env steps (default 4096).")
 @click.option("--config", "config_file", type=click.Path(dir_okay=False, exists=True, path_type=Path), default=None,
               help="A YAML config for every run (as scmgc train --config).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("runs"), show_default=True)
@@ -420,7 +437,7 @@ def report_cmd(runs, outdir, checkpoints) -> None:
 @click.argument("spec", type=click.Path(dir_okay=False, exists=True, path_type=Path))
 @click.option("--policy", "policy_run", type=click.Path(file_okay=False, exists=True, path_type=Path), default=None,
               help="A training run whose latest checkpoint acts (default: a uniformly random policy).")
-@click.option("--steps", type=int, default=100, show_default=True)
+@click.option("--steps", type=COUNT, default=100, show_default=True)
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--shield", type=click.Choice(("on", "off")), default=None,
               help="Shield the actions (default: as the run was trained; off for the random policy).")

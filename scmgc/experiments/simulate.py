@@ -201,11 +201,12 @@ def run_simulate(spec: Path, policy_run: Path | None, steps: int, seed: int, shi
     set_threads()  # one torch thread, as training: the nets are small
     if policy_run is not None:
         from scmgc.train.run_folder import read_run
+        from scmgc.train.run_spec import same_spec
 
         meta = read_run(policy_run)  # checked against SPEC before any checkpoint is read
-        if Path(meta.spec).resolve() != Path(spec).resolve():
+        if not same_spec(meta, Path(spec)):
             raise SpecError(f"run `{policy_run}` was trained on `{meta.spec}`, not `{spec}`",
-                            hint="simulate the spec the run was trained on")
+                            hint="simulate the spec the run was trained on (or its copy in the run's spec/ folder)")
         if env_kind is not None and env_kind != meta.env:
             raise SpecError(f"run `{policy_run}` was trained on the {meta.env} env, not the {env_kind} env",
                             hint=f"leave --env out, or pass --env {meta.env}: a policy reads its own env's observations")

@@ -53,7 +53,9 @@ def run_train(spec: Path | None, algo: str, env: str | None, config_file: Path |
 
     set_threads()
     if resume is not None:
-        results = [Trainer.resume(resume, progress_bar=True).train()]
+        trainer = _resumed(resume, spec, config_file, overrides)
+        echo(trainer.spec_choice.describe())
+        results = [trainer.train()]
     else:
         if spec is None or not spec.exists():
             raise SpecError(f"spec file `{spec}` does not exist" if spec else "train needs a SPEC (or --resume RUN)")
@@ -74,14 +76,39 @@ def run_train(spec: Path | None, algo: str, env: str | None, config_file: Path |
     return 0
 
 
-def verify_run(run: Path, updates: int | None = None, episodes: int = 1000) -> tuple[int, list, Path]:
+def _resumed(run: Path, spec: Path | None, config_file: Path | None, overrides: dict[str, Any]):
+    """``--resume RUN [--steps N]``: the run with its own settings, its budget raised to N (as a
+    sweep extends a run); any other setting would make the resumed run another run."""
+    from scmgc.train.run_folder import read_run
+    from scmgc.train.trainer import Trainer
+
+    others = [f"--{k.replace('num_envs', 'envs').replace('_', '-')}" for k, v in overrides.items()
+              if v is not None and k != "steps"]
+    if spec is not None or config_file is not None or others:
+        given = ", ".join(([] if spec is None else ["SPEC"]) + ([] if config_file is None else ["--config"]) + others)
+        raise SpecError(f"--resume continues a run with its own spec and settings; {given} cannot be given with it",
+                        hint="only --steps N may be given, to raise the run's budget to N env steps")
+    steps = overrides.get("steps")
+    if steps is not None:
+        budget = read_run(run).resolved().steps
+        if steps < budget:
+            raise SpecError(f"--steps {steps} is less than run `{run}`'s budget of {budget} env steps",
+                            hint=f"--steps raises a run's budget; leave it out to finish the {budget} steps")
+    return Trainer.resume(run, steps=steps, progress_bar=True)
+
+
+def verify_run(run: Path, updates: int | None = None, episodes: int = 1000,
+               echo: Callable[[str], None] | None = None) -> tuple[int, list, Path]:
     """``scmgc verify-policy RUN [--checkpoint K]``: the policy of checkpoint K (default: the
-    latest) verified; the report is written to ``RUN/verify/update_K.json`` and ``RUN/verify.log``."""
+    latest) verified; the report is written to ``RUN/verify/update_K.json`` and ``RUN/verify.log``.
+    ``echo`` is told which spec was used (the original, or the run's copy and why)."""
     from scmgc.train.trainer import Trainer, set_threads
     from scmgc.train.verify_policy import format_checks, verify_trainer, write_report
 
     set_threads()  # as training does: torch's default threads spin-wait on a loaded machine (20-50x slower)
     trainer = Trainer.from_run(run, updates)
+    if echo is not None:
+        echo(trainer.spec_choice.describe())
     checks = verify_trainer(trainer, episodes)
     path = write_report(run, trainer.updates, checks)
     with (Path(run) / "verify.log").open("a") as log:

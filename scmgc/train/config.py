@@ -23,6 +23,7 @@ from typing import Any, Mapping, Sequence
 
 from scmgc.diagnostics import Diagnostic, DiagnosticBag, SpecError, Span, brief, did_you_mean
 from scmgc.train.config_ranges import MAX_SEEDS, MEMORY_SIZED, RANGES, problem
+from scmgc.train.counts import parse_count
 
 ALGORITHMS = ("scpo", "mappo-lag", "seac", "snac", "iac")
 
@@ -157,8 +158,11 @@ def _coerce(algo: str, name: str, value: Any, default: Any) -> Any:
         raise SpecError(f"{what} is true or false, not {brief(value)}")
     kind = type(default) if isinstance(default, (int, float)) else None
     if isinstance(default, int):
-        if isinstance(value, float) and value.is_integer():  # `steps = 2e6`
-            value = int(value)
+        if isinstance(value, (float, str)) and not isinstance(value, bool):  # `steps = 2e6`; YAML's `5e4` is text
+            try:
+                value = parse_count(value)
+            except ValueError as err:
+                raise SpecError(f"{what} is an integer, not {brief(value)}", hint=str(err)) from None
         if not isinstance(value, int) or isinstance(value, bool):
             raise SpecError(f"{what} is an integer, not {brief(value)}")
     elif isinstance(default, float):

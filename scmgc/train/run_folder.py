@@ -15,6 +15,7 @@ Reading never writes: only :func:`prepare_resume` changes a run, for the run bei
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -80,6 +81,12 @@ class RunMeta:
     env: str
     seed: int
     config: Mapping[str, Any]
+    #: ``(path in the run, sha256)`` of the spec's copied files, the spec first (:mod:`.run_spec`);
+    #: the versions of scmgc, torch, numpy and Python it was trained with; its command line.
+    #: Empty in runs from before they were recorded.
+    spec_files: tuple[tuple[str, str], ...] = ()
+    versions: Mapping[str, str] = dataclasses.field(default_factory=dict)
+    command: tuple[str, ...] = ()
 
     @property
     def path(self) -> Path:
@@ -98,10 +105,21 @@ class RunMeta:
     def shield(self) -> bool:
         return self.resolved().shield
 
+    def provenance(self) -> dict[str, Any]:
+        """The fields that say where the run came from, as :func:`write_run` takes them."""
+        return {"spec_files": self.spec_files, "versions": self.versions, "command": self.command}
 
-def write_run(folder: Path, spec: str, algo: str, env: str, seed: int, config: Mapping[str, Any]) -> Path:
-    return _write_json(Path(folder) / RUN_JSON, {"spec": str(spec), "algo": algo, "env": env, "seed": seed,
-                                                 "config": dict(config)})
+
+def write_run(folder: Path, spec: str, algo: str, env: str, seed: int, config: Mapping[str, Any],
+              spec_files=(), versions: Mapping[str, str] | None = None, command=()) -> Path:
+    data: dict[str, Any] = {"spec": str(spec), "algo": algo, "env": env, "seed": seed, "config": dict(config)}
+    if spec_files:
+        data["spec_files"] = [{"path": name, "sha256": digest} for name, digest in spec_files]
+    if versions:
+        data["versions"] = dict(versions)
+    if command:
+        data["command"] = list(command)
+    return _write_json(Path(folder) / RUN_JSON, data)
 
 
 def write_config_yaml(folder: Path, text: str) -> Path:
@@ -131,7 +149,55 @@ def read_run(folder: Path) -> RunMeta:
     seed = data.get("seed")
     if not _is_int(seed) or not 0 <= seed < SEED_LIMIT:
         raise _bad(path, f"field `seed` is {_shown(seed)}, not an integer from 0 to 2**63 - 1")
-    return RunMeta(folder, data["spec"], data["algo"], data["env"], seed, data["config"])
+    return RunMeta(folder, data["spec"], data["algo"], data["env"], seed, data["config"],
+                   _spec_files(path, data.get("spec_files")), _versions(path, data.get("versions")),
+                   _command(path, data.get("command")))
+
+
+#: A file of the run's spec copy: ``spec/`` then folder names and a file name, none `.` or `..`.
+SPEC_FILE = re.compile(r"spec(/(?!\.\.?(/|$))[^/\\\x00-\x1f]{1,255}){1,32}")
+SHA256 = re.compile(r"[0-9a-f]{64}")
+MAX_SPEC_FILES, MAX_COMMAND_WORDS, MAX_WORD = 1000, 10_000, 100_000
+
+
+def _spec_files(path: Path, value: Any) -> tuple[tuple[str, str], ...]:
+    """``spec_files``: absent, or 1 to 1000 ``{"path": "spec/...", "sha256": hex}``."""
+    if value is None:
+        return ()
+    if not isinstance(value, list) or not 1 <= len(value) <= MAX_SPEC_FILES:
+        raise _bad(path, f"field `spec_files` is {_shown(value)}, not a list of 1 to {MAX_SPEC_FILES} files")
+    out = []
+    for i, entry in enumerate(value):
+        if not isinstance(entry, dict) or set(entry) != {"path", "sha256"}:
+            raise _bad(path, f"field `spec_files[{i}]` is {_shown(entry)}, not a `path` and a `sha256`")
+        name, digest = entry["path"], entry["sha256"]
+        if not isinstance(name, str) or not SPEC_FILE.fullmatch(name):
+            raise _bad(path, f"field `spec_files[{i}].path` is {_shown(name)}, not a file under the run's spec/ "
+                       "(`spec/` then names, none `.` or `..`)")
+        if not isinstance(digest, str) or not SHA256.fullmatch(digest):
+            raise _bad(path, f"field `spec_files[{i}].sha256` is {_shown(digest)}, not 64 lowercase hex digits")
+        out.append((name, digest))
+    return tuple(out)
+
+
+def _versions(path: Path, value: Any) -> dict[str, str]:
+    """``versions``: absent, or a mapping of up to 20 package names to version strings."""
+    if value is None:
+        return {}
+    if not isinstance(value, dict) or len(value) > 20 or not all(
+            isinstance(k, str) and isinstance(v, str) and 0 < len(k) <= 40 and len(v) <= 100 for k, v in value.items()):
+        raise _bad(path, f"field `versions` is {_shown(value)}, not a mapping of package names to version strings")
+    return dict(value)
+
+
+def _command(path: Path, value: Any) -> tuple[str, ...]:
+    """``command``: absent, or the command line as a list of strings."""
+    if value is None:
+        return ()
+    if not isinstance(value, list) or len(value) > MAX_COMMAND_WORDS \
+            or not all(isinstance(w, str) and len(w) <= MAX_WORD for w in value):
+        raise _bad(path, f"field `command` is {_shown(value)}, not the command line as a list of strings")
+    return tuple(value)
 
 
 def extend_budget(folder: Path, steps: int) -> None:
@@ -140,7 +206,7 @@ def extend_budget(folder: Path, steps: int) -> None:
     config = dict(meta.config)
     if meta.resolved().steps < steps:
         config["steps"] = steps
-        write_run(meta.folder, meta.spec, meta.algo, meta.env, meta.seed, config)
+        write_run(meta.folder, meta.spec, meta.algo, meta.env, meta.seed, config, **meta.provenance())
 
 
 def _read_json(path: Path) -> dict[str, Any]:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import signal
+import sys
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -21,7 +22,7 @@ import numpy as np
 import torch
 
 from scmgc.diagnostics import SpecError
-from scmgc.train import run_folder
+from scmgc.train import run_folder, run_spec
 from scmgc.train.collector import Collector, CostInfo, build_env, check_episodes, cost_info
 from scmgc.train.config import CommonConfig, render_yaml, to_plain
 from scmgc.train.run_folder import read_progress, read_run  # noqa: F401 (their home before run_folder)
@@ -43,6 +44,16 @@ def algorithm_class(algo: str):
         from scmgc.train import iac, seac, snac
         return {"iac": iac.IAC, "snac": snac.SNAC, "seac": seac.SEAC}[algo]
     raise SpecError(f"unknown algorithm `{algo}`", hint="one of: scpo, mappo-lag, seac, snac, iac")
+
+
+def versions() -> dict[str, str]:
+    """What a run records it was trained with (run.json's ``versions``)."""
+    import platform
+
+    from scmgc import __version__
+
+    return {"scmgc": __version__, "torch": torch.__version__, "numpy": np.__version__,
+            "python": platform.python_version()}
 
 
 def set_threads(threads: int | None = None) -> int:
@@ -108,17 +119,21 @@ class Trainer:
         self._rows_since: dict[str, list] = {"returns": [], "costs": []}
         self._episodes = 0
         self._tb = None  # opened by train(): building a trainer (verify-policy, simulate) writes nothing
+        self.spec_choice = run_spec.SpecChoice(self.spec, False, "")  # from_run: the original or the run's copy
 
     @classmethod
     def create(cls, spec: Path, algo: str, cfg: CommonConfig, seed: int, out: Path, env_kind: str = "model",
-               **kw) -> "Trainer":
-        """A new run folder ``out/<spec>-<algo>-s<seed>`` (numbered when it exists)."""
+               command: list[str] | None = None, **kw) -> "Trainer":
+        """A new run folder ``out/<spec>-<algo>-s<seed>`` (numbered when it exists), holding a copy
+        of the spec; run.json records ``command`` (default: this process's command line)."""
         base = Path(out) / f"{Path(spec).stem}-{algo}-s{seed}"
         run, n = base, 1
         while run.exists():
             run, n = base.with_name(f"{base.name}-{n}"), n + 1
         run.mkdir(parents=True)
-        run_folder.write_run(run, str(spec), algo, env_kind, seed, to_plain(cfg))
+        spec_files = run_spec.copy_spec(run, spec)
+        run_folder.write_run(run, str(Path(spec).resolve()), algo, env_kind, seed, to_plain(cfg), spec_files,
+                             versions(), command or [Path(sys.argv[0]).name, *sys.argv[1:]])
         run_folder.write_config_yaml(run, render_yaml(algo, cfg, f"scmgc train {spec} --algo {algo} (seed {seed})"))
         return cls(spec, algo, cfg, seed, run, env_kind, **kw)
 
@@ -132,8 +147,10 @@ class Trainer:
         cfg = meta.resolved()
         if steps is not None and cfg.steps < steps:
             cfg = replace(cfg, steps=steps)
+        choice = run_spec.spec_of_run(meta)
         ckpt = run_folder.read_checkpoint(run, updates)
-        trainer = cls(Path(meta.spec), meta.algo, cfg, meta.seed, Path(run), meta.env, **kw)
+        trainer = cls(choice.path, meta.algo, cfg, meta.seed, Path(run), meta.env, **kw)
+        trainer.spec_choice = choice
         trainer.restore(ckpt)
         return trainer
 

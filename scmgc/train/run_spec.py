@@ -1,0 +1,109 @@
+"""A run's spec kept with the run, so the run can be read from anywhere.
+
+At creation the spec file and every file it includes are copied into ``RUN/spec/`` (the layout of
+their folders kept, so the copy's includes resolve) and listed in run.json's ``spec_files`` with
+their sha256, the spec itself first; ``spec`` records the original by absolute path. A reader
+(``verify-policy``, ``simulate --policy``, ``train --resume``) uses the original while it is there
+and its files still hash as recorded, else the copy, checked against the same hashes, and says
+which (:class:`SpecChoice`). Runs from before ``spec_files`` use ``spec`` as written.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from scmgc.diagnostics import SpecError
+from scmgc.train import run_folder
+
+SPEC_DIR = "spec"
+DSL_SUFFIXES = (".scmg", ".yaml", ".yml")
+
+
+def sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def spec_sources(spec: Path) -> list[Path]:
+    """The spec and the files it includes (resolved paths, the spec first, each once)."""
+    spec = Path(spec).resolve()
+    if spec.suffix not in DSL_SUFFIXES:
+        return [spec]
+    from scmgc.frontend import parse_spec
+
+    included = [Path(p).resolve() for p in parse_spec(spec).includes]
+    return list(dict.fromkeys([spec, *included]))
+
+
+def _layout(sources: list[Path]) -> list[tuple[str, Path]]:
+    """Each source's path under ``spec/``: relative to the folder that holds them all."""
+    root = Path(os.path.commonpath([p.parent for p in sources]))
+    return [(f"{SPEC_DIR}/{p.relative_to(root).as_posix()}", p) for p in sources]
+
+
+def copy_spec(run: Path, spec: Path) -> list[tuple[str, str]]:
+    """The spec's files copied into ``run/spec/``; returns ``(path in the run, sha256)`` of each."""
+    out = []
+    for name, source in _layout(spec_sources(spec)):
+        data = source.read_bytes()
+        target = Path(run) / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        run_folder.write_atomic(target, data)
+        out.append((name, sha256(data)))
+    return out
+
+
+@dataclass(frozen=True)
+class SpecChoice:
+    """The spec file a reader of the run uses, whether it is the run's copy, and why."""
+
+    path: Path
+    copy: bool
+    reason: str
+
+    def describe(self) -> str:
+        return f"spec: {self.path}" + (f" (the run's copy: {self.reason})" if self.copy else "")
+
+
+def _original_matches(meta: run_folder.RunMeta) -> bool:
+    try:
+        sources = spec_sources(Path(meta.spec))
+        now = [(name, sha256(path.read_bytes())) for name, path in _layout(sources)]
+    except (OSError, SpecError):
+        return False
+    return now == list(meta.spec_files)
+
+
+def same_spec(meta: run_folder.RunMeta, spec: Path) -> bool:
+    """``spec`` is the run's spec: the same file, or files that hash as the run's recorded ones."""
+    if Path(meta.spec).resolve() == Path(spec).resolve():
+        return True
+    try:
+        sources = spec_sources(spec)
+        return bool(meta.spec_files) and [h for _, h in meta.spec_files] == [sha256(p.read_bytes()) for p in sources]
+    except (OSError, SpecError):
+        return False
+
+
+def spec_of_run(meta: run_folder.RunMeta) -> SpecChoice:
+    """The spec a reader of the run uses (see the module docstring), or an error naming run.json."""
+    original = Path(meta.spec)
+    if not meta.spec_files:  # a run from before spec_files: its spec as written
+        return SpecChoice(original, False, "")
+    if original.is_file() and _original_matches(meta):
+        return SpecChoice(original, False, "")
+    folder = (meta.folder / SPEC_DIR).resolve()
+    for name, digest in meta.spec_files:
+        path = meta.folder / name
+        inside = path.resolve().is_relative_to(folder) and not path.is_symlink()
+        if not inside or not path.is_file():
+            raise SpecError(f"run `{meta.folder}`: its spec `{original}` "
+                            f"{'has changed' if original.exists() else 'does not exist'} and its copy `{path}` is missing",
+                            hint="restore the spec file, or the run's spec/ folder")
+        if sha256(path.read_bytes()) != digest:
+            raise SpecError(f"`{path}` does not have the sha256 that `{meta.path}` records for it",
+                            hint="the run's copy of its spec was changed; restore it from the run's source")
+    why = "or a file it includes has changed since training" if original.exists() else "does not exist here"
+    return SpecChoice(meta.folder / meta.spec_files[0][0], True, f"`{original}` {why}")
