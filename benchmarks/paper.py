@@ -27,12 +27,21 @@ from scmgc.experiments.report import write_report  # noqa: E402
 from scmgc.experiments.sweep import plan, sweep  # noqa: E402
 from scmgc.train import run_folder  # noqa: E402
 from scmgc.train.command import verify_run  # noqa: E402
+from scmgc.train.counts import parse_count  # noqa: E402
 
 ALGOS = "scpo,scpo-noshield,seac,snac,iac,mappo-lag"
 SPECS = {"paper-warehouse": ROOT / "specs" / "paper-warehouse.scmg",
          "rware-tiny-2ag": ROOT / "specs" / "rware-tiny-2ag.scmg"}
 #: The issue's budget per run: 5M env steps on the case study, 2M on rware-tiny-2ag.
 FULL_STEPS = {"paper-warehouse": 5_000_000, "rware-tiny-2ag": 2_000_000}
+
+
+def count(text: str) -> int:
+    """A count as scmgc's commands take one (``5e6``, ``1_000_000``; whole values only)."""
+    try:
+        return parse_count(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def chunks(total: int, chunk: int) -> list[int]:
@@ -55,9 +64,9 @@ def verify_final_policies(folders: list[Path], episodes: int) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--steps", type=int, default=None,
+    ap.add_argument("--steps", type=count, default=None,
                     help="Env steps per run on every spec (default: 5M on paper-warehouse, 2M on rware-tiny-2ag).")
-    ap.add_argument("--chunk", type=int, default=1_000_000, help="Env steps added to every run per chunk.")
+    ap.add_argument("--chunk", type=count, default=1_000_000, help="Env steps added to every run per chunk.")
     ap.add_argument("--specs", default=",".join(SPECS), help="Which specs (names above).")
     ap.add_argument("--algos", default=ALGOS)
     ap.add_argument("--seeds", default="0..2")
@@ -66,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--address", default=None)
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "paper")
     ap.add_argument("--report", type=Path, default=ROOT / "docs" / "results")
-    ap.add_argument("--verify-episodes", type=int, default=200,
+    ap.add_argument("--verify-episodes", type=count, default=200,
                     help="Episodes of statistical model checking per final policy (0: no verification).")
     args = ap.parse_args(argv)
     names = [n.strip() for n in args.specs.split(",")]
