@@ -212,6 +212,16 @@ def test_collector_env_state_cannot_set_new_attributes(work):
     assert code == 2 and "field `collector.env` has fields" in out and "not this run's env's" in out
 
 
+def test_an_env_state_of_an_older_scmgc_is_refused(work):
+    root, run = work
+    path = run / "checkpoints" / "update_3.pt"
+    data = torch.load(path, weights_only=True)
+    data["collector"]["env"] = [{"_autoreset": data["collector"]["env"]["autoreset"]}]  # the old per-layer form
+    torch.save(data, path)
+    code, out = invoke("train", "--resume", run)
+    assert code == 2 and "field `collector.env` is the env state of an older scmgc" in out and "update_3.pt" in out
+
+
 def _env_array(run: Path, name: str, values) -> None:
     """Replace the warehouse state's array ``name`` in checkpoint 3 by ``values`` (its dtype and shape kept)."""
     path = run / "checkpoints" / "update_3.pt"

@@ -211,6 +211,10 @@ def check_env_state(saved: Any, own: Any, field: str = "collector.env") -> None:
     run's env's own and each value is like its own (same dtype and shape, same kind of number or
     generator): what ``set_state`` then sets on the live env is checked, not trusted."""
     if isinstance(own, dict):
+        if field == "collector.env" and isinstance(saved, list):
+            raise StateError(field, "is the env state of an older scmgc (one mapping of attributes per env layer, "
+                             "without the warehouse simulator's state), which cannot resume exactly; train the run "
+                             "again, or resume it with the scmgc that trained it")
         if not isinstance(saved, dict) or set(saved) != set(own):
             got = sorted(saved) if isinstance(saved, dict) else type(saved).__name__
             raise StateError(field, f"has fields {got}, not this run's env's {sorted(own)}")
