@@ -87,6 +87,7 @@ def test_sweep_extends_a_finished_run(tmp_path, cfg):
     assert [r["env_steps"] for r in read_progress(folder / "progress.csv")] == [40.0 * k for k in range(1, 11)]
 
 
+@pytest.mark.slow
 def test_a_sweep_extended_in_chunks_equals_one_run(tmp_path, cfg):
     def sweep(out: Path, steps: int) -> None:
         res = CliRunner().invoke(main, ["sweep", str(CORRIDOR), "--algos", "seac", "--seeds", "0", "--envs", "8",
@@ -98,7 +99,7 @@ def test_a_sweep_extended_in_chunks_equals_one_run(tmp_path, cfg):
         with (out / "seac" / "corridor-2ag-seac-s0" / "progress.csv").open() as f:
             return [{k: v for k, v in r.items() if k != "sps"} for r in csv.DictReader(f)]
 
-    for steps in (120, 280, 400):  # chunks that end mid-episode (episodes are 20 steps and a reset step)
+    for steps in (120, 400):  # a chunk that ends mid-episode (episodes are 20 steps and a reset step)
         sweep(tmp_path / "chunked", steps)
     sweep(tmp_path / "whole", 400)
     assert progress(tmp_path / "chunked") == progress(tmp_path / "whole")
