@@ -161,6 +161,7 @@ def test_resume_with_steps_raises_the_budget(moved):
     (["--steps", "20"], "--steps 20 is less than run `{run}`'s budget of 40 env steps"),
     (["--steps", "80", "--envs", "4"], "--envs cannot be given with it"),
     (["--seeds", "1"], "--seeds cannot be given with it"),
+    (["--env", "model"], "--env cannot be given with it"),
 ])
 def test_resume_refuses_what_would_make_another_run(moved, args, message):
     work, run = moved

@@ -53,7 +53,7 @@ def run_train(spec: Path | None, algo: str, env: str | None, config_file: Path |
 
     set_threads()
     if resume is not None:
-        trainer = _resumed(resume, spec, config_file, overrides)
+        trainer = _resumed(resume, spec, config_file, {**overrides, "env": env})
         echo(trainer.spec_choice.describe())
         results = [trainer.train()]
     else:
