@@ -19,6 +19,7 @@ from scmgc import __version__
 from scmgc.deadline import TimedOut, deadline
 from scmgc.diagnostics import SOURCES, SpecError, SpecWarning
 from scmgc.progress import log_reporter, reporting
+from scmgc.train.registry import names as algorithm_names
 
 EXIT_SPEC_ERROR = 2
 TARGETS = ("prism", "gym", "config", "all")
@@ -272,7 +273,7 @@ def convert_cmd(spec: Path, output: Path | None) -> None:
 
 @main.command("train")
 @click.argument("spec", type=click.Path(dir_okay=False, path_type=Path), required=False)
-@click.option("--algo", type=click.Choice(("scpo", "mappo-lag", "seac", "snac", "iac")), default="scpo", show_default=True)
+@click.option("--algo", type=click.Choice(algorithm_names()), default="scpo", show_default=True)
 @click.option("--env", type=click.Choice(("warehouse", "model")), default=None,
               help="Env kind (default: warehouse for a spec with a warehouse layer, else model).")
 @click.option("--shield", type=click.Choice(("on", "off")), default=None, help="Shield rollouts (default: on for scpo).")

@@ -11,7 +11,8 @@ from click.testing import CliRunner
 
 from scmgc.cli import main
 from scmgc.diagnostics import SpecError
-from scmgc.train.config import CONFIGS, resolve, settings_table
+from scmgc.train import registry
+from scmgc.train.config import resolve, settings_table
 from scmgc.train.config_check import Dims, check_memory, estimate_bytes
 from scmgc.train.config_ranges import RANGES
 
@@ -113,9 +114,9 @@ def test_sweep_refuses_the_config_as_train_does(tmp_path):
     assert f"{config}:2:1: error: `gamma` of `train seac` must be a number in [0, 1], not -0.5" in result.output
 
 
-@pytest.mark.parametrize("algo", sorted(set(CONFIGS)))
+@pytest.mark.parametrize("algo", registry.names())
 def test_every_setting_has_a_range_and_every_default_is_in_it(algo):
-    cfg = CONFIGS[algo]()
+    cfg = registry.lookup(algo).config()
     assert sorted(k for k, v in vars(cfg).items() if k not in RANGES and not isinstance(v, bool)) == []
     assert resolve(algo, {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(cfg).items()}) == cfg
 
@@ -123,7 +124,7 @@ def test_every_setting_has_a_range_and_every_default_is_in_it(algo):
 @pytest.mark.parametrize("field, value", [("num_envs", 10**7), ("rollout_length", 10**6), ("hidden", 10**5)])
 def test_the_memory_estimate_grows_with_each_size_and_names_it(field, value):
     dims = Dims(agents=2, obs_dim=71, state_dim=142, actions=6, costs=1)
-    small = CONFIGS["scpo"]()
+    small = registry.lookup("scpo").config()
     big = resolve("scpo", {field: value})
     assert sum(estimate_bytes(big, dims).values()) > 100 * sum(estimate_bytes(small, dims).values())
     check_memory("scpo", small, dims, {}, available=2**30)  # the defaults fit in 1 GiB

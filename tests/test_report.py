@@ -27,11 +27,9 @@ LINE_COLOURS = {"C0": (31, 119, 180), "C1": (255, 127, 14)}  # matplotlib's firs
 def runs(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("runs")
     T.set_threads(1)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(T, "LOG_EVERY_STEPS", 80)
-        for algo, extra in ALGOS.items():
-            for seed in (0, 1):
-                T.Trainer.create(CORRIDOR, algo, resolve(algo, COMMON, extra), seed, out / algo).train()
+    for algo, extra in ALGOS.items():
+        for seed in (0, 1):
+            T.Trainer.create(CORRIDOR, algo, resolve(algo, COMMON, extra), seed, out / algo, log_every=80).train()
     return out
 
 

@@ -9,15 +9,16 @@ import pytest
 from click.testing import CliRunner
 
 from scmgc.cli import main
-from scmgc.train.config import CONFIGS, field_docs, read_yaml, resolve
+from scmgc.train import registry
+from scmgc.train.config import field_docs, read_yaml, resolve
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("algo", sorted(set(CONFIGS)))
+@pytest.mark.parametrize("algo", registry.names())
 def test_every_setting_is_documented(algo):
-    docs = field_docs(CONFIGS[algo])
-    assert [f.name for f in fields(CONFIGS[algo]) if not docs.get(f.name)] == []
+    docs = field_docs(registry.lookup(algo).config)
+    assert [f.name for f in fields(registry.lookup(algo).config) if not docs.get(f.name)] == []
 
 
 @pytest.mark.parametrize("spec, name, expected", [

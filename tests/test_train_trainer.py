@@ -48,19 +48,18 @@ def interrupt_at(tr: T.Trainer, update: int) -> None:
 
 
 @pytest.mark.parametrize("algo", ["scpo", "seac"])
-def test_resumed_run_equals_uninterrupted_run(algo, tmp_path, monkeypatch):
-    monkeypatch.setattr(T, "LOG_EVERY_STEPS", 0)  # a progress row per update
+def test_resumed_run_equals_uninterrupted_run(algo, tmp_path):
     cfg = config(algo)
-    whole = T.Trainer.create(CORRIDOR, algo, cfg, 0, tmp_path / "a")
+    whole = T.Trainer.create(CORRIDOR, algo, cfg, 0, tmp_path / "a", log_every=0)  # a progress row per update
     result = whole.train()
     assert result.updates == UPDATES and not result.interrupted
 
-    cut = T.Trainer.create(CORRIDOR, algo, cfg, 0, tmp_path / "b")
+    cut = T.Trainer.create(CORRIDOR, algo, cfg, 0, tmp_path / "b", log_every=0)
     interrupt_at(cut, 3)
     stopped = cut.train()
     assert stopped.interrupted and stopped.updates == 3
     assert run_folder.checkpoints(cut.run) == [2, 3]  # every 2 updates, and on the signal
-    resumed = T.Trainer.resume(cut.run)
+    resumed = T.Trainer.resume(cut.run, log_every=0)
     assert resumed.updates == 3
     final = resumed.train()
 
@@ -69,10 +68,9 @@ def test_resumed_run_equals_uninterrupted_run(algo, tmp_path, monkeypatch):
     assert all(torch.equal(a, b) for a, b in zip(params(whole), params(resumed)))
 
 
-def test_runs_are_deterministic_per_seed(tmp_path, monkeypatch):
-    monkeypatch.setattr(T, "LOG_EVERY_STEPS", 0)
+def test_runs_are_deterministic_per_seed(tmp_path):
     cfg = config("scpo")
-    runs = [T.Trainer.create(CORRIDOR, "scpo", cfg, seed, tmp_path) for seed in (0, 0, 1)]
+    runs = [T.Trainer.create(CORRIDOR, "scpo", cfg, seed, tmp_path, log_every=0) for seed in (0, 0, 1)]
     for tr in runs:
         tr.train()
     assert [r.run.name for r in runs] == ["corridor-2ag-scpo-s0", "corridor-2ag-scpo-s0-1", "corridor-2ag-scpo-s1"]

@@ -25,9 +25,8 @@ from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from scmgc.diagnostics import SpecError
-from scmgc.train import run_folder
+from scmgc.train import registry, run_folder
 
-ALGORITHMS = ("scpo", "mappo-lag", "seac", "snac", "iac")
 SHIELD_SUFFIXES = {"-shield": True, "-noshield": False}
 BACKENDS = ("local", "ray")
 
@@ -62,9 +61,9 @@ def parse_algos(text: str) -> list[tuple[str, str, bool | None]]:
         for suffix, on in SHIELD_SUFFIXES.items():
             if label.endswith(suffix):
                 algo, shield = label.removesuffix(suffix), on
-        if algo not in ALGORITHMS:
+        if algo not in registry.names():
             raise SpecError(f"unknown algorithm `{label}` in --algos",
-                            hint=f"one of {', '.join(ALGORITHMS)}, each optionally with -shield or -noshield")
+                            hint=f"one of {', '.join(registry.names())}, each optionally with -shield or -noshield")
         out.append((label, algo, shield))
     if not out:
         raise SpecError("--algos is empty", hint="e.g. --algos scpo,seac")
@@ -123,21 +122,21 @@ def execute(run: RunSpec, log_every: int | None = None) -> dict[str, Any]:
     from scmgc.train.command import default_env, resolve_config
 
     T.set_threads(1)
-    if log_every is not None:  # the trainer's row interval is a module setting; this process is ours
-        T.LOG_EVERY_STEPS = log_every
+    rows = {} if log_every is None else {"log_every": log_every}
     overrides = dict(run.overrides)
     steps = overrides.get("steps")
     status = run_status(run.folder, steps)
     if status == "done":
         return _skipped(run)
     if status == "partial":
-        result = T.Trainer.resume(run.folder, steps).train()
+        result = T.Trainer.resume(run.folder, steps, **rows).train()
     else:
         if status == "broken":  # killed before its first checkpoint: nothing to resume from
             shutil.rmtree(run.folder)
         overrides = {**overrides, "seeds": [run.seed], "shield": run.shield}
         cfg = resolve_config(run.spec, run.algo, run.config_file, overrides)
-        trainer = T.Trainer.create(run.spec, run.algo, cfg, run.seed, run.folder.parent, default_env(run.spec))
+        trainer = T.Trainer.create(run.spec, run.algo, cfg, run.seed, run.folder.parent, default_env(run.spec),
+                                   **rows)
         if trainer.run != run.folder:
             raise SpecError(f"run folder `{trainer.run}` is not where the sweep expected `{run.folder}`")
         result = trainer.train()

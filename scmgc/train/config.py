@@ -1,4 +1,5 @@
-"""Training configs: one kw-only dataclass per algorithm, a docstring per field (docs/training.md).
+"""Training configs resolved: the classes (:mod:`~scmgc.train.config_classes`, one per algorithm as
+:mod:`~scmgc.train.registry` pairs them) filled from layers of settings (docs/training.md).
 
 A config is resolved from three layers, later ones winning: the dataclass defaults, the spec's
 ``train ALGO { ... }`` block, a YAML file (``--config``), then the command line. A key no
@@ -17,129 +18,16 @@ scmgc.diagnostics.SpecError: error: `kl_bound` of `train scpo` is a float, not "
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field, fields
+from dataclasses import fields
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from scmgc.diagnostics import Diagnostic, DiagnosticBag, SpecError, Span, brief, did_you_mean
+from scmgc.train import registry
+from scmgc.train.config_classes import (  # noqa: F401 (re-exported: their home before the registry)
+    A2CConfig, CommonConfig, ConstrainedConfig, MAPPOLagConfig, SCPOConfig,
+)
 from scmgc.train.config_ranges import MAX_SEEDS, MEMORY_SIZED, RANGES, problem
-
-ALGORITHMS = ("scpo", "mappo-lag", "seac", "snac", "iac")
-
-
-@dataclass(frozen=True, kw_only=True)
-class CommonConfig:
-    """What every algorithm shares: the budget, the envs, the networks, logging."""
-
-    steps: int = 200_000
-    """Env steps to train for (all copies together)."""
-    seeds: tuple[int, ...] = (0,)
-    """One run per seed; the seed fixes the networks' initialisation, sampling and the envs."""
-    num_envs: int = 64
-    """Copies of the env stepped together (B of the vector env)."""
-    gamma: float = 0.99
-    """Discount of returns and advantages."""
-    hidden: int = 64
-    """Width of the two hidden layers of every actor and critic."""
-    shield: bool = False
-    """Mask unsafe joint actions with the verified shield during rollouts and evaluation."""
-    max_steps: int = 500
-    """Episode length of the env (truncation)."""
-    checkpoint_every: int = 50
-    """Write a checkpoint every this many updates (and on Ctrl-C / SIGTERM)."""
-    verify_every: int = 0
-    """Verify the policy (docs/training.md, "Policy verification") every this many updates; 0: never."""
-    verify_episodes: int = 1000
-    """Episodes of statistical model checking in each verification during training."""
-    cost_limit: Mapping[str, float] = field(default_factory=dict)
-    """Per cost name, its limit c_j (per agent, per episode); defaults to the spec's ``limit``."""
-
-
-@dataclass(frozen=True, kw_only=True)
-class ConstrainedConfig(CommonConfig):
-    """What SCPO and MAPPO-Lagrangian share: rollouts, GAE, critics with replay, multipliers."""
-
-    rollout_length: int = 64
-    """Steps per env copy per iteration (a batch is rollout_length x num_envs transitions)."""
-    gae_lambda: float = 0.95
-    """GAE's lambda for the reward and cost advantages."""
-    critic_lr: float = 5e-4
-    """Adam step size of the reward and cost critics."""
-    critic_epochs: int = 5
-    """Passes over the critics' replay sample per iteration."""
-    critic_minibatches: int = 4
-    """Minibatches per critic pass."""
-    replay_rollouts: int = 1
-    """The critics' replay buffer: the last this many rollouts (1: on-policy)."""
-    lagrange_lr: float = 0.05
-    """Step size of each Lagrange multiplier's ascent on (episode cost - limit)."""
-    lagrange_init: float = 0.0
-    """Initial value of every Lagrange multiplier."""
-
-
-@dataclass(frozen=True, kw_only=True)
-class SCPOConfig(ConstrainedConfig):
-    """SCPO, the paper's Algorithm 1 (docs/training.md); defaults after MACPO (Gu et al.)."""
-
-    shield: bool = True
-    """On by default for SCPO: the verified model guides training, hard costs are 0 throughout."""
-    replay_rollouts: int = 4
-    """The critics' replay buffer: the last this many rollouts (Algorithm 1, lines 6-7)."""
-    kl_bound: float = 0.01
-    """delta: the expected-KL trust region of each agent's step (MACPO's target_kl)."""
-    cg_iters: int = 10
-    """Conjugate-gradient iterations solving H x = g."""
-    cg_damping: float = 0.1
-    """Added to the Fisher-vector product (H + damping I) for a stable solve."""
-    fvp_subsample: int = 5
-    """Fisher-vector products on every this-many-th sample (OpenAI Baselines' TRPO: 5); 1: all."""
-    line_search_steps: int = 10
-    """Backtracking line search: the most step shrinkings (by ``line_search_coef``)."""
-    line_search_coef: float = 0.8
-    """Backtracking factor alpha^j = coef^j."""
-
-
-@dataclass(frozen=True, kw_only=True)
-class MAPPOLagConfig(ConstrainedConfig):
-    """MAPPO-Lagrangian (Gu et al.): clipped PPO on A_r - lambda A_c, sequential agent updates."""
-
-    clip: float = 0.2
-    """PPO's ratio clip epsilon."""
-    ppo_epochs: int = 5
-    """Passes over the batch per agent per iteration."""
-    minibatches: int = 1
-    """Minibatches per pass (MAPPO's num_mini_batch)."""
-    lr: float = 5e-4
-    """Adam step size of the actors."""
-    entropy_coef: float = 0.01
-    """Entropy bonus."""
-    max_grad_norm: float = 10.0
-    """Gradient clipping of the actors."""
-
-
-@dataclass(frozen=True, kw_only=True)
-class A2CConfig(CommonConfig):
-    """IAC, SNAC and SEAC: A2C with n-step returns, the SEAC code base's defaults."""
-
-    n_steps: int = 5
-    """Steps per env copy per update: n-step returns bootstrapped from the critic."""
-    lr: float = 3e-4
-    """Adam step size (SEAC: 3e-4)."""
-    adam_eps: float = 0.001
-    """Adam epsilon (SEAC: 0.001)."""
-    entropy_coef: float = 0.01
-    """Entropy bonus (SEAC: 0.01)."""
-    value_coef: float = 0.5
-    """Weight of the critic loss (SEAC: 0.5)."""
-    max_grad_norm: float = 0.5
-    """Gradient clipping (SEAC: 0.5)."""
-    seac_lambda: float = 1.0
-    """SEAC's weight of the other agents' experience (lambda = 1); IAC and SNAC use 0."""
-
-
-CONFIGS: dict[str, type[CommonConfig]] = {
-    "scpo": SCPOConfig, "mappo-lag": MAPPOLagConfig, "seac": A2CConfig, "snac": A2CConfig, "iac": A2CConfig,
-}
 
 
 def config_fields(cls: type) -> dict[str, dataclasses.Field]:
@@ -197,9 +85,7 @@ def resolve(algo: str, *layers: Mapping[str, Any], spans: Mapping[str, Span] | N
     position (the spec's or the YAML's) for the error it causes; ``layer_spans``, one mapping per
     layer, gives it per layer (a key set in both the spec and the YAML is then reported where
     the bad value is)."""
-    if algo not in CONFIGS:
-        raise SpecError(f"unknown algorithm `{algo}`", hint=f"one of: {', '.join(ALGORITHMS)}")
-    cls = CONFIGS[algo]
+    cls = registry.lookup(algo).config
     known = config_fields(cls)
     defaults = cls()
     values: dict[str, Any] = {}
@@ -328,7 +214,7 @@ def settings_table() -> list[tuple[str, str, str, str]]:
     """Every setting of every algorithm once: (name, type, accepted values, documentation), the
     rows of docs/training.md's table of settings (a test holds the doc to it)."""
     rows: dict[str, tuple[str, str, str, str]] = {}
-    for cls in dict.fromkeys((CommonConfig, ConstrainedConfig, *CONFIGS.values())):
+    for cls in dict.fromkeys((CommonConfig, ConstrainedConfig, *registry.config_classes())):
         docs, defaults = field_docs(cls), cls()
         for f in fields(cls):
             if f.name in rows:

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from scmgc.diagnostics import SpecError
-from scmgc.train.config import ALGORITHMS
+from scmgc.train import registry
 
 RUN_JSON, CONFIG_YAML, PROGRESS_CSV, SUMMARY_JSON = "run.json", "config.yaml", "progress.csv", "summary.json"
 CHECKPOINTS, LATEST, VERIFY = "checkpoints", "latest", "verify"
@@ -124,8 +124,8 @@ def read_run(folder: Path) -> RunMeta:
             raise _bad(path, f"field `{key}` is {_shown(data.get(key))}, not {_kind(kind)}")
     if not data["spec"]:
         raise _bad(path, "field `spec` is empty, not the path of a spec file")
-    if data["algo"] not in ALGORITHMS:
-        raise _bad(path, f"field `algo` is {_shown(data['algo'])}, not one of {', '.join(ALGORITHMS)}")
+    if data["algo"] not in registry.names():
+        raise _bad(path, f"field `algo` is {_shown(data['algo'])}, not one of {', '.join(registry.names())}")
     if data["env"] not in ENVS:
         raise _bad(path, f"field `env` is {_shown(data['env'])}, not one of {', '.join(ENVS)}")
     seed = data.get("seed")

@@ -21,28 +21,19 @@ import numpy as np
 import torch
 
 from scmgc.diagnostics import SpecError
-from scmgc.train import run_folder
+from scmgc.train import registry, run_folder
 from scmgc.train.collector import Collector, CostInfo, build_env, check_episodes, cost_info
 from scmgc.train.config import CommonConfig, render_yaml, to_plain
 from scmgc.train.run_folder import read_progress, read_run  # noqa: F401 (their home before run_folder)
 from scmgc.train.state_codec import StateError, check_structure
 
-#: Rows of progress.csv come every this many env steps (at least one update apart).
+#: Rows of progress.csv come every this many env steps (at least one update apart), by default.
 LOG_EVERY_STEPS = 4096
 
 
 def algorithm_class(algo: str):
-    """The class implementing ``algo`` (imported on demand: each lives in its own module)."""
-    if algo == "scpo":
-        from scmgc.train.scpo import SCPO
-        return SCPO
-    if algo == "mappo-lag":
-        from scmgc.train.mappo_lag import MAPPOLag
-        return MAPPOLag
-    if algo in ("iac", "snac", "seac"):
-        from scmgc.train import iac, seac, snac
-        return {"iac": iac.IAC, "snac": snac.SNAC, "seac": seac.SEAC}[algo]
-    raise SpecError(f"unknown algorithm `{algo}`", hint="one of: scpo, mappo-lag, seac, snac, iac")
+    """The class implementing ``algo`` (the registry's; imported on demand)."""
+    return registry.lookup(algo).algorithm_class()
 
 
 def set_threads(threads: int | None = None) -> int:
@@ -93,11 +84,15 @@ class Trainer:
     """One run of one algorithm with one seed (see the module docstring for the run folder)."""
 
     def __init__(self, spec: Path, algo: str, cfg: CommonConfig, seed: int, run: Path, env_kind: str = "model",
-                 echo: Callable[[str], None] | None = None, progress_bar: bool = False):
+                 echo: Callable[[str], None] | None = None, progress_bar: bool = False,
+                 log_every: int | None = None):
+        """``log_every``: a progress.csv row every this many env steps (0: one per update; None:
+        :data:`LOG_EVERY_STEPS`)."""
         from scmgc.models import load
 
         self.spec, self.algo, self.cfg, self.seed, self.run = Path(spec), algo, cfg, int(seed), Path(run)
         self.env_kind, self.echo, self.progress_bar = env_kind, echo or (lambda s: None), progress_bar
+        self.log_every = LOG_EVERY_STEPS if log_every is None else int(log_every)
         self.game = game = load(self.spec)
         self.costs: CostInfo = cost_info(game, dict(cfg.cost_limit))
         torch.manual_seed(self.seed)
@@ -202,7 +197,7 @@ class Trainer:
                 self._rows_since["costs"] += eps.costs
                 sps = (self.collector.env_steps - start_steps) / max(1e-9, time.perf_counter() - start)
                 done = self.collector.env_steps >= cfg.steps
-                if self.collector.env_steps - last_row >= LOG_EVERY_STEPS or done:
+                if self.collector.env_steps - last_row >= self.log_every or done:
                     row = self._row(stats, sps)
                     last_row = self.collector.env_steps
                     if bar is not None and not math.isnan(row["mean_return"]):  # NaN: no episode ended
