@@ -49,7 +49,7 @@ def test_trust_region_step_satisfies_the_kl_bound():
     algo = scpo(True, kl_bound=0.005)
     r = algo.collector.rollout(algo.actors, algo.cfg.rollout_length, algo.costs.names)
     adv = algo.critics.advantages(r, algo.cfg.gamma, algo.cfg.gae_lambda, algo.cfg.max_steps)
-    before = [AgentBatch(algo.actors, i, r, r.valid) for i in range(2)]
+    before = [AgentBatch(algo.actors, algo.agent_samples(r, adv, i)) for i in range(2)]
     algo.update_actors(r, adv)
     with torch.no_grad():
         kls = [float(b.kl(b.log_probs())) for b in before]

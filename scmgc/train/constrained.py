@@ -1,5 +1,9 @@
 """What SCPO and MAPPO-Lagrangian share: centralised reward and cost critics fitted on a replay of
-recent rollouts, GAE advantages, per-cost episode-cost estimates, and the Lagrange multipliers.
+recent rollouts, GAE advantages, per-cost episode-cost estimates, the Lagrange multipliers, and
+:class:`ConstrainedAlgorithm`, the scaffolding both algorithms are built on (actors, critics and
+multipliers made in one order, rollout -> advantages -> critic fit, the agents' random order and
+per-agent samples, the Lagrangian objective, HAPPO's ratio product, the multipliers' statistics).
+Each algorithm's module keeps only its own actor step.
 
 The reward is the team's (the sum of the agents' rewards: the agents cooperate, as in HAPPO and
 MACPO); costs stay per agent (C^i_j of the paper's eq. 2), one critic output per (cost, agent).
@@ -12,8 +16,9 @@ from dataclasses import dataclass
 
 import torch
 
-from scmgc.train.collector import Rollout, gae
-from scmgc.train.policy import Critic
+from scmgc.train.collector import Collector, CostInfo, Rollout, gae
+from scmgc.train.config_classes import ConstrainedConfig
+from scmgc.train.policy import Actors, Critic
 from scmgc.train.state_codec import StateError, check_optimizer
 
 
@@ -126,3 +131,75 @@ def normalise(x: torch.Tensor, valid: torch.Tensor, centre: bool = True) -> torc
     mean = v.mean() if centre else 0.0
     return (x - mean) / (v.std() + 1e-8)
 
+
+
+def lagrangian(reward: torch.Tensor, costs: torch.Tensor, lam: torch.Tensor) -> torch.Tensor:
+    """(reward - sum_j lambda_j cost_j) / (1 + sum_j lambda_j), costs on the last axis: of
+    surrogates (SCPO's objective) or of advantages (MAPPO-L's A_L)."""
+    return (reward - (costs * lam).sum(-1)) / (1 + lam.sum())
+
+
+def happo_factor(factor: torch.Tensor, logp: torch.Tensor, old_logp: torch.Tensor) -> torch.Tensor:
+    """HAPPO's product M of the ratios of the agents updated so far, times the one just updated."""
+    return factor * torch.exp(logp - old_logp)
+
+
+@dataclass(frozen=True, eq=False)
+class AgentSamples:
+    """One agent's valid samples of a rollout: its observations, masks, actions (N, 1), the
+    rollout's log-probabilities of them, and its cost advantages (N, costs), normalised."""
+
+    i: int
+    obs: torch.Tensor
+    mask: torch.Tensor
+    actions: torch.Tensor
+    logp: torch.Tensor
+    cost_adv: torch.Tensor
+
+
+class ConstrainedAlgorithm:
+    """Actors, centralised critics with replay and Lagrange multipliers, and the steps of an
+    iteration SCPO and MAPPO-L share; a subclass writes ``iteration`` from them."""
+
+    def __init__(self, cfg: ConstrainedConfig, collector: Collector, costs: CostInfo):
+        self.cfg, self.collector, self.costs = cfg, collector, costs
+        c = collector
+        self.actors = Actors(c.n_agents, c.encoder.obs_dim, c.n_actions, cfg.hidden)
+        self.critics = ConstrainedCritics(c.encoder.state_dim, len(costs.names), c.n_agents, cfg.hidden,
+                                          cfg.critic_lr, cfg.replay_rollouts)
+        self.lagrange = Lagrange(costs.limits, cfg.lagrange_lr, cfg.lagrange_init)
+
+    def collect(self) -> tuple[Rollout, Advantages, float]:
+        """A rollout of the joint policy, its advantages, and the critics fitted on the replay
+        (Algorithm 1, lines 3-8): (rollout, advantages, the critics' mean loss)."""
+        cfg = self.cfg
+        r = self.collector.rollout(self.actors, cfg.rollout_length, self.costs.names)
+        adv = self.critics.advantages(r, cfg.gamma, cfg.gae_lambda, cfg.max_steps)
+        return r, adv, self.critics.fit(cfg.critic_epochs, cfg.critic_minibatches, self.collector.generator)
+
+    def agent_order(self) -> list[int]:
+        """The agents in a fresh random order (HAPPO's sequential updates), from the run's generator."""
+        return torch.randperm(self.collector.n_agents, generator=self.collector.generator).tolist()
+
+    @staticmethod
+    def team_advantage(r: Rollout, adv: Advantages) -> torch.Tensor:
+        """The team reward's advantage on the valid steps, normalised."""
+        return normalise(adv.reward, r.valid)[r.valid]
+
+    @staticmethod
+    def agent_samples(r: Rollout, adv: Advantages, i: int) -> AgentSamples:
+        valid, cost = r.valid, adv.cost[..., i]
+        return AgentSamples(i, r.obs[:, i][valid], r.masks[:, i][valid], r.actions[:, i][valid].unsqueeze(-1),
+                            r.logp[:, i][valid], normalise(cost, valid.unsqueeze(-1).expand_as(cost), centre=False)[valid])
+
+    def lagrange_stats(self) -> dict[str, float]:
+        return {f"lagrange/{name}": lam for name, lam in zip(self.costs.names, self.lagrange.values.tolist())}
+
+    def state_dict(self) -> dict:
+        return {"actors": self.actors.state_dict(), "critics": self.critics.state_dict(),
+                "lagrange": self.lagrange.values.clone()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.actors.load_state_dict(state["actors"])
+        self.critics.load_state_dict(state["critics"])
+        self.lagrange.values = state["lagrange"].clone()

@@ -17,37 +17,37 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from scmgc.train.collector import Collector, CostInfo
+from scmgc.train.collector import Collector, CostInfo, Rollout
 from scmgc.train.config import MAPPOLagConfig
-from scmgc.train.constrained import ConstrainedCritics, Lagrange, normalise
-from scmgc.train.policy import Actors, masked_log_probs
+from scmgc.train.constrained import Advantages, ConstrainedAlgorithm, happo_factor, lagrangian
+from scmgc.train.policy import masked_log_probs
 from scmgc.train.state_codec import check_optimizer
 
 
-class MAPPOLag:
+class MAPPOLag(ConstrainedAlgorithm):
+    """MAPPO-L on :class:`~scmgc.train.constrained.ConstrainedAlgorithm`, with an Adam per actor."""
+
     def __init__(self, cfg: MAPPOLagConfig, collector: Collector, costs: CostInfo):
-        self.cfg, self.collector, self.costs = cfg, collector, costs
-        c = collector
-        self.actors = Actors(c.n_agents, c.encoder.obs_dim, c.n_actions, cfg.hidden)
-        self.optimizers = [torch.optim.Adam(self.actors.agent_parameters(i), lr=cfg.lr) for i in range(c.n_agents)]
-        self.critics = ConstrainedCritics(c.encoder.state_dim, len(costs.names), c.n_agents, cfg.hidden,
-                                          cfg.critic_lr, cfg.replay_rollouts)
-        self.lagrange = Lagrange(costs.limits, cfg.lagrange_lr, cfg.lagrange_init)
+        super().__init__(cfg, collector, costs)
+        self.optimizers = [torch.optim.Adam(self.actors.agent_parameters(i), lr=cfg.lr)
+                           for i in range(collector.n_agents)]
 
     def iteration(self) -> dict[str, float]:
-        cfg, gen = self.cfg, self.collector.generator
-        r = self.collector.rollout(self.actors, cfg.rollout_length, self.costs.names)
-        adv = self.critics.advantages(r, cfg.gamma, cfg.gae_lambda, cfg.max_steps)
-        critic_loss = self.critics.fit(cfg.critic_epochs, cfg.critic_minibatches, gen)
-        valid, lam = r.valid, self.lagrange.values
-        A_r = normalise(adv.reward, valid)[valid]
-        factor = torch.ones(int(valid.sum()))
+        r, adv, critic_loss = self.collect()
+        policy_loss = self.update_actors(r, adv)
+        self.lagrange.update(adv.cost_rate)
+        return {"losses/policy": policy_loss, "losses/critic": critic_loss, **self.lagrange_stats()}
+
+    def update_actors(self, r: Rollout, adv: Advantages) -> float:
+        """Every agent's clipped PPO passes, in a random order; the mean policy loss."""
+        cfg, gen, lam = self.cfg, self.collector.generator, self.lagrange.values
+        A_r = self.team_advantage(r, adv)
+        factor = torch.ones(int(r.valid.sum()))
         policy_losses = []
-        for i in torch.randperm(self.collector.n_agents, generator=gen).tolist():
-            obs, mask = r.obs[:, i][valid], r.masks[:, i][valid]
-            act, old = r.actions[:, i][valid].unsqueeze(-1), r.logp[:, i][valid]
-            A_c = normalise(adv.cost[..., i], valid.unsqueeze(-1).expand_as(adv.cost[..., i]), centre=False)[valid]
-            A_L = (A_r - (A_c * lam).sum(-1)) / (1 + lam.sum())
+        for i in self.agent_order():
+            s = self.agent_samples(r, adv, i)
+            obs, mask, act, old = s.obs, s.mask, s.actions, s.logp
+            A_L = lagrangian(A_r, s.cost_adv, lam)
             for _ in range(cfg.ppo_epochs):
                 for idx in torch.randperm(len(A_L), generator=gen).chunk(max(1, cfg.minibatches)):
                     lp_all = masked_log_probs(self.actors.agent_logits(i, obs[idx]), mask[idx])
@@ -62,20 +62,14 @@ class MAPPOLag:
                     policy_losses.append(float(loss.detach()))
             with torch.no_grad():
                 lp = masked_log_probs(self.actors.agent_logits(i, obs), mask).gather(-1, act).squeeze(-1)
-                factor = factor * (lp - old).exp()
-        self.lagrange.update(adv.cost_rate)
-        stats = {"losses/policy": sum(policy_losses) / max(1, len(policy_losses)), "losses/critic": critic_loss}
-        stats.update({f"lagrange/{n}": v for n, v in zip(self.costs.names, self.lagrange.values.tolist())})
-        return stats
+                factor = happo_factor(factor, lp, old)
+        return sum(policy_losses) / max(1, len(policy_losses))
 
     def state_dict(self) -> dict:
-        return {"actors": self.actors.state_dict(), "optimizers": [o.state_dict() for o in self.optimizers],
-                "critics": self.critics.state_dict(), "lagrange": self.lagrange.values.clone()}
+        return {**super().state_dict(), "optimizers": [o.state_dict() for o in self.optimizers]}
 
     def load_state_dict(self, state: dict) -> None:
-        self.actors.load_state_dict(state["actors"])
+        super().load_state_dict(state)
         for i, (o, s) in enumerate(zip(self.optimizers, state["optimizers"])):
             o.load_state_dict(s)
             check_optimizer(o, f"algorithm.optimizers[{i}]")
-        self.critics.load_state_dict(state["critics"])
-        self.lagrange.values = state["lagrange"].clone()

@@ -25,7 +25,7 @@ from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
 from scmgc.train.collector import Collector, CostInfo, Rollout
 from scmgc.train.config import SCPOConfig
-from scmgc.train.constrained import Advantages, ConstrainedCritics, Lagrange, normalise
+from scmgc.train.constrained import Advantages, AgentSamples, ConstrainedAlgorithm, happo_factor, lagrangian
 from scmgc.train.policy import Actors, masked_log_probs
 
 
@@ -50,17 +50,20 @@ def conjugate_gradient(hvp, g: torch.Tensor, iters: int, tol: float = 1e-10) -> 
 class AgentBatch:
     """One agent's valid samples of a rollout, with its old distribution, for its trust-region step."""
 
-    def __init__(self, actors: Actors, i: int, r: Rollout, valid: torch.Tensor):
-        self.actors, self.i = actors, i
-        self.obs, self.mask = r.obs[:, i][valid], r.masks[:, i][valid]
-        self.actions = r.actions[:, i][valid].unsqueeze(-1)
-        self.params = actors.agent_parameters(i)
+    def __init__(self, actors: Actors, samples: AgentSamples):
+        self.actors, self.i = actors, samples.i
+        self.obs, self.mask, self.actions = samples.obs, samples.mask, samples.actions
+        self.params = actors.agent_parameters(self.i)
         with torch.no_grad():
             self.old = self.log_probs()
         self.old_logp = self.old.gather(-1, self.actions).squeeze(-1)
 
     def log_probs(self) -> torch.Tensor:
         return masked_log_probs(self.actors.agent_logits(self.i, self.obs), self.mask)
+
+    def chosen_log_probs(self) -> torch.Tensor:
+        """The current log-probabilities of the sampled actions."""
+        return self.log_probs().gather(-1, self.actions).squeeze(-1)
 
     def ratio(self, lp: torch.Tensor) -> torch.Tensor:
         return torch.exp(lp.gather(-1, self.actions).squeeze(-1) - self.old_logp)
@@ -85,23 +88,16 @@ class AgentBatch:
         return hvp
 
 
-class SCPO:
-    """The algorithm's state: actors, critics with replay, multipliers; :meth:`iteration` runs one."""
+class SCPO(ConstrainedAlgorithm):
+    """Algorithm 1 on :class:`~scmgc.train.constrained.ConstrainedAlgorithm`'s actors, critics and
+    multipliers; :meth:`iteration` runs one."""
 
     def __init__(self, cfg: SCPOConfig, collector: Collector, costs: CostInfo):
-        self.cfg, self.collector, self.costs = cfg, collector, costs
-        c = collector
-        self.actors = Actors(c.n_agents, c.encoder.obs_dim, c.n_actions, cfg.hidden)
-        self.critics = ConstrainedCritics(c.encoder.state_dim, len(costs.names), c.n_agents, cfg.hidden,
-                                          cfg.critic_lr, cfg.replay_rollouts)
-        self.lagrange = Lagrange(costs.limits, cfg.lagrange_lr, cfg.lagrange_init)
+        super().__init__(cfg, collector, costs)
         self.recoveries = 0
 
     def iteration(self) -> dict[str, float]:
-        cfg = self.cfg
-        r = self.collector.rollout(self.actors, cfg.rollout_length, self.costs.names)
-        adv = self.critics.advantages(r, cfg.gamma, cfg.gae_lambda, cfg.max_steps)
-        critic_loss = self.critics.fit(cfg.critic_epochs, cfg.critic_minibatches, self.collector.generator)
+        r, adv, critic_loss = self.collect()
         stats = self.update_actors(r, adv)
         self.lagrange.update(adv.cost_rate)
         stats["losses/critic"] = critic_loss
@@ -109,24 +105,21 @@ class SCPO:
 
     def update_actors(self, r: Rollout, adv: Advantages) -> dict[str, float]:
         """The sequential trust-region updates of every agent (steps 3-6 of the module docstring)."""
-        cfg, valid = self.cfg, r.valid
-        A_r = normalise(adv.reward, valid)[valid]
-        factor = torch.ones(int(valid.sum()))
+        A_r = self.team_advantage(r, adv)
+        factor = torch.ones(int(r.valid.sum()))
         kls, recovered = [], 0
-        for i in torch.randperm(self.collector.n_agents, generator=self.collector.generator).tolist():
-            batch = AgentBatch(self.actors, i, r, valid)
-            A_c = normalise(adv.cost[..., i], valid.unsqueeze(-1).expand_as(adv.cost[..., i]), centre=False)[valid]
-            c = (adv.cost_rate[:, i] - self.lagrange.limits) * (1 - cfg.gamma)
-            kl, was_recovery = self.agent_step(batch, factor, A_r, A_c, c)
+        for i in self.agent_order():
+            samples = self.agent_samples(r, adv, i)
+            batch = AgentBatch(self.actors, samples)
+            c = (adv.cost_rate[:, i] - self.lagrange.limits) * (1 - self.cfg.gamma)
+            kl, was_recovery = self.agent_step(batch, factor, A_r, samples.cost_adv, c)
             kls.append(kl)
             recovered += was_recovery
             with torch.no_grad():
-                factor = factor * batch.ratio(batch.log_probs())
+                factor = happo_factor(factor, batch.chosen_log_probs(), batch.old_logp)
         self.recoveries += recovered
-        stats = {"losses/kl": max(kls), "losses/recovery_steps": float(recovered)}
-        for name, lam in zip(self.costs.names, self.lagrange.values.tolist()):
-            stats[f"lagrange/{name}"] = lam
-        return stats
+        # the multipliers this iteration's steps used (MAPPO-L logs them after their ascent)
+        return {"losses/kl": max(kls), "losses/recovery_steps": float(recovered), **self.lagrange_stats()}
 
     def agent_step(self, batch: AgentBatch, factor: torch.Tensor, A_r: torch.Tensor, A_c: torch.Tensor,
                    c: torch.Tensor) -> tuple[float, bool]:
@@ -140,7 +133,7 @@ class SCPO:
             return reward, cost
 
         def objective(reward: torch.Tensor, cost: torch.Tensor) -> torch.Tensor:
-            return (reward - (lam * cost).sum()) / (1 + lam.sum())
+            return lagrangian(reward, cost, lam)
 
         reward, cost = surrogates()
         g = batch.flat_grad(objective(reward, cost), retain_graph=True)
@@ -171,11 +164,8 @@ class SCPO:
         return 0.0, bool(infeasible)
 
     def state_dict(self) -> dict:
-        return {"actors": self.actors.state_dict(), "critics": self.critics.state_dict(),
-                "lagrange": self.lagrange.values.clone(), "recoveries": self.recoveries}
+        return {**super().state_dict(), "recoveries": self.recoveries}
 
     def load_state_dict(self, state: dict) -> None:
-        self.actors.load_state_dict(state["actors"])
-        self.critics.load_state_dict(state["critics"])
-        self.lagrange.values = state["lagrange"].clone()
+        super().load_state_dict(state)
         self.recoveries = state["recoveries"]
