@@ -80,11 +80,12 @@ class _ShieldLogic:
         self._tr = _Translation(target, shield)
         self.interventions = 0
 
-    def _masks(self, S: np.ndarray) -> np.ndarray:
+    def safe_masks(self, S: np.ndarray) -> np.ndarray:
+        """(N, agents, actions): per agent, the env actions some safe joint action gives it in model states ``S``."""
         return self._tr.env_masks(self.shield.masks(self._tr.states(S)))
 
-    def _enforce(self, S: np.ndarray, requested: np.ndarray, env_mask: np.ndarray | None
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def safe_joint(self, S: np.ndarray, requested: np.ndarray, env_mask: np.ndarray | None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(joint to take, intervened, outside the region) for env joint actions ``requested``;
         ``env_mask`` (N, agents, actions), the env's own enabled actions, makes ``requested``
         what the env would take (a disabled choice is the env's to replace, not the shield's)."""
@@ -122,7 +123,7 @@ class Shielded(_ShieldLogic, gym.Wrapper):
         own = info.get("action_mask")
         self._env_mask = None if own is None else _stack_masks(own)[None]
         self._state = self._model_state()
-        mask = self._masks(self._state)[0]
+        mask = self.safe_masks(self._state)[0]
         space = self.env.action_space
         n = [int(s.n) for s in space.spaces] if hasattr(space, "spaces") else [int(k) for k in space.nvec]
         return {**info, "action_mask": tuple(mask[i, :k].astype(np.int8) for i, k in enumerate(n))}
@@ -133,7 +134,7 @@ class Shielded(_ShieldLogic, gym.Wrapper):
 
     def step(self, action):
         requested = np.asarray(action, dtype=np.int64).reshape(1, -1)
-        joint, changed, outside = self._enforce(self._state, requested, self._env_mask)
+        joint, changed, outside = self.safe_joint(self._state, requested, self._env_mask)
         obs, reward, terminated, truncated, info = self.env.step(tuple(int(a) for a in joint[0]))
         info = self._with_mask(info)
         info.update(intervened=bool(changed[0]), interventions=self.interventions, unshielded=bool(outside[0]),
@@ -153,7 +154,7 @@ class ShieldedVector(_ShieldLogic, VectorWrapper):
         own = infos.get("action_mask")
         self._env_mask = None if own is None else np.asarray(own, dtype=bool)
         self._states = np.asarray(self.env.unwrapped.model_states(), dtype=np.int64)
-        return {**infos, "action_mask": self._masks(self._states)}
+        return {**infos, "action_mask": self.safe_masks(self._states)}
 
     def reset(self, **kwargs):
         obs, infos = self.env.reset(**kwargs)
@@ -161,7 +162,7 @@ class ShieldedVector(_ShieldLogic, VectorWrapper):
 
     def step(self, actions):
         requested = np.asarray(actions, dtype=np.int64).reshape(self.num_envs, -1)
-        joint, changed, outside = self._enforce(self._states, requested, self._env_mask)
+        joint, changed, outside = self.safe_joint(self._states, requested, self._env_mask)
         resetting = getattr(self.env.unwrapped, "autoresetting", None)
         if resetting is not None and resetting.any():  # these copies ignore the action: no intervention
             self.interventions -= int((changed & resetting).sum())

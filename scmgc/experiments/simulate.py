@@ -29,7 +29,8 @@ COLLISION = "collision"
 
 
 class RandomActors:
-    """Uniform over each agent's allowed actions (the masks of the env and, if on, the shield)."""
+    """Uniform over each agent's allowed actions (the masks of the env and, if on, the shield): a
+    :class:`scmgc.train.protocol.JointPolicy`."""
 
     def log_probs(self, obs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         return masked_log_probs(torch.zeros(mask.shape), mask)
@@ -37,9 +38,9 @@ class RandomActors:
 
 def load_actors(run: Path, meta=None):
     """The actors of run folder ``run`` at its latest checkpoint (the folder left as it is)."""
-    from scmgc.train.trainer import Trainer
+    from scmgc.train.saved_policy import load_policy
 
-    return Trainer.from_run(run, meta=meta).algorithm.actors
+    return load_policy(run, meta=meta).actors
 
 
 def _base(env):

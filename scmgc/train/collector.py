@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from scmgc.train.policy import Actors, ObsEncoder, sample
+from scmgc.train.policy import ObsEncoder, sample
+from scmgc.train.protocol import JointPolicy
 from scmgc.train.state_codec import StateError, check_like
 
 
@@ -123,7 +124,7 @@ class Collector:
         return per_agent, state, torch.as_tensor(self.mask[:, :, :self.n_actions]).transpose(0, 1)
 
     @torch.no_grad()
-    def rollout(self, actors: Actors, T: int, cost_names: tuple[str, ...]) -> Rollout:
+    def rollout(self, actors: JointPolicy, T: int, cost_names: tuple[str, ...]) -> Rollout:
         A, B, K = self.n_agents, self.B, len(cost_names)
         buf: dict[str, list] = {k: [] for k in ("obs", "state", "masks", "actions", "logp", "rewards", "costs",
                                                  "ended", "terminated", "valid")}

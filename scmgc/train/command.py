@@ -77,13 +77,14 @@ def run_train(spec: Path | None, algo: str, env: str | None, config_file: Path |
 def verify_run(run: Path, updates: int | None = None, episodes: int = 1000) -> tuple[int, list, Path]:
     """``scmgc verify-policy RUN [--checkpoint K]``: the policy of checkpoint K (default: the
     latest) verified; the report is written to ``RUN/verify/update_K.json`` and ``RUN/verify.log``."""
-    from scmgc.train.trainer import Trainer, set_threads
-    from scmgc.train.verify_policy import format_checks, verify_trainer, write_report
+    from scmgc.train.saved_policy import load_policy
+    from scmgc.train.trainer import set_threads
+    from scmgc.train.verify_policy import format_checks, verify_saved, write_report
 
     set_threads()  # as training does: torch's default threads spin-wait on a loaded machine (20-50x slower)
-    trainer = Trainer.from_run(run, updates)
-    checks = verify_trainer(trainer, episodes)
-    path = write_report(run, trainer.updates, checks)
+    policy = load_policy(run, updates)
+    checks = verify_saved(policy, episodes)
+    path = write_report(run, policy.updates, checks)
     with (Path(run) / "verify.log").open("a") as log:
-        log.write(f"update {trainer.updates}\n{format_checks(checks)}\n")
-    return trainer.updates, checks, path
+        log.write(f"update {policy.updates}\n{format_checks(checks)}\n")
+    return policy.updates, checks, path

@@ -161,6 +161,8 @@ class ConstrainedAlgorithm:
     """Actors, centralised critics with replay and Lagrange multipliers, and the steps of an
     iteration SCPO and MAPPO-L share; a subclass writes ``iteration`` from them."""
 
+    shared = False  # one actor per agent
+
     def __init__(self, cfg: ConstrainedConfig, collector: Collector, costs: CostInfo):
         self.cfg, self.collector, self.costs = cfg, collector, costs
         c = collector

@@ -24,6 +24,7 @@ from scmgc.diagnostics import SpecError
 from scmgc.train import registry, run_folder
 from scmgc.train.collector import Collector, CostInfo, build_env, check_episodes, cost_info
 from scmgc.train.config import CommonConfig, render_yaml, to_plain
+from scmgc.train.protocol import TrainingAlgorithm
 from scmgc.train.run_folder import read_progress, read_run  # noqa: F401 (their home before run_folder)
 from scmgc.train.state_codec import StateError, check_structure
 
@@ -98,7 +99,7 @@ class Trainer:
         torch.manual_seed(self.seed)
         env = build_env(self.spec, env_kind, cfg.num_envs, cfg.shield, cfg.max_steps, game)
         self.collector = Collector(env, len(self.costs.names), self.seed)
-        self.algorithm = algorithm_class(algo)(cfg, self.collector, self.costs)
+        self.algorithm: TrainingAlgorithm = algorithm_class(algo)(cfg, self.collector, self.costs)
         self.updates = 0
         self._rows_since: dict[str, list] = {"returns": [], "costs": []}
         self._episodes = 0
@@ -121,8 +122,8 @@ class Trainer:
     def from_run(cls, run: Path, updates: int | None = None, meta: run_folder.RunMeta | None = None,
                  steps: int | None = None, **kw) -> "Trainer":
         """The run in folder ``run`` at checkpoint ``updates`` (default: the latest), its budget
-        raised to ``steps`` if given, the folder left as it is (verify-policy and simulate read
-        runs; only :meth:`resume` changes one)."""
+        raised to ``steps`` if given, the folder left as it is (only :meth:`resume` changes one;
+        a policy alone is :func:`scmgc.train.load_policy`'s)."""
         meta = meta or read_run(run)
         cfg = meta.resolved()
         if steps is not None and cfg.steps < steps:

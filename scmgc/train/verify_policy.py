@@ -34,7 +34,8 @@ from scmgc.diagnostics import SpecError
 from scmgc.ir import props as P
 from scmgc.ir.expr import Lit
 from scmgc.ir.game import Game
-from scmgc.train.policy import Actors, ObsEncoder, masked_log_probs
+from scmgc.train.policy import ObsEncoder
+from scmgc.train.protocol import JointPolicy
 
 
 @dataclass(frozen=True)
@@ -64,16 +65,14 @@ def clopper_pearson(k: int, n: int, confidence: float = 0.99) -> tuple[float, fl
     return low, high
 
 
-def _policy_probs(actors: Actors, encoder: ObsEncoder, S: np.ndarray, masks: np.ndarray) -> np.ndarray:
+def _policy_probs(actors: JointPolicy, encoder: ObsEncoder, S: np.ndarray, masks: np.ndarray) -> np.ndarray:
     """(agents, N, actions) probabilities of the policy in states ``S`` under ``masks`` (N, agents, actions)."""
     with torch.no_grad():
         obs, _ = encoder(S)
-        m = torch.as_tensor(masks[:, :, :actors.n_actions]).transpose(0, 1)
-        return masked_log_probs(torch.stack([actors.agent_logits(i, obs[i]) for i in range(actors.n_agents)]), m) \
-            .exp().numpy()
+        return actors.log_probs(obs, torch.as_tensor(masks[:, :, :actors.n_actions]).transpose(0, 1)).exp().numpy()
 
 
-def choice_weights(explored, game: Game, actors: Actors, encoder: ObsEncoder, shield=None) -> sp.csr_matrix:
+def choice_weights(explored, game: Game, actors: JointPolicy, encoder: ObsEncoder, shield=None) -> sp.csr_matrix:
     """(states x choices): the probability the policy takes each choice in each state."""
     from scmgc.envs.model_dynamics import ModelDynamics
     from scmgc.verify.kernel import Kernel
@@ -88,7 +87,7 @@ def choice_weights(explored, game: Game, actors: Actors, encoder: ObsEncoder, sh
         from scmgc.envs import ShieldedVector, model_env
 
         guard = ShieldedVector(model_env(game, num_envs=1), shield)
-        masks = guard._masks(S)  # the wrapper's own batched masks and enforcement (no public batch API)
+        masks = guard.safe_masks(S)  # the wrapper's own batched masks and enforcement
     else:
         masks = enabled
     probs = _policy_probs(actors, encoder, S, masks)
@@ -105,7 +104,7 @@ def choice_weights(explored, game: Game, actors: Actors, encoder: ObsEncoder, sh
             continue
         requested = np.tile(np.array(combo), (len(s), 1))
         if guard is not None:
-            requested = guard._enforce(S[s], requested, enabled[s])[0]
+            requested = guard.safe_joint(S[s], requested, enabled[s])[0]
         joint = Kernel.legal(requested, enabled[s])[0]
         key = s * radix ** A + ((joint + 1) * radix ** np.arange(A)).sum(axis=1)
         pos = np.searchsorted(keys, key, sorter=order)
@@ -144,7 +143,7 @@ def _cumulative(chain, per_state: np.ndarray, k: int) -> np.ndarray:
     return v
 
 
-def check_induced(game: Game, actors: Actors, encoder: ObsEncoder, max_steps: int, shield=None) -> list[PolicyCheck]:
+def check_induced(game: Game, actors: JointPolicy, encoder: ObsEncoder, max_steps: int, shield=None) -> list[PolicyCheck]:
     """The spec's properties, and each safety property's episode event, on the policy's chain."""
     from scmgc.analysis.goals import safety_goals
     from scmgc.verify import explore
@@ -163,7 +162,7 @@ def check_induced(game: Game, actors: Actors, encoder: ObsEncoder, max_steps: in
             value = engine.value(replace(f, bound=None, optimum="max"))  # one choice per state: max = min
             out.append(PolicyCheck(name, text, "induced chain", float(value)))
         elif isinstance(f, P.RewardOp) and isinstance(f.objective, P.CumulativeReward):
-            state_r, trans_r = original.rewards(original._structure(f.reward))
+            state_r, trans_r = original.rewards(original.structure(f.reward))
             per_state = state_r + W @ trans_r
             # an unbounded [C] is read over the episode, where the env truncates (it may diverge beyond)
             bounded = f.objective.bound is not None
@@ -181,7 +180,7 @@ def check_induced(game: Game, actors: Actors, encoder: ObsEncoder, max_steps: in
     return out
 
 
-def smc(env, game: Game, actors: Actors, encoder: ObsEncoder, episodes: int, cost_names: tuple[str, ...],
+def smc(env, game: Game, actors: JointPolicy, encoder: ObsEncoder, episodes: int, cost_names: tuple[str, ...],
         seed: int = 0, confidence: float = 0.99) -> list[PolicyCheck]:
     """Statistical model checking on a vector env: ``episodes`` episodes (a multiple of its copies)."""
     from scmgc.analysis.goals import safety_goals
@@ -238,20 +237,34 @@ def write_report(run: Path, updates: int, checks: list[PolicyCheck]) -> Path:
     return write_verify_report(run, updates, report_json(checks))
 
 
-def verify_trainer(trainer, episodes: int = 1000) -> list[PolicyCheck]:
-    """Verify a trainer's current joint policy: the induced chain on the model env, and SMC on a
-    fresh copy of its env (both envs), so training's own env and random streams are untouched."""
-    from scmgc.train.collector import build_env
+def verify(spec: Path, env_kind: str, cfg, seed: int, game: Game, actors: JointPolicy, encoder: ObsEncoder,
+           episodes: int = 1000) -> list[PolicyCheck]:
+    """Verify a joint policy trained on ``spec``'s ``env_kind`` env with config ``cfg`` and ``seed``:
+    the induced chain on the model env, and SMC on a fresh copy of the env (both envs, shielded as
+    the run was), so a training run's own env and random streams are untouched."""
+    from scmgc.train.collector import build_env, cost_info
 
-    cfg, actors, encoder = trainer.cfg, trainer.algorithm.actors, trainer.collector.encoder
+    env = build_env(spec, env_kind, min(cfg.num_envs, episodes), cfg.shield, cfg.max_steps, game)
     checks = []
-    if trainer.env_kind == "model":
-        shield = getattr(trainer.collector.env, "shield", None)
-        checks += check_induced(trainer.game, actors, encoder, cfg.max_steps, shield)
-    env = build_env(trainer.spec, trainer.env_kind, min(cfg.num_envs, episodes), cfg.shield, cfg.max_steps,
-                    trainer.game)
-    checks += smc(env, trainer.game, actors, encoder, episodes, trainer.costs.names, seed=10_000 + trainer.seed)
-    return checks
+    if env_kind == "model":
+        checks += check_induced(game, actors, encoder, cfg.max_steps, getattr(env, "shield", None))
+    costs = cost_info(game, dict(cfg.cost_limit)).names
+    return checks + smc(env, game, actors, encoder, episodes, costs, seed=10_000 + seed)
+
+
+def verify_trainer(trainer, episodes: int = 1000) -> list[PolicyCheck]:
+    """Verify a trainer's current joint policy (Algorithm 1, line 14, during training)."""
+    return verify(trainer.spec, trainer.env_kind, trainer.cfg, trainer.seed, trainer.game,
+                  trainer.algorithm.actors, trainer.collector.encoder, episodes)
+
+
+def verify_saved(policy, episodes: int = 1000) -> list[PolicyCheck]:
+    """Verify a policy read by :func:`scmgc.train.saved_policy.load_policy` (``scmgc verify-policy``)."""
+    from scmgc.models import load
+
+    meta = policy.meta
+    return verify(Path(meta.spec), meta.env, policy.config, meta.seed, load(Path(meta.spec)), policy.actors,
+                  policy.encoder, episodes)
 
 
 def format_checks(checks: list[PolicyCheck]) -> str:

@@ -182,7 +182,8 @@ class Evaluator:
 
     # --- rewards ---
 
-    def _structure(self, ref: str | int | None) -> RewardStructure:
+    def structure(self, ref: str | int | None) -> RewardStructure:
+        """The reward structure a property names (by name or 1-based index; None: the first)."""
         rs = self.game.game.rewards
         if not rs:
             raise SpecError(Diagnostic("the model has no reward structure"))
@@ -236,7 +237,7 @@ class Evaluator:
     def _reward(self, op: P.RewardOp) -> np.ndarray:
         opt = self._optimiser(op)
         g = self.game
-        state, trans = self.rewards(self._structure(op.reward))
+        state, trans = self.rewards(self.structure(op.reward))
         per_choice = state[g.choice_state] + trans
         obj = op.objective
         if isinstance(obj, P.CumulativeReward) and obj.bound is not None:

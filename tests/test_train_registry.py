@@ -1,0 +1,77 @@
+"""The RL half's structure (issue 19, item 3): the registry every algorithm list reads, the protocol
+every registered algorithm implements, and ``load_policy``, a run's policy without its training env."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+import torch
+from click.testing import CliRunner
+
+from scmgc.cli import main
+from scmgc.diagnostics import SpecError
+from scmgc.experiments.sweep import parse_algos
+from scmgc.train import load_policy, registry, run_folder
+from scmgc.train import trainer as T
+from scmgc.train.config import resolve
+from scmgc.train.protocol import JointPolicy, TrainingAlgorithm
+
+CORRIDOR = Path(__file__).resolve().parents[1] / "examples" / "corridor-2ag.scmg"
+TINY = {"num_envs": 2, "max_steps": 5, "steps": 20, "shield": False}
+PER_ALGO = {"scpo": {"rollout_length": 10, "critic_epochs": 1}, "mappo-lag": {"rollout_length": 10, "ppo_epochs": 1}}
+
+T.set_threads(1)
+
+
+def tiny_run(algo: str, out: Path, env: str = "model", **settings) -> T.Trainer:
+    cfg = resolve(algo, TINY, PER_ALGO.get(algo, {}), settings)
+    tr = T.Trainer.create(CORRIDOR, algo, cfg, 0, out, env)
+    tr.train()
+    return tr
+
+
+def test_every_algorithm_list_is_the_registry():
+    names = registry.names()
+    assert names == ("scpo", "mappo-lag", "seac", "snac", "iac")
+    train_help = CliRunner().invoke(main, ["train", "--help"]).output
+    assert "[" + "|".join(names) + "]" in "".join(train_help.split())
+    assert [algo for _, algo, _ in parse_algos(",".join(names))] == list(names)
+    with pytest.raises(SpecError, match="one of scpo, mappo-lag, seac, snac, iac"):
+        parse_algos("ppo")
+    with pytest.raises(SpecError, match="unknown algorithm `ppo`"):
+        resolve("ppo", {})
+
+
+@pytest.mark.parametrize("name", registry.names())
+def test_a_registered_algorithm_implements_the_protocol(name, tmp_path):
+    entry = registry.lookup(name)
+    tr = tiny_run(name, tmp_path)
+    assert type(tr.cfg) is entry.config and type(tr.algorithm) is entry.algorithm_class()
+    assert isinstance(tr.algorithm, TrainingAlgorithm) and isinstance(tr.algorithm.actors, JointPolicy)
+    assert entry.description and tr.collector.env_steps >= TINY["steps"]
+
+
+@pytest.mark.parametrize("algo, env", [("snac", "warehouse"), ("mappo-lag", "model")])
+def test_load_policy_gives_the_trained_actors(algo, env, tmp_path):
+    tr = tiny_run(algo, tmp_path, env)
+    rng = torch.get_rng_state()
+    policy = load_policy(tr.run)
+    assert torch.equal(torch.get_rng_state(), rng)  # building the networks drew nothing from the caller's stream
+    assert (policy.updates, policy.meta.algo, policy.meta.env) == (tr.updates, algo, env)
+    assert policy.actors.shared == (algo == "snac")
+    trained = dict(tr.algorithm.actors.named_parameters())
+    assert all(torch.equal(p, trained[k]) for k, p in policy.actors.named_parameters())
+    obs, _, mask = tr.collector.observe()
+    assert torch.equal(policy.encoder(tr.collector.obs)[0], obs)
+    assert torch.equal(policy.actors.log_probs(obs, mask), tr.algorithm.actors.log_probs(obs, mask))
+
+
+def test_load_policy_refuses_actors_of_another_config(tmp_path):
+    small = tiny_run("seac", tmp_path / "a", hidden=8)
+    wide = tiny_run("seac", tmp_path / "b", hidden=16)
+    shutil.rmtree(run_folder.checkpoint_dir(small.run))
+    shutil.copytree(run_folder.checkpoint_dir(wide.run), run_folder.checkpoint_dir(small.run))
+    with pytest.raises(SpecError, match=r"update_2.pt`: its actors do not fit run .* \(seac\): size mismatch for nets.0"):
+        load_policy(small.run)
