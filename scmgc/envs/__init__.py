@@ -10,7 +10,6 @@
 
 from __future__ import annotations
 
-import importlib
 from pathlib import Path
 
 from scmgc.diagnostics import SpecError
@@ -37,13 +36,7 @@ def make_env(spec_path: str | Path, kind: str = "warehouse", num_envs: int | Non
         from scmgc.models import compile_game
 
         return model_env(compile_game(path, defines, model_type), None, num_envs, parallel, **overrides)
-    try:
-        warehouse = importlib.import_module("scmgc.envs.warehouse")
-    except ModuleNotFoundError as err:
-        if err.name != "scmgc.envs.warehouse":
-            raise
-        raise SpecError("the warehouse env is not part of this build (scmgc.envs.warehouse is missing)",
-                        hint='use kind="model" for the model env of the spec') from None
+    from scmgc.envs import warehouse  # on demand: the model env does not need it
     spec = path
     if defines:
         from scmgc.frontend import check

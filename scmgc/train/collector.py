@@ -111,7 +111,6 @@ class Collector:
         self.ep_len = np.zeros(self.B, np.int64)
         self.episodes = Episodes()
         self.env_steps = 0
-        self.cost_names: tuple[str, ...] = ()
 
     def _set(self, obs, info) -> None:
         self.obs = obs
