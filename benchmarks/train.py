@@ -25,11 +25,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from scmgc.train import registry  # noqa: E402
 from scmgc.train.config import resolve  # noqa: E402
 from scmgc.train.trainer import Trainer, set_threads  # noqa: E402
 
-ALGOS = ("iac", "snac", "seac", "mappo-lag", "scpo")
+#: Env steps per algorithm (every registered one is measured; the A2C family's updates are cheaper).
 BUDGET = {"iac": 40960, "snac": 40960, "seac": 40960, "mappo-lag": 32768, "scpo": 32768}
+DEFAULT_BUDGET = 32768
 
 
 def env_ceiling(spec: Path, kind: str, envs: int, steps: int) -> float:
@@ -71,8 +73,9 @@ def main() -> int:
              "env_steps": int(20480 * scale), "steps_per_s": round(env_ceiling(args.spec, args.env, args.envs, int(20480 * scale)))}]
     try:
         for shield in ([False, True] if args.shield else [False]):
-            for algo in ALGOS:
-                rows.append(measure(args.spec, args.env, algo, args.envs, max(args.envs * 64, int(BUDGET[algo] * scale)),
+            for algo in registry.names():
+                budget = BUDGET.get(algo, DEFAULT_BUDGET)
+                rows.append(measure(args.spec, args.env, algo, args.envs, max(args.envs * 64, int(budget * scale)),
                                     shield, out))
     finally:
         shutil.rmtree(out, ignore_errors=True)

@@ -32,11 +32,6 @@ from scmgc.train.state_codec import StateError, check_structure
 LOG_EVERY_STEPS = 4096
 
 
-def algorithm_class(algo: str):
-    """The class implementing ``algo`` (the registry's; imported on demand)."""
-    return registry.lookup(algo).algorithm_class()
-
-
 def set_threads(threads: int | None = None) -> int:
     """Torch's intra-op threads: ``threads``, else 1. The nets are small (64 wide): a second
     thread gains little and, on a loaded machine, its spin-waits make every op 20-50x slower."""
@@ -99,7 +94,7 @@ class Trainer:
         torch.manual_seed(self.seed)
         env = build_env(self.spec, env_kind, cfg.num_envs, cfg.shield, cfg.max_steps, game)
         self.collector = Collector(env, len(self.costs.names), self.seed)
-        self.algorithm: TrainingAlgorithm = algorithm_class(algo)(cfg, self.collector, self.costs)
+        self.algorithm: TrainingAlgorithm = registry.lookup(algo).algorithm_class()(cfg, self.collector, self.costs)
         self.updates = 0
         self._rows_since: dict[str, list] = {"returns": [], "costs": []}
         self._episodes = 0
