@@ -170,6 +170,11 @@ def tamper(path: Path, where: str, value) -> None:
     torch.save(data, path)
 
 
+#: Fields of the trainer's and the collector's state that only resuming checks against live objects
+#: (the others run_folder checks on reading any checkpoint).
+TRAINERS_OWN = ("collector/env_steps", "pending/costs", "collector/episodes/costs", "collector/episodes/lengths")
+
+
 @pytest.mark.parametrize("where, value, message", [
     ("updates", "0/../../../ESCAPED", "field `updates` is '0/../../../ESCAPED', not 3"),
     ("updates", -1, "field `updates` is -1, not 3"),
@@ -194,7 +199,14 @@ def test_tampered_checkpoint_fields_are_named(work, where, value, message):
     tamper(run / "checkpoints" / "update_3.pt", where, value)
     before = files(root)
     for name, args in commands(run).items():
+        if where in TRAINERS_OWN and name == "verify-policy":
+            continue  # it would verify the policy and write its report (simulate shows the same below)
         code, out = invoke(*args)
+        if where in TRAINERS_OWN and name == "simulate":
+            # a policy is loaded with its algorithm's state only (scmgc.train.load_policy): the
+            # collector's state and the pending rows are training's, never read by simulate
+            assert code == 0, out
+            continue
         assert code == 2 and message in out and "update_3.pt" in out, (name, out)
     assert files(root) == before
     assert not list(root.rglob("ESCAPED*"))

@@ -73,5 +73,18 @@ def test_load_policy_refuses_actors_of_another_config(tmp_path):
     wide = tiny_run("seac", tmp_path / "b", hidden=16)
     shutil.rmtree(run_folder.checkpoint_dir(small.run))
     shutil.copytree(run_folder.checkpoint_dir(wide.run), run_folder.checkpoint_dir(small.run))
-    with pytest.raises(SpecError, match=r"update_2.pt`: its actors do not fit run .* \(seac\): size mismatch for nets.0"):
+    with pytest.raises(SpecError, match=r"update_2.pt`: field `algorithm.actors.nets.0.0.weight` is a torch.float32 tensor "
+                                        r"of shape \(16, \d+\), not a torch.float32 tensor of shape \(8, \d+\)"):
         load_policy(small.run)
+
+
+def test_load_policy_refuses_a_checkpoint_of_another_algorithm_with_the_same_actors(tmp_path):
+    """SCPO's and IAC's actors have the same shapes; the rest of the algorithm's state tells them apart."""
+    iac = tiny_run("iac", tmp_path / "a")
+    scpo = tiny_run("scpo", tmp_path / "b")
+    assert {k: v.shape for k, v in iac.algorithm.actors.state_dict().items()} == \
+        {k: v.shape for k, v in scpo.algorithm.actors.state_dict().items()}
+    shutil.rmtree(run_folder.checkpoint_dir(iac.run))
+    shutil.copytree(run_folder.checkpoint_dir(scpo.run), run_folder.checkpoint_dir(iac.run))
+    with pytest.raises(SpecError, match=r"update_1.pt`: field `algorithm` has the unknown field 'lagrange'"):
+        load_policy(iac.run)

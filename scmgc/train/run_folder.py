@@ -22,6 +22,7 @@ import os
 import pickle
 import re
 import zipfile
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
@@ -291,6 +292,24 @@ class Checkpoint:
     path: Path
     updates: int
     state: Mapping[str, Any]
+
+
+@contextmanager
+def fitting(ckpt: Checkpoint, run: Path, algo: str):
+    """Restoring ``ckpt`` into run ``run``'s objects: a field that does not fit (a checkpoint of
+    another spec, algorithm or config, or a tampered one) becomes an error naming the checkpoint."""
+    from scmgc.train.state_codec import StateError
+
+    try:
+        yield
+    except StateError as err:
+        raise SpecError(f"`{ckpt.path}`: field `{err.field}` {err.what}",
+                        hint="a checkpoint of another run, or a damaged one") from None
+    except (RuntimeError, KeyError, ValueError, TypeError, AttributeError, IndexError) as err:
+        # load_state_dict's own checks (keys, shapes, optimiser groups) on a foreign checkpoint
+        reason = (str(err).strip().splitlines() or [type(err).__name__])[0][:160]
+        raise SpecError(f"`{ckpt.path}` does not fit run `{run}` ({algo}): {reason}",
+                        hint="a checkpoint of another spec, algorithm or config, or a damaged one") from None
 
 
 def checkpoint_dir(folder: Path) -> Path:

@@ -20,13 +20,12 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
-from scmgc.diagnostics import SpecError
 from scmgc.train import registry, run_folder
 from scmgc.train.collector import Collector, CostInfo, build_env, check_episodes, cost_info
 from scmgc.train.config import CommonConfig, render_yaml, to_plain
 from scmgc.train.protocol import TrainingAlgorithm
 from scmgc.train.run_folder import read_progress, read_run  # noqa: F401 (their home before run_folder)
-from scmgc.train.state_codec import StateError, check_structure
+from scmgc.train.state_codec import check_structure
 
 #: Rows of progress.csv come every this many env steps (at least one update apart), by default.
 LOG_EVERY_STEPS = 4096
@@ -160,16 +159,8 @@ class Trainer:
     def restore(self, ckpt: run_folder.Checkpoint) -> None:
         """:meth:`load` a checkpoint read by run_folder, or an error naming it: a checkpoint of
         another spec, algorithm or config (or a tampered one) does not fit this run's objects."""
-        try:
+        with run_folder.fitting(ckpt, self.run, self.algo):
             self.load(dict(ckpt.state))
-        except StateError as err:
-            raise SpecError(f"`{ckpt.path}`: field `{err.field}` {err.what}",
-                            hint="a checkpoint of another run, or a damaged one") from None
-        except (RuntimeError, KeyError, ValueError, TypeError, AttributeError, IndexError) as err:
-            # load_state_dict's own checks (keys, shapes, optimiser groups) on a foreign checkpoint
-            reason = (str(err).strip().splitlines() or [type(err).__name__])[0][:160]
-            raise SpecError(f"`{ckpt.path}` does not fit run `{self.run}` ({self.algo}): {reason}",
-                            hint="a checkpoint of another spec, algorithm or config, or a damaged one") from None
 
     def save(self) -> Path:
         return run_folder.save_checkpoint(self.run, self.updates, self.state_dict())

@@ -260,11 +260,9 @@ def verify_trainer(trainer, episodes: int = 1000) -> list[PolicyCheck]:
 
 def verify_saved(policy, episodes: int = 1000) -> list[PolicyCheck]:
     """Verify a policy read by :func:`scmgc.train.saved_policy.load_policy` (``scmgc verify-policy``)."""
-    from scmgc.models import load
-
     meta = policy.meta
-    return verify(Path(meta.spec), meta.env, policy.config, meta.seed, load(Path(meta.spec)), policy.actors,
-                  policy.encoder, episodes)
+    return verify(Path(meta.spec), meta.env, policy.config, meta.seed, policy.game, policy.actors, policy.encoder,
+                  episodes)
 
 
 def format_checks(checks: list[PolicyCheck]) -> str:
