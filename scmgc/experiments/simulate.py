@@ -24,6 +24,7 @@ import torch
 
 from scmgc.diagnostics import SpecError
 from scmgc.train.policy import masked_log_probs
+from scmgc.train.protocol import JointPolicy
 
 COLLISION = "collision"
 
@@ -60,7 +61,8 @@ class Trajectory:
     pictures: list[np.ndarray] | None
 
 
-def simulate(spec: Path, actors, steps: int, seed: int, shield: bool, env_kind: str = "model") -> Trajectory:
+def simulate(spec: Path, actors: JointPolicy, steps: int, seed: int, shield: bool,
+             env_kind: str = "model") -> Trajectory:
     """``steps`` steps of one copy of ``spec``'s ``env_kind`` env under ``actors``."""
     from scmgc.models import load
     from scmgc.train.collector import Collector, build_env, cost_info

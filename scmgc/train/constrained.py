@@ -191,8 +191,9 @@ class ConstrainedAlgorithm:
     @staticmethod
     def agent_samples(r: Rollout, adv: Advantages, i: int) -> AgentSamples:
         valid, cost = r.valid, adv.cost[..., i]
+        cost_adv = normalise(cost, valid.unsqueeze(-1).expand_as(cost), centre=False)[valid]
         return AgentSamples(i, r.obs[:, i][valid], r.masks[:, i][valid], r.actions[:, i][valid].unsqueeze(-1),
-                            r.logp[:, i][valid], normalise(cost, valid.unsqueeze(-1).expand_as(cost), centre=False)[valid])
+                            r.logp[:, i][valid], cost_adv)
 
     def lagrange_stats(self) -> dict[str, float]:
         return {f"lagrange/{name}": lam for name, lam in zip(self.costs.names, self.lagrange.values.tolist())}
