@@ -24,12 +24,14 @@ import torch
 
 from scmgc.diagnostics import SpecError
 from scmgc.train.policy import masked_log_probs
+from scmgc.train.protocol import JointPolicy
 
 COLLISION = "collision"
 
 
 class RandomActors:
-    """Uniform over each agent's allowed actions (the masks of the env and, if on, the shield)."""
+    """Uniform over each agent's allowed actions (the masks of the env and, if on, the shield): a
+    :class:`scmgc.train.protocol.JointPolicy`."""
 
     def log_probs(self, obs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         return masked_log_probs(torch.zeros(mask.shape), mask)
@@ -37,9 +39,9 @@ class RandomActors:
 
 def load_actors(run: Path, meta=None):
     """The actors of run folder ``run`` at its latest checkpoint (the folder left as it is)."""
-    from scmgc.train.trainer import Trainer
+    from scmgc.train.saved_policy import load_policy
 
-    return Trainer.from_run(run, meta=meta).algorithm.actors
+    return load_policy(run, meta=meta).actors
 
 
 def _base(env):
@@ -59,7 +61,8 @@ class Trajectory:
     pictures: list[np.ndarray] | None
 
 
-def simulate(spec: Path, actors, steps: int, seed: int, shield: bool, env_kind: str = "model") -> Trajectory:
+def simulate(spec: Path, actors: JointPolicy, steps: int, seed: int, shield: bool,
+             env_kind: str = "model") -> Trajectory:
     """``steps`` steps of one copy of ``spec``'s ``env_kind`` env under ``actors``."""
     from scmgc.models import load
     from scmgc.train.collector import Collector, build_env, cost_info

@@ -23,12 +23,13 @@ import os
 import pickle
 import re
 import zipfile
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
 from scmgc.diagnostics import SpecError
-from scmgc.train.config import ALGORITHMS
+from scmgc.train import registry
 
 RUN_JSON, CONFIG_YAML, PROGRESS_CSV, SUMMARY_JSON = "run.json", "config.yaml", "progress.csv", "summary.json"
 CHECKPOINTS, LATEST, VERIFY = "checkpoints", "latest", "verify"
@@ -142,8 +143,8 @@ def read_run(folder: Path) -> RunMeta:
             raise _bad(path, f"field `{key}` is {_shown(data.get(key))}, not {_kind(kind)}")
     if not data["spec"]:
         raise _bad(path, "field `spec` is empty, not the path of a spec file")
-    if data["algo"] not in ALGORITHMS:
-        raise _bad(path, f"field `algo` is {_shown(data['algo'])}, not one of {', '.join(ALGORITHMS)}")
+    if data["algo"] not in registry.names():
+        raise _bad(path, f"field `algo` is {_shown(data['algo'])}, not one of {', '.join(registry.names())}")
     if data["env"] not in ENVS:
         raise _bad(path, f"field `env` is {_shown(data['env'])}, not one of {', '.join(ENVS)}")
     seed = data.get("seed")
@@ -357,6 +358,24 @@ class Checkpoint:
     path: Path
     updates: int
     state: Mapping[str, Any]
+
+
+@contextmanager
+def fitting(ckpt: Checkpoint, run: Path, algo: str):
+    """Restoring ``ckpt`` into run ``run``'s objects: a field that does not fit (a checkpoint of
+    another spec, algorithm or config, or a tampered one) becomes an error naming the checkpoint."""
+    from scmgc.train.state_codec import StateError
+
+    try:
+        yield
+    except StateError as err:
+        raise SpecError(f"`{ckpt.path}`: field `{err.field}` {err.what}",
+                        hint="a checkpoint of another run, or a damaged one") from None
+    except (RuntimeError, KeyError, ValueError, TypeError, AttributeError, IndexError) as err:
+        # load_state_dict's own checks (keys, shapes, optimiser groups) on a foreign checkpoint
+        reason = (str(err).strip().splitlines() or [type(err).__name__])[0][:160]
+        raise SpecError(f"`{ckpt.path}` does not fit run `{run}` ({algo}): {reason}",
+                        hint="a checkpoint of another spec, algorithm or config, or a damaged one") from None
 
 
 def checkpoint_dir(folder: Path) -> Path:

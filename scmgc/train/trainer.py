@@ -21,29 +21,15 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
-from scmgc.diagnostics import SpecError
-from scmgc.train import run_folder, run_spec
+from scmgc.train import registry, run_folder, run_spec
 from scmgc.train.collector import Collector, CostInfo, build_env, check_episodes, cost_info
 from scmgc.train.config import CommonConfig, render_yaml, to_plain
+from scmgc.train.protocol import TrainingAlgorithm
 from scmgc.train.run_folder import read_progress, read_run  # noqa: F401 (their home before run_folder)
-from scmgc.train.state_codec import StateError, check_structure
+from scmgc.train.state_codec import check_structure
 
-#: Rows of progress.csv come every this many env steps (at least one update apart).
+#: Rows of progress.csv come every this many env steps (at least one update apart), by default.
 LOG_EVERY_STEPS = 4096
-
-
-def algorithm_class(algo: str):
-    """The class implementing ``algo`` (imported on demand: each lives in its own module)."""
-    if algo == "scpo":
-        from scmgc.train.scpo import SCPO
-        return SCPO
-    if algo == "mappo-lag":
-        from scmgc.train.mappo_lag import MAPPOLag
-        return MAPPOLag
-    if algo in ("iac", "snac", "seac"):
-        from scmgc.train import iac, seac, snac
-        return {"iac": iac.IAC, "snac": snac.SNAC, "seac": seac.SEAC}[algo]
-    raise SpecError(f"unknown algorithm `{algo}`", hint="one of: scpo, mappo-lag, seac, snac, iac")
 
 
 def versions() -> dict[str, str]:
@@ -104,17 +90,21 @@ class Trainer:
     """One run of one algorithm with one seed (see the module docstring for the run folder)."""
 
     def __init__(self, spec: Path, algo: str, cfg: CommonConfig, seed: int, run: Path, env_kind: str = "model",
-                 echo: Callable[[str], None] | None = None, progress_bar: bool = False):
+                 echo: Callable[[str], None] | None = None, progress_bar: bool = False,
+                 log_every: int | None = None):
+        """``log_every``: a progress.csv row every this many env steps (0: one per update; None:
+        :data:`LOG_EVERY_STEPS`)."""
         from scmgc.models import load
 
         self.spec, self.algo, self.cfg, self.seed, self.run = Path(spec), algo, cfg, int(seed), Path(run)
         self.env_kind, self.echo, self.progress_bar = env_kind, echo or (lambda s: None), progress_bar
+        self.log_every = LOG_EVERY_STEPS if log_every is None else int(log_every)
         self.game = game = load(self.spec)
         self.costs: CostInfo = cost_info(game, dict(cfg.cost_limit))
         torch.manual_seed(self.seed)
         env = build_env(self.spec, env_kind, cfg.num_envs, cfg.shield, cfg.max_steps, game)
         self.collector = Collector(env, len(self.costs.names), self.seed)
-        self.algorithm = algorithm_class(algo)(cfg, self.collector, self.costs)
+        self.algorithm: TrainingAlgorithm = registry.lookup(algo).algorithm_class()(cfg, self.collector, self.costs)
         self.updates = 0
         self._rows_since: dict[str, list] = {"returns": [], "costs": []}
         self._episodes = 0
@@ -141,8 +131,8 @@ class Trainer:
     def from_run(cls, run: Path, updates: int | None = None, meta: run_folder.RunMeta | None = None,
                  steps: int | None = None, **kw) -> "Trainer":
         """The run in folder ``run`` at checkpoint ``updates`` (default: the latest), its budget
-        raised to ``steps`` if given, the folder left as it is (verify-policy and simulate read
-        runs; only :meth:`resume` changes one)."""
+        raised to ``steps`` if given, the folder left as it is (only :meth:`resume` changes one;
+        a policy alone is :func:`scmgc.train.load_policy`'s)."""
         meta = meta or read_run(run)
         cfg = meta.resolved()
         if steps is not None and cfg.steps < steps:
@@ -186,16 +176,8 @@ class Trainer:
     def restore(self, ckpt: run_folder.Checkpoint) -> None:
         """:meth:`load` a checkpoint read by run_folder, or an error naming it: a checkpoint of
         another spec, algorithm or config (or a tampered one) does not fit this run's objects."""
-        try:
+        with run_folder.fitting(ckpt, self.run, self.algo):
             self.load(dict(ckpt.state))
-        except StateError as err:
-            raise SpecError(f"`{ckpt.path}`: field `{err.field}` {err.what}",
-                            hint="a checkpoint of another run, or a damaged one") from None
-        except (RuntimeError, KeyError, ValueError, TypeError, AttributeError, IndexError) as err:
-            # load_state_dict's own checks (keys, shapes, optimiser groups) on a foreign checkpoint
-            reason = (str(err).strip().splitlines() or [type(err).__name__])[0][:160]
-            raise SpecError(f"`{ckpt.path}` does not fit run `{self.run}` ({self.algo}): {reason}",
-                            hint="a checkpoint of another spec, algorithm or config, or a damaged one") from None
 
     def save(self) -> Path:
         return run_folder.save_checkpoint(self.run, self.updates, self.state_dict())
@@ -219,7 +201,7 @@ class Trainer:
                 self._rows_since["costs"] += eps.costs
                 sps = (self.collector.env_steps - start_steps) / max(1e-9, time.perf_counter() - start)
                 done = self.collector.env_steps >= cfg.steps
-                if self.collector.env_steps - last_row >= LOG_EVERY_STEPS or done:
+                if self.collector.env_steps - last_row >= self.log_every or done:
                     row = self._row(stats, sps)
                     last_row = self.collector.env_steps
                     if bar is not None and not math.isnan(row["mean_return"]):  # NaN: no episode ended
