@@ -172,7 +172,8 @@ def tamper(path: Path, where: str, value) -> None:
 
 #: Fields of the trainer's and the collector's state that only resuming checks against live objects
 #: (the others run_folder checks on reading any checkpoint).
-TRAINERS_OWN = ("collector/env_steps", "pending/costs", "collector/episodes/costs", "collector/episodes/lengths")
+TRAINERS_OWN = ("collector/env_steps", "pending/costs", "collector/episodes/costs", "collector/episodes/lengths",
+                "collector/env/sim/pos/dtype", "collector/env/autoreset")
 
 
 @pytest.mark.parametrize("where, value, message", [
