@@ -12,6 +12,9 @@ With several initial states (embedded engine), a numeric value is their range
 ``{"min": lo, "max": hi}`` (PRISM-games' default ``filter(range, ..., "init")``), ``model`` gains
 ``"initial_states": [{variable: value}, ...]`` and each property ``"initial_values": [...]``, the
 value in each of those states, in the same order (at most 10,000 listed).
+
+With ``--sound`` each property also has ``"interval": [lo, hi]`` (the value is their midpoint)
+and ``"undecided": true|false`` (the interval straddles its expect or bound).
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from dataclasses import dataclass
 from scmgc.engines.result import EngineResult, json_value
 from scmgc.ir.printer import print_expr
 from scmgc.ir.props import Property
-from scmgc.verify.results import CheckResult, ValueRange, format_value, verdict
+from scmgc.verify.results import CheckResult, ValueRange, format_interval, format_value, verdict
 
 
 @dataclass(frozen=True)
@@ -38,6 +41,9 @@ class PropertyRow:
     witness: object | None = None
     #: With several initial states: the value in each (``CheckReport.initial_states``' order).
     initial_values: tuple[float | bool, ...] | None = None
+    #: ``--sound``: lower and upper bound of the value, and whether they straddle its expect/bound.
+    interval: tuple[float, float] | None = None
+    undecided: bool = False
 
 
 @dataclass(frozen=True)
@@ -54,8 +60,8 @@ class CheckReport:
 
     @property
     def failed(self) -> bool:
-        """An ``expect`` or a bound does not hold (exit status 1)."""
-        return any(r.satisfied is False for r in self.rows)
+        """An ``expect`` or a bound does not hold, or is undecided under ``--sound`` (exit status 1)."""
+        return any(r.satisfied is False or r.undecided for r in self.rows)
 
     def to_json(self) -> dict:
         model = None if self.states is None else {
@@ -71,6 +77,8 @@ class CheckReport:
                  "expected": json_value(r.expected), "unsupported": r.unsupported, "time_s": r.time_s,
                  **({"initial_values": [json_value(v) for v in r.initial_values]}
                     if r.initial_values is not None else {}),
+                 **({"interval": [json_value(v) for v in r.interval], "undecided": r.undecided}
+                    if r.interval is not None else {}),
                  **({"witness": r.witness.to_dict()} if r.witness is not None else {})}
                 for r in self.rows
             ],
@@ -84,11 +92,15 @@ class CheckReport:
                          + (f", {self.choices} choices" if self.choices is not None else "")
                          + (f", {len(self.initial_states)} initial states" if len(self.initial_states) > 1 else "")
                          + f"  [{self.engine}, {self.time_s:.2f} s]")
-        header = ("property", "value", "expected", "met", "time")
+        sound = any(r.interval is not None for r in self.rows)
+        header = ("property", "value", *(("interval",) if sound else ()), "expected", "met", "time")
         body = [
-            (r.name or r.text, "unsupported" if r.unsupported else format_value(r.value),
+            (r.name or r.text,
+             "unsupported" if r.unsupported else ("undecided" if r.value is None and r.undecided
+                                                  else format_value(r.value)),
+             *((format_interval(r.interval) if r.interval is not None else "",) if sound else ()),
              "" if r.expected is None else format_value(r.expected),
-             {True: "yes", False: "NO", None: ""}[r.satisfied], f"{r.time_s:.3f}s")
+             "undecided" if r.undecided else {True: "yes", False: "NO", None: ""}[r.satisfied], f"{r.time_s:.3f}s")
             for r in self.rows
         ]
         widths = [max(len(row[i]) for row in (header, *body)) for i in range(len(header))]
@@ -100,6 +112,9 @@ class CheckReport:
                 lines.append(f"  {r.name}: {r.text}")
             if r.unsupported:
                 lines.append(f"  unsupported ({r.name or r.text}): {r.unsupported}")
+        if sound:
+            lines.append("  interval: a lower and an upper bound of the value (--sound), guaranteed up to float "
+                         "rounding; the value is their midpoint")
         if len(self.initial_states) > 1 and any(isinstance(r.value, ValueRange) for r in self.rows):
             lines.append(f"  [lo, hi]: the range over the {len(self.initial_states)} initial states (each one's value "
                          "in --json; filter(min|max|first|state, ...) picks one)")
@@ -115,7 +130,8 @@ def from_embedded(result: CheckResult) -> CheckReport:
     s = result.stats
     rows = tuple(
         PropertyRow(r.property.name, print_expr(r.property.formula), r.value, r.satisfied, r.property.expect,
-                    r.unsupported, r.time_s, initial_values=r.initial_values)
+                    r.unsupported, r.time_s, initial_values=r.initial_values, interval=r.interval,
+                    undecided=r.undecided)
         for r in result.results
     )
     return CheckReport("embedded", s.model_type, s.states, s.transitions, s.choices,

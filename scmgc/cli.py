@@ -177,6 +177,12 @@ def compile_cmd(spec: Path, outdir: Path, target: str, model_type: str | None, e
                    "concurrent games with a split coalition, as PRISM-games; 1e-10 otherwise). Embedded engine.")
 @click.option("--max-iters", type=int, default=None,
               help="Most value-iteration steps per property before it is reported unsupported (default 100000).")
+@click.option("--sound", is_flag=True,
+              help="Guaranteed precision: a lower and an upper bound of each P value, printed with the value "
+                   "(their midpoint); an expect is met only when the whole interval meets it. Embedded engine.")
+@click.option("--precision", type=float, default=None,
+              help="With --sound: the most the bounds may differ (default 1e-6).")
+@click.option("--relative", is_flag=True, help="With --sound: --precision is relative to the value.")
 @click.option("--property", "select", multiple=True, metavar="NAME|INDEX",
               help="Check only this property (repeatable): a name, or an index counting from 1 (PRISM's -prop).")
 @click.option("--pf", "texts", multiple=True, metavar="TEXT",
@@ -189,11 +195,13 @@ def compile_cmd(spec: Path, outdir: Path, target: str, model_type: str | None, e
 @with_verbosity
 def check_cmd(model: Path, props: Path | None, engine: str, model_type: str | None, snapshot: Path | None,
               horizon: int | None, strategy: Path | None, strategy_property: str | None, epsilon: float | None,
-              max_iters: int | None, select: tuple[str, ...], texts: tuple[str, ...], as_json: bool,
+              max_iters: int | None, sound: bool, precision: float | None, relative: bool,
+              select: tuple[str, ...], texts: tuple[str, ...], as_json: bool,
               timeout: float | None, defines: tuple[str, ...]) -> None:
     """Verify the properties of MODEL: a spec, or a PRISM-games model with its PROPS file.
 
-    Exit status: 0 when every expected value and bound holds, 1 when one fails, 2 on bad input."""
+    Exit status: 0 when every expected value and bound holds, 1 when one fails or (--sound) is
+    undecided, 2 on bad input."""
     import json
 
     from scmgc import pipeline
@@ -204,7 +212,8 @@ def check_cmd(model: Path, props: Path | None, engine: str, model_type: str | No
         report = pipeline.check_model(model, props, parse_defines(defines), engine=engine, model_type=model_type,
                                       snapshot=snapshot, horizon=horizon, strategy=strategy,
                                       strategy_property=strategy_property, epsilon=epsilon, max_iters=max_iters,
-                                      select=select, texts=texts)
+                                      select=select, texts=texts, sound=sound, precision=precision,
+                                      relative=relative)
     click.echo(json.dumps(report.to_json(), indent=2) if as_json else report.table())
     if report.failed:
         sys.exit(1)

@@ -158,14 +158,17 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
                 engine: str = "embedded", model_type: str | None = None, snapshot: Path | None = None,
                 horizon: int | None = None, strategy: Path | None = None, strategy_property: str | None = None,
                 epsilon: float | None = None, max_iters: int | None = None,
-                select: tuple[str, ...] = (), texts: tuple[str, ...] = ()):
+                select: tuple[str, ...] = (), texts: tuple[str, ...] = (), sound: bool = False,
+                precision: float | None = None, relative: bool = False):
     """`scmgc check`: verify a spec's (or a PRISM model's) properties; returns a CheckReport.
 
     ``strategy``: also write a memoryless strategy for ``strategy_property`` (default: the first
     P or R property) there (.json or .csv, see docs/strategies.md). ``epsilon``, ``max_iters``:
     the embedded engine's convergence criterion (default: :data:`scmgc.verify.solve_mdp.DEFAULT`).
     ``texts`` (``--pf``) replace the model's properties; ``select`` (``--property``) names or
-    1-based indices pick some."""
+    1-based indices pick some. ``sound`` (``--sound``): lower and upper bounds within
+    ``precision`` (absolute, or ``relative``) instead of plain value iteration (embedded engine).
+    """
     import tempfile
 
     from scmgc import check_report
@@ -176,6 +179,7 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
     if strategy is not None and engine != "embedded":
         raise SpecError(f"--export-strategy needs the embedded engine, not `{engine}`")
     convergence = _convergence(engine, epsilon, max_iters)
+    bounds = _precision(engine, sound, precision, relative)
     if engine == "storm" and model_type is None and not is_prism_model(model):
         model_type = "mdp"  # Storm reads no csg; the mdp target is the one it checks
     game, skipped, props = load_for_check(model, props, defines)
@@ -193,7 +197,8 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
         check_report.PropertyRow(None, s.text, None, None, None, s.reason, 0.0) for s in skipped
     ) + _dropped_rows(game)
     if engine == "embedded":
-        report = _check_embedded(game, strategy, strategy_property, _exploration_depth(game, horizon), convergence)
+        report = _check_embedded(game, strategy, strategy_property, _exploration_depth(game, horizon), convergence,
+                                 bounds)
     else:
         from scmgc.engines import check_with_engine, read_properties_file
         from scmgc.ir.printer import print_property
@@ -227,6 +232,22 @@ def _convergence(engine: str, epsilon: float | None, max_iters: int | None):
         return Convergence(epsilon, DEFAULT.max_iters if max_iters is None else max_iters)
     except ValueError as err:
         raise SpecError(str(err), hint="e.g. --epsilon 1e-6 (PRISM-games' default) --max-iters 10000") from None
+
+
+def _precision(engine: str, sound: bool, precision: float | None, relative: bool):
+    """``--sound [--precision P] [--relative]`` as a :class:`scmgc.verify.sound.Precision`, or None."""
+    from scmgc.verify.sound import DEFAULT_PRECISION, Precision
+
+    if not sound:
+        if precision is not None or relative:
+            raise SpecError("--precision and --relative set the bounds of --sound", hint="add --sound")
+        return None
+    if engine != "embedded":
+        raise SpecError(f"--sound is the embedded engine's, not `{engine}`'s", hint="drop --engine")
+    try:
+        return Precision(DEFAULT_PRECISION if precision is None else precision, relative)
+    except ValueError as err:
+        raise SpecError(str(err), hint="e.g. --sound --precision 1e-8") from None
 
 
 def _safety_expectations(game: Game) -> Game:
@@ -275,7 +296,7 @@ def _exploration_depth(game: Game, horizon: int | None) -> int | None:
 
 
 def _check_embedded(game: Game, strategy: Path | None = None, strategy_property: str | None = None,
-                    depth: int | None = None, convergence=None):
+                    depth: int | None = None, convergence=None, sound=None):
     """Explore once (``depth`` steps deep, or all), check every property (``convergence``: value
     iteration's criterion, None for the engine's default), attach a witness to each failed
     safety-shaped one, and write the strategy asked for."""
@@ -294,7 +315,12 @@ def _check_embedded(game: Game, strategy: Path | None = None, strategy_property:
         from scmgc.verify.strategy import select_property, synthesize, write_strategy
 
         write_strategy(synthesize(explored, select_property(game.properties, strategy_property)), strategy)
-    results = tuple(check_explored(explored) if convergence is None else check_explored(explored, convergence=convergence))
+    if sound is not None:
+        from scmgc.verify.solve_mdp import DEFAULT
+
+        results = tuple(check_explored(explored, convergence=convergence or DEFAULT, sound=sound))
+    else:
+        results = tuple(check_explored(explored) if convergence is None else check_explored(explored, convergence=convergence))
     report = check_report.from_embedded(CheckResult(model_stats(explored, time.perf_counter() - start), results,
                                                     initial_states(explored)))
     rows = tuple(

@@ -15,6 +15,7 @@ from scmgc.verify.solve_mdp import DEFAULT, Convergence
 from scmgc.verify.errors import Unsupported
 from scmgc.verify.explore import ExploredGame, explore
 from scmgc.verify.properties import Evaluator
+from scmgc.verify.sound import Precision
 from scmgc.verify.results import CheckResult, ModelStats, PropertyResult, make_result
 
 
@@ -23,37 +24,47 @@ MAX_LISTED_INITIAL = 10_000
 
 
 def check(game: Game, properties: Iterable[Property | Expr] | None = None,
-          constants: Mapping[str, Scalar] | None = None, convergence: Convergence = DEFAULT) -> CheckResult:
+          constants: Mapping[str, Scalar] | None = None, convergence: Convergence = DEFAULT,
+          sound: Precision | None = None) -> CheckResult:
     """Verify ``properties`` (default: the game's own) on ``game``.
 
     Undefined constants take their values from ``constants``. A property outside the supported
     fragment gets a result with ``unsupported`` set (never a value the engine cannot vouch for);
     bad input (unknown names, a broken model) raises :class:`~scmgc.diagnostics.SpecError`.
-    ``convergence``: value iteration's epsilon and iteration limit."""
+    ``convergence``: value iteration's epsilon and iteration limit; ``sound``: lower and upper
+    bounds within that precision instead (each result's ``interval``)."""
     start = time.perf_counter()
     explored = explore(game, constants)
     stats = model_stats(explored, time.perf_counter() - start)
-    return CheckResult(stats, tuple(check_explored(explored, properties, convergence)), initial_states(explored))
+    return CheckResult(stats, tuple(check_explored(explored, properties, convergence, sound)), initial_states(explored))
 
 
 def check_explored(explored: ExploredGame, properties: Iterable[Property | Expr] | None = None,
-                   convergence: Convergence = DEFAULT) -> list[PropertyResult]:
+                   convergence: Convergence = DEFAULT, sound: Precision | None = None) -> list[PropertyResult]:
     """Evaluate properties on an already explored game (e.g. one reused by refinement)."""
-    evaluator = Evaluator(explored, convergence)
+    evaluator = Evaluator(explored, convergence, sound)
     props = explored.game.properties if properties is None else properties
     out = []
     for prop in props:
         prop = prop if isinstance(prop, Property) else Property(prop)
         t = time.perf_counter()
+        interval, undecided = None, False
         try:
+            if sound is not None and isinstance(prop.formula, Filter):
+                raise Unsupported("--sound does not evaluate filters yet; check the operator itself")
             value = evaluator.value(prop.formula)
             per_initial = None
             if len(explored.initial) > 1 and not isinstance(prop.formula, Filter):
                 per_initial = tuple(v.item() for v in evaluator.initial_values(prop.formula)[:MAX_LISTED_INITIAL])
+            if sound is not None:
+                interval, undecided = evaluator.sound_result(prop.formula)
+                if undecided:
+                    value, per_initial = None, None
         except Unsupported as err:
             out.append(make_result(prop, None, time.perf_counter() - t, "; ".join(d.message for d in err.diagnostics)))
             continue
-        out.append(make_result(prop, value, time.perf_counter() - t, initial_values=per_initial))
+        out.append(make_result(prop, value, time.perf_counter() - t, initial_values=per_initial, interval=interval,
+                               undecided=undecided))
     return out
 
 

@@ -33,13 +33,20 @@ from scmgc.verify.results import ValueRange
 from scmgc.verify.rewards_zero import zero_reach_reward
 from scmgc.verify.solve_csg import Concurrent
 from scmgc.verify.solve_smg import TurnBased, infinite_reward, prob_one, prob_positive
+from scmgc.verify.sound import Precision, sound_until
 
 class Evaluator:
     """Evaluates state formulas of one explored game; results are cached per formula."""
 
-    def __init__(self, game: ExploredGame, convergence: vi.Convergence = vi.DEFAULT):
+    def __init__(self, game: ExploredGame, convergence: vi.Convergence = vi.DEFAULT, sound: Precision | None = None):
         self.game = game
         self.convergence = convergence
+        #: ``--sound``: P operators get a lower and an upper bound within this precision
+        #: (:mod:`scmgc.verify.sound`); their value is the midpoint.
+        self.sound = sound
+        self._intervals: dict[Expr, tuple[np.ndarray, np.ndarray]] = {}
+        #: Bounded operators (``P>=q``) whose interval straddles the bound: in which states.
+        self._undecided: dict[Expr, np.ndarray] = {}
         base = game.compiler
         self.compiler = ExprCompiler(base.columns, base.constants, base.formulas, base.labels,
                                      self._operator, base.undefined, base.booleans)
@@ -94,7 +101,14 @@ class Evaluator:
             return None
         if e.bound is not None:
             threshold = float(self.game.compiler.evaluate(e.bound.value))
-            v = {"<": np.less, "<=": np.less_equal, ">": np.greater, ">=": np.greater_equal}[e.bound.op](v, threshold)
+            compare = {"<": np.less, "<=": np.less_equal, ">": np.greater, ">=": np.greater_equal}[e.bound.op]
+            if e in self._intervals:
+                lo, hi = self._intervals[e]
+                v, other = compare(lo, threshold), compare(hi, threshold)
+                if (v != other).any():
+                    self._undecided[e] = v != other
+            else:
+                v = compare(v, threshold)
         return lambda S: v
 
     def _filter(self, f: P.Filter) -> Filtered:
@@ -153,6 +167,10 @@ class Evaluator:
         return int(k)
 
     def _prob(self, op: P.ProbOp) -> np.ndarray:
+        if self.sound is not None:
+            lo, hi = self._prob_bounds(op)
+            self._intervals[op] = (lo, hi)
+            return (lo + hi) / 2
         opt = self._optimiser(op)
         path = op.path
         everywhere = np.ones(self.game.n_states, bool)
@@ -171,14 +189,59 @@ class Evaluator:
     def _until(self, opt, allowed: np.ndarray, target: np.ndarray, k: int | None) -> np.ndarray:
         if k is not None:
             return vi.bounded_until(opt, target, allowed, k)
-        if isinstance(opt, TurnBased):
-            no = ~prob_positive(opt, target, allowed)
-            yes = prob_one(opt, target, allowed)
-        else:  # the side maximising the probability reaches
-            groups = opt.groups(rows_are_coalition=opt.maximise)
-            no = ~csg_qualitative.positive(self.game, groups, target, allowed)
-            yes = csg_qualitative.limit_sure(self.game, groups, target, allowed)  # value 1
+        yes, no = self._qualitative(opt, allowed, target)
         return vi.until(opt, target, allowed, yes, no, self.convergence)
+
+    def _qualitative(self, opt, allowed: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The states of value 1 and of value 0 of ``allowed U target`` (graph algorithms)."""
+        if isinstance(opt, TurnBased):
+            return prob_one(opt, target, allowed), ~prob_positive(opt, target, allowed)
+        groups = opt.groups(rows_are_coalition=opt.maximise)  # the side maximising the probability reaches
+        no = ~csg_qualitative.positive(self.game, groups, target, allowed)
+        return csg_qualitative.limit_sure(self.game, groups, target, allowed), no  # value 1 / value 0
+
+    # --- sound bounds (--sound) ---
+
+    def _prob_bounds(self, op: P.ProbOp) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds of a P operator in every state. Bounded operators are exact
+        after their k steps (up to float rounding): both bounds are the iterate."""
+        opt = self._optimiser(op)
+        path = op.path
+        everywhere = np.ones(self.game.n_states, bool)
+        if isinstance(path, P.Next):
+            v = vi.next_step(opt, self.truth(path.operand))
+            return v, v
+        if isinstance(path, (P.Until, P.Eventually)):
+            allowed = self.truth(path.left) if isinstance(path, P.Until) else everywhere
+            right = path.right if isinstance(path, P.Until) else path.operand
+            return self._until_bounds(opt, allowed, self.truth(right), self._bound(path.bound))
+        if isinstance(path, P.Globally):
+            lo, hi = self._until_bounds(opt.flipped(), everywhere, ~self.truth(path.operand), self._bound(path.bound))
+            return 1.0 - hi, 1.0 - lo
+        raise Unsupported(f"path formula `{_show(path)}` is outside the supported fragment "
+                          f"(X, U, U<=k, F, F<=k, G, G<=k over state formulas)")
+
+    def _until_bounds(self, opt, allowed: np.ndarray, target: np.ndarray, k: int | None):
+        if k is not None:
+            v = vi.bounded_until(opt, target, allowed, k)
+            return v, v
+        yes, no = self._qualitative(opt, allowed, target)
+        return sound_until(opt, yes, no, self.sound, self.convergence.max_iters)
+
+    def sound_result(self, formula: Expr) -> tuple[tuple[float, float] | None, bool]:
+        """Under ``--sound``: the interval of ``formula``'s value over the initial states (None
+        for a formula without one) and whether its bound is undecided in an initial state.
+        A nested bounded operator undecided in some state makes the outer value unknown:
+        unsupported, with the advice to tighten the precision."""
+        for e, where in self._undecided.items():
+            if e is not formula and where.any():
+                raise Unsupported(f"--sound: the nested `{_show(e)}` is undecided in {int(where.sum())} states "
+                                  f"(their interval straddles its bound); a smaller --precision may decide it")
+        if formula not in self._intervals:
+            return None, False
+        lo, hi = (b[self.game.initial] for b in self._intervals[formula])
+        undecided = formula in self._undecided and bool(self._undecided[formula][self.game.initial].any())
+        return (float(lo.min()), float(hi.max())), undecided
 
     # --- rewards ---
 
@@ -239,10 +302,19 @@ class Evaluator:
         state, trans = self.rewards(self._structure(op.reward))
         per_choice = state[g.choice_state] + trans
         obj = op.objective
+        v = None
         if isinstance(obj, P.CumulativeReward) and obj.bound is not None:
-            return vi.cumulative(opt, per_choice, self._bound(obj.bound))
-        if isinstance(obj, P.InstantReward):
-            return vi.instant(opt, state, self._bound(obj.step))
+            v = vi.cumulative(opt, per_choice, self._bound(obj.bound))
+        elif isinstance(obj, P.InstantReward):
+            v = vi.instant(opt, state, self._bound(obj.step))
+        if v is not None:
+            if self.sound is not None:  # k steps: exact up to float rounding
+                self._intervals[op] = (v, v)
+            return v
+        if self.sound is not None:
+            raise Unsupported(f"--sound: `{_show(obj)}` is an unbounded reward, for which the engine has no sound "
+                              "upper bound yet (C<=k and I=k are exact; the plain engine, without --sound, "
+                              "answers it)")
         if not isinstance(opt, TurnBased):
             return self._concurrent_reward(opt, obj, per_choice)
         nowhere = np.zeros(g.n_states, bool)

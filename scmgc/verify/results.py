@@ -54,7 +54,12 @@ class PropertyResult:
     result; ``initial_values`` has the value in each initial state (None for a filter);
     ``satisfied`` compares the value with ``property.expect`` (a boolean value alone is its own
     verdict; a range meets it only when every initial state does); ``unsupported`` says why the
-    engine gave no value (then ``value`` is None)."""
+    engine gave no value (then ``value`` is None).
+
+    Under ``--sound``: ``interval`` is (lower, upper) bound of the value (over all initial
+    states), the value its midpoint; ``satisfied`` compares the whole interval with ``expect``
+    (None and ``undecided`` where it straddles it); a bounded operator (``P>=q``) whose interval
+    straddles q in an initial state is ``undecided`` with value None."""
 
     property: Property
     text: str
@@ -63,6 +68,8 @@ class PropertyResult:
     time_s: float
     unsupported: str | None = None
     initial_values: tuple[float | bool, ...] | None = None
+    interval: tuple[float, float] | None = None
+    undecided: bool = False
 
 
 @dataclass(frozen=True)
@@ -81,7 +88,9 @@ class CheckResult:
                 lines.append(f"  {r.text}: unsupported: {r.unsupported}")
                 continue
             verdict = "" if r.satisfied is None else ("  ok" if r.satisfied else "  FAILS")
-            lines.append(f"  {r.text}: {format_value(r.value)}{verdict}  ({r.time_s:.3f}s)")
+            verdict = "  undecided" if r.undecided else verdict
+            shown = format_value(r.value) + ("" if r.interval is None else f" in {format_interval(r.interval)}")
+            lines.append(f"  {r.text}: {shown}{verdict}  ({r.time_s:.3f}s)")
         return "\n".join(lines)
 
 
@@ -109,10 +118,49 @@ def format_value(value: Value) -> str:
     return "0" if text == "-0" else text
 
 
+def format_interval(interval: tuple[float, float]) -> str:
+    """A sound interval, with the digits that tell its ends apart (12 significant).
+
+    >>> format_interval((0.9083120001, 0.9083120049)), format_interval((0.5, 0.5))
+    ('[0.9083120001, 0.9083120049]', '[0.5, 0.5]')
+    """
+    lo, hi = (format_value(v) if isinstance(v, bool) or math.isinf(v) else f"{v + 0.0:.12g}" for v in interval)
+    return f"[{lo}, {hi}]"
+
+
 def make_result(prop: Property, value: Value, time_s: float, unsupported: str | None = None,
-                initial_values: tuple[float | bool, ...] | None = None) -> PropertyResult:
-    return PropertyResult(prop, print_property(prop), value, verdict(value, prop.expect), time_s, unsupported,
-                          initial_values)
+                initial_values: tuple[float | bool, ...] | None = None, interval: tuple[float, float] | None = None,
+                undecided: bool = False) -> PropertyResult:
+    satisfied = verdict(value, prop.expect)
+    if interval is not None and not isinstance(value, bool) and value is not None:
+        satisfied = interval_verdict(interval, prop.expect)
+        undecided = undecided or (prop.expect is not None and satisfied is None)
+    if undecided:
+        satisfied = None
+    return PropertyResult(prop, print_property(prop), value, satisfied, time_s, unsupported, initial_values,
+                          interval, undecided)
+
+
+def interval_verdict(interval: tuple[float, float], expect: float | bool | None) -> bool | None:
+    """Whether every value of a sound interval meets ``expect`` (True), none does (False), or
+    some do and some do not (None: undecided).
+
+    >>> interval_verdict((0.4999999, 0.5000001), 0.5), interval_verdict((0.6, 0.7), 0.5)
+    (True, False)
+    >>> interval_verdict((0.49, 0.51), 0.5), interval_verdict((0.49, 0.51), None)
+    (None, None)
+    """
+    if expect is None or isinstance(expect, bool):
+        return None
+    lo, hi = interval
+    if math.isinf(expect):
+        return bool(lo == expect and hi == expect)
+    slack = EXPECT_TOLERANCE * max(1.0, abs(expect))
+    if expect - slack <= lo and hi <= expect + slack:
+        return True
+    if hi < expect - slack or lo > expect + slack:
+        return False
+    return None
 
 
 def verdict(value: Value, expect: float | bool | None) -> bool | None:

@@ -1,0 +1,299 @@
+"""Sound reachability: a lower and an upper bound of ``P [phi U psi]`` in every state, iterated
+until they are within a requested precision (``scmgc check --sound``).
+
+Both bounds rest on two facts about the Bellman operator ``B`` of the game (an MDP, a turn-based
+or a concurrent game; yes/no states fixed by the qualitative precomputation):
+
+- **monotonicity**: ``l <= v <= u`` implies ``B l <= v <= B u``, so interval iteration
+  (``l <- max(l, B l)``, ``u <- min(u, B u)``, from ``l = [yes]`` and ``u = [not no]``) keeps a
+  valid interval; the upper iteration alone stalls in end components (its limit is the greatest
+  fixed point, the value the least);
+- **strategies**: the probability the reaching side ensures with a fixed memoryless strategy is
+  a lower bound, and the probability it can force against a fixed strategy of the avoiding side
+  an upper bound. Both are values of an MDP (the other side's options, each a distribution over
+  the game's choices), computed by policy iteration with exact linear solves of the chains, and
+  certified before use: the upper one must be a fixed point of the avoider-fixed operator ``B_σ``
+  (then ``B u <= B_σ u = u``: the least fixed point, the value, lies below), the lower one a
+  post-fixed point ``B_τ w >= w`` on the states where the reacher-fixed MDP leaves every end
+  component (there its fixed point is unique, so ``w`` lies below it: what ``τ`` ensures).
+
+The strategies are the greedy ones of the current bounds (mixed strategies of each state's
+matrix game for concurrent games). Near the value they are optimal — for the avoider any
+strategy locally optimal at the value is optimal, for the reacher the policy iteration repairs
+what is not — so the interval closes, usually in a few rounds; end components need no
+collapsing, because the certificates are checked, not assumed. Everything is floating point: the
+interval is guaranteed up to the rounding of the sums and of the sparse solves (a relative
+``1e-12`` slack in the certificates), which is far below any precision one can ask for.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from scmgc.verify.errors import Unsupported
+from scmgc.verify.solve_csg import Concurrent
+
+DEFAULT_PRECISION = 1e-6
+#: Slack of the certificates (relative to 1): float sums and sparse solves are exact to ~1e-15.
+SLACK = 1e-12
+#: Interval-iteration sweeps before the first strategy round; doubled each round.
+FIRST_SWEEPS = 16
+MAX_ROUNDS = 40
+#: Policy-iteration rounds per certificate (each one linear solve).
+PI_ROUNDS = 64
+
+
+@dataclass(frozen=True)
+class Precision:
+    """How close the bounds must come: ``hi - lo <= precision`` in every state (absolute), or
+    ``<= precision * lo`` with ``relative``."""
+
+    precision: float = DEFAULT_PRECISION
+    relative: bool = False
+
+    def __post_init__(self):
+        if not 0 < self.precision < 1:
+            raise ValueError(f"--precision must lie strictly between 0 and 1, not {self.precision}")
+
+    def met(self, lo: np.ndarray, hi: np.ndarray) -> bool:
+        width = hi - lo
+        allowed = self.precision * np.abs(lo) if self.relative else self.precision
+        return bool((width <= allowed).all())
+
+    def describe(self) -> str:
+        return f"{self.precision:g} {'relative' if self.relative else 'absolute'}"
+
+
+@dataclass(frozen=True, eq=False)
+class FreeSide:
+    """The MDP left to one side when the other plays a fixed memoryless strategy: ``options``
+    (options x choices, weights) sorted by ``option_state``; ``matrix`` = options x states."""
+
+    option_state: np.ndarray
+    offsets: np.ndarray
+    weights: sp.csr_matrix
+    matrix: sp.csr_matrix
+
+    @classmethod
+    def build(cls, game, option_state: np.ndarray, rows: np.ndarray, cols: np.ndarray, w: np.ndarray) -> "FreeSide":
+        order = np.argsort(option_state, kind="stable")
+        rank = np.empty_like(order)
+        rank[order] = np.arange(len(order))
+        W = sp.csr_matrix((w, (rank[rows], cols)), shape=(len(option_state), game.n_choices))
+        W.eliminate_zeros()
+        state = option_state[order]
+        offsets = np.searchsorted(state, np.arange(game.n_states + 1))
+        return cls(state, offsets, W, sp.csr_matrix(W @ game.matrix))
+
+    def reduce(self, q: np.ndarray, maximise: bool) -> np.ndarray:
+        """Per state the best option value (states without options: NaN)."""
+        out = np.full(len(self.offsets) - 1, np.nan)
+        has = np.diff(self.offsets) > 0
+        f = np.maximum if maximise else np.minimum
+        out[has] = f.reduceat(q, self.offsets[:-1][has])
+        return out
+
+    def best(self, q: np.ndarray, maximise: bool) -> np.ndarray:
+        """Per state the first option within SLACK of the best (-1 without options)."""
+        value = self.reduce(q, maximise)
+        gap = (q - value[self.option_state]) * (1 if maximise else -1)
+        good = np.flatnonzero(gap >= -SLACK * np.maximum(1.0, np.abs(q)))
+        states, first = np.unique(self.option_state[good], return_index=True)
+        pick = np.full(len(self.offsets) - 1, -1, np.int64)
+        pick[states] = good[first]
+        return pick
+
+
+def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
+                max_iters: int = 100_000) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds of the reachability probability (the side maximising it in ``opt``
+    reaches ``yes``, the value-1 states; ``no`` are the value-0 states), within ``precision``."""
+    g = opt.game
+    maybe = ~(yes | no)
+    lo = yes.astype(float)
+    hi = np.where(no, 0.0, 1.0)
+    if not maybe.any():
+        return lo, hi
+    P = g.matrix
+    upper_opt = opt if not isinstance(opt, Concurrent) else Concurrent(g, opt.coalition, opt.maximise)
+
+    def step(o, v):
+        return np.where(maybe, o.optimise(P @ v), v)
+    sweeps, done = FIRST_SWEEPS, 0
+    for _ in range(MAX_ROUNDS):
+        for _ in range(sweeps):
+            lo = np.maximum(lo, step(opt, lo))
+            hi = np.minimum(hi, step(upper_opt, hi))
+            done += 1
+            if precision.met(lo[maybe], hi[maybe]):
+                return _ordered(lo, hi)
+        for x in (lo, hi):
+            u = upper_certificate(opt, x, maybe, yes)
+            if u is not None:
+                hi = np.minimum(hi, u)
+            w = lower_certificate(opt, x, maybe, yes)
+            if w is not None:
+                lo = np.maximum(lo, w)
+            if precision.met(lo[maybe], hi[maybe]):
+                return _ordered(lo, hi)
+        if done >= max_iters:
+            break
+        sweeps = min(2 * sweeps, max(1, max_iters - done))
+    worst = float((hi - lo)[maybe].max())
+    raise Unsupported(f"--sound: the bounds did not close to {precision.describe()} in {done} sweeps "
+                      f"(widest interval {worst:.3g}); try a larger --precision")
+
+
+def _ordered(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds that met in exact arithmetic may cross by a rounding error: the lower one gives way."""
+    return np.minimum(lo, hi), hi
+
+
+# --- the two sides of a game ---
+
+def _reacher_states(opt) -> np.ndarray:
+    """Turn-based: the states whose owner maximises the probability."""
+    return np.asarray(opt.maximise, bool)
+
+
+def free_side(opt, x: np.ndarray, fixed: str) -> FreeSide:
+    """The MDP of the side that is not ``fixed`` ("avoider" or "reacher") when the fixed side
+    plays its greedy (turn-based) or optimal mixed (concurrent) strategy at the values ``x``."""
+    g = opt.game
+    q = g.matrix @ x
+    cs = g.choice_state
+    if isinstance(opt, Concurrent):
+        return _free_concurrent(opt, q, fixed)
+    reach = _reacher_states(opt)
+    fixed_states = ~reach if fixed == "avoider" else reach
+    view = FreeSide(cs, g.choice_offsets, None, None)
+    pick = view.best(q, maximise=fixed == "reacher")  # the fixed side's greedy choice
+    keep = ~fixed_states[cs] | (pick[cs] == np.arange(g.n_choices))
+    options = np.flatnonzero(keep)
+    return FreeSide.build(g, cs[options], np.arange(len(options)), options, np.ones(len(options)))
+
+
+def _free_concurrent(opt: Concurrent, q: np.ndarray, fixed: str) -> FreeSide:
+    """Options of the free side: its actions (rows or columns), each the fixed side's mix over the
+    other axis. Rows are the coalition; the reacher is the rows iff the coalition maximises."""
+    states_l, rows_l, cols_l, w_l = [], [], [], []
+    base = 0
+    rows_reach = opt.maximise
+    for states, grid, xr, yc in opt.strategies(q):
+        free_rows = (fixed == "avoider") == rows_reach  # the free side plays the rows
+        cells = grid if free_rows else grid.transpose(0, 2, 1)
+        mix = yc if free_rows else xr  # the fixed side's mix over the other axis
+        n, m, k = cells.shape
+        opt_index = base + np.arange(n * m).reshape(n, m)
+        states_l.append(np.repeat(states, m))
+        rows_l.append(np.repeat(opt_index[:, :, None], k, axis=2).reshape(-1))
+        cols_l.append(cells.reshape(-1))
+        w_l.append(np.repeat(mix[:, None, :], m, axis=1).reshape(-1))
+        base += n * m
+    return FreeSide.build(opt.game, np.concatenate(states_l), np.concatenate(rows_l), np.concatenate(cols_l),
+                          np.concatenate(w_l))
+
+
+# --- certificates ---
+
+def upper_certificate(opt, x: np.ndarray, maybe: np.ndarray, yes: np.ndarray) -> np.ndarray | None:
+    """An upper bound of the value: what the reacher can force against the avoider's strategy at
+    ``x`` (policy iteration in that MDP), if it is certified a fixed point of its operator."""
+    mdp = free_side(opt, x, fixed="avoider")
+    u = _policy_iteration(mdp, x, maybe, yes, maximise=True)
+    if u is None:
+        return None
+    best = mdp.reduce(mdp.matrix @ u, True)
+    ok = best[maybe] <= u[maybe] + SLACK
+    return u if ok.all() else None
+
+
+def lower_certificate(opt, x: np.ndarray, maybe: np.ndarray, yes: np.ndarray) -> np.ndarray | None:
+    """A lower bound: what the reacher's strategy at ``x`` ensures against every answer (policy
+    iteration of the avoider in that MDP), certified a post-fixed point where the MDP is
+    transient (0 where the avoider can keep it from ``yes``)."""
+    mdp = free_side(opt, x, fixed="reacher")
+    positive = _attractor(mdp, yes, maybe)
+    if not positive.any():
+        return None
+    w = _policy_iteration(mdp, np.where(positive | yes, x, 0.0), positive, yes, maximise=False)
+    if w is None:
+        return None
+    worst = mdp.reduce(mdp.matrix @ w, False)
+    ok = worst[positive] >= w[positive] - SLACK
+    return np.where(maybe & ~positive, 0.0, w) if ok.all() else None
+
+
+def _attractor(mdp: FreeSide, yes: np.ndarray, region: np.ndarray) -> np.ndarray:
+    """States of ``region`` from which every option reaches ``yes`` with positive probability
+    (the free side minimises: each of its options must hit)."""
+    pattern = mdp.matrix.astype(bool).astype(np.int32)
+    reached = yes.copy()
+    has = np.diff(mdp.offsets) > 0
+    while True:
+        hits = pattern @ reached.astype(np.int32) > 0
+        every = np.zeros(len(reached), bool)
+        every[has] = np.logical_and.reduceat(hits, mdp.offsets[:-1][has])
+        new = reached | (region & every)
+        if np.array_equal(new, reached):
+            return reached & region
+        reached = new
+
+
+def _policy_iteration(mdp: FreeSide, x: np.ndarray, region: np.ndarray, yes: np.ndarray,
+                      maximise: bool) -> np.ndarray | None:
+    """The free side's optimal values in ``region`` (boundary: 1 on ``yes``, ``x`` elsewhere
+    outside), by policy iteration from its greedy options at ``x``; None if it does not settle."""
+    boundary = np.where(region, 0.0, np.where(yes, 1.0, x))
+    pick = mdp.best(mdp.matrix @ x, maximise)
+    idx = np.flatnonzero(region)
+    if (pick[idx] < 0).any():
+        return None
+    for _ in range(PI_ROUNDS):
+        y = chain_values(mdp.matrix[pick[idx]], region, boundary)
+        if y is None:
+            return None
+        q = mdp.matrix @ y
+        best = mdp.reduce(q, maximise)
+        gain = (best - y) * (1 if maximise else -1)
+        switch = region & (gain > SLACK * np.maximum(1.0, np.abs(y)))
+        if not switch.any():
+            return y
+        pick[switch] = mdp.best(q, maximise)[switch]
+    return None
+
+
+def chain_values(rows: sp.csr_matrix, region: np.ndarray, boundary: np.ndarray) -> np.ndarray | None:
+    """Reachability values of a Markov chain: ``rows`` (one per ``region`` state, over all states)
+    leading out of ``region`` to ``boundary`` values; region states that cannot leave get 0."""
+    idx = np.flatnonzero(region)
+    rows = sp.csr_matrix(rows)
+    inner, outer = rows[:, idx], rows[:, ~region]
+    leaves = np.asarray(outer.sum(axis=1)).ravel() > 0
+    pattern = inner.astype(bool).astype(np.int32)
+    while True:
+        new = leaves | (pattern @ leaves.astype(np.int32) > 0)
+        if np.array_equal(new, leaves):
+            break
+        leaves = new
+    y = boundary.copy()
+    live = np.flatnonzero(leaves)
+    if not len(live):
+        return y
+    A = sp.identity(len(live), format="csc") - inner[live][:, live].tocsc()
+    b = outer[live] @ boundary[~region]
+    try:
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", spla.MatrixRankWarning)
+            sol = np.atleast_1d(spla.spsolve(A, b))
+    except (RuntimeError, ValueError):
+        return None
+    if not np.isfinite(sol).all():
+        return None
+    y[idx[live]] = np.clip(sol, 0.0, 1.0)
+    return y
