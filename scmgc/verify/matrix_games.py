@@ -117,6 +117,32 @@ def optimal_strategies(M: np.ndarray, cache: SupportCache | None = None) -> tupl
     return x, y
 
 
+def sharpened(M: np.ndarray, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mixes ``x``, ``y`` of the games ``M`` (say from the LP, accurate to its tolerance, ~1e-9)
+    re-solved on their own supports by the equalising linear systems, where those are square and
+    the result is a certified equilibrium: accurate to rounding. Others are returned as given.
+
+    >>> M = np.array([[[1.0, 0.25], [0.0, 1.0]]])
+    >>> x, y = sharpened(M, np.array([[0.57, 0.43]]), np.array([[0.43, 0.57]]))
+    >>> (x * 7).round(12).tolist(), (y * 7).round(12).tolist()
+    ([[4.0, 3.0]], [[3.0, 4.0]])
+    """
+    rows, cols = x > SUPPORT_MIN, y > SUPPORT_MIN
+    values, X, Y = _on_supports(M, rows, cols)
+    ok = np.isfinite(values)
+    rest = np.flatnonzero(~ok & (rows.sum(axis=1) + cols.sum(axis=1) > 2))  # not pure: try other supports
+    if len(rest):
+        found, r, c = enumerate_supports(M[rest])
+        done = rest[np.isfinite(found)]
+        if len(done):
+            _, X[done], Y[done] = _on_supports(M[done], r[np.isfinite(found)], c[np.isfinite(found)])
+            ok[done] = True
+    x, y = x.copy(), y.copy()
+    x[ok] = np.clip(X[ok], 0.0, None) / np.clip(X[ok], 0.0, None).sum(axis=1, keepdims=True)
+    y[ok] = np.clip(Y[ok], 0.0, None) / np.clip(Y[ok], 0.0, None).sum(axis=1, keepdims=True)
+    return x, y
+
+
 def reduce_short(ufunc, A: np.ndarray, axis: int) -> np.ndarray:
     """``ufunc.reduce(A, axis)`` as elementwise operations over the slices of a short axis: far
     faster than numpy's reduction along an axis of length 2 or 3 (this is most of an iteration).

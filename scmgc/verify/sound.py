@@ -36,11 +36,18 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from scmgc.verify.errors import Unsupported
+from scmgc.verify.matrix_games import sharpened
 from scmgc.verify.solve_csg import Concurrent
 
 DEFAULT_PRECISION = 1e-6
-#: Slack of the certificates (relative to 1): float sums and sparse solves are exact to ~1e-15.
-SLACK = 1e-12
+#: Policy iteration switches an option only for a gain above this (values lie in [0, 1]).
+SLACK = 1e-15
+#: Rounding of one float sum of probabilities times values in [0, 1] (a few ulps of 1).
+ROUNDING = 4e-16
+#: What an option that never leaves the region may miss its certificate by: rounding only.
+INTERNAL_ROUNDING = 4e-15
+#: Rounds of strategy improvement for the reacher in a lower certificate.
+IMPROVE_ROUNDS = 8
 #: Interval-iteration sweeps before the first strategy round; doubled each round.
 FIRST_SWEEPS = 16
 MAX_ROUNDS = 40
@@ -120,18 +127,25 @@ def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
     if not maybe.any():
         return lo, hi
     P = g.matrix
-    upper_opt = opt if not isinstance(opt, Concurrent) else Concurrent(g, opt.coalition, opt.maximise)
+    concurrent = isinstance(opt, Concurrent)
+    upper_opt = Concurrent(g, opt.coalition, opt.maximise) if concurrent else opt
 
-    def step(o, v):
-        return np.where(maybe, o.optimise(P @ v), v)
+    def step(o, v, upper):
+        return np.where(maybe, bellman(o, P @ v, upper), v)
+    # Interval iteration (turn-based: exact max/min; concurrent: bounds from the solver's mixes,
+    # one upper step per round, as the upper certificate does the work there), and the
+    # certificates from the strategies at the lower iterate: still rising, it prefers progress.
     sweeps, done = FIRST_SWEEPS, 0
     for _ in range(MAX_ROUNDS):
         for _ in range(sweeps):
-            lo = np.maximum(lo, step(opt, lo))
-            hi = np.minimum(hi, step(upper_opt, hi))
             done += 1
+            lo = np.maximum(lo, step(opt, lo, False))
+            if not concurrent:
+                hi = np.minimum(hi, step(opt, hi, True))
             if precision.met(lo[maybe], hi[maybe]):
                 return _ordered(lo, hi)
+        if concurrent:
+            hi = np.minimum(hi, step(upper_opt, hi, True))
         for x in (lo, hi):
             u = upper_certificate(opt, x, maybe, yes)
             if u is not None:
@@ -149,6 +163,33 @@ def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
                       f"(widest interval {worst:.3g}); try a larger --precision")
 
 
+def bellman(opt, q: np.ndarray, upper: bool) -> np.ndarray:
+    """One Bellman step from choice values ``q``, rounded towards the side of the bound: exact
+    for turn-based games; for concurrent ones the best answer to the other side's mixed strategy
+    from the matrix-game solver (``upper``: the q-maximiser's answer to the q-minimiser's mix),
+    which bounds the game's value whatever the solver's tolerance."""
+    if not isinstance(opt, Concurrent):
+        return opt.optimise(q)
+    out = np.empty(opt.game.n_states)
+    for states, grid, xr, yc in strategies(opt, q):
+        M = q[grid]  # rows: the coalition, which maximises q iff opt.maximise
+        if opt.maximise:
+            out[states] = (M @ yc[:, :, None])[:, :, 0].max(axis=1) if upper else \
+                np.einsum("si,sij->sj", xr, M).min(axis=1)
+        else:
+            out[states] = np.einsum("si,sij->sj", xr, M).max(axis=1) if upper else \
+                (M @ yc[:, :, None])[:, :, 0].min(axis=1)
+    return out
+
+
+def strategies(opt: Concurrent, q: np.ndarray):
+    """:meth:`Concurrent.strategies`, with the mixes re-solved on their supports to rounding
+    accuracy (:func:`~scmgc.verify.matrix_games.sharpened`): the LP's mixes are good to ~1e-9
+    only, and a bound from a strategy is only as tight as the strategy."""
+    sign = 1.0 if opt.maximise else -1.0
+    return [(states, grid, *sharpened(sign * q[grid], xr, yc)) for states, grid, xr, yc in opt.strategies(q)]
+
+
 def _ordered(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Bounds that met in exact arithmetic may cross by a rounding error: the lower one gives way."""
     return np.minimum(lo, hi), hi
@@ -161,72 +202,118 @@ def _reacher_states(opt) -> np.ndarray:
     return np.asarray(opt.maximise, bool)
 
 
-def free_side(opt, x: np.ndarray, fixed: str) -> FreeSide:
-    """The MDP of the side that is not ``fixed`` ("avoider" or "reacher") when the fixed side
-    plays its greedy (turn-based) or optimal mixed (concurrent) strategy at the values ``x``."""
+def strategy(opt, x: np.ndarray, side: str):
+    """The memoryless strategy of ``side`` ("reacher" or "avoider") at the values ``x``:
+    turn-based, a greedy choice per state (-1 in the other side's states); concurrent, per shape
+    group (states, grid, mix) with the mix over the side's own actions (the grid's rows or
+    columns) from the state's matrix game."""
     g = opt.game
     q = g.matrix @ x
-    cs = g.choice_state
     if isinstance(opt, Concurrent):
-        return _free_concurrent(opt, q, fixed)
-    reach = _reacher_states(opt)
-    fixed_states = ~reach if fixed == "avoider" else reach
-    view = FreeSide(cs, g.choice_offsets, None, None)
-    pick = view.best(q, maximise=fixed == "reacher")  # the fixed side's greedy choice
-    keep = ~fixed_states[cs] | (pick[cs] == np.arange(g.n_choices))
+        own_rows = (side == "reacher") == opt.maximise  # rows: the coalition, the reacher iff it maximises
+        return [(states, grid if own_rows else grid.transpose(0, 2, 1), xr if own_rows else yc)
+                for states, grid, xr, yc in strategies(opt, q)]
+    mine = _reacher_states(opt) if side == "reacher" else ~_reacher_states(opt)
+    view = FreeSide(g.choice_state, g.choice_offsets, None, None)
+    pick = view.best(q, maximise=side == "reacher")
+    return np.where(mine, pick, -1)
+
+
+def _switched(opt, old, new, where: np.ndarray):
+    """``old`` with the states ``where`` playing as in ``new`` (strategies of one side)."""
+    if not isinstance(opt, Concurrent):
+        return np.where(where & (old >= 0), new, old)
+    return [(states, grid, np.where(where[states][:, None], mn, mo))
+            for (states, grid, mo), (_, _, mn) in zip(old, new)]
+
+
+def free_side(opt, fixed_strategy) -> FreeSide:
+    """The MDP left to the other side when one side plays ``fixed_strategy``
+    (:func:`strategy`): its options are its own choices (turn-based) or actions (concurrent:
+    each a distribution, the fixed side's mix over the other axis)."""
+    g = opt.game
+    if isinstance(opt, Concurrent):
+        states_l, rows_l, cols_l, w_l = [], [], [], []
+        base = 0
+        for states, cells, mix in fixed_strategy:  # cells[s, fixed side's action, free side's action]
+            n, a, b = cells.shape
+            index = base + np.arange(n * b).reshape(n, b)
+            states_l.append(np.repeat(states, b))
+            rows_l.append(np.repeat(index[:, None, :], a, axis=1).reshape(-1))
+            cols_l.append(cells.reshape(-1))
+            w_l.append(np.repeat(mix[:, :, None], b, axis=2).reshape(-1))
+            base += n * b
+        return FreeSide.build(g, np.concatenate(states_l), np.concatenate(rows_l), np.concatenate(cols_l),
+                              np.concatenate(w_l))
+    cs = g.choice_state
+    pick = fixed_strategy
+    keep = (pick[cs] < 0) | (pick[cs] == np.arange(g.n_choices))
     options = np.flatnonzero(keep)
     return FreeSide.build(g, cs[options], np.arange(len(options)), options, np.ones(len(options)))
-
-
-def _free_concurrent(opt: Concurrent, q: np.ndarray, fixed: str) -> FreeSide:
-    """Options of the free side: its actions (rows or columns), each the fixed side's mix over the
-    other axis. Rows are the coalition; the reacher is the rows iff the coalition maximises."""
-    states_l, rows_l, cols_l, w_l = [], [], [], []
-    base = 0
-    rows_reach = opt.maximise
-    for states, grid, xr, yc in opt.strategies(q):
-        free_rows = (fixed == "avoider") == rows_reach  # the free side plays the rows
-        cells = grid if free_rows else grid.transpose(0, 2, 1)
-        mix = yc if free_rows else xr  # the fixed side's mix over the other axis
-        n, m, k = cells.shape
-        opt_index = base + np.arange(n * m).reshape(n, m)
-        states_l.append(np.repeat(states, m))
-        rows_l.append(np.repeat(opt_index[:, :, None], k, axis=2).reshape(-1))
-        cols_l.append(cells.reshape(-1))
-        w_l.append(np.repeat(mix[:, None, :], m, axis=1).reshape(-1))
-        base += n * m
-    return FreeSide.build(opt.game, np.concatenate(states_l), np.concatenate(rows_l), np.concatenate(cols_l),
-                          np.concatenate(w_l))
 
 
 # --- certificates ---
 
 def upper_certificate(opt, x: np.ndarray, maybe: np.ndarray, yes: np.ndarray) -> np.ndarray | None:
     """An upper bound of the value: what the reacher can force against the avoider's strategy at
-    ``x`` (policy iteration in that MDP), if it is certified a fixed point of its operator."""
-    mdp = free_side(opt, x, fixed="avoider")
+    ``x`` (policy iteration in that MDP), certified a pre-fixed point of its operator. (For the
+    avoider a strategy locally optimal at the value is optimal, so near the value this is tight.)"""
+    mdp = free_side(opt, strategy(opt, x, "avoider"))
     u = _policy_iteration(mdp, x, maybe, yes, maximise=True)
-    if u is None:
-        return None
-    best = mdp.reduce(mdp.matrix @ u, True)
-    ok = best[maybe] <= u[maybe] + SLACK
-    return u if ok.all() else None
+    return None if u is None else _certified(mdp, u, maybe, above=True)
 
 
 def lower_certificate(opt, x: np.ndarray, maybe: np.ndarray, yes: np.ndarray) -> np.ndarray | None:
     """A lower bound: what the reacher's strategy at ``x`` ensures against every answer (policy
     iteration of the avoider in that MDP), certified a post-fixed point where the MDP is
-    transient (0 where the avoider can keep it from ``yes``)."""
-    mdp = free_side(opt, x, fixed="reacher")
-    positive = _attractor(mdp, yes, maybe)
-    if not positive.any():
+    transient (0 where the avoider can keep it from ``yes``). A greedy reacher may circle for
+    ever among states of equal value, so the strategy is improved where the game's operator at
+    its guaranteed values promises more (strategy improvement), keeping the best certified bound."""
+    tau = strategy(opt, x, "reacher")
+    best = None
+    for _ in range(IMPROVE_ROUNDS):
+        mdp = free_side(opt, tau)
+        positive = _attractor(mdp, yes, maybe)
+        w = None
+        if positive.any():
+            w = _policy_iteration(mdp, np.where(positive | yes, x, 0.0), positive, yes, maximise=False)
+            w = None if w is None else _certified(mdp, w, positive, above=False)
+        if w is None:
+            return best
+        w = np.where(maybe & ~positive, 0.0, w)
+        best = w if best is None else np.maximum(best, w)
+        promised = np.where(maybe, opt.optimise(opt.game.matrix @ w), w)
+        better = maybe & (promised > w + 1e-9 * np.maximum(1.0, np.abs(w)))
+        if not better.any():
+            return best
+        tau = _switched(opt, tau, strategy(opt, w, "reacher"), better)
+    return best
+
+
+def _certified(mdp: FreeSide, y: np.ndarray, region: np.ndarray, above: bool) -> np.ndarray | None:
+    """``y`` shifted by a constant on ``region`` until every option of the free MDP confirms it:
+    ``above`` (an upper bound) ``q_o(y) <= y(s)`` for each option o of a region state s (a
+    pre-fixed point), else ``q_o(y) >= y(s)`` (a post-fixed point). A solve leaves residuals r_o
+    of ~1e-15, and accepting them as they are would let them add up along long paths (by the
+    expected time to leave): shifting by c changes ``q_o - y(s)`` by ``-c (1 - P_o(region))``,
+    so ``c = max r_o / (1 - P_o(region))`` removes those of options that may leave. Options that
+    never leave the region must have no residual beyond rounding (else None). Clipped to [0, 1],
+    which keeps the property."""
+    sign = 1.0 if above else -1.0
+    in_region = np.flatnonzero(region[mdp.option_state])
+    rows = mdp.matrix[in_region]
+    q = rows @ y
+    stay = np.asarray(rows[:, np.flatnonzero(region)].sum(axis=1)).ravel()
+    need = sign * (q - y[mdp.option_state[in_region]])
+    leaves = stay < 1.0 - 1e-9
+    if (need[~leaves] > INTERNAL_ROUNDING).any():
         return None
-    w = _policy_iteration(mdp, np.where(positive | yes, x, 0.0), positive, yes, maximise=False)
-    if w is None:
+    need = need + ROUNDING
+    bad = leaves & (need > 0)
+    c = float((need[bad] / (1.0 - stay[bad])).max()) if bad.any() else 0.0
+    if not np.isfinite(c) or c > 0.5:
         return None
-    worst = mdp.reduce(mdp.matrix @ w, False)
-    ok = worst[positive] >= w[positive] - SLACK
-    return np.where(maybe & ~positive, 0.0, w) if ok.all() else None
+    return np.clip(np.where(region, y + sign * c, y), 0.0, 1.0)
 
 
 def _attractor(mdp: FreeSide, yes: np.ndarray, region: np.ndarray) -> np.ndarray:
@@ -261,7 +348,7 @@ def _policy_iteration(mdp: FreeSide, x: np.ndarray, region: np.ndarray, yes: np.
         q = mdp.matrix @ y
         best = mdp.reduce(q, maximise)
         gain = (best - y) * (1 if maximise else -1)
-        switch = region & (gain > SLACK * np.maximum(1.0, np.abs(y)))
+        switch = region & (gain > SLACK)
         if not switch.any():
             return y
         pick[switch] = mdp.best(q, maximise)[switch]
@@ -270,7 +357,8 @@ def _policy_iteration(mdp: FreeSide, x: np.ndarray, region: np.ndarray, yes: np.
 
 def chain_values(rows: sp.csr_matrix, region: np.ndarray, boundary: np.ndarray) -> np.ndarray | None:
     """Reachability values of a Markov chain: ``rows`` (one per ``region`` state, over all states)
-    leading out of ``region`` to ``boundary`` values; region states that cannot leave get 0."""
+    leading out of ``region`` to ``boundary`` values; region states that cannot leave get 0. The
+    sparse LU solution is refined twice (residuals to rounding: the certificates check them)."""
     idx = np.flatnonzero(region)
     rows = sp.csr_matrix(rows)
     inner, outer = rows[:, idx], rows[:, ~region]
@@ -285,12 +373,15 @@ def chain_values(rows: sp.csr_matrix, region: np.ndarray, boundary: np.ndarray) 
     live = np.flatnonzero(leaves)
     if not len(live):
         return y
-    A = sp.identity(len(live), format="csc") - inner[live][:, live].tocsc()
+    A = (sp.identity(len(live), format="csc") - inner[live][:, live]).tocsc()
     b = outer[live] @ boundary[~region]
     try:
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", spla.MatrixRankWarning)
-            sol = np.atleast_1d(spla.spsolve(A, b))
+            lu = spla.splu(A)
+            sol = lu.solve(b)
+            for _ in range(2):
+                sol = sol + lu.solve(b - A @ sol)
     except (RuntimeError, ValueError):
         return None
     if not np.isfinite(sol).all():
