@@ -731,6 +731,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--memory", action="store_true",
                         help="bytes per transition of the built model, embedded vs Storm, on the mdp grid family "
                              "(benchmarks/memory.py; with --quick the smallest only)")
+    parser.add_argument("--sound", action="store_true",
+                        help="plain vs --sound checking time side by side (benchmarks/sound.py: the grid crossing, "
+                             "case studies, the paper's csg, the rware-tiny-2ag mdp with Storm's sound mode; "
+                             "with --quick the first three)")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
@@ -744,6 +748,15 @@ def main(argv: list[str] | None = None) -> int:
         memory.print_rows(rows)
         if args.json:
             args.json.write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")
+        return 0
+    if args.sound:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import sound
+
+        print(sound.header(), flush=True)
+        rows = sound.run(sound.QUICK if args.quick else sound.MODELS, lambda line: print(line, flush=True))
+        if args.json:
+            args.json.write_text(json.dumps(rows, indent=2, default=str) + "\n", encoding="utf-8")
         return 0
     if args.zero_sum:
         sys.path.insert(0, str(Path(__file__).resolve().parent))

@@ -1,0 +1,115 @@
+"""Plain vs sound checking side by side (``benchmarks/verify.py --sound``).
+
+For each model (the paper's csg with split coalitions, the rware-tiny-2ag mdp, PRISM-games'
+case studies, the grid crossing of issue 20 at 256 and 104,976 states) and property: the time of
+the plain embedded engine (its default convergence criterion), the time of ``--sound`` at the
+default precision (1e-6 absolute) and at 1e-9, the ratio sound/plain, the plain value and the
+sound interval; for the mdp also Storm's sound mode (stormpy, ``set_force_sound``, precision
+1e-6) where stormpy is installed. Exploration is measured once per model and not included.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+CASES = REPO / "tests" / "fixtures" / "prism_games_case_studies"
+GRID = REPO / "tests" / "fixtures" / "csg" / "grid_crossing.prism"
+
+#: (name, model, constants, model type for a spec, properties)
+MODELS = [
+    ("grid-crossing-4 slip 0.1", GRID, {"slip": "0.1"}, None,
+     ['<<a>> Pmax=? [ !"crash" U "goalA" ]', '<<b>> Pmax=? [ F "crash" ]']),
+    ("jamming4", CASES / "jamming4.prism", {"slots": "5"}, None, ['<<user>> Pmax=? [ F sent>=slots/2 ]']),
+    ("robot_coordination2", CASES / "robot_coordination2.prism", {"l": "5", "q": "0.1"}, None,
+     ['<<robot1>>Pmax=? [ !"crash" U "goal1" ]']),
+    ("aloha_backoff2", CASES / "aloha_backoff2.prism", {"bcmax": "2", "D": "8", "q": "0.9"}, None,
+     ['<<usr1>>Pmax=?[F (s1=3 & t<=D)]']),
+    ("paper-listing csg", REPO / "specs" / "paper-listing.scmg", {}, "csg",
+     ['<<player1>> Pmax=? [ F "reach_target" ]', '<<player1>> Pmin=? [ F collision ]']),
+    ("rware-tiny-2ag mdp", REPO / "specs" / "rware-tiny-2ag.scmg", {}, "mdp",
+     ['<<r1, r2>> Pmax=? [ F collision ]', '<<r1, r2>> Pmin=? [ F loaded_at_goal ]']),
+    ("grid-crossing-18 slip 0.1", GRID, {"N": "18", "slip": "0.1"}, None,
+     ['<<a>> Pmax=? [ !"crash" U "goalA" ]', '<<b>> Pmax=? [ F "crash" ]']),
+]
+QUICK = MODELS[:3]
+
+
+def load(model: Path, constants: dict, model_type: str | None):
+    from scmgc import models
+    from scmgc.pipeline import derive
+
+    game, _, _ = models.load_for_check(model, None, constants)
+    return derive(game, model_type) if model_type else game
+
+
+def timed(explored, prop, sound=None):
+    from scmgc.verify.check import check_explored
+
+    start = time.perf_counter()
+    result, = check_explored(explored, [prop], sound=sound)
+    return time.perf_counter() - start, result
+
+
+def storm_sound_s(game, text: str) -> str:
+    """Storm's sound value iteration on the emitted mdp (build not counted), or why not."""
+    try:
+        import stormpy
+    except ImportError:
+        return "no stormpy"
+    from scmgc.backends.prism import write_prism
+
+    with tempfile.TemporaryDirectory(prefix="scmgc-sound-") as tmp:
+        path, _ = write_prism(game, Path(tmp))
+        program = stormpy.parse_prism_program(str(path), prism_compatibility=True)
+        formula = text.split(">>", 1)[1].strip() if text.startswith("<<") else text
+        props = stormpy.parse_properties(formula, program)
+        model = stormpy.build_model(program, props)
+        env = stormpy.Environment()
+        env.solver_environment.set_force_sound()
+        env.solver_environment.minmax_solver_environment.precision = stormpy.Rational(1e-6)
+        start = time.perf_counter()
+        result = stormpy.model_checking(model, props[0], only_initial_states=True, environment=env)
+        elapsed = time.perf_counter() - start
+        return f"{elapsed:.3f} ({result.at(model.initial_states[0]):.9g})"
+
+
+def run(models=MODELS, echo=print) -> list[dict]:
+    from scmgc.prism_import import parse_properties
+    from scmgc.verify import explore
+    from scmgc.verify.sound import Precision
+
+    rows = []
+    for name, path, constants, model_type, texts in models:
+        game = load(path, constants, model_type)
+        start = time.perf_counter()
+        explored = explore(game)
+        explore_s = time.perf_counter() - start
+        for text in texts:
+            prop = parse_properties(text, game)[0]
+            plain_s, plain = timed(explored, prop)
+            sound_s, sound = timed(explored, prop, Precision(1e-6))
+            tight_s, tight = timed(explored, prop, Precision(1e-9))
+            row = {"model": name, "states": explored.n_states, "explore_s": explore_s, "property": text,
+                   "plain_s": plain_s, "plain_value": plain.value, "sound_s": sound_s, "sound_1e9_s": tight_s,
+                   "interval": tight.interval, "unsupported": sound.unsupported or tight.unsupported,
+                   "storm_sound_s": storm_sound_s(game, text) if explored.model_type == "mdp" else "-"}
+            rows.append(row)
+            if echo is not None:
+                echo(format_row(row))
+    return rows
+
+
+def header() -> str:
+    return (f"{'model':<26} {'states':>7} {'property':<42} {'plain_s':>8} {'sound_s':>8} {'x':>5} "
+            f"{'1e-9_s':>7}  {'plain value':<14} interval (1e-9)   storm sound_s")
+
+
+def format_row(r: dict) -> str:
+    ratio = f"{r['sound_s'] / r['plain_s']:.1f}" if r["plain_s"] > 0 else "-"
+    interval = r["unsupported"] if r["interval"] is None else f"[{r['interval'][0]:.12g}, {r['interval'][1]:.12g}]"
+    value = "-" if r["plain_value"] is None else f"{r['plain_value']:.10g}"
+    return (f"{r['model']:<26} {r['states']:>7} {r['property']:<42} {r['plain_s']:>8.3f} {r['sound_s']:>8.3f} "
+            f"{ratio:>5} {r['sound_1e9_s']:>7.3f}  {value:<14} {interval}   {r['storm_sound_s']}")
