@@ -44,6 +44,8 @@ class PropertyRow:
     #: ``--sound``: lower and upper bound of the value, and whether they straddle its expect/bound.
     interval: tuple[float, float] | None = None
     undecided: bool = False
+    #: Plain mode: why the value's shown digits are not guaranteed.
+    warning: str | None = None
 
 
 @dataclass(frozen=True)
@@ -79,6 +81,7 @@ class CheckReport:
                     if r.initial_values is not None else {}),
                  **({"interval": [json_value(v) for v in r.interval], "undecided": r.undecided}
                     if r.interval is not None else {}),
+                 **({"warning": r.warning} if r.warning is not None else {}),
                  **({"witness": r.witness.to_dict()} if r.witness is not None else {})}
                 for r in self.rows
             ],
@@ -112,6 +115,8 @@ class CheckReport:
                 lines.append(f"  {r.name}: {r.text}")
             if r.unsupported:
                 lines.append(f"  unsupported ({r.name or r.text}): {r.unsupported}")
+            if r.warning:
+                lines.append(f"  warning ({r.name or r.text}): {r.warning}")
         if sound:
             lines.append("  interval: a lower and an upper bound of the value (--sound), guaranteed up to float "
                          "rounding; the value is their midpoint")
@@ -131,7 +136,7 @@ def from_embedded(result: CheckResult) -> CheckReport:
     rows = tuple(
         PropertyRow(r.property.name, print_expr(r.property.formula), r.value, r.satisfied, r.property.expect,
                     r.unsupported, r.time_s, initial_values=r.initial_values, interval=r.interval,
-                    undecided=r.undecided)
+                    undecided=r.undecided, warning=r.warning)
         for r in result.results
     )
     return CheckReport("embedded", s.model_type, s.states, s.transitions, s.choices,

@@ -315,12 +315,12 @@ def _check_embedded(game: Game, strategy: Path | None = None, strategy_property:
         from scmgc.verify.strategy import select_property, synthesize, write_strategy
 
         write_strategy(synthesize(explored, select_property(game.properties, strategy_property)), strategy)
-    if sound is not None:
-        from scmgc.verify.solve_mdp import DEFAULT
+    from scmgc.verify.solve_mdp import DEFAULT
 
+    if sound is not None:
         results = tuple(check_explored(explored, convergence=convergence or DEFAULT, sound=sound))
     else:
-        results = tuple(check_explored(explored) if convergence is None else check_explored(explored, convergence=convergence))
+        results = tuple(check_explored(explored, convergence=convergence or DEFAULT, warn_imprecise=True))
     report = check_report.from_embedded(CheckResult(model_stats(explored, time.perf_counter() - start), results,
                                                     initial_states(explored)))
     rows = tuple(

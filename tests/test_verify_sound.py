@@ -284,3 +284,20 @@ def test_relative_precision():
     lo, hi = rel.interval
     assert hi - lo <= 1e-6 * lo and lo <= 2 - ROOT2 <= hi
     assert r.interval[0] <= 0.6 <= r.interval[1]
+
+
+def test_plain_check_warns_when_its_digits_are_not_guaranteed():
+    """Without --sound the grid crossing stops on PRISM-games' relative 1e-6: the warning gives
+    the bounds a cheap certificate round found, and they contain the sound interval. The MDP's
+    polished 3/5 gets no warning."""
+    grid = _cli(GRID, FIXTURES / "csg" / "grid_crossing.props", "-D", "slip=0.1", "--json")
+    assert grid.exit_code == 0, grid.output
+    until = json.loads(grid.output)["properties"][0]
+    assert "not all guaranteed" in until["warning"]
+    lo, hi = (float(v) for v in until["warning"].split("[")[1].split("]")[0].split(", "))
+    sound = sound_result(GRID, {"slip": "0.1"}, '<<a>> Pmax=? [ !"crash" U "goalA" ]', 1e-9)
+    assert lo <= sound.interval[0] <= sound.interval[1] <= hi
+    assert not (lo <= until["value"] <= hi) or max(until["value"] - lo, hi - until["value"]) > 5e-10
+    mdp = _cli(FIXTURES / "mdp" / "end_component.prism", "--pf", 'Pmax=? [ F "win" ]', "--json")
+    assert mdp.exit_code == 0, mdp.output
+    assert "warning" not in json.loads(mdp.output)["properties"][0]

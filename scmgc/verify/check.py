@@ -21,6 +21,11 @@ from scmgc.verify.results import CheckResult, ModelStats, PropertyResult, make_r
 
 #: Most initial states whose values a result lists (all of them count towards its range).
 MAX_LISTED_INITIAL = 10_000
+#: The check of a plain result (``warn_imprecise``) runs where at most this many states are left
+#: after the graph precomputation (its policy iterations are sparse solves of that size).
+IMPRECISE_CHECK_MAX_STATES = 50_000
+#: A plain value is flagged when its certified error may exceed what its 9 shown decimals claim.
+SHOWN_ERROR = 5e-10
 
 
 def check(game: Game, properties: Iterable[Property | Expr] | None = None,
@@ -40,8 +45,11 @@ def check(game: Game, properties: Iterable[Property | Expr] | None = None,
 
 
 def check_explored(explored: ExploredGame, properties: Iterable[Property | Expr] | None = None,
-                   convergence: Convergence = DEFAULT, sound: Precision | None = None) -> list[PropertyResult]:
-    """Evaluate properties on an already explored game (e.g. one reused by refinement)."""
+                   convergence: Convergence = DEFAULT, sound: Precision | None = None,
+                   warn_imprecise: bool = False) -> list[PropertyResult]:
+    """Evaluate properties on an already explored game (e.g. one reused by refinement).
+    ``warn_imprecise`` (plain mode): check each unbounded P value with one round of the sound
+    certificates and attach a warning where its shown digits are not guaranteed."""
     evaluator = Evaluator(explored, convergence, sound)
     props = explored.game.properties if properties is None else properties
     out = []
@@ -63,9 +71,27 @@ def check_explored(explored: ExploredGame, properties: Iterable[Property | Expr]
         except Unsupported as err:
             out.append(make_result(prop, None, time.perf_counter() - t, "; ".join(d.message for d in err.diagnostics)))
             continue
+        warning = _imprecision(evaluator, prop.formula, value) if warn_imprecise and sound is None else None
         out.append(make_result(prop, value, time.perf_counter() - t, initial_values=per_initial, interval=interval,
-                               undecided=undecided))
+                               undecided=undecided, warning=warning))
     return out
+
+
+def _imprecision(evaluator: Evaluator, formula: Expr, value) -> str | None:
+    """Why a plain value's shown digits are not guaranteed (the bounds a cheap check found), or None."""
+    if not isinstance(value, float):
+        return None
+    try:
+        bounds = evaluator.plain_bounds(formula, IMPRECISE_CHECK_MAX_STATES)
+    except Unsupported:
+        return None
+    if bounds is None:
+        return None
+    lo, hi = bounds
+    if max(value - lo, hi - value) <= SHOWN_ERROR:
+        return None
+    return (f"value iteration stopped on its relative criterion; the digits shown are not all guaranteed: "
+            f"a cheap check bounds the value by [{lo:.12g}, {hi:.12g}] (--sound gives a guaranteed precision)")
 
 
 def initial_states(explored: ExploredGame) -> tuple[dict[str, int | bool], ...]:

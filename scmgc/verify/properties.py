@@ -33,7 +33,7 @@ from scmgc.verify.results import ValueRange
 from scmgc.verify.rewards_zero import zero_reach_reward
 from scmgc.verify.solve_csg import Concurrent
 from scmgc.verify.solve_smg import TurnBased, infinite_reward, prob_one, prob_positive
-from scmgc.verify.sound import Precision, sound_until
+from scmgc.verify.sound import Precision, certify_once, sound_until
 
 class Evaluator:
     """Evaluates state formulas of one explored game; results are cached per formula."""
@@ -227,6 +227,33 @@ class Evaluator:
             return v, v
         yes, no = self._qualitative(opt, allowed, target)
         return sound_until(opt, yes, no, self.sound, self.convergence.max_iters)
+
+    def plain_bounds(self, formula: Expr, max_states: int) -> tuple[float, float] | None:
+        """For a plain (not ``--sound``) result of an unbounded ``P..=? [U|F|G]``: bounds of its
+        value over the initial states from one round of the sound certificates at the plain
+        values (:func:`scmgc.verify.sound.certify_once`), or None (another operator, or more
+        than ``max_states`` states left after the graph precomputation)."""
+        if not (isinstance(formula, P.ProbOp) and formula.bound is None and formula.optimum is not None):
+            return None
+        path = formula.path
+        if not isinstance(path, (P.Until, P.Eventually, P.Globally)) or path.bound is not None:
+            return None
+        opt = self._optimiser(formula)
+        everywhere = np.ones(self.game.n_states, bool)
+        x = self.states(formula)
+        if isinstance(path, P.Globally):
+            opt, allowed, target, x = opt.flipped(), everywhere, ~self.truth(path.operand), 1.0 - x
+        else:
+            allowed = self.truth(path.left) if isinstance(path, P.Until) else everywhere
+            target = self.truth(path.right if isinstance(path, P.Until) else path.operand)
+        yes, no = self._qualitative(opt, allowed, target)
+        if (~(yes | no)).sum() > max_states:
+            return None
+        lo, hi = certify_once(opt, x, yes, no)
+        if isinstance(path, P.Globally):
+            lo, hi = 1.0 - hi, 1.0 - lo
+        init = self.game.initial
+        return float(lo[init].min()), float(hi[init].max())
 
     def sound_result(self, formula: Expr) -> tuple[tuple[float, float] | None, bool]:
         """Under ``--sound``: the interval of ``formula``'s value over the initial states (None

@@ -70,6 +70,8 @@ class PropertyResult:
     initial_values: tuple[float | bool, ...] | None = None
     interval: tuple[float, float] | None = None
     undecided: bool = False
+    #: Plain mode: why the shown digits are not guaranteed (see ``check_explored(warn_imprecise=)``).
+    warning: str | None = None
 
 
 @dataclass(frozen=True)
@@ -130,7 +132,7 @@ def format_interval(interval: tuple[float, float]) -> str:
 
 def make_result(prop: Property, value: Value, time_s: float, unsupported: str | None = None,
                 initial_values: tuple[float | bool, ...] | None = None, interval: tuple[float, float] | None = None,
-                undecided: bool = False) -> PropertyResult:
+                undecided: bool = False, warning: str | None = None) -> PropertyResult:
     satisfied = verdict(value, prop.expect)
     if interval is not None and not isinstance(value, bool) and value is not None:
         satisfied = interval_verdict(interval, prop.expect)
@@ -138,7 +140,7 @@ def make_result(prop: Property, value: Value, time_s: float, unsupported: str | 
     if undecided:
         satisfied = None
     return PropertyResult(prop, print_property(prop), value, satisfied, time_s, unsupported, initial_values,
-                          interval, undecided)
+                          interval, undecided, warning)
 
 
 def interval_verdict(interval: tuple[float, float], expect: float | bool | None) -> bool | None:

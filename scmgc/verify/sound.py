@@ -163,6 +163,19 @@ def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
                       f"(widest interval {worst:.3g}); try a larger --precision")
 
 
+def certify_once(opt, x: np.ndarray, yes: np.ndarray, no: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds from one round of certificates at the values ``x`` (a plain result): what a cheap
+    check can vouch for ([0, 1] where nothing certifies)."""
+    maybe = ~(yes | no)
+    lo, hi = yes.astype(float), np.where(no, 0.0, 1.0)
+    if maybe.any():
+        u = upper_certificate(opt, x, maybe, yes)
+        w = lower_certificate(opt, x, maybe, yes)
+        hi = hi if u is None else np.minimum(hi, u)
+        lo = lo if w is None else np.maximum(lo, w)
+    return _ordered(lo, hi)
+
+
 def bellman(opt, q: np.ndarray, upper: bool) -> np.ndarray:
     """One Bellman step from choice values ``q``, rounded towards the side of the bound: exact
     for turn-based games; for concurrent ones the best answer to the other side's mixed strategy
