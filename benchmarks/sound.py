@@ -30,7 +30,7 @@ MODELS = [
     ("paper-listing csg", REPO / "specs" / "paper-listing.scmg", {}, "csg",
      ['<<player1>> Pmax=? [ F "reach_target" ]', '<<player1>> Pmin=? [ F collision ]']),
     ("rware-tiny-2ag mdp", REPO / "specs" / "rware-tiny-2ag.scmg", {}, "mdp",
-     ['<<r1, r2>> Pmax=? [ F collision ]', '<<r1, r2>> Pmin=? [ F loaded_at_goal ]']),
+     ['Pmax=? [ F "loaded_at_goal" ]', 'Pmin=? [ F "collision" ]']),
     ("grid-crossing-18 slip 0.1", GRID, {"N": "18", "slip": "0.1"}, None,
      ['<<a>> Pmax=? [ !"crash" U "goalA" ]', '<<b>> Pmax=? [ F "crash" ]']),
 ]
