@@ -68,6 +68,13 @@ CASES = [
     ("csg/hide_or_run.prism", {}, '<<p1>> Pmax=? [ F<=4 "home" ]', 4 / 5),
     ("csg/hide_or_run.prism", {}, '<<p1>> Pmax=? [ X "home" ]', 1 / 2),
     ("csg/hide_or_run.prism", {}, '<<p2>> Pmax=? [ G !"home" ]', 0.0),
+    # rewards: a needs 3 forward moves that succeed with probability 0.8 each, whatever b does
+    ("csg/grid_crossing.prism", {}, '<<a>> R{"timeA"}min=? [ F "goalA" ]', 3 / 0.8),
+    ("csg/grid_crossing.prism", {}, '<<b>> R{"timeA"}max=? [ F "goalA" ]', 3 / 0.8),
+    ("csg/grid_crossing.prism", {"N": "3", "slip": "0.1"}, '<<a>> R{"timeA"}min=? [ F "goalA" ]', 2 / 0.9),
+    ("csg/grid_crossing.prism", {}, '<<a>> R{"timeA"}min=? [ F "goalB" ]', math.inf),  # b may steer for ever
+    ("csg/hide_or_run.prism", {}, '<<p1>> R{"steps"}min=? [ F "home" ]', math.inf),  # home only limit-surely
+    ("csg/hide_or_run.prism", {}, '<<p1>> R{"steps"}min=? [ C<=3 ]', 1.0),
     # csg case study with a finite horizon: PRISM-games' result is exact to its 12 digits
     ("prism_games_case_studies/jamming4.prism", {"slots": "5"}, '<<user>> Pmax=? [ F sent>=slots/2 ]', 0.632270470262),
     ("prism_games_case_studies/jamming4.prism", {"slots": "5"}, '<<user>> Pmin=? [ G sent<slots/2 ]',
@@ -90,6 +97,12 @@ REFERENCE_CASES = [
     ("csgs/zerosum/rps2.prism", '<<player1>> Pmax=? [ win!=2 U win=1 ]', 0.5),
     ("csgs/zerosum/rps2.prism", '<<player1>> Pmax=? [ F<=2 win=1 ]', 5 / 9),
     ("csgs/zerosum/rps2.prism", '<<player1>> Pmax=? [ X !(win=1|win=2) ]', 1 / 3),
+    ("smgs/rewards/mdp_rewards.nm", 'R{"a"}max=? [ F s=2 ]', 17.0),
+    ("smgs/rewards/mdp_rewards.nm", 'R{"a"}max=? [ F s>2 ]', 39.0),
+    ("smgs/rewards/mdp_rewards.nm", 'R{"a"}min=? [ F s=2 ]', 14.0),
+    ("smgs/rewards/mdp_rewards.nm", 'R{"a"}min=? [ F s>2 ]', 25.0),
+    ("smgs/rewards/mdp_rewards.nm", 'R{"a"}max=? [ C<=3 ]', 28.0),
+    ("smgs/rewards/mdp_rewards.nm", 'R{"a"}min=? [ I=2 ]', 5.75),
 ]
 needs_reference = pytest.mark.skipif(not REFERENCE.is_dir(), reason=f"PRISM-games tests not at {REFERENCE}")
 
@@ -103,6 +116,9 @@ def sound_result(path: Path, constants: dict, prop: str, precision: float = PREC
 
 def assert_contains(result, value: float, slack: float = 0.0):
     lo, hi = result.interval
+    if math.isinf(value):
+        assert lo == hi == result.value == value
+        return
     assert hi - lo <= PRECISION
     assert lo - slack <= value <= hi + slack, (result.interval, value)
     assert result.value == pytest.approx(value, abs=PRECISION)
@@ -260,7 +276,7 @@ def test_cli_sound_json_has_value_and_interval():
 
 def test_cli_sound_table_and_unsupported_reward():
     out = _cli(FIXTURES / "csg" / "hide_or_run.prism", "--pf", '<<p1>> Pmax=? [ F<=4 "home" ]', "--pf",
-               '<<p1>> R{"steps"}min=? [ F "home" ]', "--sound")
+               '<<p1>> R{"steps"}min=? [ C ]', "--sound")
     assert out.exit_code == 0, out.output
     assert "[0.8, 0.8]" in out.output
     assert "unbounded reward" in out.output and "no sound upper bound" in out.output

@@ -33,7 +33,7 @@ from scmgc.verify.results import ValueRange
 from scmgc.verify.rewards_zero import zero_reach_reward
 from scmgc.verify.solve_csg import Concurrent
 from scmgc.verify.solve_smg import TurnBased, infinite_reward, prob_one, prob_positive
-from scmgc.verify.sound import Precision, certify_once, sound_until
+from scmgc.verify.sound import Precision, certify_once, sound_reach_reward, sound_until
 
 class Evaluator:
     """Evaluates state formulas of one explored game; results are cached per formula."""
@@ -255,6 +255,23 @@ class Evaluator:
         init = self.game.initial
         return float(lo[init].min()), float(hi[init].max())
 
+    def _reward_bounds(self, opt, obj: Expr, per_choice: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``--sound`` bounds of ``R[F phi]`` (:func:`scmgc.verify.sound.sound_reach_reward`);
+        the other unbounded rewards are unsupported under ``--sound``."""
+        g = self.game
+        if not (isinstance(obj, P.ReachReward) and obj.variant == "inf"):
+            raise Unsupported(f"--sound: `{_show(obj)}` is an unbounded reward for which the engine has no sound "
+                              "upper bound yet (R[F phi], C<=k and I=k are supported; the plain engine, without "
+                              "--sound, answers it)")
+        target = self.truth(obj.target)
+        everywhere = np.ones(g.n_states, bool)
+        if isinstance(opt, TurnBased):
+            infinite = ~prob_one(opt.flipped(), target, everywhere)
+        else:
+            infinite = ~csg_qualitative.almost_sure(g, opt.groups(rows_are_coalition=not opt.maximise), target,
+                                                    everywhere)
+        return sound_reach_reward(opt, per_choice, target, infinite, self.sound, self.convergence.max_iters)
+
     def sound_result(self, formula: Expr) -> tuple[tuple[float, float] | None, bool]:
         """Under ``--sound``: the interval of ``formula``'s value over the initial states (None
         for a formula without one) and whether its bound is undecided in an initial state.
@@ -339,9 +356,9 @@ class Evaluator:
                 self._intervals[op] = (v, v)
             return v
         if self.sound is not None:
-            raise Unsupported(f"--sound: `{_show(obj)}` is an unbounded reward, for which the engine has no sound "
-                              "upper bound yet (C<=k and I=k are exact; the plain engine, without --sound, "
-                              "answers it)")
+            lo, hi = self._reward_bounds(opt, obj, per_choice)
+            self._intervals[op] = (lo, hi)
+            return np.where(np.isinf(lo), lo, (lo + hi) / 2)
         if not isinstance(opt, TurnBased):
             return self._concurrent_reward(opt, obj, per_choice)
         nowhere = np.zeros(g.n_states, bool)

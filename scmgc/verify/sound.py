@@ -108,8 +108,9 @@ class FreeSide:
     def best(self, q: np.ndarray, maximise: bool) -> np.ndarray:
         """Per state the first option within SLACK of the best (-1 without options)."""
         value = self.reduce(q, maximise)
-        gap = (q - value[self.option_state]) * (1 if maximise else -1)
-        good = np.flatnonzero(gap >= -SLACK * np.maximum(1.0, np.abs(q)))
+        with np.errstate(invalid="ignore"):  # infinite rewards: inf - inf
+            gap = (q - value[self.option_state]) * (1 if maximise else -1)
+            good = np.flatnonzero((gap >= -SLACK * np.maximum(1.0, np.abs(q))) | (q == value[self.option_state]))
         states, first = np.unique(self.option_state[good], return_index=True)
         pick = np.full(len(self.offsets) - 1, -1, np.int64)
         pick[states] = good[first]
@@ -161,6 +162,79 @@ def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
     worst = float((hi - lo)[maybe].max())
     raise Unsupported(f"--sound: the bounds did not close to {precision.describe()} in {done} sweeps "
                       f"(widest interval {worst:.3g}); try a larger --precision")
+
+
+def sound_reach_reward(opt, choice_reward: np.ndarray, target: np.ndarray, infinite: np.ndarray,
+                       precision: Precision, max_iters: int = 100_000) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of ``R[F target]`` (non-negative rewards; ``infinite``: the states of infinite value,
+    where the reward-minimising side cannot reach the target almost surely). Lower: interval
+    iteration from 0 (below the least fixed point, which is below the value). Upper: the
+    minimiser fixes its strategy, the maximiser's best total reward against it is solved by policy
+    iteration where every answer reaches the target (the attractor of the fixed strategy's MDP: a
+    unique fixed point there), certified a pre-fixed point; the minimiser's strategy is improved
+    where the game's operator promises less. States the fixed strategy does not bring home stay
+    at +infinity in the upper bound until a better strategy does."""
+    g = opt.game
+    P = g.matrix
+    pattern = sp.csr_matrix((np.ones(g.n_transitions), g.targets, g.trans_offsets), shape=(g.n_choices, g.n_states))
+    maybe = ~(target | infinite)
+    if ((pattern @ infinite.astype(float) > 0) & maybe[g.choice_state]).any():
+        raise Unsupported("--sound: R[F] where a choice may move into a state of infinite value (which the "
+                          "minimising side must avoid) is not supported yet")
+    if (choice_reward < 0).any():
+        raise Unsupported("--sound: R[F] with negative rewards is not supported")
+    lo = np.where(infinite, np.inf, 0.0)
+    hi = np.where(maybe | infinite, np.inf, 0.0)
+    if not maybe.any():
+        return lo, hi
+    concurrent = isinstance(opt, Concurrent)
+
+    def step(v, upper):
+        return np.where(maybe, bellman(opt, choice_reward + P @ np.where(infinite, 0.0, v), upper), v)
+    sweeps, done = FIRST_SWEEPS, 0
+    for _ in range(MAX_ROUNDS):
+        for _ in range(sweeps):
+            done += 1
+            lo = np.maximum(lo, step(lo, False))
+            if not concurrent:
+                hi = np.minimum(hi, step(hi, True))
+            if precision.met(lo[maybe], hi[maybe]):
+                return _ordered(lo, hi)
+        u = _reward_upper(opt, lo, maybe, target, choice_reward)
+        if u is not None:
+            hi = np.minimum(hi, u)
+        if precision.met(lo[maybe], hi[maybe]):
+            return _ordered(lo, hi)
+        if done >= max_iters:
+            break
+        sweeps = min(2 * sweeps, max(1, max_iters - done))
+    worst = float((hi - lo)[maybe].max())
+    raise Unsupported(f"--sound: the bounds of the reward did not close to {precision.describe()} in {done} sweeps "
+                      f"(widest interval {worst:.3g}; a side idling in zero-reward cycles keeps the lower bound low)")
+
+
+def _reward_upper(opt, x: np.ndarray, maybe: np.ndarray, target: np.ndarray, reward: np.ndarray):
+    sigma = strategy(opt, x, "avoider", reward)  # the reward minimiser
+    best = None
+    for _ in range(IMPROVE_ROUNDS):
+        mdp = free_side(opt, sigma)
+        option_reward = mdp.weights @ reward
+        region = _attractor(mdp, target, maybe)
+        u = None
+        if region.any():
+            u = _policy_iteration(mdp, np.where(region, x, 0.0), region, target, True, option_reward)
+            u = None if u is None else _certified(mdp, u, region, above=True, reward=option_reward)
+        if u is None:
+            return best
+        u = np.where(maybe & ~region, np.inf, u)
+        best = u if best is None else np.minimum(best, u)
+        finite = np.where(np.isfinite(u), u, 0.0)
+        promised = np.where(maybe, opt.optimise(reward + opt.game.matrix @ finite), u)
+        better = maybe & (promised < u - 1e-9 * np.maximum(1.0, np.abs(np.where(np.isfinite(u), u, 0.0))))
+        if not better.any():
+            return best
+        sigma = _switched(opt, sigma, strategy(opt, finite, "avoider", reward), better)
+    return best
 
 
 def certify_once(opt, x: np.ndarray, yes: np.ndarray, no: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -215,13 +289,13 @@ def _reacher_states(opt) -> np.ndarray:
     return np.asarray(opt.maximise, bool)
 
 
-def strategy(opt, x: np.ndarray, side: str):
-    """The memoryless strategy of ``side`` ("reacher" or "avoider") at the values ``x``:
-    turn-based, a greedy choice per state (-1 in the other side's states); concurrent, per shape
-    group (states, grid, mix) with the mix over the side's own actions (the grid's rows or
-    columns) from the state's matrix game."""
+def strategy(opt, x: np.ndarray, side: str, reward: np.ndarray | None = None):
+    """The memoryless strategy of ``side`` ("reacher": the side maximising the choice values
+    ``reward + P x``, "avoider": the other) at the values ``x``: turn-based, a greedy choice per
+    state (-1 in the other side's states); concurrent, per shape group (states, grid, mix) with
+    the mix over the side's own actions (the grid's rows or columns) from the state's matrix game."""
     g = opt.game
-    q = g.matrix @ x
+    q = g.matrix @ x if reward is None else reward + g.matrix @ x
     if isinstance(opt, Concurrent):
         own_rows = (side == "reacher") == opt.maximise  # rows: the coalition, the reacher iff it maximises
         return [(states, grid if own_rows else grid.transpose(0, 2, 1), xr if own_rows else yc)
@@ -303,7 +377,8 @@ def lower_certificate(opt, x: np.ndarray, maybe: np.ndarray, yes: np.ndarray) ->
     return best
 
 
-def _certified(mdp: FreeSide, y: np.ndarray, region: np.ndarray, above: bool) -> np.ndarray | None:
+def _certified(mdp: FreeSide, y: np.ndarray, region: np.ndarray, above: bool,
+               reward: np.ndarray | None = None) -> np.ndarray | None:
     """``y`` shifted by a constant on ``region`` until every option of the free MDP confirms it:
     ``above`` (an upper bound) ``q_o(y) <= y(s)`` for each option o of a region state s (a
     pre-fixed point), else ``q_o(y) >= y(s)`` (a post-fixed point). A solve leaves residuals r_o
@@ -311,22 +386,24 @@ def _certified(mdp: FreeSide, y: np.ndarray, region: np.ndarray, above: bool) ->
     expected time to leave): shifting by c changes ``q_o - y(s)`` by ``-c (1 - P_o(region))``,
     so ``c = max r_o / (1 - P_o(region))`` removes those of options that may leave. Options that
     never leave the region must have no residual beyond rounding (else None). Clipped to [0, 1],
-    which keeps the property."""
+    which keeps the property. With ``reward`` (per option): total rewards, clipped below at 0 only,
+    and the shift's limit is relative to the values."""
     sign = 1.0 if above else -1.0
     in_region = np.flatnonzero(region[mdp.option_state])
     rows = mdp.matrix[in_region]
-    q = rows @ y
+    q = rows @ y + (0.0 if reward is None else reward[in_region])
     stay = np.asarray(rows[:, np.flatnonzero(region)].sum(axis=1)).ravel()
+    scale = 1.0 if reward is None else max(1.0, float(np.abs(y[region]).max(initial=0.0)))
     need = sign * (q - y[mdp.option_state[in_region]])
     leaves = stay < 1.0 - 1e-9
-    if (need[~leaves] > INTERNAL_ROUNDING).any():
+    if (need[~leaves] > INTERNAL_ROUNDING * scale).any():
         return None
-    need = need + ROUNDING
+    need = need + ROUNDING * scale
     bad = leaves & (need > 0)
     c = float((need[bad] / (1.0 - stay[bad])).max()) if bad.any() else 0.0
-    if not np.isfinite(c) or c > 0.5:
+    if not np.isfinite(c) or c > 0.5 * scale:
         return None
-    return np.clip(np.where(region, y + sign * c, y), 0.0, 1.0)
+    return np.clip(np.where(region, y + sign * c, y), 0.0, 1.0 if reward is None else np.inf)
 
 
 def _attractor(mdp: FreeSide, yes: np.ndarray, region: np.ndarray) -> np.ndarray:
@@ -346,19 +423,21 @@ def _attractor(mdp: FreeSide, yes: np.ndarray, region: np.ndarray) -> np.ndarray
 
 
 def _policy_iteration(mdp: FreeSide, x: np.ndarray, region: np.ndarray, yes: np.ndarray,
-                      maximise: bool) -> np.ndarray | None:
+                      maximise: bool, reward: np.ndarray | None = None) -> np.ndarray | None:
     """The free side's optimal values in ``region`` (boundary: 1 on ``yes``, ``x`` elsewhere
-    outside), by policy iteration from its greedy options at ``x``; None if it does not settle."""
-    boundary = np.where(region, 0.0, np.where(yes, 1.0, x))
-    pick = mdp.best(mdp.matrix @ x, maximise)
+    outside; with ``reward`` per option, total rewards and 0 on ``yes``), by policy iteration
+    from its greedy options at ``x``; None if it does not settle."""
+    boundary = np.where(region, 0.0, np.where(yes, 1.0 if reward is None else 0.0, x))
+    extra = np.zeros(len(mdp.option_state)) if reward is None else reward
+    pick = mdp.best(extra + mdp.matrix @ x, maximise)
     idx = np.flatnonzero(region)
     if (pick[idx] < 0).any():
         return None
     for _ in range(PI_ROUNDS):
-        y = chain_values(mdp.matrix[pick[idx]], region, boundary)
+        y = chain_values(mdp.matrix[pick[idx]], region, boundary, None if reward is None else reward[pick[idx]])
         if y is None:
             return None
-        q = mdp.matrix @ y
+        q = extra + mdp.matrix @ y
         best = mdp.reduce(q, maximise)
         gain = (best - y) * (1 if maximise else -1)
         switch = region & (gain > SLACK)
@@ -368,10 +447,13 @@ def _policy_iteration(mdp: FreeSide, x: np.ndarray, region: np.ndarray, yes: np.
     return None
 
 
-def chain_values(rows: sp.csr_matrix, region: np.ndarray, boundary: np.ndarray) -> np.ndarray | None:
+def chain_values(rows: sp.csr_matrix, region: np.ndarray, boundary: np.ndarray,
+                 reward: np.ndarray | None = None) -> np.ndarray | None:
     """Reachability values of a Markov chain: ``rows`` (one per ``region`` state, over all states)
-    leading out of ``region`` to ``boundary`` values; region states that cannot leave get 0. The
-    sparse LU solution is refined twice (residuals to rounding: the certificates check them)."""
+    leading out of ``region`` to ``boundary`` values; region states that cannot leave get 0. With
+    ``reward`` (one per region state) the expected total reward until leaving instead (None if
+    some state cannot leave). The sparse LU solution is refined twice (residuals to rounding:
+    the certificates check them)."""
     idx = np.flatnonzero(region)
     rows = sp.csr_matrix(rows)
     inner, outer = rows[:, idx], rows[:, ~region]
@@ -383,11 +465,13 @@ def chain_values(rows: sp.csr_matrix, region: np.ndarray, boundary: np.ndarray) 
             break
         leaves = new
     y = boundary.copy()
+    if reward is not None and not leaves.all():
+        return None
     live = np.flatnonzero(leaves)
     if not len(live):
         return y
     A = (sp.identity(len(live), format="csc") - inner[live][:, live]).tocsc()
-    b = outer[live] @ boundary[~region]
+    b = outer[live] @ boundary[~region] + (0.0 if reward is None else reward[live])
     try:
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", spla.MatrixRankWarning)
@@ -399,5 +483,5 @@ def chain_values(rows: sp.csr_matrix, region: np.ndarray, boundary: np.ndarray) 
         return None
     if not np.isfinite(sol).all():
         return None
-    y[idx[live]] = np.clip(sol, 0.0, 1.0)
+    y[idx[live]] = np.clip(sol, 0.0, 1.0 if reward is None else np.inf)
     return y
