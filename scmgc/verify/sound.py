@@ -136,15 +136,12 @@ def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
     # Interval iteration (turn-based: exact max/min; concurrent: bounds from the solver's mixes,
     # one upper step per round, as the upper certificate does the work there), and the
     # certificates from the strategies at the lower iterate: still rising, it prefers progress.
-    sweeps, done = FIRST_SWEEPS, 0
-    for _ in range(MAX_ROUNDS):
-        for _ in range(sweeps):
-            done += 1
-            lo = np.maximum(lo, step(opt, lo, False))
-            if not concurrent:
-                hi = np.minimum(hi, step(opt, hi, True))
-            if precision.met(lo[maybe], hi[maybe]):
-                return _ordered(lo, hi)
+
+    def sweep(lo, hi):
+        lo = np.maximum(lo, step(opt, lo, False))
+        return lo, hi if concurrent else np.minimum(hi, step(opt, hi, True))
+
+    def certify(lo, hi):
         if concurrent:
             hi = np.minimum(hi, step(upper_opt, hi, True))
         for x in (lo, hi):
@@ -155,13 +152,33 @@ def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
             if w is not None:
                 lo = np.maximum(lo, w)
             if precision.met(lo[maybe], hi[maybe]):
-                return _ordered(lo, hi)
-        if done >= max_iters:
-            break
-        sweeps = min(2 * sweeps, max(1, max_iters - done))
+                break
+        return lo, hi
+    lo, hi, done = _close(lo, hi, maybe, precision, max_iters, sweep, certify)
+    if done is None:
+        return _ordered(lo, hi)
     worst = float((hi - lo)[maybe].max())
     raise Unsupported(f"--sound: the bounds did not close to {precision.describe()} in {done} sweeps "
                       f"(widest interval {worst:.3g}); try a larger --precision")
+
+
+def _close(lo, hi, maybe: np.ndarray, precision: Precision, max_iters: int, sweep, certify):
+    """Rounds of interval-iteration ``sweep`` s (16, then doubling) each followed by ``certify``,
+    until the bounds meet: (lo, hi, None), or (lo, hi, sweeps done) when ``max_iters`` ran out."""
+    sweeps, done = FIRST_SWEEPS, 0
+    for _ in range(MAX_ROUNDS):
+        for _ in range(sweeps):
+            done += 1
+            lo, hi = sweep(lo, hi)
+            if precision.met(lo[maybe], hi[maybe]):
+                return lo, hi, None
+        lo, hi = certify(lo, hi)
+        if precision.met(lo[maybe], hi[maybe]):
+            return lo, hi, None
+        if done >= max_iters:
+            break
+        sweeps = min(2 * sweeps, max(1, max_iters - done))
+    return lo, hi, done
 
 
 def sound_reach_reward(opt, choice_reward: np.ndarray, target: np.ndarray, infinite: np.ndarray,
@@ -191,23 +208,16 @@ def sound_reach_reward(opt, choice_reward: np.ndarray, target: np.ndarray, infin
 
     def step(v, upper):
         return np.where(maybe, bellman(opt, choice_reward + P @ np.where(infinite, 0.0, v), upper), v)
-    sweeps, done = FIRST_SWEEPS, 0
-    for _ in range(MAX_ROUNDS):
-        for _ in range(sweeps):
-            done += 1
-            lo = np.maximum(lo, step(lo, False))
-            if not concurrent:
-                hi = np.minimum(hi, step(hi, True))
-            if precision.met(lo[maybe], hi[maybe]):
-                return _ordered(lo, hi)
+    def sweep(lo, hi):
+        lo = np.maximum(lo, step(lo, False))
+        return lo, hi if concurrent else np.minimum(hi, step(hi, True))
+
+    def certify(lo, hi):
         u = _reward_upper(opt, lo, maybe, target, choice_reward)
-        if u is not None:
-            hi = np.minimum(hi, u)
-        if precision.met(lo[maybe], hi[maybe]):
-            return _ordered(lo, hi)
-        if done >= max_iters:
-            break
-        sweeps = min(2 * sweeps, max(1, max_iters - done))
+        return lo, hi if u is None else np.minimum(hi, u)
+    lo, hi, done = _close(lo, hi, maybe, precision, max_iters, sweep, certify)
+    if done is None:
+        return _ordered(lo, hi)
     worst = float((hi - lo)[maybe].max())
     raise Unsupported(f"--sound: the bounds of the reward did not close to {precision.describe()} in {done} sweeps "
                       f"(widest interval {worst:.3g}; a side idling in zero-reward cycles keeps the lower bound low)")
