@@ -36,7 +36,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from scmgc.verify.errors import Unsupported
-from scmgc.verify.matrix_games import sharpened
+from scmgc.verify.matrix_games import SUPPORT_MIN, sharpened
 from scmgc.verify.solve_csg import Concurrent
 
 DEFAULT_PRECISION = 1e-6
@@ -141,6 +141,8 @@ def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
         lo = np.maximum(lo, step(opt, lo, False))
         return lo, hi if concurrent else np.minimum(hi, step(opt, hi, True))
 
+    memo: dict = {}  # the reacher's strategy, improved from round to round
+
     def certify(lo, hi):
         if concurrent:
             hi = np.minimum(hi, step(upper_opt, hi, True))
@@ -148,7 +150,7 @@ def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
             u = upper_certificate(opt, x, maybe, yes)
             if u is not None:
                 hi = np.minimum(hi, u)
-            w = lower_certificate(opt, x, maybe, yes)
+            w = lower_certificate(opt, x, maybe, yes, memo if x is lo else None)
             if w is not None:
                 lo = np.maximum(lo, w)
             if precision.met(lo[maybe], hi[maybe]):
@@ -284,7 +286,14 @@ def strategies(opt: Concurrent, q: np.ndarray):
     accuracy (:func:`~scmgc.verify.matrix_games.sharpened`): the LP's mixes are good to ~1e-9
     only, and a bound from a strategy is only as tight as the strategy."""
     sign = 1.0 if opt.maximise else -1.0
-    return [(states, grid, *sharpened(sign * q[grid], xr, yc)) for states, grid, xr, yc in opt.strategies(q)]
+    out = []
+    for (states, grid, xr, yc), cache in zip(opt.strategies(q), opt._caches):
+        x, y = sharpened(sign * q[grid], xr, yc)
+        # remembered for the next call: Concurrent.strategies then re-solves these supports
+        # (certified) instead of calling the LP, as value iteration's own warm start does
+        cache.rows[:], cache.cols[:], cache.known[:] = x > SUPPORT_MIN, y > SUPPORT_MIN, True
+        out.append((states, grid, x, y))
+    return out
 
 
 def _ordered(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -360,15 +369,21 @@ def upper_certificate(opt, x: np.ndarray, maybe: np.ndarray, yes: np.ndarray) ->
     return None if u is None else _certified(mdp, u, maybe, above=True)
 
 
-def lower_certificate(opt, x: np.ndarray, maybe: np.ndarray, yes: np.ndarray) -> np.ndarray | None:
+def lower_certificate(opt, x: np.ndarray, maybe: np.ndarray, yes: np.ndarray,
+                      memo: dict | None = None) -> np.ndarray | None:
     """A lower bound: what the reacher's strategy at ``x`` ensures against every answer (policy
     iteration of the avoider in that MDP), certified a post-fixed point where the MDP is
     transient (0 where the avoider can keep it from ``yes``). A greedy reacher may circle for
     ever among states of equal value, so the strategy is improved where the game's operator at
-    its guaranteed values promises more (strategy improvement), keeping the best certified bound."""
-    tau = strategy(opt, x, "reacher")
+    its guaranteed values promises more (strategy improvement), keeping the best certified bound.
+    ``memo`` carries the improved strategy from one call to the next (improvement accumulates)."""
+    memo = {} if memo is None else memo
+    tau = memo.get("tau")
+    if tau is None:
+        tau = strategy(opt, x, "reacher")
     best = None
     for _ in range(IMPROVE_ROUNDS):
+        memo["tau"] = tau
         mdp = free_side(opt, tau)
         positive = _attractor(mdp, yes, maybe)
         w = None
@@ -380,7 +395,7 @@ def lower_certificate(opt, x: np.ndarray, maybe: np.ndarray, yes: np.ndarray) ->
         w = np.where(maybe & ~positive, 0.0, w)
         best = w if best is None else np.maximum(best, w)
         promised = np.where(maybe, opt.optimise(opt.game.matrix @ w), w)
-        better = maybe & (promised > w + 1e-9 * np.maximum(1.0, np.abs(w)))
+        better = maybe & (promised > w + 1e-12)
         if not better.any():
             return best
         tau = _switched(opt, tau, strategy(opt, w, "reacher"), better)
