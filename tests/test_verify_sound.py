@@ -104,7 +104,8 @@ REFERENCE_CASES = [
     ("smgs/rewards/mdp_rewards.nm", 'R{"a"}max=? [ C<=3 ]', 28.0),
     ("smgs/rewards/mdp_rewards.nm", 'R{"a"}min=? [ I=2 ]', 5.75),
 ]
-needs_reference = pytest.mark.skipif(not REFERENCE.is_dir(), reason=f"PRISM-games tests not at {REFERENCE}")
+#: A test that reads PRISM-games' suite fails, naming the path, where ../shared is missing (never skips).
+needs_reference = pytest.mark.usefixtures("shared_reference")
 
 
 def sound_result(path: Path, constants: dict, prop: str, precision: float = PRECISION):
