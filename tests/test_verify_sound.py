@@ -193,6 +193,7 @@ def test_grid_crossing_interval_contains_the_exact_value(prop, target, maximise,
     assert_contains(sound_result(GRID, GRID_CONSTANTS, prop), float(value), 1e-15)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("slip", ["0.1", "0.2"])
 def test_grid_crossing_both_steering_closes_to_1e9(slip):
     """The issue's game (4 x 4, both robots steering): the bounds meet to 1e-9, bracket the
@@ -303,6 +304,7 @@ def test_relative_precision():
     assert r.interval[0] <= 0.6 <= r.interval[1]
 
 
+@pytest.mark.slow
 def test_plain_check_warns_when_its_digits_are_not_guaranteed():
     """Without --sound the grid crossing stops on PRISM-games' relative 1e-6: the warning gives
     the bounds a cheap certificate round found, and they contain the sound interval. The MDP's
