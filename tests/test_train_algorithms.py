@@ -22,6 +22,7 @@ PER_ALGO = {
     "scpo": {"rollout_length": 25, "critic_epochs": 1},
     "mappo-lag": {"rollout_length": 25, "critic_epochs": 1, "ppo_epochs": 2},
     "seac": {}, "snac": {}, "iac": {},
+    "mappo": {"rollout_length": 25, "ppo_epochs": 2}, "ippo": {"rollout_length": 25, "ppo_epochs": 2},
 }
 
 set_threads(1)

@@ -35,6 +35,8 @@ PER_ALGO = {  # three updates each
     "scpo": {"rollout_length": 10, "critic_epochs": 1, "steps": 120},
     "mappo-lag": {"rollout_length": 10, "critic_epochs": 1, "ppo_epochs": 2, "steps": 120},
     "seac": {"steps": 60}, "snac": {"steps": 60}, "iac": {"steps": 60},
+    "mappo": {"rollout_length": 10, "ppo_epochs": 2, "steps": 120},
+    "ippo": {"rollout_length": 10, "ppo_epochs": 2, "steps": 120},
 }
 CASES = [(algo, env) for algo in PER_ALGO for env in ("model", "warehouse")]
 

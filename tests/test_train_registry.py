@@ -20,7 +20,8 @@ from scmgc.train.protocol import JointPolicy, TrainingAlgorithm
 
 CORRIDOR = Path(__file__).resolve().parents[1] / "examples" / "corridor-2ag.scmg"
 TINY = {"num_envs": 2, "max_steps": 5, "steps": 20, "shield": False}
-PER_ALGO = {"scpo": {"rollout_length": 10, "critic_epochs": 1}, "mappo-lag": {"rollout_length": 10, "ppo_epochs": 1}}
+PER_ALGO = {"scpo": {"rollout_length": 10, "critic_epochs": 1}, "mappo-lag": {"rollout_length": 10, "ppo_epochs": 1},
+            "mappo": {"rollout_length": 10, "ppo_epochs": 1}, "ippo": {"rollout_length": 10, "ppo_epochs": 1}}
 
 T.set_threads(1)
 
@@ -34,11 +35,11 @@ def tiny_run(algo: str, out: Path, env: str = "model", **settings) -> T.Trainer:
 
 def test_every_algorithm_list_is_the_registry():
     names = registry.names()
-    assert names == ("scpo", "mappo-lag", "seac", "snac", "iac")
+    assert names == ("scpo", "mappo-lag", "seac", "snac", "iac", "mappo", "ippo")
     train_help = CliRunner().invoke(main, ["train", "--help"]).output
     assert "[" + "|".join(names) + "]" in "".join(train_help.split())
     assert [algo for _, algo, _ in parse_algos(",".join(names))] == list(names)
-    with pytest.raises(SpecError, match="one of scpo, mappo-lag, seac, snac, iac"):
+    with pytest.raises(SpecError, match="one of scpo, mappo-lag, seac, snac, iac, mappo, ippo"):
         parse_algos("ppo")
     with pytest.raises(SpecError, match="unknown algorithm `ppo`"):
         resolve("ppo", {})
@@ -53,14 +54,14 @@ def test_a_registered_algorithm_implements_the_protocol(name, tmp_path):
     assert entry.description and tr.collector.env_steps >= TINY["steps"]
 
 
-@pytest.mark.parametrize("algo, env", [("snac", "warehouse"), ("mappo-lag", "model")])
+@pytest.mark.parametrize("algo, env", [("snac", "warehouse"), ("mappo-lag", "model"), ("ippo", "warehouse")])
 def test_load_policy_gives_the_trained_actors(algo, env, tmp_path):
     tr = tiny_run(algo, tmp_path, env)
     rng = torch.get_rng_state()
     policy = load_policy(tr.run)
     assert torch.equal(torch.get_rng_state(), rng)  # building the networks drew nothing from the caller's stream
     assert (policy.updates, policy.meta.algo, policy.meta.env) == (tr.updates, algo, env)
-    assert policy.actors.shared == (algo == "snac")
+    assert policy.actors.shared == (algo in ("snac", "ippo"))
     trained = dict(tr.algorithm.actors.named_parameters())
     assert all(torch.equal(p, trained[k]) for k, p in policy.actors.named_parameters())
     obs, _, mask = tr.collector.observe()

@@ -17,7 +17,8 @@ from scmgc.train.config import read_yaml, resolve, spec_train_block
 CORRIDOR = Path(__file__).resolve().parents[1] / "examples" / "corridor-2ag.scmg"
 SMALL = {"num_envs": 8, "max_steps": 12, "checkpoint_every": 2}  # the cut at update 3 is mid-episode
 PER_ALGO = {"scpo": {"rollout_length": 20, "critic_epochs": 1}, "mappo-lag": {"rollout_length": 20},
-            "seac": {"n_steps": 5}, "snac": {"n_steps": 5}, "iac": {"n_steps": 5}}
+            "seac": {"n_steps": 5}, "snac": {"n_steps": 5}, "iac": {"n_steps": 5},
+            "mappo": {"rollout_length": 20, "minibatches": 2}, "ippo": {"rollout_length": 20, "minibatches": 2}}
 UPDATES = 6
 
 T.set_threads(1)

@@ -60,7 +60,7 @@ def estimate_bytes(cfg: CommonConfig, d: Dims) -> dict[str, int]:
     """Bytes per part (``batch``: what grows with ``num_envs`` x the rollout length;
     ``networks``: what grows with ``hidden``)."""
     constrained = isinstance(cfg, ConstrainedConfig)
-    T = cfg.rollout_length if constrained else getattr(cfg, "n_steps", 1)
+    T = getattr(cfg, "rollout_length", None) or getattr(cfg, "n_steps", 1)
     B, A, h = cfg.num_envs, d.agents, cfg.hidden
     per_step = (FLOAT * A * d.obs_dim + FLOAT * d.state_dim + A * d.actions + WORD * A + FLOAT * A
                 + WORD * A * (1 + d.costs) + 3)
@@ -105,7 +105,7 @@ def check_memory(algo: str, cfg: CommonConfig, dims: Dims, spans: Mapping[str, S
     need = sum(parts.values())
     if available is None or need <= available:
         return
-    steps = "rollout_length" if isinstance(cfg, ConstrainedConfig) else "n_steps"
+    steps = "rollout_length" if hasattr(cfg, "rollout_length") else "n_steps"
     if parts["networks"] > parts["batch"]:
         field, sizes = "hidden", f"hidden = {cfg.hidden}"
     else:

@@ -118,3 +118,46 @@ class A2CConfig(CommonConfig):
     """Gradient clipping (SEAC: 0.5)."""
     seac_lambda: float = 1.0
     """SEAC's weight of the other agents' experience (lambda = 1); IAC and SNAC use 0."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class PPOConfig(CommonConfig):
+    """What MAPPO and IPPO share: unconstrained clipped PPO, one actor and one critic for all agents
+    (docs/training.md gives each default's source: EPyMARL's rware configs where they say)."""
+
+    rollout_length: int = 64
+    """Steps per env copy per iteration (a batch is rollout_length x num_envs transitions)."""
+    gae_lambda: float = 0.95
+    """GAE's lambda of the team reward's advantages."""
+    ppo_epochs: int = 4
+    """Passes over the batch per iteration (EPyMARL's epochs)."""
+    minibatches: int = 1
+    """Minibatches per pass (MAPPO's num_mini_batch)."""
+    clip: float = 0.2
+    """PPO's ratio clip epsilon."""
+    entropy_coef: float = 0.01
+    """Entropy bonus."""
+    max_grad_norm: float = 10.0
+    """Gradient clipping of the actor and of the critic (each its own norm, EPyMARL's grad_norm_clip)."""
+    value_norm: bool = True
+    """Fit the critic to returns scaled by their running mean and std (MAPPO's value normalisation)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class MAPPOConfig(PPOConfig):
+    """MAPPO: a centralised critic over the state (EPyMARL's mappo.yaml)."""
+
+    lr: float = 5e-4
+    """Adam step size of the actor and of the critic."""
+    standardise_rewards: bool = False
+    """Scale the team reward by its running mean and std before computing returns (EPyMARL's)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class IPPOConfig(PPOConfig):
+    """IPPO: a decentralised critic over the agent's own observation (EPyMARL's ippo.yaml)."""
+
+    lr: float = 3e-4
+    """Adam step size of the actor and of the critic."""
+    standardise_rewards: bool = True
+    """Scale the team reward by its running mean and std before computing returns (EPyMARL's)."""

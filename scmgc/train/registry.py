@@ -6,14 +6,14 @@ algorithm is one :func:`register` call below (its class implements
 :class:`scmgc.train.protocol.TrainingAlgorithm`).
 
 >>> names()
-('scpo', 'mappo-lag', 'seac', 'snac', 'iac')
+('scpo', 'mappo-lag', 'seac', 'snac', 'iac', 'mappo', 'ippo')
 >>> lookup("seac").config.__name__, lookup("seac").algorithm_class().__name__
 ('A2CConfig', 'SEAC')
 >>> lookup("ppo")
 Traceback (most recent call last):
 ...
 scmgc.diagnostics.SpecError: error: unknown algorithm `ppo`
-  hint: one of: scpo, mappo-lag, seac, snac, iac
+  hint: one of: scpo, mappo-lag, seac, snac, iac, mappo, ippo
 """
 
 from __future__ import annotations
@@ -22,7 +22,9 @@ from dataclasses import dataclass
 from importlib import import_module
 
 from scmgc.diagnostics import SpecError
-from scmgc.train.config_classes import A2CConfig, CommonConfig, MAPPOLagConfig, SCPOConfig
+from scmgc.train.config_classes import (
+    A2CConfig, CommonConfig, IPPOConfig, MAPPOConfig, MAPPOLagConfig, SCPOConfig,
+)
 
 
 @dataclass(frozen=True)
@@ -56,6 +58,10 @@ register("mappo-lag", MAPPOLagConfig, "scmgc.train.mappo_lag:MAPPOLag",
 register("seac", A2CConfig, "scmgc.train.seac:SEAC", "SEAC: A2C learning from every agent's experience")
 register("snac", A2CConfig, "scmgc.train.snac:SNAC", "SNAC: A2C with one network shared by all agents")
 register("iac", A2CConfig, "scmgc.train.iac:IAC", "IAC: independent A2C learners")
+register("mappo", MAPPOConfig, "scmgc.train.ppo:MAPPO",
+         "MAPPO: clipped PPO, one shared actor and a centralised critic, unconstrained (EPyMARL's)")
+register("ippo", IPPOConfig, "scmgc.train.ppo:IPPO",
+         "IPPO: clipped PPO, one shared actor and a critic of the agent's own observation, unconstrained")
 
 
 def names() -> tuple[str, ...]:

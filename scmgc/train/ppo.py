@@ -1,0 +1,181 @@
+"""MAPPO and IPPO (Yu et al. 2022; de Witt et al. 2020), as EPyMARL runs them (Papoudakis et al.
+2021): unconstrained clipped PPO with one actor and one critic shared by every agent (the agent's
+index one-hot in their inputs), on the team reward (the sum of the agents': EPyMARL's common
+reward on rware). MAPPO's critic reads the centralised state (the collector's critic input, as
+MAPPO-L's), IPPO's only the agent's own observation.
+
+Per iteration: a rollout of ``rollout_length`` steps of the B copies; per agent, GAE advantages
+(lambda ``gae_lambda``) of the team reward against the agent's value, the value targets scaled by
+a running mean and standard deviation of the returns (``value_norm``: MAPPO's ValueNorm, PopArt
+without its output-layer correction) and, with ``standardise_rewards``, the rewards by a running
+mean and std (EPyMARL's); then ``ppo_epochs`` passes of ``minibatches`` minibatches, each one Adam
+step of the actor on
+
+    -E[min(r A, clip(r, 1 - eps, 1 + eps) A)] - entropy_coef H,   A normalised over the batch,
+
+and one of the critic on the squared error of the normalised targets, each gradient clipped to
+``max_grad_norm`` (EPyMARL's two optimisers with one step size). The costs are logged, not
+optimised: these are the unconstrained references of MAPPO-L and SCPO.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from scmgc.train.collector import Collector, CostInfo, Rollout, gae
+from scmgc.train.config_classes import PPOConfig
+from scmgc.train.policy import Actors, agent_critics, masked_log_probs
+from scmgc.train.state_codec import StateError, check_optimizer
+
+
+class RunningMeanStd:
+    """The running mean and variance of a stream of numbers (Chan et al.'s parallel update), in
+    float64 so that a long run's count does not lose the mean's precision."""
+
+    def __init__(self):
+        self.mean = torch.zeros((), dtype=torch.float64)
+        self.var = torch.ones((), dtype=torch.float64)
+        self.count = torch.zeros((), dtype=torch.float64)
+
+    def update(self, x: torch.Tensor) -> None:
+        if x.numel() == 0:
+            return
+        x = x.double()
+        n, mean, var = x.numel(), x.mean(), x.var(unbiased=False)
+        total = self.count + n
+        delta = mean - self.mean
+        m2 = self.var * self.count + var * n + delta.pow(2) * self.count * n / total
+        self.mean, self.var, self.count = self.mean + delta * n / total, m2 / total, total
+
+    @property
+    def std(self) -> torch.Tensor:
+        return self.var.clamp(min=1e-8).sqrt()
+
+    def normalise(self, x: torch.Tensor) -> torch.Tensor:
+        return ((x - self.mean) / self.std).to(x.dtype)
+
+    def denormalise(self, x: torch.Tensor) -> torch.Tensor:
+        return (x * self.std + self.mean).to(x.dtype)
+
+    def state_dict(self) -> dict:
+        return {"mean": self.mean.clone(), "var": self.var.clone(), "count": self.count.clone()}
+
+    def load_state_dict(self, state: dict, field: str) -> None:
+        for key in ("mean", "var", "count"):
+            t = state[key]
+            if not (isinstance(t, torch.Tensor) and t.dtype == torch.float64 and t.shape == ()
+                    and bool(torch.isfinite(t))):
+                raise StateError(f"{field}.{key}", "is not a finite float64 scalar tensor")
+        if float(state["var"]) < 0 or float(state["count"]) < 0:
+            raise StateError(field, "has a negative variance or count")
+        self.mean, self.var, self.count = (state[k].clone() for k in ("mean", "var", "count"))
+
+
+class PPO:
+    """Shared actor and critic over (input, agent one-hot); ``centralised``: the critic reads the
+    state (MAPPO), else the agent's own observation (IPPO)."""
+
+    shared = True
+    centralised = True
+
+    def __init__(self, cfg: PPOConfig, collector: Collector, costs: CostInfo):
+        self.cfg, self.collector, self.costs = cfg, collector, costs
+        c = collector
+        self.actors = Actors(c.n_agents, c.encoder.obs_dim, c.n_actions, cfg.hidden, shared=True)
+        critic_in = c.encoder.state_dim if self.centralised else c.encoder.obs_dim
+        self.critics = agent_critics(c.n_agents, critic_in, cfg.hidden, shared=True)
+        self.actor_optimizer = torch.optim.Adam(self.actors.parameters(), lr=cfg.lr)
+        self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=cfg.lr)
+        self.returns = RunningMeanStd()
+        self.rewards = RunningMeanStd()
+
+    def critic_inputs(self, r: Rollout) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
+        """Per agent, the critic's input at every step (T, B, D) and after the last (B, D)."""
+        A = self.collector.n_agents
+        if self.centralised:
+            return [r.state] * A, [r.next_state] * A
+        return [r.obs[:, i] for i in range(A)], [r.next_obs[i] for i in range(A)]
+
+    def values(self, i: int, x: torch.Tensor) -> torch.Tensor:
+        """Agent i's (normalised) values of critic inputs ``x`` (..., D)."""
+        return self.critics.agent_logits(i, x.reshape(-1, x.shape[-1]))[:, 0].reshape(x.shape[:-1])
+
+    @torch.no_grad()
+    def targets(self, r: Rollout) -> tuple[torch.Tensor, torch.Tensor]:
+        """Advantages and value targets (T, B, agents), the targets normalised as the critic's outputs."""
+        cfg, A = self.cfg, self.collector.n_agents
+        T, B = r.valid.shape
+        team = r.rewards.sum(dim=2, keepdim=True)
+        if cfg.standardise_rewards:
+            self.rewards.update(team[r.valid])
+            team = self.rewards.normalise(team)
+        xs, nxt = self.critic_inputs(r)
+        scale = self.returns.denormalise if cfg.value_norm else (lambda v: v)
+        values = torch.stack([scale(self.values(i, xs[i])) for i in range(A)], -1)
+        next_values = torch.stack([scale(self.values(i, nxt[i])) for i in range(A)], -1)
+        adv, ret = gae(team.expand(T, B, A), values, next_values, r, cfg.gamma, cfg.gae_lambda)
+        if cfg.value_norm:
+            self.returns.update(ret[r.valid])
+            ret = self.returns.normalise(ret)
+        return adv, ret
+
+    def iteration(self) -> dict[str, float]:
+        cfg, A = self.cfg, self.collector.n_agents
+        r = self.collector.rollout(self.actors, cfg.rollout_length, self.costs.names)
+        adv, ret = self.targets(r)
+        valid = r.valid
+        adv_v = adv[valid]  # (N, agents)
+        adv_v = (adv_v - adv_v.mean()) / (adv_v.std() + 1e-8) if adv_v.numel() > 1 else adv_v
+        xs, _ = self.critic_inputs(r)
+        samples = [(r.obs[:, i][valid], r.masks[:, i][valid], r.actions[:, i][valid].unsqueeze(-1),
+                    r.logp[:, i][valid], xs[i][valid]) for i in range(A)]
+        ret_v = ret[valid]
+        sums = {"losses/policy": 0.0, "losses/value": 0.0, "losses/entropy": 0.0}
+        n = 0
+        for _ in range(cfg.ppo_epochs):
+            order = torch.randperm(len(ret_v), generator=self.collector.generator)
+            for idx in order.chunk(max(1, cfg.minibatches)):
+                policy = value = entropy = 0.0
+                for i, (obs, mask, act, old, x) in enumerate(samples):
+                    lp_all = masked_log_probs(self.actors.agent_logits(i, obs[idx]), mask[idx])
+                    ratio = (lp_all.gather(-1, act[idx]).squeeze(-1) - old[idx]).exp()
+                    a = adv_v[idx, i]
+                    policy = policy - torch.min(ratio * a, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * a).mean() / A
+                    entropy = entropy - (lp_all.exp() * lp_all).sum(-1).mean() / A
+                    value = value + (self.critics.agent_logits(i, x[idx])[:, 0] - ret_v[idx, i]).pow(2).mean() / A
+                self._step(self.actor_optimizer, self.actors, policy - cfg.entropy_coef * entropy)
+                self._step(self.critic_optimizer, self.critics, value)
+                for key, v in zip(sums, (policy, value, entropy)):
+                    sums[key] += float(v.detach())
+                n += 1
+        return {k: v / max(1, n) for k, v in sums.items()}
+
+    def _step(self, optimizer: torch.optim.Optimizer, net: nn.Module, loss: torch.Tensor) -> None:
+        optimizer.zero_grad()
+        loss.backward()
+        nn.utils.clip_grad_norm_(net.parameters(), self.cfg.max_grad_norm)
+        optimizer.step()
+
+    def state_dict(self) -> dict:
+        return {"actors": self.actors.state_dict(), "critics": self.critics.state_dict(),
+                "actor_optimizer": self.actor_optimizer.state_dict(),
+                "critic_optimizer": self.critic_optimizer.state_dict(),
+                "returns": self.returns.state_dict(), "rewards": self.rewards.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.actors.load_state_dict(state["actors"])
+        self.critics.load_state_dict(state["critics"])
+        for name in ("actor_optimizer", "critic_optimizer"):
+            getattr(self, name).load_state_dict(state[name])
+            check_optimizer(getattr(self, name), f"algorithm.{name}")
+        self.returns.load_state_dict(state["returns"], "algorithm.returns")
+        self.rewards.load_state_dict(state["rewards"], "algorithm.rewards")
+
+
+class MAPPO(PPO):
+    centralised = True
+
+
+class IPPO(PPO):
+    centralised = False
