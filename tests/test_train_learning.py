@@ -1,5 +1,6 @@
-"""SCPO and SEAC learn the corridor delivery (examples/corridor-2ag.scmg) on the model env: after a
-fixed budget (about 20 s each here) the mean episode return is clearly above a random policy's."""
+"""SCPO, SEAC, MAPPO and IPPO learn the corridor delivery (examples/corridor-2ag.scmg) on the model
+env: after a fixed budget (about 20 s each here) the mean episode return is clearly above a random
+policy's."""
 
 from __future__ import annotations
 
@@ -18,9 +19,12 @@ pytestmark = pytest.mark.learning  # fixed training budgets, about 20 s per algo
 
 CORRIDOR = Path(__file__).resolve().parents[1] / "examples" / "corridor-2ag.scmg"
 ENV = {"num_envs": 64, "max_steps": 50}
-#: The budgets and the one departure from the defaults: SEAC's step size, 0.002 instead of the
-#: SEAC code's 3e-4, so that it learns within this budget (3e-4 needs several times more steps).
-BUDGETS = {"scpo": {"steps": 32768}, "seac": {"steps": 61440, "lr": 0.002}}
+#: The budgets and the departures from the defaults: SEAC's step size, 0.002 instead of the
+#: SEAC code's 3e-4, so that it learns within this budget (3e-4 needs several times more steps);
+#: MAPPO's and IPPO's the same, with updates every 16 steps instead of 64 (at the defaults they
+#: are still near the random return after 32768 steps: 8 updates; with these, about 6 deliveries).
+FAST_PPO = {"steps": 32768, "rollout_length": 16, "lr": 0.002}
+BUDGETS = {"scpo": {"steps": 32768}, "seac": {"steps": 61440, "lr": 0.002}, "mappo": FAST_PPO, "ippo": FAST_PPO}
 
 set_threads(1)
 
