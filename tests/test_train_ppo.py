@@ -61,7 +61,8 @@ def test_the_first_targets_are_the_returns_standardised(algo, tmp_path):
     _, ret = tr.algorithm.targets(r)
     v = ret[r.valid].double()
     assert float(tr.algorithm.returns.count) == v.numel() > 1
-    assert float(v.mean()) == pytest.approx(0.0, abs=1e-5) and float(v.std(unbiased=False)) == pytest.approx(1.0, abs=1e-4)
+    assert float(v.mean()) == pytest.approx(0.0, abs=1e-5)
+    assert float(v.std(unbiased=False)) == pytest.approx(1.0, abs=1e-4)
     assert float(tr.algorithm.returns.var) != 1.0  # the statistics moved from their initial (0, 1)
 
 
@@ -88,4 +89,5 @@ def test_config_target_writes_a_ppo_block(algo, lr, standardise, tmp_path):
     assert f"\nalgo: {algo}\n" in path.read_text()
     data, spans = read_yaml(path)
     cfg = resolve(algo, data, spans=spans)
-    assert (cfg.lr, cfg.standardise_rewards, cfg.value_norm, cfg.ppo_epochs, cfg.steps) == (lr, standardise, True, 4, 60000)
+    got = (cfg.lr, cfg.standardise_rewards, cfg.value_norm, cfg.ppo_epochs, cfg.steps)
+    assert got == (lr, standardise, True, 4, 60000)
