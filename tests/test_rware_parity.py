@@ -25,9 +25,11 @@ REWARD_TYPES = {"individual": rw.RewardType.INDIVIDUAL, "global": rw.RewardType.
                 "two_stage": rw.RewardType.TWO_STAGE}
 
 
-def rware_env(shelf_rows: int, agents: int, reward_type: str = "individual") -> "rw.Warehouse":
-    """rware's registered rware-{tiny,small}-{agents}ag-v2 task."""
-    return rw.Warehouse(3, 8, shelf_rows, agents, 0, 1, agents, None, 500, REWARD_TYPES[reward_type])
+def rware_env(shelf_rows: int, agents: int, reward_type: str = "individual", shelf_columns: int = 3) -> "rw.Warehouse":
+    """rware's registered rware-{size}-{agents}ag-v2 task (rware/__init__.py's ``_sizes``: tiny (1, 3),
+    small (2, 3), medium (2, 5), large (3, 5) shelf rows and columns; column height 8, sensor
+    range 1, request queue size = agents, 500 steps)."""
+    return rw.Warehouse(shelf_columns, 8, shelf_rows, agents, 0, 1, agents, None, 500, REWARD_TYPES[reward_type])
 
 
 def snapshot_of(env: "rw.Warehouse") -> dict:
@@ -41,10 +43,17 @@ def snapshot_of(env: "rw.Warehouse") -> dict:
 
 
 # 20 copies x 1,000 steps: 20,000 random joint actions on each spec (benchmarks/env_warehouse.py --parity runs longer)
-@pytest.mark.parametrize("spec, shelf_rows, agents, steps", [("rware-tiny-2ag", 1, 2, 1000), ("rware-small-4ag", 2, 4, 1000)])
-def test_random_joint_actions_match_rware(spec, shelf_rows, agents, steps):
+@pytest.mark.parametrize("spec, shelf_rows, shelf_columns, agents, steps", [
+    ("rware-tiny-2ag", 1, 3, 2, 1000),
+    ("rware-tiny-4ag", 1, 3, 4, 1000),
+    ("rware-small-4ag", 2, 3, 4, 1000),
+    pytest.param("rware-medium-6ag", 2, 5, 6, 1000, marks=pytest.mark.slow),
+    pytest.param("rware-large-8ag", 3, 5, 8, 1000, marks=pytest.mark.slow),
+    pytest.param("rware-large-19ag", 3, 5, 19, 1000, marks=pytest.mark.slow),
+])
+def test_random_joint_actions_match_rware(spec, shelf_rows, shelf_columns, agents, steps):
     B, episode = 20, 200  # episodes end at rware's max_steps
-    rwares = [rware_env(shelf_rows, agents) for _ in range(B)]
+    rwares = [rware_env(shelf_rows, agents, shelf_columns=shelf_columns) for _ in range(B)]
     vec = make_warehouse_env(ROOT / "specs" / f"{spec}.scmg", num_envs=B)
     rng = np.random.default_rng(7)
     dones = deliveries = 0
