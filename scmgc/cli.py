@@ -245,16 +245,24 @@ def refine_cmd(spec: Path, output: Path | None, max_iters: int, report: Path | N
 @click.option("--horizon", type=int, default=None, help="Safe for the next K steps only (runtime shield).")
 @click.option("--init", "snapshot", type=click.Path(dir_okay=False, exists=True, path_type=Path), default=None,
               help="Build the shield from a runtime snapshot (JSON) instead of the spec's initial state.")
+@click.option("--shield-kind", type=click.Choice(("auto", "online", "full")), default="full", show_default=True,
+              help="full: export the whole model's safe joint actions; online: check the one-step lemma "
+                   "(docs/shields.md) and describe the online shield, nothing to export; auto: online where it holds.")
 @define_option
 @reports_spec_errors
 @with_verbosity
-def shield_cmd(spec: Path, output: Path, horizon: int | None, snapshot: Path | None, defines: tuple[str, ...]) -> None:
-    """Export the maximally permissive safe joint-action sets of SPEC's model (docs/refinement.md)."""
+def shield_cmd(spec: Path, output: Path, horizon: int | None, snapshot: Path | None, shield_kind: str,
+               defines: tuple[str, ...]) -> None:
+    """Export the maximally permissive safe joint-action sets of SPEC's model (docs/refinement.md, docs/shields.md)."""
     from scmgc.pipeline import write_shield
 
-    shield = write_shield(spec, output, horizon, snapshot, parse_defines(defines))
+    shield = write_shield(spec, output, horizon, snapshot, parse_defines(defines), shield_kind)
     click.echo(shield.summary())
-    click.echo(f"wrote {output}")
+    if getattr(shield, "kind", "full") == "online":
+        click.echo("nothing written: the online shield checks each state as it comes (training and envs build it "
+                   "from the spec); --shield-kind full exports the whole model's shield")
+    else:
+        click.echo(f"wrote {output}")
 
 
 @main.command("convert")
@@ -276,6 +284,9 @@ def convert_cmd(spec: Path, output: Path | None) -> None:
 @click.option("--env", type=click.Choice(("warehouse", "model")), default=None,
               help="Env kind (default: warehouse for a spec with a warehouse layer, else model).")
 @click.option("--shield", type=click.Choice(("on", "off")), default=None, help="Shield rollouts (default: on for scpo).")
+@click.option("--shield-kind", type=click.Choice(("auto", "online", "full")), default=None,
+              help="online: one-step check (refused where its lemma fails); full: the whole model's shield; "
+                   "auto (default): online where the lemma holds, else full. docs/shields.md.")
 @click.option("--steps", type=int, default=None, help="Env steps per run.")
 @click.option("--seeds", default=None, metavar="0,1,2", help="Seeds, one run each.")
 @click.option("--envs", "num_envs", type=int, default=None, help="Env copies stepped together.")
@@ -286,7 +297,7 @@ def convert_cmd(spec: Path, output: Path | None) -> None:
 @click.option("--resume", type=click.Path(file_okay=False, exists=True, path_type=Path), default=None,
               help="Continue the run in this folder from its latest checkpoint.")
 @reports_spec_errors
-def train_cmd(spec, algo, env, shield, steps, seeds, num_envs, verify_every, config_file, out, resume) -> None:
+def train_cmd(spec, algo, env, shield, shield_kind, steps, seeds, num_envs, verify_every, config_file, out, resume) -> None:
     """Train SCPO or a baseline on SPEC's env (docs/training.md)."""
     from scmgc.train.command import run_train
 
@@ -295,7 +306,7 @@ def train_cmd(spec, algo, env, shield, steps, seeds, num_envs, verify_every, con
     except ValueError:
         raise SpecError(f"bad --seeds `{seeds}`: expected integers separated by commas, e.g. 0,1,2") from None
     overrides = {"steps": steps, "seeds": seed_list, "num_envs": num_envs, "verify_every": verify_every,
-                 "shield": None if shield is None else shield == "on"}
+                 "shield": None if shield is None else shield == "on", "shield_kind": shield_kind}
     sys.exit(run_train(spec, algo, env, config_file, out, resume, overrides, click.echo))
 
 

@@ -100,17 +100,22 @@ def run_main_job(spec: Path, defines: dict[str, str], outdir: Path, echo, train_
 
 
 def write_shield(spec: str | Path, output: str | Path, horizon: int | None = None, init: str | Path | None = None,
-                 defines: dict[str, str] | None = None):
-    """``scmgc shield SPEC -o shield.npz [--horizon k --init snapshot.json]``: the shield of the
-    spec's (or PRISM model's) safety properties, written to ``output``; returns the Shield."""
+                 defines: dict[str, str] | None = None, kind: str = "full"):
+    """``scmgc shield SPEC -o shield.npz [--horizon k --init snapshot.json] [--shield-kind K]``: the
+    shield of the spec's (or PRISM model's) safety properties, written to ``output`` (a full-model
+    shield; an online one is checked and returned, with nothing to write); returns the shield."""
     from scmgc.passes.runtime_snapshot import instantiate, load_snapshot
-    from scmgc.shield import shield_for_game
+    from scmgc.shield import shield_for_game, shield_of_kind
 
     game = load(Path(spec), defines)
     if init is not None:
         game = instantiate(game, load_snapshot(Path(init)))
-    shield = shield_for_game(game, horizon)
-    shield.save(output)
+    if kind != "full" and (horizon is not None or init is not None):
+        raise SpecError(f"--shield-kind {kind} is a shield for every state; --horizon and --init build a runtime "
+                        f"shield of the full model", hint="drop --horizon/--init, or use --shield-kind full")
+    shield = shield_for_game(game, horizon) if kind == "full" else shield_of_kind(game, kind)
+    if getattr(shield, "kind", "full") != "online":
+        shield.save(output)
     return shield
 
 

@@ -65,8 +65,8 @@ def test_a_robot_a_shelf_may_stop_is_not_counted_on_to_clear_the_way(game):
     assert ("r1_forward", "r2_noop") in allowed and ("r1_left", "r2_forward") not in allowed
 
 
-def _shielded_collision_cost(spec: Path, game, steps: int) -> float:
-    env = build_env(spec, "warehouse", 64, True, max_steps=500, game=game)
+def _shielded_collision_cost(spec: Path, game, steps: int, kind: str = "full") -> float:
+    env = build_env(spec, "warehouse", 64, True, max_steps=500, game=game, shield_kind=kind)
     _, info = env.reset(seed=0)
     rng, total = np.random.default_rng(0), 0.0
     for _ in range(steps):
@@ -80,3 +80,4 @@ def _shielded_collision_cost(spec: Path, game, steps: int) -> float:
 def test_shielded_random_robots_on_the_warehouse_env_never_collide(spec, game):
     assert _shielded_collision_cost(spec, game, 500) == 0.0  # 32,000 env steps
     assert _shielded_collision_cost(spec, replace(game, cancellable=()), 500) > 0  # what the old shield let through
+    assert _shielded_collision_cost(spec, game, 500, "online") == 0.0  # the online shield (docs/shields.md)

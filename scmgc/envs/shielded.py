@@ -12,6 +12,12 @@ an (B, n_vars) array in the model's variable order) and the shield's safe joint 
   wrapper was made. A state outside the shield's region (none of its joint actions is known safe,
   e.g. past a runtime shield's horizon) is passed through, marked ``info["unshielded"]``.
 
+With an online shield (:class:`scmgc.shield.online.OnlineShield`, docs/shields.md) the mask of
+each agent is its actions that are safe beside every other agent staying, enforcement keeps the
+agents' choices in turn where they stay safe (else the agent stays), and
+``conditional_mask(k, chosen)`` gives agent k's safe actions beside the choices of agents 0..k-1:
+what a sampler that lets agents choose in turn reads (:mod:`scmgc.train.collector`).
+
 Env action ``a`` of agent ``i`` is the model action ``env.model_actions[i][a]`` where the env
 names them (the model env does; the warehouse env maps its action order), else the shield's own
 index ``a``; agents are the shield's players, one to one and in order.
@@ -24,6 +30,7 @@ import numpy as np
 from gymnasium.vector import VectorEnv, VectorWrapper
 
 from scmgc.diagnostics import SpecError
+from scmgc.shield.online import OnlineShield
 from scmgc.shield.shield import Shield
 from scmgc.verify.kernel import Kernel
 
@@ -75,13 +82,35 @@ class _Translation:
 class _ShieldLogic:
     """The batched mask and enforcement both wrappers apply."""
 
-    def _init_shield(self, shield: Shield, enforce: bool, target) -> None:
+    def _init_shield(self, shield: Shield | OnlineShield, enforce: bool, target) -> None:
         self.shield, self.enforce = shield, enforce
         self._tr = _Translation(target, shield)
         self.interventions = 0
+        self._online = isinstance(shield, OnlineShield)
+        self._step = None  # the online shield's check of the current states
 
     def _masks(self, S: np.ndarray) -> np.ndarray:
+        if self._online:
+            self._step = self.shield.step(self._tr.states(S))
+            return self._tr.env_masks(self.shield.masks(None, self._step))
         return self._tr.env_masks(self.shield.masks(self._tr.states(S)))
+
+    @property
+    def in_turn(self) -> bool:
+        """Whether agents should choose in turn (:meth:`conditional_mask`): an online shield."""
+        return self._online
+
+    def conditional_mask(self, k: int, chosen: np.ndarray) -> np.ndarray:
+        """(B, actions) bool: agent ``k``'s safe env actions beside ``chosen`` ((B, agents) env
+        actions; those of agents before ``k`` are read) and every later agent staying. Online
+        shields only: a full-model shield's masks are per state, not per choice."""
+        if not self._online:
+            raise SpecError("conditional masks come from an online shield (--shield-kind online)")
+        mask = self.shield.conditional(self._step, k, self._tr.joint_to_shield(np.asarray(chosen, np.int64)))
+        idx = self._tr.to_shield[k]
+        out = np.zeros((len(mask), self._tr.width), bool)
+        out[:, :len(idx)] = mask[:, idx]
+        return out
 
     def _enforce(self, S: np.ndarray, requested: np.ndarray, env_mask: np.ndarray | None
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -91,10 +120,13 @@ class _ShieldLogic:
         if env_mask is not None:
             requested = np.where(Kernel.legal(requested, env_mask)[1], np.argmax(env_mask, axis=2), requested)
         if not self.enforce:
-            inside = self.shield.indices(self._tr.states(S)) >= 0
+            inside = ~self._step.outside if self._online else self.shield.indices(self._tr.states(S)) >= 0
             return requested, np.zeros(len(S), bool), ~inside
         wanted = self._tr.joint_to_shield(requested)
-        safe, inside = self.shield.closest(self._tr.states(S), wanted)
+        if self._online:
+            safe, inside = self.shield.repair(None, wanted, self._step)
+        else:
+            safe, inside = self.shield.closest(self._tr.states(S), wanted)
         changed = inside & (safe != wanted).any(axis=1)
         # an idle player's choice never counts as a change
         changed &= ((safe != wanted) & (safe >= 0)).any(axis=1)

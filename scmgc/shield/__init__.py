@@ -19,7 +19,14 @@ from scmgc.analysis.goals import safety_goals
 from scmgc.diagnostics import SpecError
 from scmgc.ir.game import Game
 from scmgc.shield.bounded import explore_bounded
+from scmgc.shield.locality import NotLocal
+from scmgc.shield.online import OnlineShield
 from scmgc.shield.shield import Shield, ShieldError  # noqa: F401
+
+#: ``--shield-kind``: ``online`` (one-step check, where the stay lemma holds; refused with the
+#: reason elsewhere), ``full`` (the whole model's winning region, the reference), ``auto``
+#: (online where the lemma holds, else full). docs/shields.md.
+SHIELD_KINDS = ("auto", "online", "full")
 from scmgc.verify import explore
 from scmgc.verify.explore import ExploredGame
 
@@ -50,3 +57,19 @@ def runtime_shield(game: Game, assignment: dict[str, int | bool], horizon: int) 
     from scmgc.passes.runtime_snapshot import instantiate
 
     return shield_for_game(instantiate(game, assignment), horizon)
+
+
+def shield_of_kind(game: Game, kind: str = "auto") -> Shield | OnlineShield:
+    """The shield of ``game``'s safety properties of ``kind`` (:data:`SHIELD_KINDS`). ``online``
+    raises :class:`~scmgc.shield.locality.NotLocal` (a SpecError: exit 2) with the condition
+    that fails; ``auto`` then builds the full-model shield instead."""
+    if kind not in SHIELD_KINDS:
+        raise SpecError(f"unknown shield kind `{kind}`", hint=f"one of {', '.join(SHIELD_KINDS)}")
+    if kind == "full":
+        return shield_for_game(game)
+    try:
+        return OnlineShield.of(game)
+    except NotLocal:
+        if kind == "online":
+            raise
+        return shield_for_game(game)

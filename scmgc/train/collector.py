@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from scmgc.train.policy import Actors, ObsEncoder, sample
+from scmgc.train.policy import Actors, ObsEncoder, masked_log_probs, sample
 
 
 @dataclass(frozen=True)
@@ -47,17 +47,19 @@ def cost_info(game, overrides: dict[str, float] | None = None) -> CostInfo:
     return CostInfo(tuple(names), tuple(limits))
 
 
-def build_env(spec: Path, kind: str, num_envs: int, shield: bool, max_steps: int, game=None):
-    """The vector env of ``spec`` (``kind`` model or warehouse), wrapped in its shield when asked."""
+def build_env(spec: Path, kind: str, num_envs: int, shield: bool, max_steps: int, game=None,
+              shield_kind: str = "auto"):
+    """The vector env of ``spec`` (``kind`` model or warehouse), wrapped in its shield when asked
+    (``shield_kind``: see :data:`scmgc.shield.SHIELD_KINDS`)."""
     from scmgc.envs import ShieldedVector, make_env
 
-    env = make_env(spec, kind, num_envs, max_steps=max_steps)
-    if shield:
+    if shield:  # first: a refused online shield should not wait for the env to be built
         from scmgc.models import load
-        from scmgc.shield import shield_for_game
+        from scmgc.shield import shield_of_kind
 
-        env = ShieldedVector(env, shield_for_game(game if game is not None else load(spec)))
-    return env
+        guard = shield_of_kind(game if game is not None else load(spec), shield_kind)
+    env = make_env(spec, kind, num_envs, max_steps=max_steps)
+    return ShieldedVector(env, guard) if shield else env
 
 
 @dataclass(eq=False)
@@ -128,9 +130,12 @@ class Collector:
                                                  "ended", "terminated", "valid")}
         for _ in range(T):
             obs, state, mask = self.observe()
-            logps = actors.log_probs(obs, mask)
-            actions = sample(logps, self.generator)
-            logp = logps.gather(-1, actions.unsqueeze(-1)).squeeze(-1)
+            if getattr(self.env, "in_turn", False):
+                actions, logp, mask = self._sample_in_turn(actors, obs, mask)
+            else:
+                logps = actors.log_probs(obs, mask)
+                actions = sample(logps, self.generator)
+                logp = logps.gather(-1, actions.unsqueeze(-1)).squeeze(-1)
             nxt, rewards, terminated, truncated, info = self.env.step(actions.T.numpy())
             rewards = np.asarray(rewards, np.float64).reshape(B, A)
             costs = np.zeros((B, K, A))
@@ -151,6 +156,23 @@ class Collector:
         for k in ("rewards", "costs"):
             out[k] = out[k].float()
         return Rollout(**out, next_state=next_state, next_obs=next_obs)
+
+    def _sample_in_turn(self, actors: Actors, obs: torch.Tensor, mask: torch.Tensor):
+        """Agents choose in turn under an online shield: agent k samples from its policy masked to
+        the actions that stay safe beside agents 0..k-1's choices (and the rest staying), so the
+        joint action is drawn from a proper distribution over safe joint actions. The masks kept
+        are these conditional ones: the policy update reads each action's probability as drawn."""
+        A, B = self.n_agents, self.B
+        actions = torch.zeros((A, B), dtype=torch.int64)
+        logp = torch.zeros((A, B))
+        masks = mask.clone()
+        for k in range(A):
+            m = torch.as_tensor(self.env.conditional_mask(k, actions.T.numpy())[:, :self.n_actions])
+            masks[k] = m
+            lp = masked_log_probs(actors.agent_logits(k, obs[k]), m)
+            actions[k] = sample(lp, self.generator)
+            logp[k] = lp.gather(-1, actions[k].unsqueeze(-1)).squeeze(-1)
+        return actions, logp, masks
 
     def _record(self, rewards: np.ndarray, costs: np.ndarray, ended: np.ndarray, valid: np.ndarray) -> None:
         self.ep_return += np.where(valid, rewards.sum(axis=1), 0.0)

@@ -42,6 +42,9 @@ class CommonConfig:
     """Width of the two hidden layers of every actor and critic."""
     shield: bool = False
     """Mask unsafe joint actions with the verified shield during rollouts and evaluation."""
+    shield_kind: str = "auto"
+    """Which shield (docs/shields.md): online (one-step check; refused where its lemma fails), full
+    (the whole model's winning region), auto (online where the lemma holds, else full)."""
     max_steps: int = 500
     """Episode length of the env (truncation)."""
     checkpoint_every: int = 50
@@ -145,6 +148,10 @@ def config_fields(cls: type) -> dict[str, dataclasses.Field]:
     return {f.name: f for f in fields(cls)}
 
 
+#: The settings that take one of a few words.
+FIELD_CHOICES: dict[str, tuple[str, ...]] = {"shield_kind": ("auto", "online", "full")}
+
+
 def _coerce(algo: str, name: str, value: Any, default: Any) -> Any:
     """``value`` as the type of the field's default, or a clear error."""
     what = f"`{name}` of `train {algo}`"
@@ -164,6 +171,11 @@ def _coerce(algo: str, name: str, value: Any, default: Any) -> Any:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             return float(value)
         raise SpecError(f"{what} is a float, not {value!r}")
+    if isinstance(default, str):
+        choices = FIELD_CHOICES.get(name, ())
+        if isinstance(value, str) and (not choices or value in choices):
+            return value
+        raise SpecError(f"{what} is one of {', '.join(choices)}, not {value!r}")
     if isinstance(default, tuple):
         items = value if isinstance(value, (list, tuple)) else [value]
         if not all(isinstance(v, int) and not isinstance(v, bool) for v in items):

@@ -100,7 +100,7 @@ class Trainer:
         self.game = game = load(self.spec)
         self.costs: CostInfo = cost_info(game, dict(cfg.cost_limit))
         torch.manual_seed(self.seed)
-        env = build_env(self.spec, env_kind, cfg.num_envs, cfg.shield, cfg.max_steps, game)
+        env = build_env(self.spec, env_kind, cfg.num_envs, cfg.shield, cfg.max_steps, game, cfg.shield_kind)
         self.collector = Collector(env, len(self.costs.names), self.seed)
         self.algorithm = algorithm_class(algo)(cfg, self.collector, self.costs)
         self.updates = 0

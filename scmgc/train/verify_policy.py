@@ -251,7 +251,7 @@ def verify_trainer(trainer, episodes: int = 1000) -> list[PolicyCheck]:
         shield = getattr(trainer.collector.env, "shield", None)
         checks += check_induced(trainer.game, actors, encoder, cfg.max_steps, shield)
     env = build_env(trainer.spec, trainer.env_kind, min(cfg.num_envs, episodes), cfg.shield, cfg.max_steps,
-                    trainer.game)
+                    trainer.game, cfg.shield_kind)
     checks += smc(env, trainer.game, actors, encoder, episodes, trainer.costs.names, seed=10_000 + trainer.seed)
     return checks
 

@@ -1,0 +1,246 @@
+"""The online shield: the safe joint actions of the current states of a batch, one step, pair by
+pair — for games where :mod:`scmgc.shield.locality` proves that this is the maximally permissive
+shield (docs/shields.md). Nothing of the product of the robots is built.
+
+A joint action is allowed in a collision-free state when every robot's action is enabled and, for
+every pair of robots near enough to meet, no realisation of their two actions (each as the model
+takes it, or as the real system may cancel it) puts them in one cell or swaps their cells. States
+that are collisions already have no allowed joint action (as outside the full shield's region).
+
+Sampling under it (:meth:`OnlineShield.conditional`) lets agents choose in turn: agent k may take
+an action that is allowed beside the actions agents 0..k-1 took and the stay action of every
+later agent. Stay is always such an action (the lemma), so no agent is left without one, and
+every joint action sampled so is allowed: a proper distribution over allowed joint actions.
+
+>>> import pathlib
+>>> from scmgc.frontend import load_game
+>>> shield = OnlineShield.of(load_game(pathlib.Path("specs/rware-tiny-2ag.scmg")))
+>>> # r1 at (3, 0) facing right, r2 at (4, 0) facing left: neither may drive into the other
+>>> S = shield.state({"r1_x": 3, "r1_y": 0, "r1_dir": 3, "r2_x": 4, "r2_y": 0, "r2_dir": 2})
+>>> shield.masks(S)[0].astype(int).tolist()   # noop forward left right toggle_load
+[[1, 0, 1, 1, 1], [1, 0, 1, 1, 1]]
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+
+from scmgc.ir.game import Game
+from scmgc.shield.locality import StepTables, step_tables
+from scmgc.shield.shield import ShieldError
+
+
+@dataclass(eq=False)
+class Step:
+    """What one batch of states needs: per copy and robot the cells after each action (as the
+    model takes it, ``taken``, and cancelled, ``cancelled``; -1: not enabled) and the near pairs
+    with their conflicting action pairs."""
+
+    outside: np.ndarray    # (B,) a collision already (or not a model state): nothing is allowed
+    enabled: np.ndarray    # (B, n, A)
+    pair_copy: np.ndarray  # (P,) the copy of each near pair
+    pair_a: np.ndarray     # (P,) its first robot
+    pair_b: np.ndarray     # (P,) its second robot (a < b)
+    conflict: np.ndarray   # (P, A, A) [p, x, y]: robot a doing x beside robot b doing y may collide
+
+
+@dataclass(frozen=True, eq=False)
+class OnlineShield:
+    tables: StepTables
+    kind: str = "online"
+
+    @staticmethod
+    def of(game: Game) -> "OnlineShield":
+        """The online shield of ``game``; raises :class:`scmgc.shield.locality.NotLocal` with the
+        reason where its argument does not hold."""
+        return OnlineShield(step_tables(game))
+
+    # --- what the wrapper and the CLI read (as of a full-model Shield) ---
+
+    @property
+    def variables(self) -> tuple[str, ...]:
+        return self.tables.variables
+
+    @property
+    def players(self) -> tuple[str, ...]:
+        return tuple(t.player for t in self.tables.robots)
+
+    @property
+    def player_actions(self) -> tuple[tuple[str, ...], ...]:
+        return tuple(t.actions for t in self.tables.robots)
+
+    @property
+    def properties(self) -> tuple[str, ...]:
+        return self.tables.properties
+
+    horizon = None
+
+    @property
+    def stay(self) -> np.ndarray:
+        return np.array([t.stay for t in self.tables.robots], np.int64)
+
+    def summary(self) -> str:
+        local = sum(t.enabled.shape[0] for t in self.tables.robots)
+        return (f"online shield for {', '.join(self.properties)}: {len(self.players)} robots, one-step check of "
+                f"each state (per-robot tables over {local} local states), safe forever")
+
+    def state(self, values: Mapping[str, int | bool]) -> np.ndarray:
+        """A (1, n_vars) batch of one state; unnamed variables (swap flags) are 0."""
+        row = np.zeros((1, len(self.variables)), np.int64)
+        for k, v in enumerate(self.variables):
+            row[0, k] = int(values.get(v, 0))
+        return row
+
+    # --- one step of a batch ---
+
+    def step(self, states: np.ndarray) -> Step:
+        S = np.asarray(states, dtype=np.int64)
+        if S.ndim != 2 or S.shape[1] != len(self.variables):
+            raise ShieldError(f"states are an (N, {len(self.variables)}) array ({', '.join(self.variables)}), "
+                              f"not of shape {S.shape}")
+        flat = self._flat
+        own = S[:, flat.columns]  # (B, n, v)
+        raw = np.where(((own >= flat.lows) & (own <= flat.highs)).all(axis=2),
+                       ((own - flat.lows) * flat.strides).sum(axis=2) + flat.offsets, -1)
+        codes = np.maximum(raw, 0)
+        cur, enabled = flat.cell[codes], flat.enabled[codes]
+        taken, cancelled = flat.taken[codes], flat.cancelled[codes]
+        B, A = len(S), enabled.shape[2]
+        enabled &= cancelled >= 0  # cancelled into an action that is not enabled: never allowed
+        x, y = np.divmod(cur, self.tables.width)[::-1]
+        dist = np.abs(x[:, :, None] - x[:, None, :]) + np.abs(y[:, :, None] - y[:, None, :])
+        upper = flat.upper
+        same = ((dist == 0) & upper).any(axis=(1, 2))
+        swapped = S[:, self.tables.swap_columns].any(axis=1) if len(self.tables.swap_columns) else np.zeros(B, bool)
+        outside = same | swapped | (raw < 0).any(axis=1)  # out of the model's ranges: nothing is known safe
+        near = (dist <= 2 * self.tables.reach) & upper
+        near[outside] = False
+        pb, pa, pc = np.nonzero(near)
+        conflict = np.zeros((len(pb), A, A), bool)
+        at_a, at_b = cur[pb, pa][:, None, None], cur[pb, pc][:, None, None]
+        # every realisation of the pair: each action as taken, or as cancelled where it may be
+        real_a = [taken[pb, pa]] + ([cancelled[pb, pa]] if (cancelled[pb, pa] != taken[pb, pa]).any() else [])
+        real_b = [taken[pb, pc]] + ([cancelled[pb, pc]] if (cancelled[pb, pc] != taken[pb, pc]).any() else [])
+        for ra, rb in itertools.product(real_a, real_b):
+            ca, cb = ra[:, :, None], rb[:, None, :]
+            conflict |= ((ca == cb) & (ca >= 0)) | ((ca == at_b) & (cb == at_a))
+        return Step(outside, enabled, pb, pa, pc, conflict)
+
+    @property
+    def _flat(self) -> "_Flat":
+        cached = self.__dict__.get("_flat_cache")
+        if cached is None:
+            cached = _Flat.of(self.tables)
+            object.__setattr__(self, "_flat_cache", cached)
+        return cached
+
+    def conditional(self, step: Step, k: int, chosen: np.ndarray) -> np.ndarray:
+        """(B, A) bool: agent ``k``'s allowed actions beside ``chosen`` ((B, n) actions, read for
+        agents before ``k``) and every later agent's stay action. Empty only outside."""
+        mask = step.enabled[:, k].copy()
+        stay = self.stay
+        for mine, other, first in ((step.pair_a == k, step.pair_b, True), (step.pair_b == k, step.pair_a, False)):
+            p = np.flatnonzero(mine)
+            if not len(p):
+                continue
+            o, b = other[p], step.pair_copy[p]
+            theirs = np.where(o < k, chosen[b, o], stay[o])
+            bad = step.conflict[p, :, theirs] if first else step.conflict[p, theirs, :]
+            hit = np.zeros_like(mask)
+            np.logical_or.at(hit, b, bad)
+            mask &= ~hit
+        mask[step.outside] = False
+        return mask
+
+    def masks(self, states: np.ndarray, step: Step | None = None) -> np.ndarray:
+        """(B, n, A): per agent the actions it may take beside everyone else staying (the first
+        choice of :meth:`conditional`, for any agent)."""
+        step = self.step(states) if step is None else step
+        stay, p = self.stay, np.arange(len(step.pair_copy))
+        hit = np.zeros(step.enabled.shape, bool)
+        np.logical_or.at(hit, (step.pair_copy, step.pair_a), step.conflict[p, :, stay[step.pair_b]])
+        np.logical_or.at(hit, (step.pair_copy, step.pair_b), step.conflict[p, stay[step.pair_a], :])
+        out = step.enabled & ~hit
+        out[step.outside] = False
+        return out
+
+    def allowed(self, states: np.ndarray, joint: np.ndarray, step: Step | None = None) -> np.ndarray:
+        """(B,) whether each joint action ((B, n) indices) is allowed in its state."""
+        step = self.step(states) if step is None else step
+        joint = np.asarray(joint, np.int64)
+        B, n, _ = step.enabled.shape
+        ok = np.take_along_axis(step.enabled, joint[:, :, None], axis=2)[:, :, 0].all(axis=1) & ~step.outside
+        bad = step.conflict[np.arange(len(step.pair_copy)), joint[step.pair_copy, step.pair_a],
+                            joint[step.pair_copy, step.pair_b]]
+        ok[step.pair_copy[bad]] = False
+        return ok
+
+    def repair(self, states: np.ndarray, requested: np.ndarray, step: Step | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(joint, inside): agents in turn keep their requested action where :meth:`conditional`
+        allows it, else stay; copies outside keep ``requested``."""
+        step = self.step(states) if step is None else step
+        joint = np.asarray(requested, np.int64).copy()
+        stay = self.stay
+        inside = ~step.outside
+        if (self.allowed(None, joint, step) | ~inside).all():  # the common case: nothing to repair
+            return joint, inside
+        for k in range(joint.shape[1]):
+            mask = self.conditional(step, k, joint)
+            keep = mask[np.arange(len(joint)), joint[:, k]]
+            joint[:, k] = np.where(keep | ~inside, joint[:, k], stay[k])
+        return joint, inside
+
+    def allowed_joint(self, state: np.ndarray) -> np.ndarray:
+        """Every allowed joint action of one state ((k, n), lexicographic): for tests and small
+        robot counts only (it enumerates the product of the agents' enabled actions)."""
+        step = self.step(np.asarray(state, np.int64).reshape(1, -1))
+        if step.outside[0]:
+            return np.zeros((0, len(self.players)), np.int64)
+        choices = [np.flatnonzero(step.enabled[0, i]) for i in range(len(self.players))]
+        joint = np.array(list(itertools.product(*choices)), np.int64).reshape(-1, len(self.players))
+        ok = np.ones(len(joint), bool)
+        for p in range(len(step.pair_copy)):
+            a, b = step.pair_a[p], step.pair_b[p]
+            ok &= ~step.conflict[p, joint[:, a], joint[:, b]]
+        return joint[ok]
+
+
+@dataclass(frozen=True, eq=False)
+class _Flat:
+    """Every robot's tables in one array (robot i's local states from ``offsets[i]``), so a batch
+    is looked up in a few numpy calls whatever the number of robots. ``taken``/``cancelled``:
+    the cell after each action (-1: not enabled)."""
+
+    columns: np.ndarray   # (n, v)
+    lows: np.ndarray
+    highs: np.ndarray
+    strides: np.ndarray
+    offsets: np.ndarray   # (n,)
+    cell: np.ndarray
+    enabled: np.ndarray   # (total local states, A)
+    taken: np.ndarray
+    cancelled: np.ndarray
+    upper: np.ndarray     # (n, n): robot pairs a < b
+
+    @staticmethod
+    def of(tables: StepTables) -> "_Flat":
+        robots = tables.robots
+        A = max(len(t.actions) for t in robots)
+        offsets = np.cumsum([0] + [len(t.cell) for t in robots[:-1]])
+
+        def cells(t, table):
+            out = np.full((len(t.cell), A), -1, np.int64)
+            out[:, :table.shape[1]] = np.where(table >= 0, t.cell[np.maximum(table, 0)], -1)
+            return out
+
+        enabled = np.concatenate([np.pad(t.enabled, ((0, 0), (0, A - t.enabled.shape[1]))) for t in robots])
+        return _Flat(np.stack([t.columns for t in robots]), np.stack([t.lows for t in robots]),
+                     np.stack([t.highs for t in robots]), np.stack([t.strides for t in robots]), offsets,
+                     np.concatenate([t.cell for t in robots]), enabled,
+                     np.concatenate([cells(t, t.succ) for t in robots]),
+                     np.concatenate([cells(t, t.real) for t in robots]),
+                     np.triu(np.ones((len(robots), len(robots)), bool), 1))
