@@ -194,3 +194,35 @@ def test_cli_shield_online_and_its_refusal(tmp_path):
     refused = CliRunner().invoke(main, ["shield", str(ROOT / "specs/paper-warehouse.scmg"), "--shield-kind", "online"])
     assert refused.exit_code == 2 and "use the full-model shield (--shield-kind full)" in refused.output
     assert "Traceback" not in refused.output
+
+
+def test_the_shield_benchmark_prints_both_rates_side_by_side(capsys):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("shield_bench", ROOT / "benchmarks" / "shield.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    assert bench.main(["--specs", "rware-tiny-4ag", "--steps", "3", "--repeats", "1", "--batch", "32"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[1].split() == ["spec", "robots", "setup_s", "setup_mb", "plain/s", "shielded/s", "ratio", "steps", "cost"]
+    row = out[2].split()
+    assert row[0] == "rware-tiny-4ag" and row[1] == "4" and row[-2:] == ["96", "0.0"]  # 3 steps x 32 copies, no cost
+
+
+def test_the_single_env_wrapper_takes_the_online_shield():
+    from scmgc.envs import Shielded
+
+    path = ROOT / "specs" / "rware-small-4ag.scmg"
+    costs = []
+    for shielded in (False, True):
+        env = make_env(path, "warehouse")
+        if shielded:
+            env = Shielded(env, shield_of_kind(load_game(path), "online"))
+        env.reset(seed=4)
+        rng, cost = np.random.default_rng(5), 0.0
+        for _ in range(2000):
+            _, _, _, _, info = env.step(tuple(int(a) for a in rng.integers(0, 5, 4)))
+            cost += sum(info["cost"]["collision"])
+            assert not shielded or all(m[0] == 1 for m in info["action_mask"])  # noop is always safe
+        costs.append(cost)
+    assert costs == [30.0, 0.0] and info["interventions"] > 0  # seeded

@@ -95,6 +95,13 @@ class OnlineShield:
             row[0, k] = int(values.get(v, 0))
         return row
 
+    def vector(self, state: Mapping[str, int | bool]) -> np.ndarray:
+        """``state`` (every variable named) as a row in the variable order."""
+        missing = [v for v in self.variables if v not in state]
+        if missing:
+            raise ShieldError(f"the state gives no value to {', '.join(missing)}")
+        return np.array([int(state[v]) for v in self.variables], dtype=np.int64)
+
     # --- one step of a batch ---
 
     def step(self, states: np.ndarray) -> Step:
