@@ -55,6 +55,7 @@ class _Translation:
             back[self.to_shield[-1]] = np.arange(len(env_acts))
             self.to_env.append(back)
         self.width = max(len(a) for a in names)
+        self.identity = all(np.array_equal(idx, np.arange(len(idx))) for idx in self.to_shield)
         variables = getattr(env, "variables", None)
         if variables is not None and set(shield.variables) - set(variables):
             missing = sorted(set(shield.variables) - set(variables))
@@ -71,6 +72,8 @@ class _Translation:
         return out
 
     def joint_to_shield(self, joint: np.ndarray) -> np.ndarray:
+        if self.identity:
+            return joint
         return np.stack([self.to_shield[i][joint[:, i]] for i in range(joint.shape[1])], axis=1)
 
     def joint_to_env(self, joint: np.ndarray, requested: np.ndarray) -> np.ndarray:
@@ -117,7 +120,7 @@ class _ShieldLogic:
         """(joint to take, intervened, outside the region) for env joint actions ``requested``;
         ``env_mask`` (N, agents, actions), the env's own enabled actions, makes ``requested``
         what the env would take (a disabled choice is the env's to replace, not the shield's)."""
-        if env_mask is not None:
+        if env_mask is not None and not env_mask.all():  # all enabled (rware): every choice is the env's
             requested = np.where(Kernel.legal(requested, env_mask)[1], np.argmax(env_mask, axis=2), requested)
         if not self.enforce:
             inside = ~self._step.outside if self._online else self.shield.indices(self._tr.states(S)) >= 0

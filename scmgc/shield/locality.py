@@ -207,7 +207,7 @@ def _robot_tables(game: Game, player_name: str, robot: str, columns: dict[str, i
         local_only(cancel.when, f"cancellation of `{cancel.action}`")
         may = np.broadcast_to(np.asarray(compiler.compile(cancel.when)(local), bool), (n,))
         a, b = actions.index(cancel.action), actions.index(cancel.becomes)
-        real[:, a] = np.where(may, np.where(enabled[:, b], succ[:, b], -1), real[:, a])
+        real[:, a] = np.where(may & enabled[:, a], np.where(enabled[:, b], succ[:, b], -1), real[:, a])
     x, y = local[:, own.index(var(robot, "x"))], local[:, own.index(var(robot, "y"))]
     width = int(highs[own.index(var(robot, "x"))]) + 1
     if (x < 0).any() or (y < 0).any():

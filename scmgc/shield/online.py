@@ -81,7 +81,7 @@ class OnlineShield:
 
     @property
     def stay(self) -> np.ndarray:
-        return np.array([t.stay for t in self.tables.robots], np.int64)
+        return self._flat.stay
 
     def summary(self) -> str:
         local = sum(t.enabled.shape[0] for t in self.tables.robots)
@@ -114,17 +114,15 @@ class OnlineShield:
         raw = np.where(((own >= flat.lows) & (own <= flat.highs)).all(axis=2),
                        ((own - flat.lows) * flat.strides).sum(axis=2) + flat.offsets, -1)
         codes = np.maximum(raw, 0)
-        cur, enabled = flat.cell[codes], flat.enabled[codes]
-        taken, cancelled = flat.taken[codes], flat.cancelled[codes]
+        cur, looked = flat.cell[codes], flat.lookup[codes]  # (B, n, 2, A): cells as taken, as cancelled
+        taken, cancelled = looked[:, :, 0], looked[:, :, 1]
+        enabled = cancelled >= 0  # not enabled, or cancelled into an action that is not: never allowed
         B, A = len(S), enabled.shape[2]
-        enabled &= cancelled >= 0  # cancelled into an action that is not enabled: never allowed
-        x, y = np.divmod(cur, self.tables.width)[::-1]
-        dist = np.abs(x[:, :, None] - x[:, None, :]) + np.abs(y[:, :, None] - y[:, None, :])
         upper = flat.upper
-        same = ((dist == 0) & upper).any(axis=(1, 2))
+        same = ((cur[:, :, None] == cur[:, None, :]) & upper).any(axis=(1, 2))
         swapped = S[:, self.tables.swap_columns].any(axis=1) if len(self.tables.swap_columns) else np.zeros(B, bool)
         outside = same | swapped | (raw < 0).any(axis=1)  # out of the model's ranges: nothing is known safe
-        near = (dist <= 2 * self.tables.reach) & upper
+        near = flat.near[cur[:, :, None], cur[:, None, :]] & upper
         near[outside] = False
         pb, pa, pc = np.nonzero(near)
         conflict = np.zeros((len(pb), A, A), bool)
@@ -228,10 +226,10 @@ class _Flat:
     strides: np.ndarray
     offsets: np.ndarray   # (n,)
     cell: np.ndarray
-    enabled: np.ndarray   # (total local states, A)
-    taken: np.ndarray
-    cancelled: np.ndarray
+    lookup: np.ndarray    # (total local states, 2, A): cell as taken, as cancelled (-1: not allowed)
     upper: np.ndarray     # (n, n): robot pairs a < b
+    stay: np.ndarray      # (n,)
+    near: np.ndarray      # (cells, cells): within 2 * reach (Manhattan), close enough to meet in one step
 
     @staticmethod
     def of(tables: StepTables) -> "_Flat":
@@ -244,10 +242,16 @@ class _Flat:
             out[:, :table.shape[1]] = np.where(table >= 0, t.cell[np.maximum(table, 0)], -1)
             return out
 
-        enabled = np.concatenate([np.pad(t.enabled, ((0, 0), (0, A - t.enabled.shape[1]))) for t in robots])
+        taken = np.concatenate([np.where(cells(t, t.real) >= 0, cells(t, t.succ), -1) for t in robots])
+        lookup = np.stack([taken, np.concatenate([cells(t, t.real) for t in robots])], axis=1)
         return _Flat(np.stack([t.columns for t in robots]), np.stack([t.lows for t in robots]),
                      np.stack([t.highs for t in robots]), np.stack([t.strides for t in robots]), offsets,
-                     np.concatenate([t.cell for t in robots]), enabled,
-                     np.concatenate([cells(t, t.succ) for t in robots]),
-                     np.concatenate([cells(t, t.real) for t in robots]),
-                     np.triu(np.ones((len(robots), len(robots)), bool), 1))
+                     np.concatenate([t.cell for t in robots]), lookup,
+                     np.triu(np.ones((len(robots), len(robots)), bool), 1), np.array([t.stay for t in robots], np.int64),
+                     _near(tables))
+
+
+def _near(tables: StepTables) -> np.ndarray:
+    cells = int(max(t.cell.max() for t in tables.robots)) + 1
+    y, x = np.divmod(np.arange(cells), tables.width)
+    return np.abs(x[:, None] - x[None, :]) + np.abs(y[:, None] - y[None, :]) <= 2 * tables.reach
