@@ -11,7 +11,9 @@ Per spec (rware-tiny-2ag ... rware-large-19ag):
 - ``cost``: the collision cost summed over the shielded steps timed and ``--safety-steps`` more
   (issue 17: 0), and ``steps`` how many shielded env steps that was.
 
-Each rate is the best of ``--repeats`` runs, plain and shielded interleaved in one process.
+Each rate is the best of ``--repeats`` runs, plain and shielded interleaved in one process, over
+the process's CPU time (``time.process_time``): on a machine shared with other work, wall time
+measures the neighbours as much as the code (``--wall`` uses it anyway).
 
 Usage::
 
@@ -62,7 +64,7 @@ def _in_turn(env, rng: np.random.Generator) -> np.ndarray:
     return joint
 
 
-def measure(name: str, B: int, steps: int, repeats: int, safety_steps: int) -> dict:
+def measure(name: str, B: int, steps: int, repeats: int, safety_steps: int, clock=time.process_time) -> dict:
     from scmgc.envs import ShieldedVector, make_env
     from scmgc.frontend import load_game
     from scmgc.shield.online import OnlineShield
@@ -79,15 +81,15 @@ def measure(name: str, B: int, steps: int, repeats: int, safety_steps: int) -> d
     cost, done = 0.0, 0
     for _ in range(repeats):
         actions = rng.integers(0, 5, (steps, B, n))
-        t = time.perf_counter()
+        t = clock()
         for a in actions:
             plain.step(a)
-        best_plain = max(best_plain, steps * B / (time.perf_counter() - t))
-        t = time.perf_counter()
+        best_plain = max(best_plain, steps * B / (clock() - t))
+        t = clock()
         for _ in range(steps):
             _, _, _, _, info = shielded.step(_in_turn(shielded, rng))
             cost += float(np.sum(info["cost"]["collision"]))
-        best_shielded = max(best_shielded, steps * B / (time.perf_counter() - t))
+        best_shielded = max(best_shielded, steps * B / (clock() - t))
         done += steps * B
     while done < safety_steps:
         _, _, _, _, info = shielded.step(_in_turn(shielded, rng))
@@ -107,15 +109,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--specs", default=",".join(SPECS))
     ap.add_argument("--quick", action="store_true", help="two specs, few steps")
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--wall", action="store_true", help="rates over wall-clock time, not CPU time")
     args = ap.parse_args(argv)
     specs = ["rware-tiny-2ag", "rware-large-19ag"] if args.quick else args.specs.split(",")
     steps, repeats = (5, 1) if args.quick else (args.steps, args.repeats)
     columns = ("spec", "robots", "setup_s", "setup_mb", "plain/s", "shielded/s", "ratio", "steps", "cost")
-    print(f"B = {args.batch}; env steps per second (copies x vector steps), best of {repeats}")
+    clock = "wall-clock" if args.wall else "CPU"
+    print(f"B = {args.batch}; env steps per {clock} second (copies x vector steps), best of {repeats}")
     print("  ".join(f"{c:>16}" if i == 0 else f"{c:>10}" for i, c in enumerate(columns)))
     rows = []
     for name in specs:
-        row = measure(name, args.batch, steps, repeats, args.safety_steps)
+        row = measure(name, args.batch, steps, repeats, args.safety_steps,
+                      time.perf_counter if args.wall else time.process_time)
         rows.append(row)
         print("  ".join(f"{row[c]:>16}" if i == 0 else f"{row[c]:>10}" for i, c in enumerate(columns)), flush=True)
     if args.json:

@@ -66,6 +66,8 @@ class _Translation:
         return S if self.columns is None else S[:, self.columns]
 
     def env_masks(self, shield_masks: np.ndarray) -> np.ndarray:
+        if self.identity and shield_masks.shape[2] == self.width:
+            return shield_masks
         out = np.zeros(shield_masks.shape[:2] + (self.width,), bool)
         for i, idx in enumerate(self.to_shield):
             out[:, i, :len(idx)] = shield_masks[:, i, idx]
@@ -110,6 +112,8 @@ class _ShieldLogic:
         if not self._online:
             raise SpecError("conditional masks come from an online shield (--shield-kind online)")
         mask = self.shield.conditional(self._step, k, self._tr.joint_to_shield(np.asarray(chosen, np.int64)))
+        if self._tr.identity and mask.shape[1] == self._tr.width:
+            return mask
         idx = self._tr.to_shield[k]
         out = np.zeros((len(mask), self._tr.width), bool)
         out[:, :len(idx)] = mask[:, idx]

@@ -155,9 +155,9 @@ class OnlineShield:
             o, b = other[p], step.pair_copy[p]
             theirs = np.where(o < k, chosen[b, o], stay[o])
             bad = step.conflict[p, :, theirs] if first else step.conflict[p, theirs, :]
-            hit = np.zeros_like(mask)
-            np.logical_or.at(hit, b, bad)
-            mask &= ~hit
+            # pairs come copy by copy (np.nonzero's order): OR each copy's rows together
+            starts = np.flatnonzero(np.r_[True, b[1:] != b[:-1]])
+            mask[b[starts]] &= ~np.logical_or.reduceat(bad, starts, axis=0)
         mask[step.outside] = False
         return mask
 
