@@ -80,6 +80,8 @@ class _Translation:
 
     def joint_to_env(self, joint: np.ndarray, requested: np.ndarray) -> np.ndarray:
         # an idle player (-1) keeps what the agent asked for: the env ignores it there
+        if self.identity:
+            return np.where(joint >= 0, joint, requested)
         return np.stack([np.where(joint[:, i] >= 0, self.to_env[i][np.maximum(joint[:, i], 0)], requested[:, i])
                          for i in range(joint.shape[1])], axis=1)
 
@@ -97,7 +99,8 @@ class _ShieldLogic:
     def _masks(self, S: np.ndarray) -> np.ndarray:
         if self._online:
             self._step = self.shield.step(self._tr.states(S))
-            return self._tr.env_masks(self.shield.masks(None, self._step))
+            self._first = self.shield.masks(None, self._step)  # agent 0's conditional mask too
+            return self._tr.env_masks(self._first)
         return self._tr.env_masks(self.shield.masks(self._tr.states(S)))
 
     @property
@@ -111,7 +114,10 @@ class _ShieldLogic:
         shields only: a full-model shield's masks are per state, not per choice."""
         if not self._online:
             raise SpecError("conditional masks come from an online shield (--shield-kind online)")
-        mask = self.shield.conditional(self._step, k, self._tr.joint_to_shield(np.asarray(chosen, np.int64)))
+        if k == 0:  # nothing chosen before: everyone else stays
+            mask = self._first[:, 0]
+        else:
+            mask = self.shield.conditional(self._step, k, self._tr.joint_to_shield(np.asarray(chosen, np.int64)))
         if self._tr.identity and mask.shape[1] == self._tr.width:
             return mask
         idx = self._tr.to_shield[k]
