@@ -226,3 +226,19 @@ def test_the_single_env_wrapper_takes_the_online_shield():
             assert not shielded or all(m[0] == 1 for m in info["action_mask"])  # noop is always safe
         costs.append(cost)
     assert costs == [30.0, 0.0] and info["interventions"] > 0  # seeded
+
+
+@pytest.mark.parametrize("args, message", [
+    (["specs/paper-warehouse.scmg", "--shield-kind", "online"], "robot r1 has no action that is enabled in every state"),
+    (["specs/rware-tiny-2ag.scmg", "--config", "{cfg}"], "`shield_kind` of `train scpo` is one of auto, online, full, not 'half'"),
+])
+def test_train_refuses_an_online_shield_it_cannot_give_with_the_reason(tmp_path, args, message):
+    from click.testing import CliRunner
+
+    from scmgc.cli import main
+
+    (tmp_path / "cfg.yaml").write_text("shield_kind: half\n")
+    args = [a.format(cfg=tmp_path / "cfg.yaml") for a in args]
+    run = CliRunner().invoke(main, ["train", str(ROOT / args[0]), *args[1:], "--steps", "64", "--envs", "2",
+                                    "--seeds", "0", "--out", str(tmp_path / "runs")])
+    assert run.exit_code == 2 and message in run.output and "Traceback" not in run.output
