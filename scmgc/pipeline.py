@@ -100,12 +100,16 @@ def run_main_job(spec: Path, defines: dict[str, str], outdir: Path, echo, train_
 
 
 def write_shield(spec: str | Path, output: str | Path, horizon: int | None = None, init: str | Path | None = None,
-                 defines: dict[str, str] | None = None):
-    """``scmgc shield SPEC -o shield.npz [--horizon k --init snapshot.json]``: the shield of the
-    spec's (or PRISM model's) safety properties, written to ``output``; returns the Shield."""
+                 defines: dict[str, str] | None = None, kind: str = "full"):
+    """``scmgc shield SPEC -o shield.npz [--horizon k --init snapshot.json] [--shield-kind K]``: the
+    shield of the spec's (or PRISM model's) safety properties, written to ``output`` (a full-model
+    shield; an online one is checked and returned, with nothing to write); returns the shield."""
     from scmgc.passes.runtime_snapshot import at_runtime
-    from scmgc.shield import shield_for_game
+    from scmgc.shield import shield_for_game, shield_of_kind
 
+    if kind != "full" and (horizon is not None or init is not None):
+        raise SpecError(f"--shield-kind {kind} is a shield for every state; --horizon and --init build a runtime "
+                        f"shield of the full model", hint="drop --horizon/--init, or use --shield-kind full")
     game = load(Path(spec), defines)
     if init is not None:  # checked as `check --init` checks it: the spec's robots, walls and shelves too
         warehouse = None
@@ -114,8 +118,9 @@ def write_shield(spec: str | Path, output: str | Path, horizon: int | None = Non
 
             warehouse = check(Path(spec), defines).warehouse
         game = at_runtime(game, Path(init), None, warehouse)
-    shield = shield_for_game(game, horizon)
-    shield.save(output)
+    shield = shield_for_game(game, horizon) if kind == "full" else shield_of_kind(game, kind)
+    if getattr(shield, "kind", "full") != "online":
+        shield.save(output)
     return shield
 
 

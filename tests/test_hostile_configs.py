@@ -12,7 +12,7 @@ from click.testing import CliRunner
 from scmgc.cli import main
 from scmgc.diagnostics import SpecError
 from scmgc.train import registry
-from scmgc.train.config import resolve, settings_table
+from scmgc.train.config import FIELD_CHOICES, resolve, settings_table
 from scmgc.train.config_check import Dims, check_memory, estimate_bytes
 from scmgc.train.config_ranges import RANGES
 
@@ -138,7 +138,8 @@ def test_the_documented_settings_are_the_table():
     doc = (ROOT / "docs" / "training.md").read_text(encoding="utf-8")
     rows = settings_table()
     booleans = {"shield", "value_norm", "standardise_rewards"}  # true or false: no range
-    assert set(name for name, *_ in rows) == set(RANGES) | booleans
+    words = set(FIELD_CHOICES)  # one of a few words: no range
+    assert set(name for name, *_ in rows) == set(RANGES) | booleans | words
     for row in (f"| `{name}` | {kind} | {accepted} |" for name, kind, accepted, _ in rows):
         assert row in doc, row
 

@@ -12,6 +12,12 @@ an (B, n_vars) array in the model's variable order) and the shield's safe joint 
   wrapper was made. A state outside the shield's region (none of its joint actions is known safe,
   e.g. past a runtime shield's horizon) is passed through, marked ``info["unshielded"]``.
 
+With an online shield (:class:`scmgc.shield.online.OnlineShield`, docs/shields.md) the mask of
+each agent is its actions that are safe beside every other agent staying, enforcement keeps the
+agents' choices in turn where they stay safe (else the agent stays), and
+``conditional_mask(k, chosen)`` gives agent k's safe actions beside the choices of agents 0..k-1:
+what a sampler that lets agents choose in turn reads (:mod:`scmgc.train.collector`).
+
 Env action ``a`` of agent ``i`` is the model action ``env.model_actions[i][a]`` where the env
 names them (the model env does; the warehouse env maps its action order), else the shield's own
 index ``a``; agents are the shield's players, one to one and in order.
@@ -24,6 +30,7 @@ import numpy as np
 from gymnasium.vector import VectorEnv, VectorWrapper
 
 from scmgc.diagnostics import SpecError
+from scmgc.shield.online import OnlineShield
 from scmgc.shield.shield import Shield
 from scmgc.verify.kernel import Kernel
 
@@ -48,6 +55,7 @@ class _Translation:
             back[self.to_shield[-1]] = np.arange(len(env_acts))
             self.to_env.append(back)
         self.width = max(len(a) for a in names)
+        self.identity = all(np.array_equal(idx, np.arange(len(idx))) for idx in self.to_shield)
         variables = getattr(env, "variables", None)
         if variables is not None and set(shield.variables) - set(variables):
             missing = sorted(set(shield.variables) - set(variables))
@@ -58,16 +66,22 @@ class _Translation:
         return S if self.columns is None else S[:, self.columns]
 
     def env_masks(self, shield_masks: np.ndarray) -> np.ndarray:
+        if self.identity and shield_masks.shape[2] == self.width:
+            return shield_masks
         out = np.zeros(shield_masks.shape[:2] + (self.width,), bool)
         for i, idx in enumerate(self.to_shield):
             out[:, i, :len(idx)] = shield_masks[:, i, idx]
         return out
 
     def joint_to_shield(self, joint: np.ndarray) -> np.ndarray:
+        if self.identity:
+            return joint
         return np.stack([self.to_shield[i][joint[:, i]] for i in range(joint.shape[1])], axis=1)
 
     def joint_to_env(self, joint: np.ndarray, requested: np.ndarray) -> np.ndarray:
         # an idle player (-1) keeps what the agent asked for: the env ignores it there
+        if self.identity:
+            return np.where(joint >= 0, joint, requested)
         return np.stack([np.where(joint[:, i] >= 0, self.to_env[i][np.maximum(joint[:, i], 0)], requested[:, i])
                          for i in range(joint.shape[1])], axis=1)
 
@@ -75,27 +89,59 @@ class _Translation:
 class _ShieldLogic:
     """The batched mask and enforcement both wrappers apply."""
 
-    def _init_shield(self, shield: Shield, enforce: bool, target) -> None:
+    def _init_shield(self, shield: Shield | OnlineShield, enforce: bool, target) -> None:
         self.shield, self.enforce = shield, enforce
         self._tr = _Translation(target, shield)
         self.interventions = 0
+        self._online = isinstance(shield, OnlineShield)
+        self._step = None  # the online shield's check of the current states
 
     def safe_masks(self, S: np.ndarray) -> np.ndarray:
-        """(N, agents, actions): per agent, the env actions some safe joint action gives it in model states ``S``."""
+        """(N, agents, actions): per agent, the env actions some safe joint action gives it in model states ``S``
+        (an online shield: agent 0's given nobody moved yet, the others' given the rest stay)."""
+        if self._online:
+            self._step = self.shield.step(self._tr.states(S))
+            self._first = self.shield.masks(None, self._step)  # agent 0's conditional mask too
+            return self._tr.env_masks(self._first)
         return self._tr.env_masks(self.shield.masks(self._tr.states(S)))
+
+    @property
+    def in_turn(self) -> bool:
+        """Whether agents should choose in turn (:meth:`conditional_mask`): an online shield."""
+        return self._online
+
+    def conditional_mask(self, k: int, chosen: np.ndarray) -> np.ndarray:
+        """(B, actions) bool: agent ``k``'s safe env actions beside ``chosen`` ((B, agents) env
+        actions; those of agents before ``k`` are read) and every later agent staying. Online
+        shields only: a full-model shield's masks are per state, not per choice."""
+        if not self._online:
+            raise SpecError("conditional masks come from an online shield (--shield-kind online)")
+        if k == 0:  # nothing chosen before: everyone else stays
+            mask = self._first[:, 0]
+        else:
+            mask = self.shield.conditional(self._step, k, self._tr.joint_to_shield(np.asarray(chosen, np.int64)))
+        if self._tr.identity and mask.shape[1] == self._tr.width:
+            return mask
+        idx = self._tr.to_shield[k]
+        out = np.zeros((len(mask), self._tr.width), bool)
+        out[:, :len(idx)] = mask[:, idx]
+        return out
 
     def safe_joint(self, S: np.ndarray, requested: np.ndarray, env_mask: np.ndarray | None
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(joint to take, intervened, outside the region) for env joint actions ``requested``;
         ``env_mask`` (N, agents, actions), the env's own enabled actions, makes ``requested``
         what the env would take (a disabled choice is the env's to replace, not the shield's)."""
-        if env_mask is not None:
+        if env_mask is not None and not env_mask.all():  # all enabled (rware): every choice is the env's
             requested = np.where(Kernel.legal(requested, env_mask)[1], np.argmax(env_mask, axis=2), requested)
         if not self.enforce:
-            inside = self.shield.indices(self._tr.states(S)) >= 0
+            inside = ~self._step.outside if self._online else self.shield.indices(self._tr.states(S)) >= 0
             return requested, np.zeros(len(S), bool), ~inside
         wanted = self._tr.joint_to_shield(requested)
-        safe, inside = self.shield.closest(self._tr.states(S), wanted)
+        if self._online:
+            safe, inside = self.shield.repair(None, wanted, self._step)
+        else:
+            safe, inside = self.shield.closest(self._tr.states(S), wanted)
         changed = inside & (safe != wanted).any(axis=1)
         # an idle player's choice never counts as a change
         changed &= ((safe != wanted) & (safe >= 0)).any(axis=1)

@@ -35,6 +35,10 @@ def config_fields(cls: type) -> dict[str, dataclasses.Field]:
     return {f.name: f for f in fields(cls)}
 
 
+#: The settings that take one of a few words.
+FIELD_CHOICES: dict[str, tuple[str, ...]] = {"shield_kind": ("auto", "online", "full")}
+
+
 def _coerce(algo: str, name: str, value: Any, default: Any) -> Any:
     """``value`` as the type of the field's default, in the field's range, or a clear error."""
     what = f"`{name}` of `train {algo}`"
@@ -62,6 +66,11 @@ def _coerce(algo: str, name: str, value: Any, default: Any) -> Any:
         if accepted:
             raise SpecError(f"{what} must be {accepted}, not {brief(value)}")
         return value
+    if isinstance(default, str):
+        choices = FIELD_CHOICES.get(name, ())
+        if isinstance(value, str) and (not choices or value in choices):
+            return value
+        raise SpecError(f"{what} is one of {', '.join(choices)}, not {brief(value)}")
     if isinstance(default, tuple):
         items = value if isinstance(value, (list, tuple)) else [value]
         if not all(isinstance(v, int) and not isinstance(v, bool) for v in items):
@@ -230,6 +239,8 @@ def settings_table() -> list[tuple[str, str, str, str]]:
                 kind, accepted = ("integer" if isinstance(default, int) else "number"), rng.describe(type(default))
                 if f.name in MEMORY_SIZED:
                     accepted += " that fits in memory"
+            elif isinstance(default, str):
+                kind, accepted = "word", ", ".join(FIELD_CHOICES[f.name])
             elif isinstance(default, tuple):
                 kind, accepted = "list of integers", f"1 to {MAX_SEEDS} seeds, each {rng.describe(int)}"
             else:

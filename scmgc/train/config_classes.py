@@ -26,6 +26,9 @@ class CommonConfig:
     """Width of the two hidden layers of every actor and critic."""
     shield: bool = False
     """Mask unsafe joint actions with the verified shield during rollouts and evaluation."""
+    shield_kind: str = "auto"
+    """Which shield (docs/shields.md): online (one-step check; refused where its lemma fails), full
+    (the whole model's winning region), auto (online where the lemma holds, else full)."""
     max_steps: int = 500
     """Episode length of the env (truncation)."""
     checkpoint_every: int = 50

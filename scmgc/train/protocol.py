@@ -22,6 +22,10 @@ class JointPolicy(Protocol):
         """(agents, N, actions) log-probabilities from per-agent ``obs`` (agents, N, d) and
         ``mask`` (agents, N, actions); a masked action has probability 0."""
 
+    def agent_logits(self, i: int, obs: torch.Tensor) -> torch.Tensor:
+        """(N, actions) unmasked logits of agent ``i`` from its ``obs`` (N, d): what agents that
+        choose in turn (under an online shield) sample from, one agent at a time."""
+
 
 @runtime_checkable
 class TrainingAlgorithm(Protocol):

@@ -244,7 +244,7 @@ def verify(spec: Path, env_kind: str, cfg, seed: int, game: Game, actors: JointP
     the run was), so a training run's own env and random streams are untouched."""
     from scmgc.train.collector import build_env, cost_info
 
-    env = build_env(spec, env_kind, min(cfg.num_envs, episodes), cfg.shield, cfg.max_steps, game)
+    env = build_env(spec, env_kind, min(cfg.num_envs, episodes), cfg.shield, cfg.max_steps, game, cfg.shield_kind)
     checks = []
     if env_kind == "model":
         checks += check_induced(game, actors, encoder, cfg.max_steps, getattr(env, "shield", None))
