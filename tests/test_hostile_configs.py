@@ -117,7 +117,7 @@ def test_sweep_refuses_the_config_as_train_does(tmp_path):
 @pytest.mark.parametrize("algo", registry.names())
 def test_every_setting_has_a_range_and_every_default_is_in_it(algo):
     cfg = registry.lookup(algo).config()
-    assert sorted(k for k, v in vars(cfg).items() if k not in RANGES and not isinstance(v, bool)) == []
+    assert sorted(k for k, v in vars(cfg).items() if k not in RANGES and k not in FIELD_CHOICES and not isinstance(v, bool)) == []
     assert resolve(algo, {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(cfg).items()}) == cfg
 
 

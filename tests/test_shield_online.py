@@ -230,7 +230,7 @@ def test_the_single_env_wrapper_takes_the_online_shield():
 
 @pytest.mark.parametrize("args, message", [
     (["specs/paper-warehouse.scmg", "--shield-kind", "online"], "robot r1 has no action that is enabled in every state"),
-    (["specs/rware-tiny-2ag.scmg", "--config", "{cfg}"], "`shield_kind` of `train scpo` is one of auto, online, full, not 'half'"),
+    (["specs/rware-tiny-2ag.scmg", "--config", "{cfg}"], "`shield_kind` of `train scpo` is one of auto, online, full, not \"half\""),
 ])
 def test_train_refuses_an_online_shield_it_cannot_give_with_the_reason(tmp_path, args, message):
     from click.testing import CliRunner
