@@ -20,6 +20,9 @@ PRINT_CASES = [
     (Binary("*", Binary("+", x, y), Lit(2)), "(x + y) * 2"),
     (Binary("-", x, Binary("-", y, Lit(1))), "x - (y - 1)"),
     (Binary("-", Binary("-", x, y), Lit(1)), "x - y - 1"),
+    (Binary("+", Binary("-", x, y), Lit(1)), "x - y + 1"),
+    (Binary("-", Binary("+", x, y), Binary("-", a, b)), "x + y - (a - b)"),
+    (Binary("&", Binary("&", Binary("|", a, b), a), Binary("&", b, a)), "(a | b) & a & (b & a)"),
     (Binary("=", Binary("+", x, Lit(1)), y), "x + 1 = y"),
     (Binary("&", Binary("|", a, b), Unary("!", Binary("=", x, Lit(1)))), "(a | b) & !(x = 1)"),
     (Unary("!", a), "!a"),
@@ -45,6 +48,15 @@ PRINT_CASES = [
 @pytest.mark.parametrize(("expr", "text"), PRINT_CASES, ids=[t for _, t in PRINT_CASES])
 def test_print_expr(expr, text):
     assert print_expr(expr) == text
+
+
+def test_a_long_chain_prints_without_exhausting_the_stack():
+    """rware-large-19ag's init: 171 pairwise-distinct conjuncts, each a few frames deep when recursed."""
+    links = [Binary("!=", Ref(f"x{i}"), Lit(i)) for i in range(5000)]
+    chain = links[0]
+    for link in links[1:]:
+        chain = Binary("&", chain, link)
+    assert print_expr(chain) == " & ".join(f"x{i} != {i}" for i in range(5000))
 
 
 def test_print_named_property():

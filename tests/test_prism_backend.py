@@ -429,3 +429,16 @@ def test_the_explorer_sees_the_csg_as_storm_sees_the_mdp():
 
     explored = explore(corridor())
     assert (explored.n_states, explored.n_choices, explored.n_transitions) == (11, 15, 30)
+
+
+@pytest.mark.parametrize("target", ["to-mdp", "to-smg"])
+def test_a_derived_target_past_its_joint_moves_is_refused_before_it_is_built(target):
+    """rware-large-19ag's 6^19 joint moves were built as a list until memory ran out (the process
+    was killed); 8 robots' 390,625 are refused at once with the count and the way out."""
+    from pathlib import Path
+
+    from scmgc.frontend import load_game
+
+    game = load_game(Path(__file__).resolve().parents[1] / "specs" / "rware-large-8ag.scmg")
+    with pytest.raises(SpecError, match=r"enumerates every joint move: 390,625 for 8 players, past the 100,000"):
+        run_passes(game, [target])

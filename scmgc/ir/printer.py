@@ -82,9 +82,19 @@ def _(e: Binary) -> tuple[str, int]:
     prec = BINARY_PRECEDENCE[e.op]
     relational = prec in (BINARY_PRECEDENCE["="], BINARY_PRECEDENCE["<"])
     right_assoc = e.op == "=>"
-    left = _wrap(e.left, prec, strict=relational or right_assoc)
-    right = _wrap(e.right, prec, strict=relational or not right_assoc)
-    return f"{left} {e.op} {right}", prec
+    if relational or right_assoc:
+        left = _wrap(e.left, prec, strict=True)
+        right = _wrap(e.right, prec, strict=relational or not right_assoc)
+        return f"{left} {e.op} {right}", prec
+    # A left-leaning chain of one operator (`a & b & ... & z`: the init of many robots, pairwise
+    # distinct cells) is walked in a loop, not recursed into: hundreds of links exhaust the stack.
+    # The text is the recursion's: the leftmost operand bare at this precedence, the others strict.
+    op, rights = e.op, []
+    while isinstance(e, Binary) and e.op == op:
+        rights.append(e.right)
+        e = e.left
+    parts = [_wrap(e, prec)] + [_wrap(r, prec, strict=True) for r in reversed(rights)]
+    return f" {op} ".join(parts), prec
 
 
 @_print.register

@@ -54,6 +54,8 @@ from scmgc.passes import register
 #: A joint move: for each player (in game order), its action, or None when it idles.
 Move = tuple[str | None, ...]
 JOINT_SEPARATOR = "__"
+#: The most joint moves the derived targets enumerate (6 robots with 5 actions and idling: 46,656).
+MAX_JOINT_MOVES = 100_000
 
 
 def joint_moves(game: Game, players: Players) -> list[Move]:
@@ -64,6 +66,14 @@ def joint_moves(game: Game, players: Players) -> list[Move]:
         players.actions[p] + ((None,) if players.can_idle(game, p) else ())
         for p in players.names
     ]
+    count = 1
+    for o in options:
+        count *= len(o)
+    if count > MAX_JOINT_MOVES:  # refused before the product is built: 19 robots' 6^19 would exhaust memory
+        raise SpecError(f"deriving the mdp or smg target enumerates every joint move: {count:,} for "
+                        f"{len(options)} players, past the {MAX_JOINT_MOVES:,} it can build",
+                        hint="keep the csg target for this many players (targets csg), or check it "
+                             "at runtime on a snapshot (check --init SNAPSHOT --horizon K)")
     moves = list(itertools.product(*options))
     free_running = any(not c.actions for m in game.modules if players.owner(m.name) is None for c in m.commands)
     return [m for m in moves if any(a is not None for a in m) or free_running]
