@@ -172,7 +172,7 @@ def tamper(path: Path, where: str, value) -> None:
 
 #: Fields of the trainer's and the collector's state that only resuming checks against live objects
 #: (the others run_folder checks on reading any checkpoint).
-TRAINERS_OWN = ("collector/env_steps", "pending/costs", "collector/episodes/costs", "collector/episodes/lengths",
+TRAINERS_OWN = ("collector/env_steps", "window/costs", "collector/episodes/costs", "collector/episodes/lengths",
                 "collector/env/sim/pos/dtype", "collector/env/autoreset")
 
 
@@ -182,7 +182,9 @@ TRAINERS_OWN = ("collector/env_steps", "pending/costs", "collector/episodes/cost
     ("updates", 7, "field `updates` is 7, not 3 as the file name says"),
     ("format", "scmgc-checkpoint/1", "is not a checkpoint of this scmgc"),
     ("episodes", "many", "field `episodes` is a str, not an integer"),
-    ("pending/returns", ["x"], "field `pending`"),
+    ("window/returns", ["x"], "field `window` is not costs, lengths, returns"),
+    ("window/lengths", [2.5], "field `window` is not costs, lengths, returns"),
+    ("elapsed", "long", "field `elapsed` is 'long', not a number of seconds"),
     ("collector/env_steps", "1e9", "field `collector.env_steps` is str, not an integer"),
     ("collector/obs/dtype", "|O", "field `collector.obs` has dtype '|O', not a numeric numpy dtype"),
     ("collector/obs/shape", [10 ** 12], "field `collector.obs` has"),
@@ -193,7 +195,7 @@ TRAINERS_OWN = ("collector/env_steps", "pending/costs", "collector/episodes/cost
     ("algorithm/actors", {}, "does not fit run"),
     ("algorithm/optimizer/state/0/exp_avg", torch.zeros(1), "field `algorithm.optimizer.state[0.0].exp_avg` has shape"),
     ("algorithm/optimizer/state/0/exp_avg_sq", "big", "field `algorithm.optimizer.state[0.0].exp_avg_sq` is a str"),
-    ("pending/costs", [[0.0, 1.0]], "field `pending.costs` is not a list of 1 numbers per episode"),
+    ("window/costs", [[0.0, 1.0]], "field `window.costs` is not a list of 1 numbers per episode"),
     ("collector/episodes/costs", [[]], "field `collector.episodes.costs` is not a list of 1 numbers"),
     ("collector/episodes/lengths", [-4], "field `collector.episodes.lengths`"),
 ])
@@ -207,7 +209,7 @@ def test_tampered_checkpoint_fields_are_named(work, where, value, message):
         code, out = invoke(*args)
         if where in TRAINERS_OWN and name == "simulate":
             # a policy is loaded with its algorithm's state only (scmgc.train.load_policy): the
-            # collector's state and the pending rows are training's, never read by simulate
+            # collector's state and the episode window are training's, never read by simulate
             assert code == 0, out
             continue
         assert code == 2 and message in out and "update_3.pt" in out, (name, out)

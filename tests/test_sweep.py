@@ -18,6 +18,7 @@ from click.testing import CliRunner
 
 from scmgc.cli import main
 from scmgc.experiments.sweep import plan, progress_line, run_status
+from scmgc.train.run_folder import TIMING_COLUMNS
 from scmgc.train.trainer import read_progress
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,7 +101,7 @@ def test_a_sweep_extended_in_chunks_equals_one_run(tmp_path, cfg):
 
     def progress(out: Path) -> list[dict]:  # as written (text: NaN rows compare equal), less wall time
         with (out / "seac" / "corridor-2ag-seac-s0" / "progress.csv").open() as f:
-            return [{k: v for k, v in r.items() if k != "sps"} for r in csv.DictReader(f)]
+            return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]
 
     for steps in (120, 400):  # a chunk that ends mid-episode (episodes are 20 steps and a reset step)
         sweep(tmp_path / "chunked", steps)

@@ -25,6 +25,7 @@ import torch
 
 from scmgc.train import trainer as T
 from scmgc.train.config import resolve
+from scmgc.train.run_folder import TIMING_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
 CORRIDOR = ROOT / "examples" / "corridor-2ag.scmg"
@@ -67,7 +68,7 @@ def tiny_run(algo: str, env: str, out: Path) -> dict:
     tr.train()
     with (tr.run / "progress.csv").open() as f:
         reader = csv.DictReader(f)
-        rows = [{k: v for k, v in r.items() if k != "sps"} for r in reader]
+        rows = [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in reader]
     state = tr.algorithm.state_dict()
     # the column order too: a resumed run appends its rows under the header already written
     return {"header": list(reader.fieldnames), "rows": rows, "state_sha256": digest(state),
@@ -89,5 +90,5 @@ def test_tiny_run_is_unchanged(algo, env, golden, tmp_path):
         GOLDEN.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
         return
     want = golden[f"{algo}/{env}"]
-    assert got["header"] == want["header"] and got["rows"] == want["rows"]
     assert (got["actor_sum"], got["state_sha256"]) == (want["actor_sum"], want["state_sha256"])
+    assert got["header"] == want["header"] and got["rows"] == want["rows"]

@@ -12,6 +12,7 @@ import torch
 
 from scmgc.diagnostics import SpecError
 from scmgc.train import run_folder, trainer as T
+from scmgc.train.run_folder import TIMING_COLUMNS
 from scmgc.train.config import read_yaml, resolve, spec_train_block
 
 CORRIDOR = Path(__file__).resolve().parents[1] / "examples" / "corridor-2ag.scmg"
@@ -30,7 +31,7 @@ def config(algo: str, seed_steps: int | None = None):
 
 def rows(run: Path) -> list[dict]:
     with (run / "progress.csv").open() as f:
-        return [{k: v for k, v in r.items() if k != "sps"} for r in csv.DictReader(f)]
+        return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]
 
 
 def params(tr: T.Trainer) -> list[torch.Tensor]:

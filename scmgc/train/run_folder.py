@@ -42,6 +42,8 @@ REPORT_NAME = re.compile(r"update_(0|[1-9][0-9]{0,17})\.json")
 
 #: progress.csv's first columns, in order; the others are ``cost/<name>``, statistics and ``sps``.
 PROGRESS_HEAD = ("updates", "env_steps", "episodes", "mean_return")
+#: The columns that differ between two identical runs (wall-clock time): left out where rows are compared.
+TIMING_COLUMNS = ("time_elapsed", "sps")
 COLUMN = re.compile(r"[A-Za-z_][A-Za-z0-9_./-]*")
 
 SEED_LIMIT = 2 ** 63  # torch.manual_seed's range
@@ -444,17 +446,23 @@ def read_checkpoint(folder: Path, updates: int | None = None) -> Checkpoint:
                    hint="train the run again with this scmgc (`scmgc train SPEC`)")
     if not _is_int(data.get("updates")) or data["updates"] != updates:
         raise _bad(path, f"field `updates` is {_shown(data.get('updates'))}, not {updates} as the file name says")
-    for key, kind in (("algorithm", dict), ("collector", dict), ("pending", dict), ("episodes", int),
+    # "window": the rolling episode window; "pending" (no lengths): checkpoints from before it
+    window_key = "pending" if "pending" in data and "window" not in data else "window"
+    for key, kind in (("algorithm", dict), ("collector", dict), (window_key, dict), ("episodes", int),
                       ("torch_rng", torch.Tensor)):
         if not isinstance(data.get(key), kind) or isinstance(data.get(key), bool):
             raise _bad(path, f"field `{key}` is a {type(data.get(key)).__name__}, not {_kind(kind)}")
     if data["episodes"] < 0:
         raise _bad(path, f"field `episodes` is {data['episodes']}, not a non-negative integer")
-    pending = data["pending"]
-    if set(pending) != {"returns", "costs"} or not isinstance(pending["returns"], list) \
-            or not isinstance(pending["costs"], list) or not all(map(_is_number, pending["returns"])) \
-            or not all(isinstance(c, list) and all(map(_is_number, c)) for c in pending["costs"]):
-        raise _bad(path, "field `pending` is not `returns` (a list of numbers) and `costs` (lists of numbers)")
+    if "elapsed" in data and (not _is_number(data["elapsed"]) or not 0 <= data["elapsed"] < math.inf):
+        raise _bad(path, f"field `elapsed` is {_shown(data['elapsed'])}, not a number of seconds")
+    window = data[window_key]
+    fields = {"returns", "costs"} | ({"lengths"} if window_key == "window" else set())
+    if set(window) != fields or not all(isinstance(window[k], list) for k in fields) \
+            or not all(map(_is_number, window["returns"])) \
+            or not all(isinstance(c, list) and all(map(_is_number, c)) for c in window["costs"]) \
+            or not all(_is_int(n) and n >= 0 for n in window.get("lengths", [])):
+        raise _bad(path, f"field `{window_key}` is not " + ", ".join(sorted(fields)) + " (lists of numbers)")
     try:
         state = state_codec.decode({k: v for k, v in data.items() if k != "format"})
     except state_codec.StateError as err:

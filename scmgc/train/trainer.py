@@ -23,6 +23,7 @@ import torch
 
 from scmgc.train import registry, run_folder, run_spec
 from scmgc.train.collector import Collector, CostInfo, build_env, check_episodes, cost_info
+from scmgc.train.episode_window import EpisodeWindow
 from scmgc.train.config import CommonConfig, render_yaml, to_plain
 from scmgc.train.protocol import TrainingAlgorithm
 from scmgc.train.run_folder import read_progress, read_run  # noqa: F401 (their home before run_folder)
@@ -106,8 +107,10 @@ class Trainer:
         self.collector = Collector(env, len(self.costs.names), self.seed)
         self.algorithm: TrainingAlgorithm = registry.lookup(algo).algorithm_class()(cfg, self.collector, self.costs)
         self.updates = 0
-        self._rows_since: dict[str, list] = {"returns": [], "costs": []}
+        self.window = EpisodeWindow(len(self.costs.names))
         self._episodes = 0
+        self._elapsed = 0.0  # seconds trained before this process (a resumed run's earlier ones)
+        self._clock: Callable[[], float] = lambda: 0.0  # seconds trained in this process (set by train)
         self._tb = None  # opened by train(): building a trainer (verify-policy, simulate) writes nothing
         self.spec_choice = run_spec.SpecChoice(self.spec, False, "")  # from_run: the original or the run's copy
 
@@ -160,18 +163,20 @@ class Trainer:
     def state_dict(self) -> dict[str, Any]:
         return {"algorithm": self.algorithm.state_dict(), "collector": self.collector.state_dict(),
                 "torch_rng": torch.get_rng_state(), "episodes": self._episodes,
-                "pending": {k: list(v) for k, v in self._rows_since.items()}}
+                "window": self.window.state_dict(), "elapsed": self._elapsed + self._clock()}
 
     def load(self, state: dict[str, Any]) -> None:
         check_structure(state["algorithm"], self.algorithm.state_dict(), "algorithm")
         check_structure(state["torch_rng"], torch.get_rng_state(), "torch_rng")
         check_structure(state["collector"]["generator"], self.collector.generator.get_state(), "collector.generator")
-        check_episodes(state["pending"]["returns"], state["pending"]["costs"], len(self.costs.names), "pending")
+        window = state["window"] if "window" in state else state["pending"]  # "pending": before the window
+        check_episodes(window["returns"], window["costs"], len(self.costs.names), "window")
         self.algorithm.load_state_dict(state["algorithm"])
         self.collector.load_state_dict(state["collector"])
         torch.set_rng_state(state["torch_rng"])
         self.updates, self._episodes = state["updates"], state["episodes"]
-        self._rows_since = {k: list(v) for k, v in state["pending"].items()}
+        self.window.load_state_dict(window)
+        self._elapsed = float(state.get("elapsed", 0.0))
 
     def restore(self, ckpt: run_folder.Checkpoint) -> None:
         """:meth:`load` a checkpoint read by run_folder, or an error naming it: a checkpoint of
@@ -187,6 +192,7 @@ class Trainer:
         cfg = self.cfg
         bar = _bar(cfg.steps, self.collector.env_steps) if self.progress_bar else None
         start, start_steps = time.perf_counter(), self.collector.env_steps
+        self._clock = lambda: time.perf_counter() - start
         last_row = self.collector.env_steps
         interrupted, sps = False, 0.0
         self._tb = _tensorboard(self.run)
@@ -197,16 +203,14 @@ class Trainer:
                 self.updates += 1
                 eps = self.collector.drain()
                 self._episodes += len(eps.returns)
-                self._rows_since["returns"] += eps.returns
-                self._rows_since["costs"] += eps.costs
+                self.window.add(eps.returns, eps.costs, eps.lengths)
                 sps = (self.collector.env_steps - start_steps) / max(1e-9, time.perf_counter() - start)
                 done = self.collector.env_steps >= cfg.steps
                 if self.collector.env_steps - last_row >= self.log_every or done:
                     row = self._row(stats, sps)
                     last_row = self.collector.env_steps
-                    if bar is not None and not math.isnan(row["mean_return"]):  # NaN: no episode ended
-                        bar.set_postfix_str(f"return {row['mean_return']:.3g} " + " ".join(
-                            f"{n} {row[f'cost/{n}']:.3g}" for n in self.costs.names))
+                    if bar is not None:
+                        bar.set_postfix_str(self._means_text(row, ".3g"))
                 if bar is not None:
                     bar.update(self.collector.env_steps - before)
                 if cfg.verify_every and self.updates % cfg.verify_every == 0:
@@ -235,28 +239,38 @@ class Trainer:
         self.echo(f"verify (update {self.updates}):\n{text}")
 
     def _row(self, stats: dict[str, float], sps: float) -> dict[str, Any]:
-        returns, costs = self._rows_since["returns"], self._rows_since["costs"]
+        """A progress row: the episode window's means (NaN only while ``episodes`` is 0), the
+        algorithm's statistics, the seconds trained so far and this process's env steps/s."""
+        means = self.window.means()
         row: dict[str, Any] = {"updates": self.updates, "env_steps": self.collector.env_steps,
-                               "episodes": self._episodes,
-                               "mean_return": float(np.mean(returns)) if returns else math.nan}
-        for k, name in enumerate(self.costs.names):
-            row[f"cost/{name}"] = float(np.mean([c[k] for c in costs])) if costs else math.nan
+                               "episodes": self._episodes, "mean_return": means["return"]}
+        for name, value in zip(self.costs.names, means["costs"]):
+            row[f"cost/{name}"] = value
+        row["mean_length"] = means["length"]
         row.update({k: float(v) for k, v in stats.items()})
+        row["time_elapsed"] = round(self._elapsed + self._clock(), 1)
         row["sps"] = round(sps, 1)
-        self._rows_since = {"returns": [], "costs": []}
         run_folder.append_progress(self.run, row)
         if self._tb is not None:
             step = self.collector.env_steps
-            if returns:
+            if self._episodes:
                 self._tb.add_scalar("charts/episode_return", row["mean_return"], step)
+                self._tb.add_scalar("charts/episode_length", row["mean_length"], step)
                 for name in self.costs.names:
                     self._tb.add_scalar(f"charts/episode_cost/{name}", row[f"cost/{name}"], step)
             self._tb.add_scalar("charts/SPS", sps, step)
             for k, v in stats.items():
                 self._tb.add_scalar(k, v, step)
-        self.echo(f"update {self.updates}  steps {self.collector.env_steps}  return {row['mean_return']:.4g}  "
-                  + "  ".join(f"{n} {row[f'cost/{n}']:.4g}" for n in self.costs.names) + f"  {sps:.0f} steps/s")
+        self.echo(f"update {self.updates}  steps {self.collector.env_steps}  {self._means_text(row, '.4g')}"
+                  f"  {sps:.0f} steps/s")
         return row
+
+    def _means_text(self, row: dict[str, Any], fmt: str) -> str:
+        """The row's window means for the echo and the progress bar, or why there are none."""
+        if not row["episodes"]:
+            return "no episode finished yet"
+        return "  ".join([f"return {row['mean_return']:{fmt}}", *(f"{n} {row[f'cost/{n}']:{fmt}}" for n in self.costs.names),
+                          f"length {row['mean_length']:{fmt}}"])
 
     def _summary(self, sps: float, interrupted: bool) -> RunResult:
         rows = read_progress(self.run)
