@@ -18,7 +18,7 @@ import click
 from scmgc import __version__
 from scmgc.deadline import TimedOut, deadline
 from scmgc.diagnostics import SOURCES, SpecError, SpecWarning
-from scmgc.progress import log_reporter, reporting
+from scmgc.progress import log_reporter, reporting, verbosity, verbosity_set
 from scmgc.train.registry import names as algorithm_names
 
 EXIT_SPEC_ERROR = 2
@@ -104,7 +104,9 @@ def with_verbosity(fn: Callable) -> Callable:
         level = logger.level
         logger.setLevel(logging.DEBUG if verbose else logging.INFO if show else logging.WARNING)
         try:
-            with warnings.catch_warnings(), reporting(log_reporter(logger) if show else lambda *_: None):
+            mode = "quiet" if quiet else "verbose" if verbose else "normal"
+            with warnings.catch_warnings(), reporting(log_reporter(logger) if show else lambda *_: None), \
+                    verbosity_set(mode):
                 if quiet:
                     warnings.simplefilter("ignore", SpecWarning)
                 return fn(*args, **kwargs)
@@ -304,6 +306,7 @@ def convert_cmd(spec: Path, output: Path | None) -> None:
 @click.option("--resume", type=click.Path(file_okay=False, exists=True, path_type=Path), default=None,
               help="Continue the run in this folder from its latest checkpoint.")
 @reports_spec_errors
+@with_verbosity
 def train_cmd(spec, algo, env, shield, steps, seeds, num_envs, verify_every, config_file, out, resume) -> None:
     """Train SCPO or a baseline on SPEC's env (docs/training.md)."""
     from scmgc.train.command import run_train
@@ -323,6 +326,7 @@ def train_cmd(spec, algo, env, shield, steps, seeds, num_envs, verify_every, con
 @click.option("--episodes", type=COUNT, default=1000, show_default=True, help="Episodes of statistical model checking.")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 @reports_spec_errors
+@with_verbosity
 def verify_policy_cmd(run: Path, updates: int | None, episodes: int, as_json: bool) -> None:
     """Verify a trained policy (Algorithm 1, line 14): the induced chain on the model env, SMC on any env."""
     import json
@@ -330,9 +334,10 @@ def verify_policy_cmd(run: Path, updates: int | None, episodes: int, as_json: bo
     from scmgc.train.command import verify_run
     from scmgc.train.verify_policy import format_checks, report_json
 
-    k, checks, path = verify_run(run, updates, episodes, lambda line: click.echo(line, err=True))
+    note = (lambda line: None) if verbosity() == "quiet" else (lambda line: click.echo(line, err=True))
+    k, checks, path = verify_run(run, updates, episodes, note)
     click.echo(json.dumps(report_json(checks), indent=2) if as_json else f"policy after update {k}:\n{format_checks(checks)}")
-    click.echo(f"wrote {path}", err=True)
+    note(f"wrote {path}")
 
 
 
@@ -407,13 +412,16 @@ def schema_cmd(output: Path | None) -> None:
               help="A YAML config for every run (as scmgc train --config).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("runs"), show_default=True)
 @reports_spec_errors
+@with_verbosity
 def sweep_cmd(spec, algos, seeds, steps, num_envs, backend, address, jobs, log_every, config_file, out) -> None:
     """One training run per (algorithm, seed) of SPEC, in parallel; finished runs are skipped and
     interrupted ones resumed when the sweep is started again (docs/experiments.md)."""
     from scmgc.experiments.sweep import plan, sweep
 
     runs = plan(spec, algos, seeds, out, {"steps": steps, "num_envs": num_envs}, config_file)
-    results = sweep(runs, backend, jobs, address, click.echo, log_every)
+    quiet = verbosity() == "quiet"  # -q: the runs' results only, no progress lines while they train
+    results = sweep(runs, backend, jobs, address, click.echo, log_every,
+                    progress_echo=(lambda line: None) if quiet else click.echo)
     sys.exit(130 if any(r["interrupted"] for r in results) else 0)
 
 
@@ -424,12 +432,15 @@ def sweep_cmd(spec, algos, seeds, steps, num_envs, backend, address, jobs, log_e
 @click.option("--checkpoints", default=None, metavar="1e6,2e6",
               help="Env steps of Table 2's columns (default: five evenly spaced up to the shortest run).")
 @reports_spec_errors
+@with_verbosity
 def report_cmd(runs, outdir, checkpoints) -> None:
     """Table 2 (cost per algorithm at env-step checkpoints) and Figure 6 (return and cost curves)
     of training RUNS (run folders, or folders holding them) in OUTDIR/report.md."""
     from scmgc.experiments.report import parse_checkpoints, write_report
 
-    written = write_report(list(runs), outdir, parse_checkpoints(checkpoints))
+    quiet = verbosity() == "quiet"
+    written = write_report(list(runs), outdir, parse_checkpoints(checkpoints),
+                           warn=(lambda line: None) if quiet else (lambda line: click.echo(f"warning: {line}", err=True)))
     for path in written:
         click.echo(f"wrote {path}")
 
@@ -448,6 +459,7 @@ def report_cmd(runs, outdir, checkpoints) -> None:
 @click.option("--env", "env_kind", type=click.Choice(("warehouse", "model")), default=None,
               help="Env kind (default: the one the run was trained on; for the random policy, the spec's default).")
 @reports_spec_errors
+@with_verbosity
 def simulate_cmd(spec, policy_run, steps, seed, shield, table, gif, env_kind) -> None:
     """The robots' states per step under a learned or random policy (the paper's Figures 5 and 7)."""
     from scmgc.experiments.simulate import run_simulate

@@ -22,6 +22,23 @@ from typing import Callable, Iterator
 Reporter = Callable[[str, dict], None]
 
 _reporter: ContextVar[Reporter | None] = ContextVar("scmgc_progress", default=None)
+#: The command line's ``-q`` / ``-v``: "quiet", "normal" or "verbose" (set by the CLI for a command).
+_verbosity: ContextVar[str] = ContextVar("scmgc_verbosity", default="normal")
+
+
+def verbosity() -> str:
+    """``quiet`` (``-q``: no progress), ``verbose`` (``-v``: progress lines on stderr even when it is
+    not a terminal) or ``normal``; for progress that is not a :func:`report` (a progress bar)."""
+    return _verbosity.get()
+
+
+@contextmanager
+def verbosity_set(mode: str) -> Iterator[None]:
+    token = _verbosity.set(mode)
+    try:
+        yield
+    finally:
+        _verbosity.reset(token)
 
 
 def report(stage: str, **numbers) -> None:

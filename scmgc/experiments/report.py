@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from scmgc.diagnostics import SpecError
-from scmgc.experiments.runs import Run, by_label, read_runs
+from scmgc.experiments.runs import Run, by_label, read_runs, setting_differences
 
 GRID_POINTS = 200
 
@@ -200,12 +200,17 @@ def _shown(path: str) -> str:
 
 
 # -- the report --------------------------------------------------------------------------------
-def write_report(paths: list[Path], outdir: Path, checkpoints: list[int] | None = None) -> list[Path]:
-    """Table 2, Figure 6, cost curves and report.md for the runs at/under ``paths``; the files written."""
+def write_report(paths: list[Path], outdir: Path, checkpoints: list[int] | None = None,
+                 warn=lambda line: None) -> list[Path]:
+    """Table 2, Figure 6, cost curves and report.md for the runs at/under ``paths``; the files
+    written. ``warn`` is told each setting the runs differ in (report.md says so too)."""
     runs = [r for r in read_runs(paths) if r.rows]
     if not runs:
         raise SpecError("none of the runs has a progress row yet", hint="let them train past one log interval")
     groups = by_label(runs)
+    differences = setting_differences(runs)
+    for line in differences:
+        warn(f"the runs are not comparable as they stand: {line}")
     checkpoints = checkpoints or default_checkpoints(runs)
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
@@ -225,6 +230,8 @@ def write_report(paths: list[Path], outdir: Path, checkpoints: list[int] | None 
     md = ["# Training report", "",
           f"Runs: {len(runs)} ({', '.join(f'{k}: {len(v)}' for k, v in groups.items())}) of "
           + ", ".join(f"`{s}`" for s in specs) + ".", "",
+          *([f"**Warning: the runs differ in settings that change what a return or cost is** "
+             f"({'; '.join(differences)}); compare them with care.", ""] if differences else []),
           "## Table 2: average episode cost at env-step checkpoints", "",
           "Also as [CSV](table2.csv). A value is the run's last progress row at or before the "
           "checkpoint; — where no seed reached it.", "", tables,

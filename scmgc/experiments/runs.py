@@ -22,6 +22,8 @@ class Run:
     seed: int
     spec: str
     rows: tuple[dict[str, float], ...]
+    #: The settings that change what a return or cost means (:data:`COMPARED`), as run.json has them.
+    settings: tuple[tuple[str, str], ...] = ()
 
     @property
     def cost_names(self) -> tuple[str, ...]:
@@ -47,6 +49,33 @@ class Run:
             return np.full(len(grid), math.nan)
         x, y = np.array(pts).T
         return np.interp(grid, x, y, left=math.nan, right=math.nan)
+
+
+#: Settings runs set side by side must share: the env and its episode length change what a return
+#: or a cost is, the cost limits what "safe" means.
+COMPARED = ("env", "max_steps", "cost_limit")
+
+
+def settings_of(meta) -> tuple[tuple[str, str], ...]:
+    cfg = meta.resolved()
+    limits = dict(sorted(dict(cfg.cost_limit).items()))
+    values = {"env": meta.env, "max_steps": cfg.max_steps, "cost_limit": limits or "the spec's"}
+    return tuple((k, str(values[k])) for k in COMPARED)
+
+
+def setting_differences(runs: list[Run]) -> list[str]:
+    """One line per setting of :data:`COMPARED` the runs do not share, each value with its runs:
+    ``max_steps differs: 100 (scpo s0), 500 (seac s0, seac s1)``."""
+    lines = []
+    for key in COMPARED:
+        by_value: dict[str, list[str]] = {}
+        for r in runs:
+            value = dict(r.settings).get(key)
+            if value is not None:
+                by_value.setdefault(value, []).append(f"{r.label} s{r.seed}")
+        if len(by_value) > 1:
+            lines.append(f"{key} differs: " + ", ".join(f"{v} ({', '.join(who)})" for v, who in by_value.items()))
+    return lines
 
 
 def default_shield(algo: str) -> bool:
@@ -80,7 +109,8 @@ def read_runs(paths: list[Path]) -> list[Run]:
     runs = []
     for f in folders:
         meta = read_run(f)
-        runs.append(Run(f, label_of(meta.algo, meta.shield), meta.seed, meta.spec, tuple(read_progress(f))))
+        runs.append(Run(f, label_of(meta.algo, meta.shield), meta.seed, meta.spec, tuple(read_progress(f)),
+                        settings_of(meta)))
     return runs
 
 

@@ -278,8 +278,10 @@ def _package_root() -> str:
 
 
 def sweep(runs: list[RunSpec], backend: str = "local", jobs: int | None = None, address: str | None = None,
-          echo: Callable[[str], None] = print, log_every: int | None = None, every: float = 10.0) -> list[dict]:
-    """Run every run of ``runs`` not yet finished; returns each one's summary (and status)."""
+          echo: Callable[[str], None] = print, log_every: int | None = None, every: float = 10.0,
+          progress_echo: Callable[[str], None] | None = None) -> list[dict]:
+    """Run every run of ``runs`` not yet finished; returns each one's summary (and status).
+    ``progress_echo`` (default ``echo``) gets the lines printed while the runs train."""
     if backend not in BACKENDS:
         raise SpecError(f"unknown backend `{backend}`", hint="local or ray")
     # finished runs are read here, not sent to a worker (starting one costs seconds of imports)
@@ -288,7 +290,7 @@ def sweep(runs: list[RunSpec], backend: str = "local", jobs: int | None = None, 
     todo = [r for i, r in enumerate(runs) if i not in results]
     if todo:
         jobs = max(1, min(jobs or os.cpu_count() or 1, len(todo)))
-        progress = Progress(todo, echo, every)
+        progress = Progress(todo, progress_echo or echo, every)
         todo_index = [i for i in range(len(runs)) if i not in results]
         run = run_ray if backend == "ray" else run_local
         results.update(zip(todo_index, run(todo, jobs, progress, log_every, address)))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any, Callable
 
@@ -52,8 +53,9 @@ def run_train(spec: Path | None, algo: str, env: str | None, config_file: Path |
     from scmgc.train.trainer import Trainer, set_threads
 
     set_threads()
+    shown = _progress()
     if resume is not None:
-        trainer = _resumed(resume, spec, config_file, {**overrides, "env": env})
+        trainer = _resumed(resume, spec, config_file, {**overrides, "env": env}, shown)
         echo(trainer.spec_choice.describe())
         results = [trainer.train()]
     else:
@@ -63,20 +65,35 @@ def run_train(spec: Path | None, algo: str, env: str | None, config_file: Path |
         cfg = resolve_config(spec, algo, config_file, overrides, kind)
         results = []
         for seed in cfg.seeds:
-            results.append(Trainer.create(spec, algo, cfg, seed, out, kind, progress_bar=True).train())
+            results.append(Trainer.create(spec, algo, cfg, seed, out, kind, **shown).train())
             if results[-1].interrupted:
                 break
     for r in results:
         costs = "  ".join(f"cost {n} {v:.4g}" for n, v in r.mean_costs.items())
-        echo(f"{r.run}: {r.env_steps} steps, mean return {r.mean_return:.4g}  {costs}  "
-             f"({r.steps_per_second:.0f} steps/s)")
+        means = "no episode finished yet" if math.isnan(r.mean_return) else f"mean return {r.mean_return:.4g}  {costs}"
+        echo(f"{r.run}: {r.env_steps} steps, {means}  ({r.steps_per_second:.0f} steps/s)")
         if r.interrupted:
             echo(f"interrupted after update {r.updates}; continue with: scmgc train --resume {r.run}")
             return 130
     return 0
 
 
-def _resumed(run: Path, spec: Path | None, config_file: Path | None, overrides: dict[str, Any]):
+def _progress() -> dict[str, Any]:
+    """How a run shows its progress, by ``-q`` / ``-v``: a progress bar on a terminal; with ``-v``
+    a line per progress row on stderr (also when it is not a terminal); with ``-q`` nothing."""
+    import logging
+    import sys
+
+    from scmgc.progress import verbosity
+
+    mode = verbosity()
+    if mode == "verbose":
+        return {"echo": logging.getLogger("scmgc.train").info, "progress_bar": False}
+    return {"progress_bar": mode == "normal" and sys.stderr.isatty()}
+
+
+def _resumed(run: Path, spec: Path | None, config_file: Path | None, overrides: dict[str, Any],
+             shown: dict[str, Any] | None = None):
     """``--resume RUN [--steps N]``: the run with its own settings, its budget raised to N (as a
     sweep extends a run); any other setting would make the resumed run another run."""
     from scmgc.train.run_folder import read_run
@@ -94,7 +111,7 @@ def _resumed(run: Path, spec: Path | None, config_file: Path | None, overrides: 
         if steps < budget:
             raise SpecError(f"--steps {steps} is less than run `{run}`'s budget of {budget} env steps",
                             hint=f"--steps raises a run's budget; leave it out to finish the {budget} steps")
-    return Trainer.resume(run, steps=steps, progress_bar=True)
+    return Trainer.resume(run, steps=steps, **(shown or {"progress_bar": True}))
 
 
 def verify_run(run: Path, updates: int | None = None, episodes: int = 1000,
