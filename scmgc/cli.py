@@ -351,8 +351,9 @@ def verify_policy_cmd(run: Path, updates: int | None, episodes: int, as_json: bo
 def pipeline_cmd(spec: Path | None, outdir: Path, defines: tuple[str, ...]) -> None:
     """The main job on SPEC (default: the bundled paper case study, specs/paper-warehouse.scmg):
     compile it for every model type it declares (OUTDIR/<model type>/), check its properties,
-    refine it until its safety properties hold (OUTDIR/refine/), check the refined spec, and
-    export its shield."""
+    refine it until its safety properties hold (OUTDIR/refine/), check the refined spec, export
+    its shield (OUTDIR/shield.npz), and train shielded SCPO briefly (262,144 env steps) on the
+    refined spec's env (OUTDIR/train/; not with -D)."""
     from scmgc import pipeline
     from scmgc.bundled import bundled_spec
 

@@ -165,3 +165,11 @@ def test_progress_line_shows_the_last_return_seen_when_no_episode_ended(tmp_path
     (run.folder / "progress.csv").write_text(
         "updates,env_steps,episodes,mean_return,cost/collision,sps\n1,40,2,2.5,1,900\n2,80,2,nan,nan,950\n")
     assert progress_line(run) == "iac s0: 80 steps  return 2.5  cost/collision 1  950 steps/s"
+
+
+def test_progress_line_says_when_no_episode_has_ended(tmp_path):
+    run = plan(CORRIDOR, "iac", "0", tmp_path, {"steps": 100})[0]
+    run.folder.mkdir(parents=True)
+    (run.folder / "progress.csv").write_text(
+        "updates,env_steps,episodes,mean_return,cost/collision,sps\n1,40,0,nan,nan,900\n")
+    assert progress_line(run) == "iac s0: 40 steps  no episode finished yet  900 steps/s"

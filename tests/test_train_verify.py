@@ -5,6 +5,7 @@ Clopper-Pearson interval of a Monte-Carlo estimate; shielded, both are exactly 0
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -41,7 +42,8 @@ def test_induced_chain_agrees_with_monte_carlo(close_start, tmp_path, spec, shie
     updates, checks, path = verify_run(run, episodes=2048)
     by = {(c.name, c.method): c for c in checks}
     chain, mc = by[("S1@episode", "induced chain")], by[("S1@episode", "smc")]
-    assert mc.episodes == 2048 and mc.confidence == 0.99
+    assert {c.episodes for c in checks if c.method == "smc"} == {2048} and ("return", "smc") in by
+    assert mc.confidence == 0.99
     if shield:
         assert chain.value == pytest.approx(0.0, abs=1e-12) and mc.value == 0.0
     else:
@@ -73,8 +75,12 @@ def test_statistical_model_checking_on_the_warehouse_env(tmp_path, spec, shield)
     _, checks, _ = verify_run(run, episodes=256)
     assert torch.get_num_threads() == 1  # as training: two threads made SMC 9x slower on a loaded machine
     assert not any(c.method == "induced chain" for c in checks)
-    smc = [c for c in checks if c.method == "smc" and not c.name.startswith("cost/")]
-    assert smc and all(c.episodes == 256 and c.interval[0] <= c.value <= c.interval[1] for c in smc)
+    smc = [c for c in checks if c.method == "smc" and c.name.endswith("@episode")]
+    assert smc and all(c.interval[0] <= c.value <= c.interval[1] for c in smc)
+    # one episode count for every number: the properties', the costs' and the return's
+    assert {c.episodes for c in checks} == {256}
+    returns = next(c for c in checks if c.name == "return")
+    assert math.isfinite(returns.value) and returns.what == "mean episode return (team)"
     collisions = next(c for c in checks if c.name == "cost/collision")
     if shield:
         assert all(c.value == 0.0 for c in smc) and collisions.value == 0.0

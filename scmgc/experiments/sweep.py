@@ -160,11 +160,12 @@ def progress_line(run: RunSpec) -> str:
     if not rows:
         return f"{head}: waiting"
     last = rows[-1]
-    # a row with no episode finished since the previous one has NaN return and cost: show the last seen
+    # rows of runs from before the rolling window are NaN when no episode ended since the previous
+    # row: show the last seen; NaN throughout: no episode has ended yet
     seen = next((r for r in reversed(rows) if not math.isnan(r["mean_return"])), last)
     costs = "  ".join(f"{k} {v:.3g}" for k, v in seen.items() if k.startswith("cost/") and not math.isnan(v))
-    return (f"{head}: {int(last['env_steps'])} steps  return {seen['mean_return']:.3g}  {costs}  "
-            f"{last.get('sps', 0):.0f} steps/s")
+    means = "no episode finished yet" if math.isnan(seen["mean_return"]) else f"return {seen['mean_return']:.3g}  {costs}"
+    return f"{head}: {int(last['env_steps'])} steps  {means}  {last.get('sps', 0):.0f} steps/s"
 
 
 class Progress:

@@ -205,16 +205,19 @@ def smc(env, game: Game, actors: JointPolicy, encoder: ObsEncoder, episodes: int
         seen = np.where(resetting, now, seen | now)
         hits += [seen[:, b].copy() for b in np.flatnonzero(collector.prev_ended)]
     hit = np.array(hits[:episodes]).T.reshape(len(goals), -1)
+    # the first ``episodes`` episodes for every number (the last step may end more, in other copies;
+    # the collector records them in the order ``hits`` does)
+    n = min(episodes, len(hits))
     eps = collector.drain()
-    n = hit.shape[1]
-    out = []
+    returns, costs = eps.returns[:n], eps.costs[:n]
+    out = [PolicyCheck("return", "mean episode return (team)", "smc", float(np.mean(returns)), episodes=n)]
     for g, h in zip(goals, hit):
         k = int(h.sum())
         out.append(PolicyCheck(f"{g.property.name or 'safety'}@episode", f"P=? [F<=episode {_show(g.bad)}]", "smc",
                                k / n, interval=clopper_pearson(k, n, confidence), confidence=confidence, episodes=n))
     for j, name in enumerate(cost_names):
         out.append(PolicyCheck(f"cost/{name}", f"mean episode cost {name}", "smc",
-                               float(np.mean([c[j] for c in eps.costs])), episodes=len(eps.costs)))
+                               float(np.mean([c[j] for c in costs])), episodes=n))
     return out
 
 
