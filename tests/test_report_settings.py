@@ -1,14 +1,18 @@
-"""``scmgc report`` warns when the runs it sets side by side differ in a setting that changes what
-a return or a cost is (env, episode length, cost limits), on hand-made run folders (no training)."""
+"""``scmgc report`` on hand-made run folders (no training): it warns when the runs it sets side by
+side differ in a setting that changes what a return or a cost is (env, episode length, cost
+limits); its curves are smoothed, banded ± one std over seeds, with the cost limits drawn."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
 from scmgc.cli import main
+from scmgc.experiments.report import GRID_POINTS, cost_limit_lines, curve_band, smooth
+from scmgc.experiments.runs import Run, read_runs
 from scmgc.train import run_folder
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,3 +54,35 @@ def test_report_warns_of_settings_the_runs_differ_in(tmp_path, runs, want):
     assert ("**Warning: the runs differ" in report) == bool(want)
     quiet = CliRunner().invoke(main, ["report", str(tmp_path / "runs"), "-o", str(tmp_path / "r2"), "-q"])
     assert quiet.exit_code == 0 and quiet.stderr == ""
+
+
+# (each seed's progress rows as (env_steps, mean_return), the band's (mean, low, high) at every grid point)
+BANDS = {
+    "one seed: no band": ([[(0, 2.0), (100, 2.0)]], (2.0, 2.0, 2.0)),
+    "two seeds: mean ± sample std": ([[(0, 1.0), (100, 1.0)], [(0, 3.0), (100, 3.0)]],
+                                     (2.0, 2.0 - 2 ** 0.5, 2.0 + 2 ** 0.5)),
+}
+
+
+@pytest.mark.parametrize("seeds, want", BANDS.values(), ids=BANDS)
+def test_curve_band_is_mean_and_std_over_seeds(seeds, want):
+    runs = [Run(Path(f"s{k}"), "scpo", k, "spec", tuple({"env_steps": float(x), "mean_return": y} for x, y in rows))
+            for k, rows in enumerate(seeds)]
+    grid, mean, low, high = curve_band(runs, "mean_return")
+    assert len(grid) == GRID_POINTS
+    for got, value in zip((mean, low, high), want):
+        assert np.allclose(got, value, rtol=0, atol=1e-12)
+
+
+def test_smoothing_averages_a_centred_window():
+    y = np.array([0.0, 0.0, 9.0, 0.0, 0.0])
+    assert smooth(y, 3).tolist() == [0.0, 3.0, 3.0, 3.0, 0.0] and smooth(y, 1) is y
+
+
+def test_cost_plots_draw_each_limit_the_runs_train_to(tmp_path):
+    make_run(tmp_path, "scpo", 0)  # the spec's limit: collision 0 (a hard cost)
+    make_run(tmp_path, "seac", 0, cost_limit={"collision": 0.5})
+    make_run(tmp_path, "seac", 1, cost_limit={"collision": 0.5})
+    runs = read_runs([tmp_path])
+    assert [r.cost_limits for r in runs] == [(("collision", 0.0),), (("collision", 0.5),), (("collision", 0.5),)]
+    assert cost_limit_lines(runs, "collision") == (0.0, 0.5) and cost_limit_lines(runs, "other") == ()

@@ -2,10 +2,12 @@
 
 - ``table2.md`` / ``table2.csv``: average episode cost (per cost name) and return per algorithm at
   env-step checkpoints, mean ± sample std over seeds. A run's value at a checkpoint is its last
-  progress row logged at or before it (a row averages the episodes finished since the row before);
+  progress row logged at or before it (a row averages the last 100 finished episodes, scmgc.train.episode_window);
   a run that has not reached the checkpoint gives no value there.
-- ``fig6_return.png/.svg`` and ``fig6_cost_<name>.png/.svg``: mean over seeds against env steps, with
-  the min-max band over seeds, one line per algorithm (curves interpolated onto a common grid).
+- ``fig6_return.png/.svg`` and ``fig6_cost_<name>.png/.svg``: as OmniSafe's plotter draws them: each
+  seed's curve interpolated onto a common grid and smoothed by a centred moving average
+  (:data:`SMOOTH_POINTS`), then the mean over seeds with a band of ± one standard deviation over
+  seeds, one line per algorithm; a cost plot has a dashed line at each cost limit the runs train to.
 - the policy-verification results the runs carry (their latest ``RUN/verify/update_K.json``),
   per algorithm;
 - ``report.md`` linking all of them.
@@ -23,6 +25,9 @@ from scmgc.diagnostics import SpecError
 from scmgc.experiments.runs import Run, by_label, read_runs, setting_differences
 
 GRID_POINTS = 200
+#: The centred moving-average window, in grid points, that smooths each seed's curve (OmniSafe's
+#: ``smooth``; 1 would draw the curves as logged).
+SMOOTH_POINTS = 9
 
 
 def parse_checkpoints(text: str | None) -> list[int] | None:
@@ -120,19 +125,41 @@ def write_table_csv(rows: list[dict], path: Path) -> None:
 
 
 # -- figures -----------------------------------------------------------------------------------
+def smooth(y: np.ndarray, window: int = SMOOTH_POINTS) -> np.ndarray:
+    """A centred moving average of ``window`` points, shorter at the ends (as OmniSafe's plotter).
+
+    >>> smooth(np.array([0.0, 3.0, 0.0, 3.0]), 3).tolist()
+    [1.5, 1.0, 2.0, 1.5]
+    """
+    if window <= 1 or len(y) == 0:
+        return y
+    kernel = np.ones(window)
+    return np.convolve(y, kernel, "same") / np.convolve(np.ones(len(y)), kernel, "same")
+
+
 def curve_band(runs: list[Run], column: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(grid, mean, min, max) over seeds, on a grid up to the shortest seed's last row."""
+    """(grid, mean, mean - std, mean + std) over seeds (sample std; 0 for one seed) of the smoothed
+    curves, on a grid up to the shortest seed's last row."""
     end = min(r.last_step for r in runs)
     start = min(min((r["env_steps"] for r in run.rows), default=end) for run in runs)
     grid = np.linspace(start, end, GRID_POINTS) if end > start else np.array([float(end)])
     ys = np.array([r.curve(column, grid) for r in runs])
     keep = ~np.isnan(ys).any(axis=0)
-    ys, grid = ys[:, keep], grid[keep]
-    return grid, ys.mean(axis=0), ys.min(axis=0), ys.max(axis=0)
+    ys, grid = np.array([smooth(y) for y in ys[:, keep]]).reshape(len(runs), -1), grid[keep]
+    mean = ys.mean(axis=0)
+    std = ys.std(axis=0, ddof=1) if len(runs) > 1 else np.zeros_like(mean)
+    return grid, mean, mean - std, mean + std
 
 
-def plot_curves(groups: dict[str, list[Run]], column: str, ylabel: str, title: str, stem: Path) -> list[Path]:
-    """One line per algorithm (mean over seeds) with its min-max band; writes stem.png and stem.svg."""
+def cost_limit_lines(runs: list[Run], name: str) -> tuple[float, ...]:
+    """The limits of cost ``name`` the runs trained to, each once (runs may set their own)."""
+    return tuple(sorted({dict(r.cost_limits)[name] for r in runs if name in dict(r.cost_limits)}))
+
+
+def plot_curves(groups: dict[str, list[Run]], column: str, ylabel: str, title: str, stem: Path,
+                limits: tuple[float, ...] = ()) -> list[Path]:
+    """One line per algorithm (mean over seeds) with its ± std band, and a dashed line at each of
+    ``limits`` (a cost's limits); writes stem.png and stem.svg."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -147,6 +174,8 @@ def plot_curves(groups: dict[str, list[Run]], column: str, ylabel: str, title: s
         marker = "o" if len(grid) < 3 else None
         ax.plot(grid, mean, color=color, marker=marker, label=f"{label} ({len(runs)} seeds)")
         ax.fill_between(grid, lo, hi, color=color, alpha=0.2, linewidth=0)
+    for limit in limits:
+        ax.axhline(limit, color="black", linestyle="--", linewidth=1, label=f"cost limit {limit:g}")
     ax.set_xlabel("env steps")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
@@ -224,7 +253,8 @@ def write_report(paths: list[Path], outdir: Path, checkpoints: list[int] | None 
     for column, metric in metrics(runs)[:-1]:
         name = column.removeprefix("cost/")
         figures.append((metric, plot_curves(groups, column, f"mean episode cost ({name})",
-                                            f"Training cost: {name}", outdir / f"fig6_cost_{name}")))
+                                            f"Training cost: {name}", outdir / f"fig6_cost_{name}",
+                                            cost_limit_lines(runs, name))))
     written += [p for _, ps in figures for p in ps]
     specs = sorted({_shown(r.spec) for r in runs})
     md = ["# Training report", "",
@@ -236,7 +266,8 @@ def write_report(paths: list[Path], outdir: Path, checkpoints: list[int] | None 
           "Also as [CSV](table2.csv). A value is the run's last progress row at or before the "
           "checkpoint; — where no seed reached it.", "", tables,
           "## Figure 6: training curves", "",
-          "Mean over seeds, shaded from the minimum to the maximum seed.", ""]
+          f"Mean over seeds of each seed's curve smoothed over {SMOOTH_POINTS} grid points, shaded ± one "
+          "standard deviation over seeds; dashed: the cost limit the runs train to.", ""]
     for metric, (png, svg) in figures:
         md += [f"![{metric}]({png.name})", "", f"([SVG]({svg.name}))", ""]
     md += ["## Policy verification", "", verification_results(groups)]

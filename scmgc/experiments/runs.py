@@ -3,6 +3,7 @@ their progress curves put on a common grid of env steps."""
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +25,8 @@ class Run:
     rows: tuple[dict[str, float], ...]
     #: The settings that change what a return or cost means (:data:`COMPARED`), as run.json has them.
     settings: tuple[tuple[str, str], ...] = ()
+    #: Each cost's limit the run trained to (its config's, else the spec's).
+    cost_limits: tuple[tuple[str, float], ...] = ()
 
     @property
     def cost_names(self) -> tuple[str, ...]:
@@ -78,6 +81,27 @@ def setting_differences(runs: list[Run]) -> list[str]:
     return lines
 
 
+def cost_limits_of(meta) -> tuple[tuple[str, float], ...]:
+    """Each cost's limit in the run: its config's ``cost_limit``, else the spec's (the spec is read
+    only when the config leaves a limit out and the spec is there)."""
+    from scmgc.train.collector import cost_info
+    from scmgc.train.run_spec import spec_of_run
+
+    try:
+        game = _game(str(spec_of_run(meta).path))
+    except SpecError:
+        return tuple(dict(meta.resolved().cost_limit).items())  # the spec is gone: the config's limits
+    info = cost_info(game, dict(meta.resolved().cost_limit))
+    return tuple(zip(info.names, info.limits))
+
+
+@functools.lru_cache(maxsize=8)
+def _game(spec: str):
+    from scmgc.models import load
+
+    return load(Path(spec))
+
+
 def default_shield(algo: str) -> bool:
     from scmgc.train.config import resolve
 
@@ -110,7 +134,7 @@ def read_runs(paths: list[Path]) -> list[Run]:
     for f in folders:
         meta = read_run(f)
         runs.append(Run(f, label_of(meta.algo, meta.shield), meta.seed, meta.spec, tuple(read_progress(f)),
-                        settings_of(meta)))
+                        settings_of(meta), cost_limits_of(meta)))
     return runs
 
 
