@@ -130,8 +130,11 @@ def smooth(y: np.ndarray, window: int = SMOOTH_POINTS) -> np.ndarray:
 
     >>> smooth(np.array([0.0, 3.0, 0.0, 3.0]), 3).tolist()
     [1.5, 1.0, 2.0, 1.5]
+    >>> smooth(np.array([2.0])).tolist()  # a curve of one point (one row): itself
+    [2.0]
     """
-    if window <= 1 or len(y) == 0:
+    window = min(window, len(y))  # np.convolve "same" is as long as the longer input
+    if window <= 1:
         return y
     kernel = np.ones(window)
     return np.convolve(y, kernel, "same") / np.convolve(np.ones(len(y)), kernel, "same")
