@@ -300,6 +300,9 @@ def convert_cmd(spec: Path, output: Path | None) -> None:
 @click.option("--seeds", default=None, metavar="0,1,2", help="Seeds, one run each.")
 @click.option("--envs", "num_envs", type=COUNT, default=None, help="Env copies stepped together.")
 @click.option("--verify-every", type=COUNT, default=None, help="Verify the policy every N updates.")
+@click.option("--eval-every", type=COUNT, default=None,
+              help="Evaluate the policy (greedy and sampled, on its own env copy) every N updates.")
+@click.option("--eval-episodes", type=COUNT, default=None, help="Episodes of each evaluation (default 10).")
 @click.option("--config", "config_file", type=click.Path(dir_okay=False, exists=True, path_type=Path), default=None,
               help="A YAML config (e.g. from compile --target config).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("runs"), show_default=True)
@@ -307,7 +310,8 @@ def convert_cmd(spec: Path, output: Path | None) -> None:
               help="Continue the run in this folder from its latest checkpoint.")
 @reports_spec_errors
 @with_verbosity
-def train_cmd(spec, algo, env, shield, steps, seeds, num_envs, verify_every, config_file, out, resume) -> None:
+def train_cmd(spec, algo, env, shield, steps, seeds, num_envs, verify_every, eval_every, eval_episodes, config_file,
+              out, resume) -> None:
     """Train SCPO or a baseline on SPEC's env (docs/training.md)."""
     from scmgc.train.command import run_train
 
@@ -316,6 +320,7 @@ def train_cmd(spec, algo, env, shield, steps, seeds, num_envs, verify_every, con
     except ValueError:
         raise SpecError(f"bad --seeds `{seeds}`: expected integers separated by commas, e.g. 0,1,2") from None
     overrides = {"steps": steps, "seeds": seed_list, "num_envs": num_envs, "verify_every": verify_every,
+                 "eval_every": eval_every, "eval_episodes": eval_episodes,
                  "shield": None if shield is None else shield == "on"}
     sys.exit(run_train(spec, algo, env, config_file, out, resume, overrides, click.echo))
 

@@ -185,6 +185,7 @@ TRAINERS_OWN = ("collector/env_steps", "window/costs", "collector/episodes/costs
     ("window/returns", ["x"], "field `window` is not costs, lengths, returns"),
     ("window/lengths", [2.5], "field `window` is not costs, lengths, returns"),
     ("elapsed", "long", "field `elapsed` is 'long', not a number of seconds"),
+    ("eval", {"eval/updates": "x"}, "field `eval` is not the latest evaluation's columns"),
     ("collector/env_steps", "1e9", "field `collector.env_steps` is str, not an integer"),
     ("collector/obs/dtype", "|O", "field `collector.obs` has dtype '|O', not a numeric numpy dtype"),
     ("collector/obs/shape", [10 ** 12], "field `collector.obs` has"),

@@ -34,6 +34,10 @@ class CommonConfig:
     """Verify the policy (docs/training.md, "Policy verification") every this many updates; 0: never."""
     verify_episodes: int = 1000
     """Episodes of statistical model checking in each verification during training."""
+    eval_every: int = 0
+    """Evaluate the policy (greedy and sampled, on its own env copy; `eval/...` columns) every this many updates; 0: never."""
+    eval_episodes: int = 10
+    """Episodes of each evaluation, greedy and sampled each."""
     cost_limit: Mapping[str, float] = field(default_factory=dict)
     """Per cost name, its limit c_j (per agent, per episode); defaults to the spec's ``limit``."""
 

@@ -456,6 +456,9 @@ def read_checkpoint(folder: Path, updates: int | None = None) -> Checkpoint:
         raise _bad(path, f"field `episodes` is {data['episodes']}, not a non-negative integer")
     if "elapsed" in data and (not _is_number(data["elapsed"]) or not 0 <= data["elapsed"] < math.inf):
         raise _bad(path, f"field `elapsed` is {_shown(data['elapsed'])}, not a number of seconds")
+    if "eval" in data and (not isinstance(data["eval"], dict)
+                           or not all(isinstance(k, str) and _is_number(v) for k, v in data["eval"].items())):
+        raise _bad(path, "field `eval` is not the latest evaluation's columns (names and numbers)")
     window = data[window_key]
     fields = {"returns", "costs"} | ({"lengths"} if window_key == "window" else set())
     if set(window) != fields or not all(isinstance(window[k], list) for k in fields) \

@@ -21,7 +21,7 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
-from scmgc.train import registry, run_folder, run_spec
+from scmgc.train import evaluation, registry, run_folder, run_spec
 from scmgc.train.collector import Collector, CostInfo, build_env, check_episodes, cost_info
 from scmgc.train.episode_window import EpisodeWindow
 from scmgc.train.config import CommonConfig, render_yaml, to_plain
@@ -111,6 +111,8 @@ class Trainer:
         self._episodes = 0
         self._elapsed = 0.0  # seconds trained before this process (a resumed run's earlier ones)
         self._clock: Callable[[], float] = lambda: 0.0  # seconds trained in this process (set by train)
+        self._evaluator = None  # built at the first evaluation (cfg.eval_every)
+        self._last_eval = evaluation.empty(self.costs) if cfg.eval_every else {}
         self._tb = None  # opened by train(): building a trainer (verify-policy, simulate) writes nothing
         self.spec_choice = run_spec.SpecChoice(self.spec, False, "")  # from_run: the original or the run's copy
 
@@ -163,7 +165,8 @@ class Trainer:
     def state_dict(self) -> dict[str, Any]:
         return {"algorithm": self.algorithm.state_dict(), "collector": self.collector.state_dict(),
                 "torch_rng": torch.get_rng_state(), "episodes": self._episodes,
-                "window": self.window.state_dict(), "elapsed": self._elapsed + self._clock()}
+                "window": self.window.state_dict(), "elapsed": self._elapsed + self._clock(),
+                "eval": dict(self._last_eval)}
 
     def load(self, state: dict[str, Any]) -> None:
         check_structure(state["algorithm"], self.algorithm.state_dict(), "algorithm")
@@ -177,6 +180,9 @@ class Trainer:
         self.updates, self._episodes = state["updates"], state["episodes"]
         self.window.load_state_dict(window)
         self._elapsed = float(state.get("elapsed", 0.0))
+        saved_eval = state.get("eval") or {}
+        if self.cfg.eval_every and set(saved_eval) == set(self._last_eval):
+            self._last_eval = {k: float(v) for k, v in saved_eval.items()}
 
     def restore(self, ckpt: run_folder.Checkpoint) -> None:
         """:meth:`load` a checkpoint read by run_folder, or an error naming it: a checkpoint of
@@ -206,6 +212,8 @@ class Trainer:
                 self.window.add(eps.returns, eps.costs, eps.lengths)
                 sps = (self.collector.env_steps - start_steps) / max(1e-9, time.perf_counter() - start)
                 done = self.collector.env_steps >= cfg.steps
+                if cfg.eval_every and self.updates % cfg.eval_every == 0:
+                    self._evaluate()
                 if self.collector.env_steps - last_row >= self.log_every or done:
                     row = self._row(stats, sps)
                     last_row = self.collector.env_steps
@@ -238,6 +246,13 @@ class Trainer:
             log.write(f"update {self.updates}\n{text}\n")
         self.echo(f"verify (update {self.updates}):\n{text}")
 
+    def _evaluate(self) -> None:
+        if self._evaluator is None:
+            self._evaluator = evaluation.Evaluator(self.spec, self.env_kind, self.cfg, self.game, self.costs, self.seed)
+        self._last_eval = self._evaluator.evaluate(self.algorithm.actors, self.updates)
+        self.echo(f"eval (update {self.updates}): return greedy {self._last_eval['eval/return_greedy']:.4g}"
+                  f"  sampled {self._last_eval['eval/return_sampled']:.4g}")
+
     def _row(self, stats: dict[str, float], sps: float) -> dict[str, Any]:
         """A progress row: the episode window's means (NaN only while ``episodes`` is 0), the
         algorithm's statistics, the seconds trained so far and this process's env steps/s."""
@@ -247,6 +262,7 @@ class Trainer:
         for name, value in zip(self.costs.names, means["costs"]):
             row[f"cost/{name}"] = value
         row["mean_length"] = means["length"]
+        row.update(self._last_eval)  # the latest evaluation's (cfg.eval_every), carried to each row
         row.update({k: float(v) for k, v in stats.items()})
         row["time_elapsed"] = round(self._elapsed + self._clock(), 1)
         row["sps"] = round(sps, 1)
