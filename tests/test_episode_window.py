@@ -44,7 +44,7 @@ def test_an_empty_window_is_nan_and_a_saved_one_restores():
     window.add([1.0, 2.0, 7.0], [[0.0, 1.0], [1.0, 1.0], [3.0, 0.0]], [3, 4, 9])
     again = EpisodeWindow(2, 2)
     again.load_state_dict(window.state_dict())
-    assert again.means() == window.means() == {"return": 4.5, "costs": [2.0, 0.5], "length": 6.5}
+    assert again.means() == window.means() == {"return": 4.5, "costs": [2.0, 0.5], "length": 6.5, "agent_returns": []}
 
 
 def test_an_old_checkpoints_pending_episodes_start_the_window():
@@ -70,3 +70,21 @@ def test_rows_are_nan_only_before_the_first_episode_and_the_echo_says_why(tmp_pa
         assert ("nan" in line) is False
     assert rows[2]["mean_return"] == rows[3]["mean_return"]  # the window, kept
     assert float(rows[2]["mean_length"]) == 10.0 and float(rows[0]["time_elapsed"]) >= 0.0
+
+
+def test_per_agent_returns_are_averaged_per_agent_and_unknown_ones_are_nan():
+    window = EpisodeWindow(0, 2, n_agents=2)
+    window.add([3.0, 5.0, 1.0], [[], [], []], [1, 1, 1], [[1.0, 2.0], [4.0, 1.0], [0.0, 1.0]])
+    assert window.means()["agent_returns"] == [2.0, 1.0]  # the last two episodes
+    window.add([2.0], [[]], [1])  # an old checkpoint's episode: its agents' returns unknown
+    assert all(map(math.isnan, window.means()["agent_returns"]))
+
+
+def test_rows_have_each_agents_return_summing_to_the_team_return(tmp_path):
+    cfg = resolve("iac", {"num_envs": 4, "max_steps": 10, "shield": True}, {"n_steps": 5, "steps": 80})
+    tr = T.Trainer.create(CORRIDOR, "iac", cfg, 0, tmp_path, "model", log_every=0)
+    tr.train()
+    with (tr.run / "progress.csv").open() as f:
+        last = list(csv.DictReader(f))[-1]
+    agents = [float(last[f"mean_return/{p.name}"]) for p in tr.game.players]
+    assert len(agents) == 2 and sum(agents) == pytest.approx(float(last["mean_return"]), abs=1e-9)

@@ -172,7 +172,7 @@ def tamper(path: Path, where: str, value) -> None:
 
 #: Fields of the trainer's and the collector's state that only resuming checks against live objects
 #: (the others run_folder checks on reading any checkpoint).
-TRAINERS_OWN = ("collector/env_steps", "window/costs", "collector/episodes/costs", "collector/episodes/lengths",
+TRAINERS_OWN = ("collector/env_steps", "window/costs", "window/agent_returns", "collector/episodes/agent_returns", "collector/episodes/costs", "collector/episodes/lengths",
                 "collector/env/sim/pos/dtype", "collector/env/autoreset")
 
 
@@ -182,8 +182,8 @@ TRAINERS_OWN = ("collector/env_steps", "window/costs", "collector/episodes/costs
     ("updates", 7, "field `updates` is 7, not 3 as the file name says"),
     ("format", "scmgc-checkpoint/1", "is not a checkpoint of this scmgc"),
     ("episodes", "many", "field `episodes` is a str, not an integer"),
-    ("window/returns", ["x"], "field `window` is not costs, lengths, returns"),
-    ("window/lengths", [2.5], "field `window` is not costs, lengths, returns"),
+    ("window/returns", ["x"], "field `window` is not agent_returns, costs, lengths, returns"),
+    ("window/lengths", [2.5], "field `window` is not agent_returns, costs, lengths, returns"),
     ("elapsed", "long", "field `elapsed` is 'long', not a number of seconds"),
     ("eval", {"eval/updates": "x"}, "field `eval` is not the latest evaluation's columns"),
     ("collector/env_steps", "1e9", "field `collector.env_steps` is str, not an integer"),
@@ -197,6 +197,8 @@ TRAINERS_OWN = ("collector/env_steps", "window/costs", "collector/episodes/costs
     ("algorithm/optimizer/state/0/exp_avg", torch.zeros(1), "field `algorithm.optimizer.state[0.0].exp_avg` has shape"),
     ("algorithm/optimizer/state/0/exp_avg_sq", "big", "field `algorithm.optimizer.state[0.0].exp_avg_sq` is a str"),
     ("window/costs", [[0.0, 1.0]], "field `window.costs` is not a list of 1 numbers per episode"),
+    ("window/agent_returns", [[0.0]], "field `window.agent_returns` is not a list of 2 numbers per episode"),
+    ("collector/episodes/agent_returns", [[]], "field `collector.episodes.agent_returns` is not a list of 2"),
     ("collector/episodes/costs", [[]], "field `collector.episodes.costs` is not a list of 1 numbers"),
     ("collector/episodes/lengths", [-4], "field `collector.episodes.lengths`"),
 ])

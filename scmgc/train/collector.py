@@ -9,6 +9,7 @@ truncated step bootstraps from the value of its final observation, a terminated 
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -85,11 +86,13 @@ class Rollout:
 
 @dataclass
 class Episodes:
-    """Finished episodes since the last drain: team return, per-cost totals (all agents), lengths."""
+    """Finished episodes since the last drain: team return, per-cost totals (all agents), lengths,
+    and each agent's return."""
 
     returns: list[float] = field(default_factory=list)
     costs: list[list[float]] = field(default_factory=list)
     lengths: list[int] = field(default_factory=list)
+    agent_returns: list[list[float]] = field(default_factory=list)
 
 
 class Collector:
@@ -109,6 +112,7 @@ class Collector:
         self.ep_return = np.zeros(self.B)
         self.ep_cost = np.zeros((self.B, n_costs))
         self.ep_len = np.zeros(self.B, np.int64)
+        self.ep_agent_return = np.zeros((self.B, self.n_agents))
         self.episodes = Episodes()
         self.env_steps = 0
 
@@ -157,11 +161,14 @@ class Collector:
         self.ep_return += np.where(valid, rewards.sum(axis=1), 0.0)
         self.ep_cost += np.where(valid[:, None], costs.sum(axis=2), 0.0)
         self.ep_len += valid
+        self.ep_agent_return += np.where(valid[:, None], rewards, 0.0)
         for b in np.flatnonzero(ended):
             self.episodes.returns.append(float(self.ep_return[b]))
             self.episodes.costs.append([float(c) for c in self.ep_cost[b]])
             self.episodes.lengths.append(int(self.ep_len[b]))
+            self.episodes.agent_returns.append([float(r) for r in self.ep_agent_return[b]])
         self.ep_return[ended], self.ep_cost[ended], self.ep_len[ended] = 0.0, 0.0, 0
+        self.ep_agent_return[ended] = 0.0
 
     def drain(self) -> Episodes:
         out, self.episodes = self.episodes, Episodes()
@@ -170,32 +177,39 @@ class Collector:
     def state_dict(self) -> dict[str, Any]:
         return {"env": self.env.get_state(), "generator": self.generator.get_state(), "obs": self.obs,
                 "mask": self.mask, "prev_ended": self.prev_ended, "ep_return": self.ep_return,
-                "ep_cost": self.ep_cost, "ep_len": self.ep_len, "episodes": asdict(self.episodes),
-                "env_steps": self.env_steps}
+                "ep_cost": self.ep_cost, "ep_len": self.ep_len, "ep_agent_return": self.ep_agent_return,
+                "episodes": asdict(self.episodes), "env_steps": self.env_steps}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore a saved state, each value checked against this collector's own (a checkpoint is data)."""
+        # a checkpoint from before per-agent returns: its running episodes' agent returns start at 0
+        state = {"ep_agent_return": np.zeros_like(self.ep_agent_return), **state}
         if set(state) != set(self.state_dict()):
             raise StateError("collector", f"has fields {sorted(state)}, not {sorted(self.state_dict())}")
-        for key in ("obs", "mask", "prev_ended", "ep_return", "ep_cost", "ep_len", "env_steps"):
+        for key in ("obs", "mask", "prev_ended", "ep_return", "ep_cost", "ep_len", "ep_agent_return", "env_steps"):
             check_like(state[key], getattr(self, key), f"collector.{key}")
         episodes = state["episodes"]
-        if not isinstance(episodes, dict) or set(episodes) != {"returns", "costs", "lengths"} \
+        if isinstance(episodes, dict) and "agent_returns" not in episodes:  # before per-agent returns
+            episodes = {**episodes, "agent_returns": [[math.nan] * self.n_agents for _ in episodes.get("returns", [])]}
+        if not isinstance(episodes, dict) or set(episodes) != {"returns", "costs", "lengths", "agent_returns"} \
                 or not all(isinstance(v, list) for v in episodes.values()):
-            raise StateError("collector.episodes", "is not lists of `returns`, `costs` and `lengths`")
+            raise StateError("collector.episodes", "is not lists of `returns`, `costs`, `lengths` and `agent_returns`")
+        check_episodes(episodes["returns"], episodes["agent_returns"], self.n_agents, "collector.episodes",
+                       costs_name="agent_returns")
         check_episodes(episodes["returns"], episodes["costs"], self.n_costs, "collector.episodes")
         if not all(isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in episodes["lengths"]):
             raise StateError("collector.episodes.lengths", "is not a list of non-negative integers")
         check_env_state(state["env"], self.env.get_state())
         self.env.set_state(copy.deepcopy(state["env"]))
         self.generator.set_state(state["generator"])
-        for key in ("obs", "mask", "prev_ended", "ep_return", "ep_cost", "ep_len", "env_steps"):
+        for key in ("obs", "mask", "prev_ended", "ep_return", "ep_cost", "ep_len", "ep_agent_return", "env_steps"):
             setattr(self, key, copy.deepcopy(state[key]))
         self.episodes = Episodes(**copy.deepcopy(episodes))
 
 
-def check_episodes(returns, costs, n_costs: int, field: str) -> None:
-    """Saved episode records: ``returns`` numbers, ``costs`` one list of ``n_costs`` numbers each."""
+def check_episodes(returns, costs, n_costs: int, field: str, costs_name: str = "costs") -> None:
+    """Saved episode records: ``returns`` numbers, ``costs`` one list of ``n_costs`` numbers each
+    (``costs_name``: what the file calls them; per-agent returns are checked the same way)."""
     def number(x) -> bool:
         return isinstance(x, (int, float)) and not isinstance(x, bool)
 
@@ -203,7 +217,9 @@ def check_episodes(returns, costs, n_costs: int, field: str) -> None:
         raise StateError(f"{field}.returns", "is not a list of numbers")
     if not isinstance(costs, list) or not all(isinstance(c, list) and len(c) == n_costs and all(map(number, c))
                                               for c in costs):
-        raise StateError(f"{field}.costs", f"is not a list of {n_costs} numbers per episode")
+        raise StateError(f"{field}.{costs_name}", f"is not a list of {n_costs} numbers per episode")
+    if len(costs) != len(returns):
+        raise StateError(f"{field}.{costs_name}", f"has {len(costs)} episodes, not {len(returns)} as `returns`")
 
 
 def check_env_state(saved: Any, own: Any, field: str = "collector.env") -> None:

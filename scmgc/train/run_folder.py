@@ -461,10 +461,12 @@ def read_checkpoint(folder: Path, updates: int | None = None) -> Checkpoint:
         raise _bad(path, "field `eval` is not the latest evaluation's columns (names and numbers)")
     window = data[window_key]
     fields = {"returns", "costs"} | ({"lengths"} if window_key == "window" else set())
+    fields |= {"agent_returns"} & set(window)  # not in checkpoints from before per-agent returns
     if set(window) != fields or not all(isinstance(window[k], list) for k in fields) \
             or not all(map(_is_number, window["returns"])) \
             or not all(isinstance(c, list) and all(map(_is_number, c)) for c in window["costs"]) \
-            or not all(_is_int(n) and n >= 0 for n in window.get("lengths", [])):
+            or not all(_is_int(n) and n >= 0 for n in window.get("lengths", [])) \
+            or not all(isinstance(a, list) and all(map(_is_number, a)) for a in window.get("agent_returns", [])):
         raise _bad(path, f"field `{window_key}` is not " + ", ".join(sorted(fields)) + " (lists of numbers)")
     try:
         state = state_codec.decode({k: v for k, v in data.items() if k != "format"})

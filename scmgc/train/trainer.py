@@ -107,7 +107,8 @@ class Trainer:
         self.collector = Collector(env, len(self.costs.names), self.seed)
         self.algorithm: TrainingAlgorithm = registry.lookup(algo).algorithm_class()(cfg, self.collector, self.costs)
         self.updates = 0
-        self.window = EpisodeWindow(len(self.costs.names))
+        self.agent_names = tuple(p.name for p in game.players) or ("agent",)
+        self.window = EpisodeWindow(len(self.costs.names), n_agents=self.collector.n_agents)
         self._episodes = 0
         self._elapsed = 0.0  # seconds trained before this process (a resumed run's earlier ones)
         self._clock: Callable[[], float] = lambda: 0.0  # seconds trained in this process (set by train)
@@ -174,6 +175,8 @@ class Trainer:
         check_structure(state["collector"]["generator"], self.collector.generator.get_state(), "collector.generator")
         window = state["window"] if "window" in state else state["pending"]  # "pending": before the window
         check_episodes(window["returns"], window["costs"], len(self.costs.names), "window")
+        if "agent_returns" in window:
+            check_episodes(window["returns"], window["agent_returns"], self.collector.n_agents, "window", "agent_returns")
         self.algorithm.load_state_dict(state["algorithm"])
         self.collector.load_state_dict(state["collector"])
         torch.set_rng_state(state["torch_rng"])
@@ -209,7 +212,7 @@ class Trainer:
                 self.updates += 1
                 eps = self.collector.drain()
                 self._episodes += len(eps.returns)
-                self.window.add(eps.returns, eps.costs, eps.lengths)
+                self.window.add(eps.returns, eps.costs, eps.lengths, eps.agent_returns)
                 sps = (self.collector.env_steps - start_steps) / max(1e-9, time.perf_counter() - start)
                 done = self.collector.env_steps >= cfg.steps
                 if cfg.eval_every and self.updates % cfg.eval_every == 0:
@@ -246,6 +249,12 @@ class Trainer:
             log.write(f"update {self.updates}\n{text}\n")
         self.echo(f"verify (update {self.updates}):\n{text}")
 
+    def _agent_columns(self) -> tuple[str, ...]:
+        """Each agent's name for its return column (the players' names; agent indices where they
+        do not name every agent)."""
+        n = self.collector.n_agents
+        return self.agent_names if len(self.agent_names) == n else tuple(str(i) for i in range(n))
+
     def _evaluate(self) -> None:
         if self._evaluator is None:
             self._evaluator = evaluation.Evaluator(self.spec, self.env_kind, self.cfg, self.game, self.costs, self.seed)
@@ -262,6 +271,8 @@ class Trainer:
         for name, value in zip(self.costs.names, means["costs"]):
             row[f"cost/{name}"] = value
         row["mean_length"] = means["length"]
+        for name, value in zip(self._agent_columns(), means["agent_returns"]):
+            row[f"mean_return/{name}"] = value
         row.update(self._last_eval)  # the latest evaluation's (cfg.eval_every), carried to each row
         row.update({k: float(v) for k, v in stats.items()})
         row["time_elapsed"] = round(self._elapsed + self._clock(), 1)
