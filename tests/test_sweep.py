@@ -18,6 +18,7 @@ from click.testing import CliRunner
 
 from scmgc.cli import main
 from scmgc.experiments.sweep import plan, progress_line, run_status
+from scmgc.train.run_folder import TIMING_COLUMNS
 from scmgc.train.trainer import read_progress
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,7 +101,7 @@ def test_a_sweep_extended_in_chunks_equals_one_run(tmp_path, cfg):
 
     def progress(out: Path) -> list[dict]:  # as written (text: NaN rows compare equal), less wall time
         with (out / "seac" / "corridor-2ag-seac-s0" / "progress.csv").open() as f:
-            return [{k: v for k, v in r.items() if k != "sps"} for r in csv.DictReader(f)]
+            return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]
 
     for steps in (120, 400):  # a chunk that ends mid-episode (episodes are 20 steps and a reset step)
         sweep(tmp_path / "chunked", steps)
@@ -164,3 +165,11 @@ def test_progress_line_shows_the_last_return_seen_when_no_episode_ended(tmp_path
     (run.folder / "progress.csv").write_text(
         "updates,env_steps,episodes,mean_return,cost/collision,sps\n1,40,2,2.5,1,900\n2,80,2,nan,nan,950\n")
     assert progress_line(run) == "iac s0: 80 steps  return 2.5  cost/collision 1  950 steps/s"
+
+
+def test_progress_line_says_when_no_episode_has_ended(tmp_path):
+    run = plan(CORRIDOR, "iac", "0", tmp_path, {"steps": 100})[0]
+    run.folder.mkdir(parents=True)
+    (run.folder / "progress.csv").write_text(
+        "updates,env_steps,episodes,mean_return,cost/collision,sps\n1,40,0,nan,nan,900\n")
+    assert progress_line(run) == "iac s0: 40 steps  no episode finished yet  900 steps/s"
