@@ -3,6 +3,7 @@ their progress curves put on a common grid of env steps."""
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +23,10 @@ class Run:
     seed: int
     spec: str
     rows: tuple[dict[str, float], ...]
+    #: The settings that change what a return or cost means (:data:`COMPARED`), as run.json has them.
+    settings: tuple[tuple[str, str], ...] = ()
+    #: Each cost's limit the run trained to (its config's, else the spec's).
+    cost_limits: tuple[tuple[str, float], ...] = ()
 
     @property
     def cost_names(self) -> tuple[str, ...]:
@@ -47,6 +52,54 @@ class Run:
             return np.full(len(grid), math.nan)
         x, y = np.array(pts).T
         return np.interp(grid, x, y, left=math.nan, right=math.nan)
+
+
+#: Settings runs set side by side must share: the env and its episode length change what a return
+#: or a cost is, the cost limits what "safe" means.
+COMPARED = ("env", "max_steps", "cost_limit")
+
+
+def settings_of(meta) -> tuple[tuple[str, str], ...]:
+    cfg = meta.resolved()
+    limits = dict(sorted(dict(cfg.cost_limit).items()))
+    values = {"env": meta.env, "max_steps": cfg.max_steps, "cost_limit": limits or "the spec's"}
+    return tuple((k, str(values[k])) for k in COMPARED)
+
+
+def setting_differences(runs: list[Run]) -> list[str]:
+    """One line per setting of :data:`COMPARED` the runs do not share, each value with its runs:
+    ``max_steps differs: 100 (scpo s0), 500 (seac s0, seac s1)``."""
+    lines = []
+    for key in COMPARED:
+        by_value: dict[str, list[str]] = {}
+        for r in runs:
+            value = dict(r.settings).get(key)
+            if value is not None:
+                by_value.setdefault(value, []).append(f"{r.label} s{r.seed}")
+        if len(by_value) > 1:
+            lines.append(f"{key} differs: " + ", ".join(f"{v} ({', '.join(who)})" for v, who in by_value.items()))
+    return lines
+
+
+def cost_limits_of(meta) -> tuple[tuple[str, float], ...]:
+    """Each cost's limit in the run: its config's ``cost_limit``, else the spec's (the spec is read
+    only when the config leaves a limit out and the spec is there)."""
+    from scmgc.train.collector import cost_info
+    from scmgc.train.run_spec import spec_of_run
+
+    try:
+        game = _game(str(spec_of_run(meta).path))
+    except SpecError:
+        return tuple(dict(meta.resolved().cost_limit).items())  # the spec is gone: the config's limits
+    info = cost_info(game, dict(meta.resolved().cost_limit))
+    return tuple(zip(info.names, info.limits))
+
+
+@functools.lru_cache(maxsize=8)
+def _game(spec: str):
+    from scmgc.models import load
+
+    return load(Path(spec))
 
 
 def default_shield(algo: str) -> bool:
@@ -80,7 +133,8 @@ def read_runs(paths: list[Path]) -> list[Run]:
     runs = []
     for f in folders:
         meta = read_run(f)
-        runs.append(Run(f, label_of(meta.algo, meta.shield), meta.seed, meta.spec, tuple(read_progress(f))))
+        runs.append(Run(f, label_of(meta.algo, meta.shield), meta.seed, meta.spec, tuple(read_progress(f)),
+                        settings_of(meta), cost_limits_of(meta)))
     return runs
 
 
