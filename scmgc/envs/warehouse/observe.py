@@ -47,9 +47,12 @@ class Observer:
     # --- spaces ------------------------------------------------------------------------------------
 
     def space(self) -> spaces.Space:
-        """One robot's observation space (rware's: an unbounded float32 box for the flattened form)."""
+        """One robot's observation space. The flattened form is rware's float32 vector with its true
+        bounds (rware declares it unbounded): x in 0..width-1, y in 0..height-1, every other entry 0/1."""
         if self.kind == "flattened":
-            return spaces.Box(-np.inf, np.inf, (self.size,), np.float32)
+            high = np.ones(self.size, dtype=np.float32)
+            high[:2] = self.t.width - 1, self.t.height - 1
+            return spaces.Box(np.zeros(self.size, dtype=np.float32), high, dtype=np.float32)
         if self.kind == "image":
             return spaces.Box(0.0, 1.0, (len(IMAGE_LAYERS), self.side, self.side), np.float32)
         top = max(self.t.width, self.t.height)
