@@ -16,10 +16,12 @@ from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import parallel_api_test
 
 from scmgc.backends.gym import emit_env, write_gym
+from scmgc.backends.gym.emitter import class_stem
 from scmgc.cli import main
 from scmgc.diagnostics import SpecError
 from scmgc.envs import make_env
 from scmgc.envs.literal import from_literal, to_literal
+from scmgc.envs.single_agent import SingleAgent
 from scmgc.frontend import load_game
 from scmgc.ir.expr import Binary, Call, Ite, LabelRef, Lit, Ref, Unary
 from scmgc.ir.game import (
@@ -58,17 +60,32 @@ def emitted(tmp_path_factory):
 @pytest.mark.parametrize("spec", SPECS, ids=lambda p: p.name)
 def test_emitted_env_passes_the_checkers(spec, emitted):
     module = emitted[spec.name]
-    classes = [v for k, v in vars(module).items() if isinstance(v, type) and k.endswith("Env") and k != "ParallelEnv"]
-    env_class = next(c for c in classes if issubclass(c, gymnasium.Env))
-    parallel_class = next(c for c in classes if not issubclass(c, gymnasium.Env))
+    stem = class_stem(module.NAME)
+    env_class, parallel_class = getattr(module, f"{stem}ModelEnv"), getattr(module, f"{stem}ModelParallelEnv")
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*reward returned by `step\\(\\)` must be a float.*")
         check_env(env_class(max_steps=20), skip_render_check=True)
         parallel_api_test(parallel_class(max_steps=20), num_cycles=60)
     assert env_class().max_steps == module.MAX_STEPS  # constructible with no arguments
     # registered (two example specs share a name: the later import registers its class)
-    assert gymnasium.spec(module.ENV_ID).entry_point.__name__ == env_class.__name__
-    assert type(gymnasium.make(module.ENV_ID).unwrapped).__name__ == env_class.__name__
+    assert gymnasium.spec(module.MODEL_ENV_ID).entry_point.__name__ == env_class.__name__
+    assert type(gymnasium.make(module.MODEL_ENV_ID).unwrapped).__name__ == env_class.__name__
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=lambda p: p.name)
+def test_emitted_default_env_is_make_envs_and_its_single_agent_view_is_registered(spec, emitted):
+    module = emitted[spec.name]
+    stem = class_stem(module.NAME)
+    default = f"{stem}WarehouseEnv" if hasattr(module, "WAREHOUSE") else f"{stem}ModelEnv"
+    assert getattr(module, f"{stem}Env").__name__ == default and type(module.make_env()).__name__ == default
+    assert getattr(module, f"{stem}ParallelEnv").__name__ == default.replace("Env", "ParallelEnv")
+    if hasattr(module, "WAREHOUSE"):  # the kind scmgc.envs.make_env (and train) picks
+        assert isinstance(module.make_env(), type(make_env(spec)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the registered id is the checker-clean single-agent view
+        single = gymnasium.make(module.ENV_ID, max_steps=20)
+        check_env(single.unwrapped, skip_render_check=True)
+    assert isinstance(single.unwrapped, SingleAgent) and type(single.unwrapped.env).__name__ == default
 
 
 @pytest.mark.parametrize("spec", SPECS, ids=lambda p: p.name)
@@ -92,7 +109,6 @@ def test_emitted_env_steps_exactly_as_the_model_env(spec, emitted):
 
 @pytest.mark.parametrize("spec", ["paper-warehouse.scmg", "rware-tiny-2ag.scmg", "rware-small-4ag.scmg"])
 def test_emitted_warehouse_env_is_the_warehouse_env(spec, emitted):
-    from scmgc.backends.gym.emitter import class_stem
     from scmgc.envs.warehouse import make_warehouse_env
 
     module = emitted[spec]

@@ -5,7 +5,7 @@ Everything taken from the spec enters the module as data printed with ``repr`` (
 strings, numbers, the IR as a literal) or as numpy code printed by
 :class:`scmgc.ir.numpy_printer.NumpyPrinter`, which refers to variables by column index and to
 constants by value. Python names in the module are the backend's own (``_structure_3``) except
-the two class names, derived from the model name, which must be an identifier.
+the class names, derived from the model name, which must be an identifier.
 """
 
 from __future__ import annotations
@@ -51,7 +51,8 @@ def emit_env(game: Game, warehouse=None, source: str | None = None, max_steps: i
     labels = [{"function": f"_label_{i}", "code": printer.print(lab.expr), "comment": _comment(f"label {lab.name}")}
               for i, lab in enumerate(game.labels)]
     return _templates().get_template("env.py.j2").render(
-        name=game.name, env_id=f"scmgc/{game.name}-v0", source=source, version=__version__,
+        name=game.name, env_id=f"scmgc/{game.name}-v0", model_env_id=f"scmgc/{game.name}-model-v0",
+        source=source, version=__version__,
         model_type=game.model_type, max_steps=max_steps or DEFAULT_MAX_STEPS,
         variables=kernel.variables, lows=kernel.lows.tolist(), highs=kernel.highs.tolist(),
         agents=kernel.agents, actions=kernel.agent_actions,
