@@ -218,6 +218,24 @@ def test_make_env_reports_bad_requests():
         make_env(PAPER, kind="model", max_step=3)
 
 
+# spec -> the model env's agents (the robots, as the warehouse env's) and the model's players
+AGENT_NAMES = [
+    ("paper-warehouse.scmg", ("r1", "r2"), ("player1", "player2")),  # players named apart from the robots
+    ("rware-tiny-2ag.scmg", ("r1", "r2"), None),
+    ("rware-small-4ag.scmg", ("r1", "r2", "r3", "r4"), None),
+]
+
+
+@pytest.mark.parametrize("spec, agents, players", AGENT_NAMES, ids=[a[0] for a in AGENT_NAMES])
+def test_model_env_agents_are_the_robots_as_in_the_warehouse_env(spec, agents, players):
+    path = ROOT / "specs" / spec
+    env, vec = make_env(path, kind="model"), make_env(path, kind="model", num_envs=2)
+    assert env.agents == vec.agents == agents == make_env(path).robots
+    assert env.players == (players or agents)
+    assert make_env(path, kind="model", parallel=True).possible_agents == list(agents) == \
+        make_env(path, parallel=True).possible_agents
+
+
 def test_model_env_of_a_derived_mdp_has_one_agent_choosing_joint_actions():
     env = make_env(PAPER, kind="model", model_type="mdp")
     # 6 x 6 joint actions and each player idle while the other acts: 48

@@ -136,7 +136,9 @@ def test_emitted_warehouse_env_is_the_warehouse_env(spec, emitted):
 
 def test_emitted_module_carries_the_spec_as_constants(emitted):
     m = emitted["paper-warehouse.scmg"]
-    assert m.AGENTS == ("player1", "player2") and m.ACTIONS[0][:2] == ("r1_up", "r1_down")
+    # agents are the robots, as in the warehouse env; the spec's players stay the model's names
+    assert m.AGENTS == ("r1", "r2") and m.PLAYERS == ("player1", "player2") and m.ACTIONS[0][:2] == ("r1_up", "r1_down")
+    assert m.PaperWarehouseModelParallelEnv().possible_agents == ["r1", "r2"]
     assert m.VARIABLES == ("r1_x", "r1_y", "r1_load", "r2_x", "r2_y", "r2_load", "swap_r1_r2")
     assert m.LAYOUT.shape == (11, 10) and m.LAYOUT[10].tolist() == [0, 0, 0, 0, 2, 2, 0, 0, 0, 0]
     assert len(m.SHELVES) == 32 and m.SHELVES[:3] == [(1, 1), (2, 1), (7, 1)]  # row-major, as rware

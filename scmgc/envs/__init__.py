@@ -33,9 +33,16 @@ def make_env(spec_path: str | Path, kind: str = "warehouse", num_envs: int | Non
     if not path.exists():
         raise SpecError(f"spec file `{path}` does not exist")
     if kind == "model":
-        from scmgc.models import compile_game
+        from scmgc.models import compile_game, is_prism_model
 
-        return model_env(compile_game(path, defines, model_type), None, num_envs, parallel, **overrides)
+        game = compile_game(path, defines, model_type)
+        if not is_prism_model(path):  # a warehouse spec's agents are its robots, as in the warehouse env
+            from scmgc.frontend import check
+            from scmgc.warehouse.lower import robot_agents
+
+            wh = check(path, defines).warehouse
+            overrides.setdefault("agent_names", None if wh is None else robot_agents(game, wh))
+        return model_env(game, None, num_envs, parallel, **overrides)
     from scmgc.envs import warehouse  # on demand: the model env does not need it
     spec = path
     if defines:

@@ -49,6 +49,7 @@ class EmittedModel:
     structures: Mapping[str, Callable]
     labels: Mapping[str, Callable]
     max_steps: int
+    agents: tuple[str, ...] | None = None  # the agents' names (None: the players')
 
     @cached_property
     def game(self):
@@ -62,7 +63,7 @@ class EmittedModel:
         return Emitted(self.structures, self.labels)
 
     def settings(self, given: dict) -> dict:
-        return {"max_steps": self.max_steps, **given}
+        return {"max_steps": self.max_steps, "agent_names": self.agents, **given}
 
 
 class GeneratedEnv(ModelEnv):

@@ -47,11 +47,17 @@ from scmgc.verify.compile import Scalar
 class _ModelBase:
     """What the single and vector env share: the dynamics, spaces and snapshots."""
 
-    def _setup(self, game: Game, constants: Mapping[str, Scalar] | None, max_steps: int, emitted=None) -> None:
+    def _setup(self, game: Game, constants: Mapping[str, Scalar] | None, max_steps: int, emitted=None,
+               agent_names: tuple[str, ...] | None = None) -> None:
         self.dynamics = ModelDynamics(game, constants, max_steps, emitted)
         k = self.dynamics.kernel
         self.game = game
-        self.agents = k.agents
+        #: The model's players (what shields and properties name).
+        self.players = k.agents
+        if agent_names is not None and len(agent_names) != len(k.agents):
+            raise ValueError(f"{len(agent_names)} agent names for the model's {len(k.agents)} players")
+        #: The agents: the robots' names for a warehouse spec's game (as the warehouse env), else the players.
+        self.agents = tuple(agent_names) if agent_names is not None else k.agents
         self.variables = k.variables
         #: Per agent, the model action name of each action index.
         self.model_actions = k.agent_actions
@@ -110,10 +116,11 @@ class ModelEnv(_ModelBase, gym.Env):
     metadata = {"render_modes": ["ansi"]}
 
     def __init__(self, game: Game, constants: Mapping[str, Scalar] | None = None,
-                 max_steps: int = DEFAULT_MAX_STEPS, render_mode: str | None = None, emitted=None):
+                 max_steps: int = DEFAULT_MAX_STEPS, render_mode: str | None = None, emitted=None,
+                 agent_names: tuple[str, ...] | None = None):
         if render_mode not in (None, "ansi"):
             raise ValueError(f"render_mode {render_mode!r} is not supported; the model env renders 'ansi' text")
-        self._setup(game, constants, max_steps, emitted)
+        self._setup(game, constants, max_steps, emitted, agent_names)
         self.render_mode = render_mode
         self.observation_space = self.single_observation_space
         self.action_space = self.single_action_space
@@ -176,10 +183,10 @@ class ModelVectorEnv(_ModelBase, VectorEnv):
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, game: Game, num_envs: int, constants: Mapping[str, Scalar] | None = None,
-                 max_steps: int = DEFAULT_MAX_STEPS, emitted=None):
+                 max_steps: int = DEFAULT_MAX_STEPS, emitted=None, agent_names: tuple[str, ...] | None = None):
         if num_envs < 1:
             raise ValueError(f"num_envs must be at least 1, not {num_envs}")
-        self._setup(game, constants, max_steps, emitted)
+        self._setup(game, constants, max_steps, emitted, agent_names)
         self.num_envs = int(num_envs)
         B = self.num_envs
         self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, B)
@@ -281,8 +288,9 @@ class ModelParallelEnv(ParallelEnv):
     metadata = {"render_modes": ["ansi"], "name": "scmgc_model"}
 
     def __init__(self, game: Game, constants: Mapping[str, Scalar] | None = None,
-                 max_steps: int = DEFAULT_MAX_STEPS, render_mode: str | None = None, emitted=None):
-        self.env = ModelEnv(game, constants, max_steps, render_mode, emitted)
+                 max_steps: int = DEFAULT_MAX_STEPS, render_mode: str | None = None, emitted=None,
+                 agent_names: tuple[str, ...] | None = None):
+        self.env = ModelEnv(game, constants, max_steps, render_mode, emitted, agent_names)
         self.metadata = {**self.metadata, "name": f"scmgc_{game.name}"}
         self.render_mode = render_mode
         self.possible_agents = list(self.env.agents)
@@ -355,8 +363,9 @@ def from_prism(model: str | Path | Game, props: str | Path | None = None, consta
 
 def model_env(game: Game, constants: Mapping[str, Scalar] | None = None, num_envs: int | None = None,
               parallel: bool = False, **overrides):
-    """A single, vector (``num_envs``) or PettingZoo (``parallel``) model env of ``game``."""
-    unknown = set(overrides) - {"max_steps", "render_mode"}
+    """A single, vector (``num_envs``) or PettingZoo (``parallel``) model env of ``game``
+    (``agent_names``: what to call the players, as :func:`scmgc.envs.make_env` names robots)."""
+    unknown = set(overrides) - {"max_steps", "render_mode", "agent_names"}
     if unknown:
         raise SpecError(f"the model env has no setting `{sorted(unknown)[0]}`", hint="settings: max_steps, render_mode")
     if parallel:

@@ -447,6 +447,15 @@ def _can_idle(wh: Warehouse, module: Module, forbids: dict[tuple[str, str], Expr
 # --- players, formulas, initial states ------------------------------------------------------------
 
 
+def robot_agents(game: Game, wh: Warehouse) -> tuple[str, ...] | None:
+    """The robot each of ``game``'s players moves, in player order: the envs' agent names (both
+    envs name agents by robot). None when the game's players are not the warehouse's (a derived
+    mdp's single agent, a smg's)."""
+    owned = {player: robots[0] for player, robots in wh.players} if wh.players else {r.name: r.name for r in wh.robots}
+    names = tuple(owned.get(p.name) for p in game.players)
+    return names if game.model_type == "csg" and names and None not in names else None
+
+
 def _players(wh: Warehouse, modules: tuple[Module, ...]) -> tuple[Player, ...]:
     groups = wh.players or tuple((r.name, (r.name,)) for r in wh.robots)
     by_name = {m.name: m for m in modules}

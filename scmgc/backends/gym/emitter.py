@@ -24,6 +24,7 @@ from scmgc.ir.game import Game, RewardItem
 from scmgc.ir.numpy_printer import NumpyPrinter
 from scmgc.ir.printer import print_expr
 from scmgc.verify.kernel import Kernel
+from scmgc.warehouse.lower import robot_agents
 
 LAYOUT_CODES = {"corridor": 0, "shelf": 1, "goal": 2, "wall": 3}
 
@@ -55,7 +56,8 @@ def emit_env(game: Game, warehouse=None, source: str | None = None, max_steps: i
         source=source, version=__version__,
         model_type=game.model_type, max_steps=max_steps or DEFAULT_MAX_STEPS,
         variables=kernel.variables, lows=kernel.lows.tolist(), highs=kernel.highs.tolist(),
-        agents=kernel.agents, actions=kernel.agent_actions,
+        agents=(warehouse is not None and robot_agents(game, warehouse)) or kernel.agents, players=kernel.agents,
+        actions=kernel.agent_actions,
         warehouse=None if warehouse is None else _warehouse(warehouse),
         costs=_groups(game, kernel.agents, "cost"), rewards=_groups(game, kernel.agents, "reward"),
         structures=structures, labels=labels,
