@@ -240,3 +240,14 @@ def test_hostile_names_are_data_not_code(tmp_path, monkeypatch):
 def test_a_model_name_that_is_no_identifier_is_a_diagnostic(name):
     with pytest.raises(SpecError, match=f"the model name `{name}` is not a Python identifier"):
         emit_env(_hostile_game(name))
+
+
+def test_an_sb3_ppo_script_trains_on_the_emitted_warehouse_env_unchanged(emitted):
+    from stable_baselines3 import PPO
+
+    module = emitted["rware-tiny-2ag.scmg"]
+    env = gymnasium.make(module.ENV_ID, max_steps=32)  # what a Gymnasium script does, after the import
+    model = PPO("MlpPolicy", env, n_steps=32, batch_size=16, n_epochs=1, seed=0, device="cpu").learn(64)
+    assert model.num_timesteps >= 64 and model.action_space.nvec.tolist() == [5, 5]
+    obs, _ = env.reset(seed=0)
+    assert model.predict(obs)[0] in env.action_space
