@@ -5,6 +5,7 @@ agrees with the verifier's compiler; hostile names are data, never code."""
 from __future__ import annotations
 
 import importlib.util
+from dataclasses import replace
 import warnings
 from pathlib import Path
 
@@ -20,7 +21,7 @@ from scmgc.backends.gym.emitter import class_stem
 from scmgc.cli import main
 from scmgc.diagnostics import SpecError
 from scmgc.envs import make_env
-from scmgc.envs.literal import from_literal, to_literal
+from scmgc.envs.literal import from_literal, from_table, to_literal, to_table
 from scmgc.envs.single_agent import SingleAgent
 from scmgc.frontend import load_game
 from scmgc.ir.expr import Binary, Call, Ite, LabelRef, Lit, Ref, Unary
@@ -198,6 +199,41 @@ def test_game_literal_round_trips():
     assert back.modules == game.modules and back.rewards == game.rewards and back.labels == game.labels
     with pytest.raises(ValueError, match="not a node of the game IR: 'os.system'"):
         from_literal({"$": "os.system", "command": "true"})
+
+
+@pytest.mark.parametrize("spec", ["specs/paper-warehouse.scmg", "examples/refinement/small_warehouse.refined.scmg"])
+def test_game_table_round_trips_and_writes_each_node_once(spec):
+    game = replace(load_game(ROOT / spec), properties=())  # properties are not carried (a checker's)
+    table = to_table(game)
+    assert from_table(table) == game
+    entries = [repr(e) for e in table["nodes"]]
+    assert len(set(entries)) == len(entries)  # shared subtrees (the refined guards) written once
+
+
+# table -> the diagnostic its reading raises (a module's GAME is data: a bad one is refused, never run)
+BAD_TABLES = [
+    ("a forward reference", {"nodes": ({"$": "Lit", "value": 1}, {"$": "Unary", "op": "!", "operand": {"@": 2}}),
+                             "root": {"@": 1}}, "a reference to 2, not an earlier entry"),
+    ("a non-node entry", {"nodes": ({"$": "os.system", "command": "true"},), "root": {"@": 0}},
+     "an entry must be a node of the game IR"),
+    ("a boolean reference", {"nodes": ({"$": "Lit", "value": 1},), "root": {"@": True}}, "a reference to True"),
+    ("not a table", {"root": {"@": 0}}, "a node table is"),
+]
+
+
+@pytest.mark.parametrize("table, message", [b[1:] for b in BAD_TABLES], ids=[b[0] for b in BAD_TABLES])
+def test_bad_game_tables_are_refused(table, message):
+    with pytest.raises(ValueError, match=message):
+        from_table(table)
+
+
+def test_refined_spec_module_is_small(tmp_path):
+    """The refined guards are shared nodes of the table, not repeated nested literals (issue 21, item 4:
+    this example's module was 2.46 MB, its unrefined spec's 86 kB)."""
+    spec = ROOT / "examples/refinement/small_warehouse.refined.scmg"
+    (path,) = write_target(compile_game(spec, None, None), "gym", tmp_path, spec)
+    assert path.stat().st_size < 100_000
+    assert _import(path).MODEL.game == replace(load_game(spec), properties=())
 
 
 # --- hostile names ---

@@ -17,7 +17,7 @@ from typing import Callable, Mapping
 import gymnasium
 import numpy as np
 
-from scmgc.envs.literal import from_literal
+from scmgc.envs.literal import from_table
 from scmgc.envs.model_dynamics import Emitted
 from scmgc.envs.model_env import ModelEnv, ModelParallelEnv, ModelVectorEnv
 from scmgc.envs.warehouse import WarehouseEnv, WarehouseParallelEnv, WarehouseVectorEnv
@@ -44,7 +44,7 @@ class EmittedModel:
     episode length (the game is read from the literal once, on first use)."""
 
     name: str
-    game_literal: dict
+    game_literal: dict  # a node table (scmgc.envs.literal.to_table)
     variables: tuple[str, ...]
     structures: Mapping[str, Callable]
     labels: Mapping[str, Callable]
@@ -53,7 +53,7 @@ class EmittedModel:
 
     @cached_property
     def game(self):
-        game = from_literal(self.game_literal)
+        game = from_table(self.game_literal)
         if tuple(v.name for v in game.all_variables()) != tuple(self.variables):
             raise ValueError(f"the emitted env of {self.name}: its GAME and VARIABLES disagree; recompile it")
         return game
@@ -89,19 +89,19 @@ class GeneratedWarehouseEnv(WarehouseEnv):
     """The warehouse env of an emitted module (its ``WAREHOUSE`` literal)."""
 
     def __init__(self, warehouse_literal: dict, **settings):
-        super().__init__(from_literal(warehouse_literal), **settings)
+        super().__init__(from_table(warehouse_literal), **settings)
 
 
 class GeneratedWarehouseParallelEnv(WarehouseParallelEnv):
     """The warehouse ParallelEnv of an emitted module."""
 
     def __init__(self, warehouse_literal: dict, **settings):
-        super().__init__(from_literal(warehouse_literal), **settings)
+        super().__init__(from_table(warehouse_literal), **settings)
 
 
 def warehouse_vector_env(warehouse_literal: dict, num_envs: int, **settings) -> WarehouseVectorEnv:
     """B copies of an emitted module's warehouse env, stepped together."""
-    return WarehouseVectorEnv(from_literal(warehouse_literal), num_envs, **settings)
+    return WarehouseVectorEnv(from_table(warehouse_literal), num_envs, **settings)
 
 
 def register(env_id: str, entry_point) -> None:

@@ -18,7 +18,7 @@ import jinja2
 
 from scmgc import __version__
 from scmgc.diagnostics import SpecError
-from scmgc.envs.literal import to_literal
+from scmgc.envs.literal import table_source, to_table
 from scmgc.envs.model_dynamics import DEFAULT_MAX_STEPS, attribution
 from scmgc.ir.game import Game, RewardItem
 from scmgc.ir.numpy_printer import NumpyPrinter
@@ -63,11 +63,10 @@ def emit_env(game: Game, warehouse=None, source: str | None = None, max_steps: i
         structures=structures, labels=labels,
         structure_table=_table([(rs.name, s["function"]) for rs, s in zip(game.rewards, structures)]),
         label_table=_table([(lab.name, d["function"]) for lab, d in zip(game.labels, labels)]),
-        game=pprint.pformat(to_literal(game), width=110, sort_dicts=False),
+        game=table_source(to_table(game)),
         env_class=f"{stem}Env", parallel_class=f"{stem}ParallelEnv", stem=stem,
         warehouse_env_id=f"scmgc/{game.name}-warehouse-v0",
-        warehouse_literal=None if warehouse is None else pprint.pformat(to_literal(warehouse), width=110,
-                                                                        sort_dicts=False))
+        warehouse_literal=None if warehouse is None else table_source(to_table(warehouse)))
 
 
 def _structure(kernel: Kernel, printer: NumpyPrinter, index: int, rs) -> dict:
