@@ -38,7 +38,12 @@ def _checked(fn, *args, **kwargs):
         return fn(*args, **kwargs)
 
 
-@pytest.mark.parametrize("spec", SPECS, ids=lambda p: p.name)
+#: Model envs that refuse to draw initial states (tests/test_gym_backend.py asserts the refusal):
+#: 19 robots at random distinct cells are not found by uniform draws of 38 coordinates.
+MODEL_ENV_REFUSED = {"rware-large-19ag.scmg"}
+
+
+@pytest.mark.parametrize("spec", [s for s in SPECS if s.name not in MODEL_ENV_REFUSED], ids=lambda p: p.name)
 def test_model_env_passes_the_gymnasium_and_pettingzoo_checkers(spec):
     env = make_env(spec, kind="model", max_steps=20)
     _checked(check_env, env, skip_render_check=True)
@@ -216,6 +221,24 @@ def test_make_env_reports_bad_requests():
         make_env(ROOT / "specs" / "nope.scmg", kind="model")
     with pytest.raises(SpecError, match="no setting `max_step`"):
         make_env(PAPER, kind="model", max_step=3)
+
+
+# spec -> the model env's agents (the robots, as the warehouse env's) and the model's players
+AGENT_NAMES = [
+    ("paper-warehouse.scmg", ("r1", "r2"), ("player1", "player2")),  # players named apart from the robots
+    ("rware-tiny-2ag.scmg", ("r1", "r2"), None),
+    ("rware-small-4ag.scmg", ("r1", "r2", "r3", "r4"), None),
+]
+
+
+@pytest.mark.parametrize("spec, agents, players", AGENT_NAMES, ids=[a[0] for a in AGENT_NAMES])
+def test_model_env_agents_are_the_robots_as_in_the_warehouse_env(spec, agents, players):
+    path = ROOT / "specs" / spec
+    env, vec = make_env(path, kind="model"), make_env(path, kind="model", num_envs=2)
+    assert env.agents == vec.agents == agents == make_env(path).robots
+    assert env.players == (players or agents)
+    assert make_env(path, kind="model", parallel=True).possible_agents == list(agents) == \
+        make_env(path, parallel=True).possible_agents
 
 
 def test_model_env_of_a_derived_mdp_has_one_agent_choosing_joint_actions():

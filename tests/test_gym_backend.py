@@ -5,6 +5,7 @@ agrees with the verifier's compiler; hostile names are data, never code."""
 from __future__ import annotations
 
 import importlib.util
+from dataclasses import replace
 import warnings
 from pathlib import Path
 
@@ -16,10 +17,12 @@ from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import parallel_api_test
 
 from scmgc.backends.gym import emit_env, write_gym
+from scmgc.backends.gym.emitter import class_stem
 from scmgc.cli import main
 from scmgc.diagnostics import SpecError
 from scmgc.envs import make_env
-from scmgc.envs.literal import from_literal, to_literal
+from scmgc.envs.literal import from_literal, from_table, to_literal, to_table
+from scmgc.envs.single_agent import SingleAgent
 from scmgc.frontend import load_game
 from scmgc.ir.expr import Binary, Call, Ite, LabelRef, Lit, Ref, Unary
 from scmgc.ir.game import (
@@ -55,20 +58,49 @@ def emitted(tmp_path_factory):
     return {spec.name: _emitted(spec, out / spec.stem) for spec in SPECS}
 
 
-@pytest.mark.parametrize("spec", SPECS, ids=lambda p: p.name)
+#: Specs whose model env cannot draw an initial state: 19 robots placed at random in distinct cells
+#: are not found by uniform draws of 38 coordinates (the warehouse env places them as rware does).
+MODEL_ENV_REFUSED = {"rware-large-19ag.scmg"}
+
+
+@pytest.mark.parametrize("spec", sorted(s for s in SPECS if s.name in MODEL_ENV_REFUSED), ids=lambda p: p.name)
+def test_a_model_env_that_cannot_draw_its_initial_states_says_so(spec, emitted):
+    from scmgc.verify.errors import Unsupported
+
+    module = emitted[spec.name]
+    with pytest.raises(Unsupported, match="no state satisfying the init predicate was found in 4096 uniform draws"):
+        getattr(module, f"{class_stem(module.NAME)}ModelEnv")(max_steps=20).reset(seed=0)
+
+
+@pytest.mark.parametrize("spec", [s for s in SPECS if s.name not in MODEL_ENV_REFUSED], ids=lambda p: p.name)
 def test_emitted_env_passes_the_checkers(spec, emitted):
     module = emitted[spec.name]
-    classes = [v for k, v in vars(module).items() if isinstance(v, type) and k.endswith("Env") and k != "ParallelEnv"]
-    env_class = next(c for c in classes if issubclass(c, gymnasium.Env))
-    parallel_class = next(c for c in classes if not issubclass(c, gymnasium.Env))
+    stem = class_stem(module.NAME)
+    env_class, parallel_class = getattr(module, f"{stem}ModelEnv"), getattr(module, f"{stem}ModelParallelEnv")
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*reward returned by `step\\(\\)` must be a float.*")
         check_env(env_class(max_steps=20), skip_render_check=True)
         parallel_api_test(parallel_class(max_steps=20), num_cycles=60)
     assert env_class().max_steps == module.MAX_STEPS  # constructible with no arguments
     # registered (two example specs share a name: the later import registers its class)
-    assert gymnasium.spec(module.ENV_ID).entry_point.__name__ == env_class.__name__
-    assert type(gymnasium.make(module.ENV_ID).unwrapped).__name__ == env_class.__name__
+    assert gymnasium.spec(module.MODEL_ENV_ID).entry_point.__name__ == env_class.__name__
+    assert type(gymnasium.make(module.MODEL_ENV_ID).unwrapped).__name__ == env_class.__name__
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=lambda p: p.name)
+def test_emitted_default_env_is_make_envs_and_its_single_agent_view_is_registered(spec, emitted):
+    module = emitted[spec.name]
+    stem = class_stem(module.NAME)
+    default = f"{stem}WarehouseEnv" if hasattr(module, "WAREHOUSE") else f"{stem}ModelEnv"
+    assert getattr(module, f"{stem}Env").__name__ == default and type(module.make_env()).__name__ == default
+    assert getattr(module, f"{stem}ParallelEnv").__name__ == default.replace("Env", "ParallelEnv")
+    if hasattr(module, "WAREHOUSE"):  # the kind scmgc.envs.make_env (and train) picks
+        assert isinstance(module.make_env(), type(make_env(spec)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the registered id is the checker-clean single-agent view
+        single = gymnasium.make(module.ENV_ID, max_steps=20)
+        check_env(single.unwrapped, skip_render_check=True)
+    assert isinstance(single.unwrapped, SingleAgent) and type(single.unwrapped.env).__name__ == default
 
 
 @pytest.mark.parametrize("spec", SPECS, ids=lambda p: p.name)
@@ -92,7 +124,6 @@ def test_emitted_env_steps_exactly_as_the_model_env(spec, emitted):
 
 @pytest.mark.parametrize("spec", ["paper-warehouse.scmg", "rware-tiny-2ag.scmg", "rware-small-4ag.scmg"])
 def test_emitted_warehouse_env_is_the_warehouse_env(spec, emitted):
-    from scmgc.backends.gym.emitter import class_stem
     from scmgc.envs.warehouse import make_warehouse_env
 
     module = emitted[spec]
@@ -120,7 +151,9 @@ def test_emitted_warehouse_env_is_the_warehouse_env(spec, emitted):
 
 def test_emitted_module_carries_the_spec_as_constants(emitted):
     m = emitted["paper-warehouse.scmg"]
-    assert m.AGENTS == ("player1", "player2") and m.ACTIONS[0][:2] == ("r1_up", "r1_down")
+    # agents are the robots, as in the warehouse env; the spec's players stay the model's names
+    assert m.AGENTS == ("r1", "r2") and m.PLAYERS == ("player1", "player2") and m.ACTIONS[0][:2] == ("r1_up", "r1_down")
+    assert m.PaperWarehouseModelParallelEnv().possible_agents == ["r1", "r2"]
     assert m.VARIABLES == ("r1_x", "r1_y", "r1_load", "r2_x", "r2_y", "r2_load", "swap_r1_r2")
     assert m.LAYOUT.shape == (11, 10) and m.LAYOUT[10].tolist() == [0, 0, 0, 0, 2, 2, 0, 0, 0, 0]
     assert len(m.SHELVES) == 32 and m.SHELVES[:3] == [(1, 1), (2, 1), (7, 1)]  # row-major, as rware
@@ -182,6 +215,41 @@ def test_game_literal_round_trips():
         from_literal({"$": "os.system", "command": "true"})
 
 
+@pytest.mark.parametrize("spec", ["specs/paper-warehouse.scmg", "examples/refinement/small_warehouse.refined.scmg"])
+def test_game_table_round_trips_and_writes_each_node_once(spec):
+    game = replace(load_game(ROOT / spec), properties=())  # properties are not carried (a checker's)
+    table = to_table(game)
+    assert from_table(table) == game
+    entries = [repr(e) for e in table["nodes"]]
+    assert len(set(entries)) == len(entries)  # shared subtrees (the refined guards) written once
+
+
+# table -> the diagnostic its reading raises (a module's GAME is data: a bad one is refused, never run)
+BAD_TABLES = [
+    ("a forward reference", {"nodes": ({"$": "Lit", "value": 1}, {"$": "Unary", "op": "!", "operand": {"@": 2}}),
+                             "root": {"@": 1}}, "a reference to 2, not an earlier entry"),
+    ("a non-node entry", {"nodes": ({"$": "os.system", "command": "true"},), "root": {"@": 0}},
+     "an entry must be a node of the game IR"),
+    ("a boolean reference", {"nodes": ({"$": "Lit", "value": 1},), "root": {"@": True}}, "a reference to True"),
+    ("not a table", {"root": {"@": 0}}, "a node table is"),
+]
+
+
+@pytest.mark.parametrize("table, message", [b[1:] for b in BAD_TABLES], ids=[b[0] for b in BAD_TABLES])
+def test_bad_game_tables_are_refused(table, message):
+    with pytest.raises(ValueError, match=message):
+        from_table(table)
+
+
+def test_refined_spec_module_is_small(tmp_path):
+    """The refined guards are shared nodes of the table, not repeated nested literals (issue 21, item 4:
+    this example's module was 2.46 MB, its unrefined spec's 86 kB)."""
+    spec = ROOT / "examples/refinement/small_warehouse.refined.scmg"
+    (path,) = write_target(compile_game(spec, None, None), "gym", tmp_path, spec)
+    assert path.stat().st_size < 100_000
+    assert _import(path).MODEL.game == replace(load_game(spec), properties=())
+
+
 # --- hostile names ---
 
 HOSTILE = "x'); __import__('os').system('touch pwned'); ('"
@@ -222,3 +290,14 @@ def test_hostile_names_are_data_not_code(tmp_path, monkeypatch):
 def test_a_model_name_that_is_no_identifier_is_a_diagnostic(name):
     with pytest.raises(SpecError, match=f"the model name `{name}` is not a Python identifier"):
         emit_env(_hostile_game(name))
+
+
+def test_an_sb3_ppo_script_trains_on_the_emitted_warehouse_env_unchanged(emitted):
+    from stable_baselines3 import PPO
+
+    module = emitted["rware-tiny-2ag.scmg"]
+    env = gymnasium.make(module.ENV_ID, max_steps=32)  # what a Gymnasium script does, after the import
+    model = PPO("MlpPolicy", env, n_steps=32, batch_size=16, n_epochs=1, seed=0, device="cpu").learn(64)
+    assert model.num_timesteps >= 64 and model.action_space.nvec.tolist() == [5, 5]
+    obs, _ = env.reset(seed=0)
+    assert model.predict(obs)[0] in env.action_space

@@ -5,7 +5,7 @@ Everything taken from the spec enters the module as data printed with ``repr`` (
 strings, numbers, the IR as a literal) or as numpy code printed by
 :class:`scmgc.ir.numpy_printer.NumpyPrinter`, which refers to variables by column index and to
 constants by value. Python names in the module are the backend's own (``_structure_3``) except
-the two class names, derived from the model name, which must be an identifier.
+the class names, derived from the model name, which must be an identifier.
 """
 
 from __future__ import annotations
@@ -18,12 +18,13 @@ import jinja2
 
 from scmgc import __version__
 from scmgc.diagnostics import SpecError
-from scmgc.envs.literal import to_literal
+from scmgc.envs.literal import table_source, to_table
 from scmgc.envs.model_dynamics import DEFAULT_MAX_STEPS, attribution
 from scmgc.ir.game import Game, RewardItem
 from scmgc.ir.numpy_printer import NumpyPrinter
 from scmgc.ir.printer import print_expr
 from scmgc.verify.kernel import Kernel
+from scmgc.warehouse.lower import robot_agents
 
 LAYOUT_CODES = {"corridor": 0, "shelf": 1, "goal": 2, "wall": 3}
 
@@ -51,20 +52,21 @@ def emit_env(game: Game, warehouse=None, source: str | None = None, max_steps: i
     labels = [{"function": f"_label_{i}", "code": printer.print(lab.expr), "comment": _comment(f"label {lab.name}")}
               for i, lab in enumerate(game.labels)]
     return _templates().get_template("env.py.j2").render(
-        name=game.name, env_id=f"scmgc/{game.name}-v0", source=source, version=__version__,
+        name=game.name, env_id=f"scmgc/{game.name}-v0", model_env_id=f"scmgc/{game.name}-model-v0",
+        source=source, version=__version__,
         model_type=game.model_type, max_steps=max_steps or DEFAULT_MAX_STEPS,
         variables=kernel.variables, lows=kernel.lows.tolist(), highs=kernel.highs.tolist(),
-        agents=kernel.agents, actions=kernel.agent_actions,
+        agents=(warehouse is not None and robot_agents(game, warehouse)) or kernel.agents, players=kernel.agents,
+        actions=kernel.agent_actions,
         warehouse=None if warehouse is None else _warehouse(warehouse),
         costs=_groups(game, kernel.agents, "cost"), rewards=_groups(game, kernel.agents, "reward"),
         structures=structures, labels=labels,
         structure_table=_table([(rs.name, s["function"]) for rs, s in zip(game.rewards, structures)]),
         label_table=_table([(lab.name, d["function"]) for lab, d in zip(game.labels, labels)]),
-        game=pprint.pformat(to_literal(game), width=110, sort_dicts=False),
+        game=table_source(to_table(game)),
         env_class=f"{stem}Env", parallel_class=f"{stem}ParallelEnv", stem=stem,
         warehouse_env_id=f"scmgc/{game.name}-warehouse-v0",
-        warehouse_literal=None if warehouse is None else pprint.pformat(to_literal(warehouse), width=110,
-                                                                        sort_dicts=False))
+        warehouse_literal=None if warehouse is None else table_source(to_table(warehouse)))
 
 
 def _structure(kernel: Kernel, printer: NumpyPrinter, index: int, rs) -> dict:

@@ -87,6 +87,8 @@ class WarehouseEnv(_Named, gym.Env):
         self.render_mode = self.sim.settings.render_mode
         n = len(self.sim.robots)
         self.observation_space = spaces.Tuple([self.sim.observer.space()] * n)
+        #: The same with the observations' true bounds (the single-agent view declares them).
+        self.bounded_observation_space = spaces.Tuple([self.sim.observer.bounded_space()] * n)
         self.action_space = spaces.Tuple([spaces.Discrete(len(self.sim.actions))] * n)
         self._models = _Models(self.sim)
         self._seeded = False

@@ -47,7 +47,9 @@ class Observer:
     # --- spaces ------------------------------------------------------------------------------------
 
     def space(self) -> spaces.Space:
-        """One robot's observation space (rware's: an unbounded float32 box for the flattened form)."""
+        """One robot's observation space (rware's: an unbounded float32 box for the flattened form;
+        the trainers' encoder scales by finite bounds, so declaring them would change what every
+        warehouse run learns from: :meth:`bounded_space` has them, for the single-agent view)."""
         if self.kind == "flattened":
             return spaces.Box(-np.inf, np.inf, (self.size,), np.float32)
         if self.kind == "image":
@@ -68,6 +70,15 @@ class Observer:
                 "shelf_requested": spaces.MultiBinary(c),
             }),
         })
+
+    def bounded_space(self) -> spaces.Space:
+        """:meth:`space` with its true bounds: the flattened vector's x in 0..width-1, y in
+        0..height-1 and every other entry 0 or 1 (rware declares it unbounded)."""
+        if self.kind != "flattened":
+            return self.space()
+        high = np.ones(self.size, dtype=np.float32)
+        high[:2] = self.t.width - 1, self.t.height - 1
+        return spaces.Box(np.zeros(self.size, dtype=np.float32), high, dtype=np.float32)
 
     # --- observations -------------------------------------------------------------------------------
 
