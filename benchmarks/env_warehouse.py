@@ -110,11 +110,11 @@ def print_rows(rows: list[dict], batch_sizes=(256, 1024)) -> bool:
 def parity(joint_actions: int) -> None:
     """tests/test_rware_parity.py's lockstep check, longer."""
     sys.path.insert(0, str(REPO / "tests"))
-    from test_rware_parity import test_random_joint_actions_match_rware
+    from test_rware_parity import PARITY_SPECS, test_random_joint_actions_match_rware
 
-    for name, (shelf_rows, agents) in SPECS.items():
+    for name, (shelf_rows, shelf_columns, agents) in PARITY_SPECS.items():
         t = time.perf_counter()
-        test_random_joint_actions_match_rware(name, shelf_rows, agents, max(1, joint_actions // 20))
+        test_random_joint_actions_match_rware(name, shelf_rows, shelf_columns, agents, max(1, joint_actions // 20))
         print(f"{name}: {joint_actions:,} random joint actions equal rware's ({time.perf_counter() - t:.0f} s)")
 
 

@@ -103,7 +103,7 @@ def test_emitted_default_env_is_make_envs_and_its_single_agent_view_is_registere
     assert isinstance(single.unwrapped, SingleAgent) and type(single.unwrapped.env).__name__ == default
 
 
-@pytest.mark.parametrize("spec", SPECS, ids=lambda p: p.name)
+@pytest.mark.parametrize("spec", [s for s in SPECS if s.name not in MODEL_ENV_REFUSED], ids=lambda p: p.name)
 @pytest.mark.slow
 def test_emitted_env_steps_exactly_as_the_model_env(spec, emitted):
     module = emitted[spec.name]

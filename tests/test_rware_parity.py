@@ -42,14 +42,20 @@ def snapshot_of(env: "rw.Warehouse") -> dict:
             "requests": [s.id - 1 for s in env.request_queue]}
 
 
-# 20 copies x 1,000 steps: 20,000 random joint actions on each spec (benchmarks/env_warehouse.py --parity runs longer)
+#: rware's registered tasks: spec -> shelf_rows, shelf_columns, agents (benchmarks/env_warehouse.py
+#: --parity reads it too).
+PARITY_SPECS = {
+    "rware-tiny-2ag": (1, 3, 2), "rware-tiny-4ag": (1, 3, 4), "rware-small-4ag": (2, 3, 4),
+    "rware-medium-6ag": (2, 5, 6), "rware-large-8ag": (3, 5, 8), "rware-large-19ag": (3, 5, 19),
+}
+#: 20 copies x 1,000 steps: 20,000 random joint actions on the tiny and small maps; 2,000 on the
+#: medium and large ones in the suite (their 20,000 take 20-50 s each: `python
+#: benchmarks/env_warehouse.py --parity 20000` runs them, every spec).
+SUITE_STEPS = {"rware-medium-6ag": 100, "rware-large-8ag": 100, "rware-large-19ag": 100}
+
+
 @pytest.mark.parametrize("spec, shelf_rows, shelf_columns, agents, steps", [
-    ("rware-tiny-2ag", 1, 3, 2, 1000),
-    ("rware-tiny-4ag", 1, 3, 4, 1000),
-    ("rware-small-4ag", 2, 3, 4, 1000),
-    pytest.param("rware-medium-6ag", 2, 5, 6, 1000, marks=pytest.mark.slow),
-    pytest.param("rware-large-8ag", 3, 5, 8, 1000, marks=pytest.mark.slow),
-    pytest.param("rware-large-19ag", 3, 5, 19, 1000, marks=pytest.mark.slow),
+    (spec, *dims, SUITE_STEPS.get(spec, 1000)) for spec, dims in PARITY_SPECS.items()
 ])
 @pytest.mark.slow
 def test_random_joint_actions_match_rware(spec, shelf_rows, shelf_columns, agents, steps):

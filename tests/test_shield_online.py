@@ -64,15 +64,8 @@ def test_online_shield_is_the_full_shield_in_every_reachable_state(tmp_path, n, 
     assert np.array_equal(got, want)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("spec, grid, n", [
-    (None, "x../.g.", 3),                       # three robots: 118,992 states, about 2 min for the full shield
-    ("specs/rware-tiny-2ag.scmg", None, 2),    # rware's tiny map: the full shield takes minutes and GBs
-])
-def test_online_shield_is_the_full_shield_on_bigger_models(tmp_path, spec, grid, n):
-    game = load_game(ROOT / spec if spec else heading_spec(tmp_path, n, grid))
-    want, got, _ = full_and_online(game)
-    assert np.array_equal(got, want)
+# The same comparison on a three-robot map (118,992 states) and on rware-tiny-2ag takes minutes
+# each (the full shield's build): `python benchmarks/shield_exactness.py` (docs/benchmarks.md).
 
 
 @pytest.mark.parametrize("spec, reason", [
