@@ -156,31 +156,30 @@ def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
             if precision.met(lo[maybe], hi[maybe]):
                 break
         return lo, hi
-    lo, hi, done = _close(lo, hi, maybe, precision, max_iters, sweep, certify)
-    if done is None:
-        return _ordered(lo, hi)
-    worst = float((hi - lo)[maybe].max())
-    raise Unsupported(f"--sound: the bounds did not close to {precision.describe()} in {done} sweeps "
-                      f"(widest interval {worst:.3g}); try a larger --precision")
+    return _close(lo, hi, maybe, precision, max_iters, sweep, certify, "the bounds", "); try a larger --precision")
 
 
-def _close(lo, hi, maybe: np.ndarray, precision: Precision, max_iters: int, sweep, certify):
+def _close(lo, hi, maybe: np.ndarray, precision: Precision, max_iters: int, sweep, certify, what: str,
+           advice: str) -> tuple[np.ndarray, np.ndarray]:
     """Rounds of interval-iteration ``sweep`` s (16, then doubling) each followed by ``certify``,
-    until the bounds meet: (lo, hi, None), or (lo, hi, sweeps done) when ``max_iters`` ran out."""
+    until the bounds meet: (lo, hi); Unsupported, naming ``what`` did not close (the widest interval,
+    then ``advice``), when ``max_iters`` or the rounds ran out."""
     sweeps, done = FIRST_SWEEPS, 0
     for _ in range(MAX_ROUNDS):
         for _ in range(sweeps):
             done += 1
             lo, hi = sweep(lo, hi)
             if precision.met(lo[maybe], hi[maybe]):
-                return lo, hi, None
+                return _ordered(lo, hi)
         lo, hi = certify(lo, hi)
         if precision.met(lo[maybe], hi[maybe]):
-            return lo, hi, None
+            return _ordered(lo, hi)
         if done >= max_iters:
             break
         sweeps = min(2 * sweeps, max(1, max_iters - done))
-    return lo, hi, done
+    worst = float((hi - lo)[maybe].max())
+    raise Unsupported(f"--sound: {what} did not close to {precision.describe()} in {done} sweeps "
+                      f"(widest interval {worst:.3g}{advice}")
 
 
 def sound_reach_reward(opt, choice_reward: np.ndarray, target: np.ndarray, infinite: np.ndarray,
@@ -217,12 +216,8 @@ def sound_reach_reward(opt, choice_reward: np.ndarray, target: np.ndarray, infin
     def certify(lo, hi):
         u = _reward_upper(opt, lo, maybe, target, choice_reward)
         return lo, hi if u is None else np.minimum(hi, u)
-    lo, hi, done = _close(lo, hi, maybe, precision, max_iters, sweep, certify)
-    if done is None:
-        return _ordered(lo, hi)
-    worst = float((hi - lo)[maybe].max())
-    raise Unsupported(f"--sound: the bounds of the reward did not close to {precision.describe()} in {done} sweeps "
-                      f"(widest interval {worst:.3g}; a side idling in zero-reward cycles keeps the lower bound low)")
+    return _close(lo, hi, maybe, precision, max_iters, sweep, certify, "the bounds of the reward",
+                  "; a side idling in zero-reward cycles keeps the lower bound low)")
 
 
 def _reward_upper(opt, x: np.ndarray, maybe: np.ndarray, target: np.ndarray, reward: np.ndarray):
