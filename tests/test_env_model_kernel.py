@@ -1,6 +1,7 @@
 """The kernel against the explorer: in every explored state, the kernel enables exactly the
-actions the explored game has choices for, and stepping a chosen joint action reaches exactly
-the targets of that choice (one semantics of a CSG, two callers)."""
+actions the explored game has choices for, and the successor distribution of a chosen joint
+action (every update combination the kernel can draw, with its probability) is exactly that
+choice's transitions (one semantics of a game, two callers: :mod:`scmgc.verify.semantics`)."""
 
 from pathlib import Path
 
@@ -11,11 +12,12 @@ from scmgc.diagnostics import SpecError
 from scmgc.frontend import load_game
 from scmgc.ir.expr import TRUE, Binary, Lit, Ref
 from scmgc.ir.game import Assignment, Command, Game, IntType, Module, Player, Update, Variable
+from scmgc.passes import derive
 from scmgc.prism_import import load_model
 from scmgc.verify import explore
 from scmgc.verify.examples import grid_pursuit, mdp_rewards, r0_bound, rps2, smg_example
-from scmgc.verify.explore import DEADLOCK_ACTION, UNLABELLED
 from scmgc.verify.kernel import TAU, Kernel
+from scmgc.verify.semantics import DEADLOCK_ACTION, UNLABELLED
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT.parent / "shared" / "reference" / "prism-games-tests"
@@ -29,32 +31,39 @@ def _reference(name: str):
     return load_model(path)
 
 
-#: name -> (game factory, constants, how many explored states to check (None: all))
+def _spec(path: str, model_type: str = "csg"):
+    return lambda: derive(load_game(ROOT / path), model_type)
+
+
+#: name -> (game factory, constants); every reachable state of each is checked
 MODELS = {
-    "rps2 (csg, joint labels)": (rps2, {"k": 1}, None),
-    "grid_pursuit 3 (csg, probabilistic)": (lambda: grid_pursuit(3), {}, None),
-    "smg_example (smg, sync + unlabelled)": (smg_example, {"k": 3}, None),
-    "r0_bound (smg, nondeterministic unlabelled)": (r0_bound, {}, None),
-    "mdp_rewards (actions, no player modules)": (mdp_rewards, {}, None),
-    "robot.prism (reference smg)": (lambda: _reference("smgs/rewards/robot.prism"), {}, None),
-    "coins.prism (reference smg)": (lambda: _reference("smgs/coins.prism"), {}, None),
-    "paper-warehouse (csg, monitors)": (lambda: load_game(ROOT / "specs/paper-warehouse.scmg"), {}, 200),
-    "small_warehouse (refined csg)": (lambda: load_game(ROOT / "examples/refinement/small_warehouse.refined.scmg"),
-                                      {}, 150),
+    "rps2 (csg, joint labels)": (rps2, {"k": 1}),
+    "grid_pursuit 3 (csg, probabilistic)": (lambda: grid_pursuit(3), {}),
+    "smg_example (smg, sync + unlabelled)": (smg_example, {"k": 3}),
+    "r0_bound (smg, nondeterministic unlabelled)": (r0_bound, {}),
+    "mdp_rewards (actions, no player modules)": (mdp_rewards, {}),
+    "robot.prism (reference smg)": (lambda: _reference("smgs/rewards/robot.prism"), {}),
+    "coins.prism (reference smg)": (lambda: _reference("smgs/coins.prism"), {}),
+    "paper-warehouse (csg, monitors)": pytest.param((_spec("specs/paper-warehouse.scmg"), {}),
+                                                    marks=pytest.mark.slow),  # 278,364 choices: ~30 s
+    "corridor-2ag (csg)": (_spec("examples/corridor-2ag.scmg"), {}),
+    "corridor-2ag (mdp, to-mdp)": (_spec("examples/corridor-2ag.scmg", "mdp"), {}),
+    "corridor-2ag (smg, to-smg)": (_spec("examples/corridor-2ag.scmg", "smg"), {}),
+    "small_warehouse (refined csg)": (_spec("examples/refinement/small_warehouse.refined.scmg"), {}),
     # PRISM-games' csg construction: unlabelled commands in unowned modules, overriding labels
     "aloha_backoff2 (csg, unlabelled commands)": (
         lambda: load_model(ROOT / "tests/fixtures/prism_games_case_studies/aloha_backoff2.prism"),
-        {"bcmax": 2, "D": 8, "q": 0.9}, None),
+        {"bcmax": 2, "D": 8, "q": 0.9}),
     "robot_coordination2 (csg, [] transition rewards)": (
         lambda: load_model(ROOT / "tests/fixtures/prism_games_case_studies/robot_coordination2.prism"),
-        {"l": 5, "q": 0.1}, 150),
+        {"l": 5, "q": 0.1}),
 }
 
 
 def _kernel_joint(k: Kernel, ex, choices: np.ndarray) -> np.ndarray:
     """The kernel's joint action for each explored choice."""
     if ex.model_type == "csg":
-        return ex.choice_joint[choices]
+        return ex.choice_joint[choices].astype(np.int64)
     joint = np.full((len(choices), k.n_agents), -1, np.int64)
     for row, c in enumerate(choices):
         a = ex.choice_action[c]
@@ -64,47 +73,81 @@ def _kernel_joint(k: Kernel, ex, choices: np.ndarray) -> np.ndarray:
     return joint
 
 
-@pytest.mark.parametrize("name", MODELS)
-def test_kernel_agrees_with_the_explorer(name):
-    factory, constants, limit = MODELS[name]
+def _kernel_distributions(k: Kernel, S: np.ndarray, joint: np.ndarray, pick: float):
+    """Every successor the kernel can draw for each row of ``S`` under ``joint``, with its
+    probability: (row, successor states, probability) arrays. Each update combination of the
+    fired commands is drawn once, with the uniform at the middle of the chosen updates'
+    intervals; ``pick`` the uniform of an mdp/smg scheduler's pick among offering commands."""
+    uniforms = np.full((len(S), k.n_uniforms), pick)
+    plan = k.plan(S, joint, uniforms)
+    combos = np.ones(len(S), np.int64)
+    for f in plan.fired:
+        combos[f.rows] *= f.cum.shape[1]
+    rows_out, states_out, probs_out = [], [], []
+    for c in range(int(combos.max())):
+        live = c < combos
+        stride = np.ones(len(S), np.int64)
+        weight = np.ones(len(S))
+        for f in plan.fired:
+            m = f.cum.shape[1]
+            which = (c // stride[f.rows]) % m
+            stride[f.rows] *= m
+            p = np.diff(f.cum, axis=1, prepend=0.0)[np.arange(len(f.rows)), which]
+            lo = np.where(which > 0, f.cum[np.arange(len(f.rows)), which - 1], 0.0)
+            uniforms[f.rows, 2 * f.module + 1] = (lo + p / 2) / f.cum[:, -1]
+            weight[f.rows] *= p
+        live &= weight > 0
+        drawn = k.draw(plan, uniforms).states
+        rows_out.append(np.flatnonzero(live))
+        states_out.append(drawn[live])
+        probs_out.append(weight[live])
+    return np.concatenate(rows_out), np.concatenate(states_out), np.concatenate(probs_out)
+
+
+@pytest.mark.parametrize("model", MODELS.values(), ids=MODELS)
+def test_kernel_agrees_with_the_explorer(model):
+    factory, constants = model
     game = factory()
     ex = explore(game, constants)
     k = Kernel(game, constants)
     assert k.variables == ex.variables
-    states = np.arange(ex.n_states if limit is None else min(limit, ex.n_states))
-    choices = np.concatenate([np.arange(ex.choice_offsets[s], ex.choice_offsets[s + 1]) for s in states])
-    choices = choices[ex.choice_action[choices] != DEADLOCK_ACTION]
+    choices = np.flatnonzero(ex.choice_action != DEADLOCK_ACTION)
     joint = _kernel_joint(k, ex, choices)
+    states = ex.choice_state[choices]
 
-    enabled = k.enabled(ex.states[states])
+    enabled = k.enabled(ex.states.astype(np.int64))
     expected = np.zeros_like(enabled)
-    src = np.searchsorted(states, ex.choice_state[choices])
     for p in range(k.n_agents):
         on = joint[:, p] >= 0
-        expected[src[on], p, joint[on, p]] = True
+        expected[states[on], p, joint[on, p]] = True
     assert np.array_equal(enabled, expected)
 
-    samples = 200
-    rng = np.random.default_rng(0)
-    S = np.repeat(ex.states[ex.choice_state[choices]], samples, axis=0)
-    J = np.repeat(joint, samples, axis=0)
-    reached = k.step(S, J, rng.random((len(S), k.n_uniforms))).states
-    target = _state_index(ex, reached).reshape(len(choices), samples)
-    # per (state, joint action): the explored choices' targets (an mdp/smg action may have several
-    # choices; the kernel samples one of them)
-    explored: dict = {}
-    sampled: dict = {}
-    for i, (c, j) in enumerate(zip(choices, joint.tolist())):
-        key = (int(ex.choice_state[c]), tuple(j))
-        lo, hi = ex.trans_offsets[c], ex.trans_offsets[c + 1]
-        for s, p in zip(ex.targets[lo:hi].tolist(), ex.probs[lo:hi].tolist()):
-            explored.setdefault(key, {}).setdefault(s, 0.0)
-            explored[key][s] = max(explored[key][s], p)
-        sampled.setdefault(key, set()).update(target[i].tolist())
-    for key, got in sampled.items():
-        assert got <= set(explored[key]), (key, got, explored[key])
-        # a target of probability >= 0.1 is missed by 200 samples with probability < 1e-9
-        assert {s for s, p in explored[key].items() if p >= 0.1} <= got, (key, got, explored[key])
+    explored = {int(c): _as_dict(ex.targets[ex.trans_offsets[c]:ex.trans_offsets[c + 1]],
+                                 ex.probs[ex.trans_offsets[c]:ex.trans_offsets[c + 1]]) for c in choices}
+    # an mdp/smg action with several choices in a state (several commands offer it in a module):
+    # the kernel's scheduler takes one of them, so its distribution is one of theirs
+    same_key: dict = {}
+    for c, key in zip(choices.tolist(), zip(states.tolist(), map(tuple, joint.tolist()))):
+        same_key.setdefault(key, []).append(c)
+    for pick in (0.0, 0.999999) if ex.model_type != "csg" else (0.0,):
+        rows, reached, probs = _kernel_distributions(k, ex.states[states].astype(np.int64), joint, pick)
+        targets = _state_index(ex, reached)
+        drawn: dict[int, dict[int, float]] = {}
+        for r, t, p in zip(rows.tolist(), targets.tolist(), probs.tolist()):
+            d = drawn.setdefault(r, {})
+            d[t] = d.get(t, 0.0) + p
+        for r, c in enumerate(choices.tolist()):
+            key = (int(states[r]), tuple(joint[r].tolist()))
+            candidates = [explored[o] for o in same_key[key]]
+            assert any(_close(drawn[r], want) for want in candidates), (key, drawn[r], candidates)
+
+
+def _as_dict(targets: np.ndarray, probs: np.ndarray) -> dict[int, float]:
+    return dict(zip(targets.tolist(), probs.tolist()))
+
+
+def _close(got: dict[int, float], want: dict[int, float]) -> bool:
+    return got.keys() == want.keys() and all(abs(got[s] - want[s]) <= 1e-12 for s in want)
 
 
 def _state_index(ex, rows: np.ndarray) -> np.ndarray:
@@ -150,11 +193,46 @@ def _counter(*commands: Command) -> Kernel:
     return Kernel(Game("bad", "csg", modules=(module,), players=(Player("p", ("counter",)),)))
 
 
-def test_step_reports_probabilities_that_do_not_sum_to_one():
-    k = _counter(Command(("inc",), TRUE, (Update(Lit(0.5), (Assignment("x", Lit(1)),)), Update(Lit(0.4)))))
-    with pytest.raises(SpecError, match=r"probabilities of command \[inc\] true -> \.\.\. of module counter are "
-                                        r"\[0\.5, 0\.4\] in state \(x=0\); they must be non-negative and sum to 1"):
+#: a model the kernel steps into an error, and the message (the explorer's: one set of checks)
+BROKEN_STEPS = {
+    "probabilities not summing to 1": (
+        (Command(("inc",), TRUE, (Update(Lit(0.5), (Assignment("x", Lit(1)),)), Update(Lit(0.4)))),),
+        r"the probabilities of command \[inc\] true -> \.\.\. of module counter sum to 0\.9, not 1, in state \(x=0\)"),
+    "a negative probability": (
+        (Command(("inc",), TRUE, (Update(Lit(1.5), (Assignment("x", Lit(1)),)), Update(Lit(-0.5)))),),
+        r"command \[inc\] true -> \.\.\. of module counter has probability -0\.5 in state \(x=0\)"),
+    "a non-integer assignment": (
+        (Command(("inc",), TRUE, (Update(Lit(1.0), (Assignment("x", Lit(0.5)),)),)),),
+        r"assigns the non-integer 0\.5 to `x` in state \(x=0\)"),
+    "an update out of range": (
+        (Command(("inc",), TRUE, (Update(Lit(1.0), (Assignment("x", Lit(3)),)),)),),
+        r"command \[inc\] true -> \.\.\. of module counter sets `x` to 3, outside its range \[0\.\.2\], in state \(x=0\)"),
+}
+
+
+@pytest.mark.parametrize("commands, message", BROKEN_STEPS.values(), ids=BROKEN_STEPS)
+def test_the_kernel_and_the_explorer_report_a_broken_step_alike(commands, message):
+    k = _counter(*commands)
+    with pytest.raises(SpecError, match=message):
         k.step(k.initial_states(), np.array([[0]]), np.zeros((1, k.n_uniforms)))
+    with pytest.raises(SpecError, match=message):
+        explore(k.game)
+
+
+def test_commands_writing_one_variable_are_reported_alike():
+    shared = Ref("x")
+    a = Module("a", (Variable("x", IntType(Lit(0), Lit(2)), Lit(0)),),
+               (Command(("go",), TRUE, (Update(Lit(1.0), (Assignment("x", Lit(1)),)),)),))
+    b = Module("b", (Variable("y", IntType(Lit(0), Lit(2)), Lit(0)),),
+               (Command(("stay",), Binary("=", shared, Lit(0)), (Update(Lit(1.0), (Assignment("x", Lit(2)),)),)),))
+    game = Game("clash", "csg", modules=(a, b), players=(Player("p", ("a",)), Player("q", ("b",))))
+    message = (r"command \[go\] true -> \.\.\. of module a and command \[stay\] x = 0 -> \.\.\. of module b both "
+               r"write `x` when they synchronise \(e\.g\. in state \(x=0, y=0\)\)")
+    with pytest.raises(SpecError, match=message):
+        explore(game)
+    k = Kernel(game)
+    with pytest.raises(SpecError, match=message):
+        k.step(k.initial_states(), np.array([[0, 0]]), np.zeros((1, k.n_uniforms)))
 
 
 def test_step_reports_two_commands_of_one_module_firing_together():

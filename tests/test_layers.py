@@ -26,7 +26,7 @@ def lint_imports(root: Path) -> subprocess.CompletedProcess:
 def test_the_package_keeps_its_layers():
     run = lint_imports(ROOT)
     assert run.returncode == 0, run.stdout + run.stderr
-    assert "Contracts: 3 kept, 0 broken." in run.stdout
+    assert "Contracts: 4 kept, 0 broken." in run.stdout
 
 
 #: (module, the import planted at its end, the contract it breaks, the line the report names).
@@ -48,6 +48,10 @@ PLANTED = [
     # the analysis reading a spec itself (refinement's reload lived beside the witnesses)
     ("analysis/goals.py", "def _f():\n    from scmgc.frontend import load_game\n",
      "engine, analysis, passes, shields read no spec: the game IR only BROKEN", "scmgc.analysis.goals -> scmgc.frontend"),
+    # the kernel reaching into the explorer instead of the one semantics module
+    ("verify/kernel.py", "def _f():\n    from scmgc.verify.explore import explore\n",
+     "kernel, evaluator and gym backend step the game through the semantics module, not the explorer BROKEN",
+     "scmgc.verify.kernel -> scmgc.verify.explore"),
     # a cycle inside one package, which no layer covers
     ("train/verify_policy.py", "def _f():\n    from scmgc.train.trainer import Trainer\n",
      "no import cycles between the modules of any scmgc package BROKEN", ".verify_policy -> .trainer"),

@@ -3,8 +3,8 @@ enabled, and a sampled successor under one *chosen* joint action per state.
 
 The explorer enumerates every joint action of every state; an environment takes one, so
 :meth:`Kernel.step` evaluates only the guards and updates of the commands the chosen action can
-fire. Both read the model through the explorer's compiled commands (``scmgc.verify.explore``'s
-guards, updates and per-player actions), so there is one reading of a CSG, not two.
+fire. Both step the same :class:`~scmgc.verify.semantics.CommandTable` (its compiled guards and
+updates, per-player actions, firing rules and checks), so there is one reading of a CSG, not two.
 
 Agents, and what an agent's action index means, per model type:
 
@@ -45,16 +45,14 @@ import numpy as np
 
 from scmgc.diagnostics import Diagnostic, SpecError
 from scmgc.ir.expr import Expr
-from scmgc.ir.game import PROBABILITY_TOLERANCE, Game, RewardStructure
+from scmgc.ir.game import Game, RewardStructure
 from scmgc.verify.compile import ExprCompiler, Scalar, constant_values
 from scmgc.verify.errors import Unsupported
-from scmgc.verify.explore import _command_name, _conjuncts, _describe, _Explorer
+from scmgc.verify.semantics import NOTHING_FIRED, CommandTable, init_candidates, reward_label
 
 #: The action name of an mdp/smg agent's unlabelled commands.
 TAU = "[]"
 IDLE = -1
-#: ``Step.label`` of a state where nothing fired (its deadlock self-loop).
-NOTHING_FIRED = -2
 #: Rejection-sampling attempts per round when drawing initial states from an ``init`` predicate.
 INIT_ATTEMPTS = 64
 INIT_ROUNDS = 64
@@ -95,7 +93,7 @@ class Kernel:
     """Enabled actions and sampled successors of ``game`` (undefined constants from ``constants``)."""
 
     def __init__(self, game: Game, constants: Mapping[str, Scalar] | None = None):
-        prepared = _Explorer(game, constant_values(game, constants))
+        prepared = CommandTable(game, constant_values(game, constants))
         self.game = game
         self.model_type = game.model_type
         self._x = prepared
@@ -112,7 +110,7 @@ class Kernel:
         self.n_uniforms = 2 * max(1, self.n_modules)
         primed = sorted({ci for ci, _, _ in prepared.primed_deps})
         if primed:
-            raise Unsupported(f"{_command_name(*prepared.commands[primed[0]])} assigns a value that reads a "
+            raise Unsupported(f"{prepared.command_name(primed[0])} assigns a value that reads a "
                               f"successor value (x'); the model env does not step such updates yet (the explorer does)")
         if self.model_type == "csg":
             self._prepare_csg(prepared)
@@ -121,12 +119,12 @@ class Kernel:
 
     # --- agents and actions ---
 
-    def _prepare_csg(self, x: _Explorer) -> None:
+    def _prepare_csg(self, x: CommandTable) -> None:
         self.agents = tuple(p.name for p in self.game.players)
         self.agent_actions: tuple[tuple[str, ...], ...] = x.player_actions
         self._enablers = x.movers  # agent -> action -> commands whose guard makes it available
 
-    def _prepare_product(self, x: _Explorer) -> None:
+    def _prepare_product(self, x: CommandTable) -> None:
         g = self.game
         if self.model_type == "mdp":
             owned = [(list(self.action_names), list(x.unlabelled))]
@@ -165,11 +163,7 @@ class Kernel:
         if self.game.init is not None:
             raise SpecError("this model's initial states are an `init ... endinit` predicate; draw them with "
                             "Kernel.sample_initial")
-        row = [lo if v.init is None else int(self.compiler.evaluate(v.init))
-               for v, lo in zip(self.game.all_variables(), self.lows.tolist())]
-        S = np.array([row], dtype=np.int64)
-        self._check_range(S, None, "the initial state")
-        return S
+        return self._x.initial_state()
 
     def sample_initial(self, n: int, draw) -> np.ndarray:
         """``n`` initial states, one per random stream: ``draw(round)`` returns uniforms
@@ -200,25 +194,10 @@ class Kernel:
 
     @cached_property
     def _init(self):
-        """The compiled ``init`` predicate and :meth:`_init_values`."""
-        return self.compiler.compile(self.game.init), self._init_values()
-
-    def _init_values(self) -> list[np.ndarray]:
-        """Per variable, the values the ``init`` predicate's one-variable conjuncts allow (the
-        candidates rejection sampling draws from; the whole predicate is checked after)."""
-        values = [np.arange(lo, hi + 1, dtype=np.int64) for lo, hi in zip(self.lows.tolist(), self.highs.tolist())]
-        column = {n: i for i, n in enumerate(self.variables)}
-        for c in _conjuncts(self.game.init):
-            reads = self._x._reads(c)
-            if len(reads) != 1:
-                continue
-            i = column[next(iter(reads))]
-            rows = np.repeat(self.lows[None, :], len(values[i]), axis=0)
-            rows[:, i] = values[i]
-            values[i] = values[i][_as_bool(self.compiler.compile(c)(rows), len(rows))]
-            if not len(values[i]):
-                raise SpecError(Diagnostic("no state satisfies the init predicate"))
-        return values
+        """The compiled ``init`` predicate and, per variable, the values its one-variable
+        conjuncts allow (:func:`~scmgc.verify.semantics.init_candidates`)."""
+        return (self.compiler.compile(self.game.init),
+                init_candidates(self.compiler, self.variables, self.lows, self.highs, self.game.init))
 
     def state_dict(self, row: np.ndarray) -> dict[str, int | bool]:
         """One state as ``{variable: value}`` (booleans as bools)."""
@@ -278,17 +257,19 @@ class Kernel:
         sampled with ``uniforms`` ((N, n_uniforms) in [0, 1))."""
         S = np.asarray(S, dtype=np.int64)
         joint = np.asarray(joint, dtype=np.int64)
-        if self.model_type == "csg":
-            return self.draw(self.plan(S, joint), uniforms)
-        fired, label = self._fire_product(S, joint, uniforms)
-        return self.draw(self._plan(S, fired, label), uniforms)
+        return self.draw(self.plan(S, joint, uniforms), uniforms)
 
-    def plan(self, S: np.ndarray, joint: np.ndarray) -> Plan:
-        """csg: what ``joint`` fires in ``S`` and the distributions of those commands' updates,
-        before any draw (a single env reuses the plan of a state and joint action it revisits)."""
-        if self.model_type != "csg":
-            raise ValueError("only a csg's commands are fixed by the joint action alone")
-        return self._plan(S, self._fire_csg(S, joint), np.full(len(S), -1, np.int64))
+    def plan(self, S: np.ndarray, joint: np.ndarray, uniforms: np.ndarray | None = None) -> Plan:
+        """What ``joint`` fires in ``S`` and the distributions of those commands' updates, before
+        any draw (a single env reuses the plan of a state and joint action it revisits). A csg's
+        commands are fixed by the joint action alone; an mdp/smg's, where several offer the
+        action in one module, by the scheduler's pick from ``uniforms`` (column ``2 * module``)."""
+        if self.model_type == "csg":
+            return self._plan(S, self._fire_csg(S, joint), np.full(len(S), -1, np.int64))
+        if uniforms is None:
+            raise ValueError(f"an {self.model_type}'s commands are picked with uniforms: pass them to plan")
+        fired, label = self._fire_product(S, joint, uniforms)
+        return self._plan(S, fired, label)
 
     def _plan(self, S: np.ndarray, fired: list[tuple[int, np.ndarray]], label: np.ndarray) -> Plan:
         x = self._x
@@ -299,18 +280,16 @@ class Kernel:
             already = written[rows][:, cols].any(axis=1) if cols else None
             if already is not None and already.any():
                 j = int(rows[already][0])
-                raise SpecError(Diagnostic(
-                    f"{_command_name(*x.commands[ci])} writes a variable another command firing with it also writes "
-                    f"(state {_describe(self.game, self.variables, S[j])})", x.commands[ci][1].span))
+                x.check_writes(_firing_in(fired, j), S[j])  # raises: the explorer's message
             if cols:
                 written[rows[:, None], cols] = True
             X = S[rows]
             k = len(rows)
-            probs = np.stack([np.broadcast_to(np.asarray(p(X), dtype=float), (k,)) for p, _ in x.updates[ci]], axis=1)
-            self._check_distribution(ci, probs, X)
-            values = tuple(tuple((col, x._as_column(np.broadcast_to(np.asarray(f(X)), (k,)), col, ci, X))
+            probs = [np.broadcast_to(np.asarray(p(X), dtype=float), (k,)) for p, _ in x.updates[ci]]
+            x.check_distribution(ci, probs, X)
+            values = tuple(tuple((col, x.as_integers(np.broadcast_to(np.asarray(f(X)), (k,)), col, ci, X))
                                  for col, f in assigns) for _, assigns in x.updates[ci])
-            resolved.append(_Fired(ci, x.cmd_module[ci], rows, np.cumsum(probs, axis=1), values))
+            resolved.append(_Fired(ci, x.cmd_module[ci], rows, np.cumsum(np.stack(probs, axis=1), axis=1), values))
         label = label.copy()
         nothing = np.ones(len(S), bool)
         for _, rows in fired:
@@ -337,25 +316,27 @@ class Kernel:
                 for col, v in assigns:
                     Y[target, col] = v[sel]
                 changed[target] = True
-        self._check_range(Y[changed], S[changed], None, [(f.command, f.rows) for f in plan.fired])
+        rows = np.flatnonzero(changed)
+        fired = [(f.command, f.rows) for f in plan.fired]
+        self._x.check_range(Y[rows], S[rows], lambda j: _firing_in(fired, int(rows[j])))
         return Step(Y, plan.label)
 
     def _fire_csg(self, S: np.ndarray, joint: np.ndarray) -> list[tuple[int, np.ndarray]]:
         """The commands the chosen joint actions fire: (command, rows) pairs, by the explorer's
-        own rules for one joint move (``_Explorer._joint_plan`` / ``_fired``: PRISM-games' — per
+        own rules for one joint move (``CommandTable.joint_plan`` / ``fired``: PRISM-games' — per
         module at most one command, a labelled one overriding an unlabelled one, more labels
         overriding fewer)."""
         x = self._x
         guards = _Guards(x.guards, S)
         fired = []
         for combo, rows in _groups(joint):
-            picks = [x._fired(S, rows, cands, guards, combo) for cands in x._joint_plan(combo)]
-            covered = x._covered(rows, combo, picks)
+            picks = [x.fired(S, rows, cands, guards, combo) for cands in x.joint_plan(combo)]
+            covered = x.covered(rows, combo, picks)
             if not covered.all():
                 j = int(rows[~covered][0])
                 names = [self.agent_actions[pi][a] for pi, a in enumerate(combo) if a >= 0]
                 raise SpecError(Diagnostic(
-                    f"in state {_describe(self.game, self.variables, S[j])} no command carries out every action of "
+                    f"in state {x.describe(S[j])} no command carries out every action of "
                     f"the joint action [{','.join(names)}]; PRISM-games drops such a joint move, so it is not a "
                     f"move of the model"))
             for pick in picks:
@@ -370,7 +351,7 @@ class Kernel:
         acting = joint >= 0
         if (acting.sum(axis=1) > 1).any():
             j = int(np.flatnonzero(acting.sum(axis=1) > 1)[0])
-            raise SpecError(Diagnostic(f"in state {_describe(self.game, self.variables, S[j])} several agents choose; "
+            raise SpecError(Diagnostic(f"in state {self._x.describe(S[j])} several agents choose; "
                                        f"in an {self.model_type} one agent decides each state"))
         fired = []
         for pi, offers in enumerate(self._offers):
@@ -395,30 +376,6 @@ class Kernel:
                         if len(sel):
                             fired.append((ci, sel))
         return fired, label
-
-    def _check_distribution(self, ci: int, probs: np.ndarray, X: np.ndarray) -> None:
-        bad = (probs < 0).any(axis=1) | ~np.isfinite(probs).all(axis=1) | (np.abs(probs.sum(axis=1) - 1) > PROBABILITY_TOLERANCE)
-        if bad.any():
-            j = int(np.flatnonzero(bad)[0])
-            raise SpecError(Diagnostic(
-                f"the probabilities of {_command_name(*self._x.commands[ci])} are {probs[j].tolist()} in state "
-                f"{_describe(self.game, self.variables, X[j])}; they must be non-negative and sum to 1",
-                self._x.commands[ci][1].span))
-
-    def _check_range(self, Y: np.ndarray, X: np.ndarray | None, what: str | None, fired=()) -> None:
-        out = (Y < self.lows) | (Y > self.highs)
-        if not out.any():
-            return
-        j, col = (int(a[0]) for a in np.nonzero(out))
-        rng = f"[{self.lows[col]}..{self.highs[col]}]"
-        name = self.variables[col]
-        if what is not None:
-            raise SpecError(Diagnostic(f"{what} gives `{name}` the value {Y[j, col]}, outside its range {rng}"))
-        ci = next((c for c, _ in fired if col in self._x.writes[c]), fired[0][0])
-        raise SpecError(Diagnostic(
-            f"{_command_name(*self._x.commands[ci])} sets `{name}` to {Y[j, col]}, outside its range {rng}, in state "
-            f"{_describe(self.game, self.variables, X[j])}", self._x.commands[ci][1].span,
-            hint="guard the command so the update stays in range, or widen the range"))
 
     # --- rewards ---
 
@@ -450,21 +407,8 @@ class Kernel:
         return total
 
     def _labelled(self, actions: tuple[str, ...], joint: np.ndarray, label: np.ndarray) -> np.ndarray:
-        if self.model_type != "csg":
-            if not actions:
-                return label == -1
-            if len(actions) > 1:
-                raise SpecError(Diagnostic(f"joint action [{','.join(actions)}] in a reward of a {self.model_type}"))
-            return label == (self.action_names.index(actions[0]) if actions[0] in self.action_names else -3)
-        if not actions:  # `[] g : r` of a csg: on every joint move (as the explorer), not a deadlock's loop
-            return label != NOTHING_FIRED
-        match = np.ones(len(joint), bool)
-        for a in actions:
-            owner = next((i for i, acts in enumerate(self.agent_actions) if a in acts), None)
-            if owner is None:
-                return np.zeros(len(joint), bool)
-            match &= joint[:, owner] == self.agent_actions[owner].index(a)
-        return match
+        rule = reward_label(self.model_type, actions, self.action_names, self.agent_actions)
+        return rule.matches(label, joint)
 
 
 class _Guards:
@@ -477,6 +421,11 @@ class _Guards:
         if ci not in self._values:
             self._values[ci] = _as_bool(self._guards[ci](self._S), len(self._S))
         return self._values[ci]
+
+
+def _firing_in(fired: list[tuple[int, np.ndarray]], row: int) -> list[int]:
+    """The commands of ``fired`` ((command, rows) pairs, module order) that fire in ``row``."""
+    return [ci for ci, rows in fired if (rows == row).any()]
 
 
 def _groups(keys: np.ndarray):

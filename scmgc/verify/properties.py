@@ -27,10 +27,11 @@ from scmgc.ir.printer import print_expr
 from scmgc.verify import csg_qualitative, solve_mdp as vi
 from scmgc.verify.compile import Compiled, ExprCompiler
 from scmgc.verify.errors import Unsupported
-from scmgc.verify.explore import DEADLOCK_ACTION, UNLABELLED, ExploredGame
+from scmgc.verify.explored import ExploredGame
 from scmgc.verify.filters import Filtered, apply_filter
 from scmgc.verify.results import ValueRange
 from scmgc.verify.rewards_zero import zero_reach_reward
+from scmgc.verify.semantics import reward_label
 from scmgc.verify.solve_csg import Concurrent
 from scmgc.verify.solve_smg import TurnBased, infinite_reward, prob_one, prob_positive
 from scmgc.verify.sound import Precision, certify_once, sound_reach_reward, sound_until
@@ -323,23 +324,8 @@ class Evaluator:
 
     def _choices_labelled(self, actions: tuple[str, ...]) -> np.ndarray:
         g = self.game
-        if g.model_type != "csg":
-            if not actions:
-                return g.choice_action == UNLABELLED
-            if len(actions) > 1:
-                raise SpecError(Diagnostic(f"joint action [{','.join(actions)}] in a reward of a {g.model_type}"))
-            if actions[0] not in g.action_names:
-                return np.zeros(g.n_choices, bool)
-            return g.choice_action == g.action_names.index(actions[0])
-        # PRISM-games: a csg reward `[a,b] g : r` is earned on every joint move containing a and b,
-        # `[] g : r` on every move; never on the self-loop fixing a deadlock
-        match = g.choice_action != DEADLOCK_ACTION
-        for a in actions:
-            owner = next((i for i, acts in enumerate(g.player_actions) if a in acts), None)
-            if owner is None:
-                return np.zeros(g.n_choices, bool)
-            match &= g.choice_joint[:, owner] == g.player_actions[owner].index(a)
-        return match
+        rule = reward_label(g.model_type, actions, g.action_names, g.player_actions)
+        return rule.matches(g.choice_action, g.choice_joint)
 
     def _reward(self, op: P.RewardOp) -> np.ndarray:
         opt = self._optimiser(op)

@@ -24,6 +24,7 @@ from scmgc.ir.game import Game, RewardItem
 from scmgc.ir.numpy_printer import NumpyPrinter
 from scmgc.ir.printer import print_expr
 from scmgc.verify.kernel import Kernel
+from scmgc.verify.semantics import DEADLOCK_ACTION, reward_label
 from scmgc.warehouse.lower import robot_agents
 
 LAYOUT_CODES = {"corridor": 0, "shelf": 1, "goal": 2, "wall": 3}
@@ -84,22 +85,16 @@ def _structure(kernel: Kernel, printer: NumpyPrinter, index: int, rs) -> dict:
 
 
 def _match(kernel: Kernel, item: RewardItem) -> str:
-    """numpy code: the joint action taken matches ``item``'s label (as Kernel.transition_reward)."""
-    if kernel.model_type != "csg":
-        if not item.actions:
-            return "np.equal(taken, -1)"
-        if len(item.actions) > 1:
-            raise SpecError(f"joint action [{','.join(item.actions)}] in a reward of a {kernel.model_type}")
-        a = item.actions[0]
-        return f"np.equal(taken, {kernel.action_names.index(a)})" if a in kernel.action_names else "False"
-    if not item.actions:  # `[] g : r` of a csg: every joint move, not a deadlock's self-loop (the kernel's label -2)
-        return "np.not_equal(taken, -2)"
-    parts = []
-    for a in item.actions:
-        owner = next((i for i, acts in enumerate(kernel.agent_actions) if a in acts), None)
-        if owner is None:
-            return "False"
-        parts.append(f"np.equal(A[:, {owner}], {kernel.agent_actions[owner].index(a)})")
+    """numpy code: the joint action taken matches ``item``'s label, by the one rule
+    (:func:`scmgc.verify.semantics.reward_label`) the kernel and the evaluator apply."""
+    rule = reward_label(kernel.model_type, item.actions, kernel.action_names, kernel.agent_actions)
+    if rule.never:
+        return "False"
+    if rule.action is not None:
+        return f"np.equal(taken, {rule.action})"
+    if not rule.joint:  # every joint move, not a deadlock's self-loop (the kernel's label)
+        return f"np.not_equal(taken, {DEADLOCK_ACTION})"
+    parts = [f"np.equal(A[:, {player}], {action})" for player, action in rule.joint]
     code = parts[0]
     for p in parts[1:]:
         code = f"np.logical_and({code}, {p})"
