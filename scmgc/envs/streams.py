@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+#: SplitMix64's increment (the golden ratio) and its finaliser's multipliers: the one copy, which
+#: the warehouse env's per-copy generator (:mod:`scmgc.envs.warehouse.rng`) reads too.
+GAMMA = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
 #: Salts separating a key's streams (initial states, steps) and its next episode's key.
@@ -26,13 +28,18 @@ STEP_SALT = np.uint64(0x0123456789ABCDEF)
 NEXT_SALT = np.uint64(0xA5A5A5A55A5A5A5A)
 
 
-def mix(z: np.ndarray) -> np.ndarray:
-    """SplitMix64's finaliser, elementwise on uint64 (wrapping arithmetic)."""
+def finalise(z: np.ndarray) -> np.ndarray:
+    """SplitMix64's output function, elementwise on uint64 (wrapping arithmetic)."""
     with np.errstate(over="ignore"):
-        z = np.asarray(z, dtype=np.uint64) + _GOLDEN
         z = (z ^ (z >> np.uint64(30))) * _M1
         z = (z ^ (z >> np.uint64(27))) * _M2
         return z ^ (z >> np.uint64(31))
+
+
+def mix(z: np.ndarray) -> np.ndarray:
+    """SplitMix64's step and output, elementwise on uint64: ``finalise(z + GAMMA)``."""
+    with np.errstate(over="ignore"):
+        return finalise(np.asarray(z, dtype=np.uint64) + GAMMA)
 
 
 def seed_keys(seeds: np.ndarray) -> np.ndarray:

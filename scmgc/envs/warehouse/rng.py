@@ -4,7 +4,9 @@ A vector env of B copies must equal B single envs seeded alike, so a copy's draw
 its own history only: each copy owns a 64-bit state, and a draw for a subset of copies advances
 just their states. splitmix64 (Steele et al., 2014) is a counter-based generator: the k-th output
 of a state is a fixed mix of ``state + k * GAMMA``, so K draws for M copies are one numpy
-expression.
+expression. The mix is :mod:`scmgc.envs.streams`' (the model env's keyed streams); the
+construction differs (a state advanced per draw here, a position in a keyed stream there), so the
+two generators stay two, on one SplitMix64.
 
 >>> s = seed_states(np.array([0, 1]))
 >>> u, s2 = uniforms(s, 3)
@@ -18,26 +20,18 @@ from __future__ import annotations
 
 import numpy as np
 
-GAMMA = np.uint64(0x9E3779B97F4A7C15)
-_M1 = np.uint64(0xBF58476D1CE4E5B9)
-_M2 = np.uint64(0x94D049BB133111EB)
-
-
-def _mix(z: np.ndarray) -> np.ndarray:
-    z = (z ^ (z >> np.uint64(30))) * _M1
-    z = (z ^ (z >> np.uint64(27))) * _M2
-    return z ^ (z >> np.uint64(31))
+from scmgc.envs.streams import GAMMA, finalise
 
 
 def seed_states(seeds: np.ndarray) -> np.ndarray:
     """Initial states of copies seeded with the integers ``seeds`` (any int, negative included)."""
     with np.errstate(over="ignore"):
-        return _mix(np.asarray(seeds).astype(np.int64).view(np.uint64) + GAMMA)
+        return finalise(np.asarray(seeds).astype(np.int64).view(np.uint64) + GAMMA)
 
 
 def uniforms(states: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     """``k`` uniforms in [0, 1) per copy, shape (len(states), k), and the advanced states."""
     with np.errstate(over="ignore"):
         steps = np.arange(1, k + 1, dtype=np.uint64) * GAMMA
-        z = _mix(states[:, None] + steps[None, :])
+        z = finalise(states[:, None] + steps[None, :])
         return (z >> np.uint64(11)).astype(np.float64) * (1.0 / (1 << 53)), states + np.uint64(k) * GAMMA
