@@ -48,7 +48,7 @@ from scmgc.ir.expr import Expr
 from scmgc.ir.game import Game, RewardStructure
 from scmgc.verify.compile import ExprCompiler, Scalar, constant_values
 from scmgc.verify.errors import Unsupported
-from scmgc.verify.semantics import NOTHING_FIRED, CommandTable, init_candidates, reward_label
+from scmgc.verify.semantics import NOTHING_FIRED, CommandTable, init_candidates, reward_label, state_dict
 
 #: The action name of an mdp/smg agent's unlabelled commands.
 TAU = "[]"
@@ -201,7 +201,7 @@ class Kernel:
 
     def state_dict(self, row: np.ndarray) -> dict[str, int | bool]:
         """One state as ``{variable: value}`` (booleans as bools)."""
-        return {n: bool(v) if n in self.compiler.booleans else int(v) for n, v in zip(self.variables, row.tolist())}
+        return state_dict(self.game, self.variables, row)
 
     def evaluate(self, e: Expr, S: np.ndarray) -> np.ndarray:
         """A state expression (variables, constants, formulas, labels) in every row of ``S``."""
