@@ -17,6 +17,7 @@ from scmgc.prism_import import load_model
 from scmgc.verify import explore
 from scmgc.verify.examples import grid_pursuit, mdp_rewards, r0_bound, rps2, smg_example
 from scmgc.verify.kernel import TAU, Kernel
+from scmgc.verify.properties import Evaluator
 from scmgc.verify.semantics import DEADLOCK_ACTION, UNLABELLED
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -186,6 +187,35 @@ def test_rewards_follow_the_verifier_on_joint_labels():
     assert not k.state_reward(game.rewards[0], S).any()
     # rock, paper, scissors against rock, paper, scissors: player 1's utility
     assert r.tolist() == [0, -1, 1, 1, 0, -1, -1, 1, 0]
+
+
+#: models with transition rewards: labelled and `[]` items, csg joint labels, mdp/smg actions
+REWARD_MODELS = ["rps2 (csg, joint labels)", "mdp_rewards (actions, no player modules)", "robot.prism (reference smg)",
+                 "corridor-2ag (csg)", "corridor-2ag (mdp, to-mdp)", "corridor-2ag (smg, to-smg)",
+                 "robot_coordination2 (csg, [] transition rewards)"]
+
+
+@pytest.mark.parametrize("name", REWARD_MODELS)
+def test_the_kernel_earns_the_evaluators_rewards_on_every_choice(name):
+    """One reward-label rule: the kernel's state and transition rewards of each explored choice
+    are the evaluator's (:meth:`Evaluator.rewards`), deadlock loops included."""
+    factory, constants = MODELS[name]
+    game = factory()
+    ex = explore(game, constants)
+    k = Kernel(game, constants)
+    evaluator = Evaluator(ex)
+    choices = np.arange(ex.n_choices)
+    live = ex.choice_action != DEADLOCK_ACTION
+    joint = np.full((ex.n_choices, k.n_agents), -1, np.int64)
+    joint[live] = _kernel_joint(k, ex, choices[live])
+    # the step's label: the action's index (mdp/smg), -1 for a csg's moves, NOTHING_FIRED for a loop
+    label = np.where(live, ex.choice_action if ex.model_type != "csg" else UNLABELLED, DEADLOCK_ACTION)
+    S = ex.states[ex.choice_state].astype(np.int64)
+    assert game.rewards
+    for rs in game.rewards:
+        state, transition = evaluator.rewards(rs)
+        assert np.array_equal(k.state_reward(rs, ex.states.astype(np.int64)), state), rs.name
+        assert np.array_equal(k.transition_reward(rs, S, joint, label), transition), rs.name
 
 
 def _counter(*commands: Command) -> Kernel:
