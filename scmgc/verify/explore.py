@@ -284,7 +284,7 @@ class _Batch:
 
 
 class _Explorer:
-    def __init__(self, game: Game, constants: dict[str, Scalar]):
+    def __init__(self, game: Game, constants: dict[str, Scalar], compiler_type: type[ExprCompiler] = ExprCompiler):
         self.game = game
         self.constants = constants
         variables = game.all_variables()
@@ -292,7 +292,7 @@ class _Explorer:
         columns = {n: i for i, n in enumerate(self.names)}
         undefined = frozenset(c.name for c in game.constants) - set(constants)
         booleans = frozenset(v.name for v in variables if isinstance(v.type, BoolType))
-        self.compiler = ExprCompiler(columns, constants, {f.name: f.expr for f in game.formulas},
+        self.compiler = compiler_type(columns, constants, {f.name: f.expr for f in game.formulas},
                                      {lab.name: lab.expr for lab in game.labels}, undefined=undefined,
                                      booleans=booleans)
         lows, highs = [], []

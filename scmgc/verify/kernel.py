@@ -49,6 +49,7 @@ from scmgc.ir.game import PROBABILITY_TOLERANCE, Game, RewardStructure
 from scmgc.verify.compile import ExprCompiler, Scalar, constant_values
 from scmgc.verify.errors import Unsupported
 from scmgc.verify.explore import _command_name, _conjuncts, _describe, _Explorer
+from scmgc.verify.shared_compile import SharedCompiler
 
 #: The action name of an mdp/smg agent's unlabelled commands.
 TAU = "[]"
@@ -95,7 +96,8 @@ class Kernel:
     """Enabled actions and sampled successors of ``game`` (undefined constants from ``constants``)."""
 
     def __init__(self, game: Game, constants: Mapping[str, Scalar] | None = None):
-        prepared = _Explorer(game, constant_values(game, constants))
+        # Shared subexpressions: a refined guard's forbid conditions are evaluated once a batch.
+        prepared = _Explorer(game, constant_values(game, constants), SharedCompiler)
         self.game = game
         self.model_type = game.model_type
         self._x = prepared
@@ -234,7 +236,7 @@ class Kernel:
         """``(N, n_agents, max_actions)`` bool: which of its actions each agent may choose."""
         n = len(S)
         out = np.zeros((n, self.n_agents, self.max_actions), bool)
-        guards = _Guards(self._x.guards, S)
+        guards = _Guards(self._x, S)
         if self.model_type == "csg":
             for pi, per_action in enumerate(self._enablers):
                 for ai, cmds in enumerate(per_action):
@@ -291,6 +293,10 @@ class Kernel:
         return self._plan(S, self._fire_csg(S, joint), np.full(len(S), -1, np.int64))
 
     def _plan(self, S: np.ndarray, fired: list[tuple[int, np.ndarray]], label: np.ndarray) -> Plan:
+        with self._x.compiler.batch(S):  # the updates read the parts they share with the guards
+            return self._resolve(S, fired, label)
+
+    def _resolve(self, S: np.ndarray, fired: list[tuple[int, np.ndarray]], label: np.ndarray) -> Plan:
         x = self._x
         written = np.zeros(S.shape, bool)
         resolved = []
@@ -305,10 +311,9 @@ class Kernel:
             if cols:
                 written[rows[:, None], cols] = True
             X = S[rows]
-            k = len(rows)
-            probs = np.stack([np.broadcast_to(np.asarray(p(X), dtype=float), (k,)) for p, _ in x.updates[ci]], axis=1)
+            probs = np.stack([_on_rows(p, S, rows).astype(float, copy=False) for p, _ in x.updates[ci]], axis=1)
             self._check_distribution(ci, probs, X)
-            values = tuple(tuple((col, x._as_column(np.broadcast_to(np.asarray(f(X)), (k,)), col, ci, X))
+            values = tuple(tuple((col, x._as_column(_on_rows(f, S, rows), col, ci, X))
                                  for col, f in assigns) for _, assigns in x.updates[ci])
             resolved.append(_Fired(ci, x.cmd_module[ci], rows, np.cumsum(probs, axis=1), values))
         label = label.copy()
@@ -346,7 +351,7 @@ class Kernel:
         module at most one command, a labelled one overriding an unlabelled one, more labels
         overriding fewer)."""
         x = self._x
-        guards = _Guards(x.guards, S)
+        guards = _Guards(x, S)
         fired = []
         for combo, rows in _groups(joint):
             picks = [x._fired(S, rows, cands, guards, combo) for cands in x._joint_plan(combo)]
@@ -468,15 +473,27 @@ class Kernel:
 
 
 class _Guards:
-    """Guard values of a batch, each computed on first use."""
+    """Guard values of a batch, each computed on first use (their shared parts once: SharedCompiler)."""
 
-    def __init__(self, guards, S: np.ndarray):
-        self._guards, self._S, self._values = guards, S, {}
+    def __init__(self, x: _Explorer, S: np.ndarray):
+        self._guards, self._compiler, self._S, self._values = x.guards, x.compiler, S, {}
 
     def __getitem__(self, ci: int) -> np.ndarray:
         if ci not in self._values:
-            self._values[ci] = _as_bool(self._guards[ci](self._S), len(self._S))
+            with self._compiler.batch(self._S):
+                self._values[ci] = _as_bool(self._guards[ci](self._S), len(self._S))
         return self._values[ci]
+
+
+def _on_rows(f, S: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """``f(S[rows])``, computed as ``f(S)[rows]`` so that, in a batch scope of ``S``, its parts
+    shared with the batch's guards are read, not evaluated again; where ``f`` cannot be evaluated
+    on some row outside ``rows`` (an operator error), on ``S[rows]`` alone."""
+    try:
+        return np.broadcast_to(np.asarray(f(S)), (len(S),))[rows]
+    except SpecError:
+        X = S[rows]
+        return np.broadcast_to(np.asarray(f(X)), (len(X),))
 
 
 def _groups(keys: np.ndarray):
