@@ -95,8 +95,13 @@ def to_table(value) -> dict:
     after its children (entries refer only to earlier ones)."""
     nodes: list[dict] = []
     seen: dict[str, int] = {}
+    # A node object the IR holds in many places (the lowering puts one forbid condition in many
+    # guards) is read once: the value is alive throughout, so an id names one node.
+    done: dict[int, dict] = {}
 
     def inline(v):
+        if id(v) in done:
+            return done[id(v)]
         if is_dataclass(v) and not isinstance(v, type):
             name = type(v).__name__
             if NODES.get(name) is not type(v):
@@ -106,7 +111,8 @@ def to_table(value) -> dict:
             if key not in seen:
                 seen[key] = len(nodes)
                 nodes.append(entry)
-            return {"@": seen[key]}
+            ref = done[id(v)] = {"@": seen[key]}
+            return ref
         if isinstance(v, tuple):
             return tuple(inline(x) for x in v)
         if isinstance(v, frozenset):  # sorted, so that the emitted text is reproducible

@@ -197,16 +197,26 @@ def eq(a: ExprLike, b: ExprLike) -> Expr:
     return Binary("=", as_expr(a), as_expr(b))
 
 
-def transform(e: Expr, fn: Callable[[Expr], Expr | None]) -> Expr:
+def transform(e: Expr, fn: Callable[[Expr], Expr | None],
+              memo: dict[int, tuple[Expr, Expr]] | None = None) -> Expr:
     """Rebuild ``e`` bottom-up; ``fn`` returns a replacement for a node, or None to keep it.
 
-    The generic rewriting helper that passes use (substitution, folding, expansion)."""
+    The generic rewriting helper that passes use (substitution, folding, expansion). With
+    ``memo`` (a dict kept for one ``fn``, which must depend on the node alone), a node object
+    met again is rewritten once, in this call or a later one: the lowering puts one forbid
+    condition in many guards. It holds each node it has seen (so that an id names one node)."""
     from dataclasses import fields, replace
 
+    if memo is not None:
+        seen = memo.get(id(e))
+        if seen is not None and seen[0] is e:
+            return seen[1]
+    original = e
     kids = e.children()
     if kids:
-        new_kids = tuple(transform(k, fn) for k in kids)
-        if new_kids != kids or any(a is not b for a, b in zip(new_kids, kids)):
+        new_kids = tuple(transform(k, fn, memo) for k in kids)
+        # identity first: comparing rebuilt subtrees for equality costs their size
+        if any(a is not b for a, b in zip(new_kids, kids)) or new_kids != kids:
             if isinstance(e, Call):
                 e = replace(e, args=new_kids)
             else:
@@ -214,7 +224,10 @@ def transform(e: Expr, fn: Callable[[Expr], Expr | None]) -> Expr:
                 names = [f.name for f in fields(e) if any(getattr(e, f.name) is k for k in kids)]
                 e = replace(e, **dict(zip(names, new_kids)))
     out = fn(e)
-    return e if out is None else out
+    out = e if out is None else out
+    if memo is not None:
+        memo[id(original)] = (original, out)
+    return out
 
 
 def substitute(e: Expr, mapping: dict[str, Expr]) -> Expr:

@@ -132,6 +132,7 @@ def _check_players(game: Game, bag: DiagnosticBag) -> None:
 def _check_commands(game: Game, bag: DiagnosticBag, scalars: set[str]) -> None:
     globals_ = {v.name for v in game.globals}
     variables = {v.name for v in game.all_variables()}
+    clean_conditions, clean_values = set(), set()  # node objects found clean, per context (primes or not)
     for m in game.modules:
         own = {v.name for v in m.variables}
         for c in m.commands:
@@ -145,19 +146,19 @@ def _check_commands(game: Game, bag: DiagnosticBag, scalars: set[str]) -> None:
                 if len(set(names)) != len(names):
                     bag.error(f"{where}: a joint label names each player at most once", span)
             _check_actions_known(c.actions, game, bag, where, span)
-            _check_expr(c.guard, scalars, bag, where, span)
+            _check_expr(c.guard, scalars, bag, where, span, clean=clean_conditions)
             if not c.updates:
                 bag.error(f"{where} has no update", span, hint="write `-> true` to stay in place")
             probs = []
             for u in c.updates:
-                _check_expr(u.probability, scalars, bag, where, span)
+                _check_expr(u.probability, scalars, bag, where, span, clean=clean_conditions)
                 probs.append(_literal(u.probability))
                 assigned = Counter(a.variable for a in u.assignments)
                 for name, n in assigned.items():
                     if n > 1:
                         bag.error(f"{where} assigns `{name}` {n} times in one update", span)
                 for a in u.assignments:
-                    _check_expr(a.value, scalars, bag, where, span, primed=variables)
+                    _check_expr(a.value, scalars, bag, where, span, primed=variables, clean=clean_values)
                     if a.variable not in own and a.variable not in globals_:
                         owner = game.owner_of(a.variable)
                         if owner is None:
@@ -181,26 +182,53 @@ def _check_actions_known(actions: Iterable[str], game: Game, bag: DiagnosticBag,
 
 
 def _check_expr(e: Expr, scalars: set[str], bag: DiagnosticBag, where: str, span: Span | None,
-                labels: set[str] | None = None, primed: set[str] | None = None) -> None:
+                labels: set[str] | None = None, primed: set[str] | None = None, clean: set[int] | None = None) -> None:
     """``primed``: the variables ``x'`` may name here (None: no primes allowed, as outside the
-    value of an update)."""
+    value of an update). ``clean``: ids of node objects already found clean in this context,
+    with all below them (a refined spec's guards share their forbid conditions); ``e``'s nodes
+    join it when it is clean, and a problem is reported at each of its places, as without it."""
+    if clean is not None and _clean(e, scalars, labels, primed, clean):
+        return
     for node in e.walk():
-        node_span = getattr(node, "span", None) or span
-        if isinstance(node, Primed) and primed is None:
-            bag.error(f"{where}: `{node.name}'` (a successor value) is allowed only inside an update's value",
-                      node_span, hint=f"write `{node.name}` for the current value")
-        elif isinstance(node, Primed) and node.name not in primed:
-            bag.error(f"{where}: `{node.name}'` primes an unknown variable", node_span,
-                      hint=did_you_mean(node.name, primed))
-        elif isinstance(node, Ref) and node.name not in scalars:
-            bag.error(f"{where}: unknown name `{node.name}`", node_span, hint=did_you_mean(node.name, scalars))
-        elif isinstance(node, Call) and node.func not in PRISM_FUNCTIONS:
-            bag.error(f"{where}: `{node.func}(...)` is not a PRISM function", node_span,
-                      hint=f"PRISM has {', '.join(PRISM_FUNCTIONS)}; warehouse predicates must be expanded by lowering")
-        elif isinstance(node, LabelRef) and labels is None:
-            bag.error(f'{where}: label "{node.name}" can only be used in properties', node_span)
-        elif isinstance(node, LabelRef) and labels is not None and node.name not in labels:
-            bag.error(f'{where}: unknown label "{node.name}"', node_span, hint=did_you_mean(node.name, labels))
+        problem = _problem(node, scalars, labels, primed, where)
+        if problem is not None:
+            message, hint = problem
+            bag.error(message, getattr(node, "span", None) or span, hint=hint)
+
+
+def _clean(e: Expr, scalars: set[str], labels: set[str] | None, primed: set[str] | None, clean: set[int]) -> bool:
+    """Whether no node of ``e`` has a problem (each node object read once); if so, they join ``clean``."""
+    seen, todo = [], [e]
+    while todo:
+        node = todo.pop()
+        if id(node) in clean:
+            continue
+        if _problem(node, scalars, labels, primed, "") is not None:
+            return False
+        seen.append(id(node))
+        todo.extend(node.children())
+    clean.update(seen)
+    return True
+
+
+def _problem(node: Expr, scalars: set[str], labels: set[str] | None, primed: set[str] | None,
+             where: str) -> tuple[str, str | None] | None:
+    """What is wrong with one node (message, hint), or None."""
+    if isinstance(node, Primed) and primed is None:
+        return (f"{where}: `{node.name}'` (a successor value) is allowed only inside an update's value",
+                f"write `{node.name}` for the current value")
+    if isinstance(node, Primed) and node.name not in primed:
+        return f"{where}: `{node.name}'` primes an unknown variable", did_you_mean(node.name, primed)
+    if isinstance(node, Ref) and node.name not in scalars:
+        return f"{where}: unknown name `{node.name}`", did_you_mean(node.name, scalars)
+    if isinstance(node, Call) and node.func not in PRISM_FUNCTIONS:
+        return (f"{where}: `{node.func}(...)` is not a PRISM function",
+                f"PRISM has {', '.join(PRISM_FUNCTIONS)}; warehouse predicates must be expanded by lowering")
+    if isinstance(node, LabelRef) and labels is None:
+        return f'{where}: label "{node.name}" can only be used in properties', None
+    if isinstance(node, LabelRef) and node.name not in labels:
+        return f'{where}: unknown label "{node.name}"', did_you_mean(node.name, labels)
+    return None
 
 
 def _check_property(formula: Expr, game: Game, scalars: set[str], labels: set[str], bag: DiagnosticBag,

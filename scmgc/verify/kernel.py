@@ -95,9 +95,10 @@ class Step:
 class Kernel:
     """Enabled actions and sampled successors of ``game`` (undefined constants from ``constants``)."""
 
-    def __init__(self, game: Game, constants: Mapping[str, Scalar] | None = None):
+    def __init__(self, game: Game, constants: Mapping[str, Scalar] | None = None,
+                 compiler_type: type[ExprCompiler] = SharedCompiler):
         # Shared subexpressions: a refined guard's forbid conditions are evaluated once a batch.
-        prepared = _Explorer(game, constant_values(game, constants), SharedCompiler)
+        prepared = _Explorer(game, constant_values(game, constants), compiler_type)
         self.game = game
         self.model_type = game.model_type
         self._x = prepared

@@ -347,21 +347,32 @@ def assume_actions(e: Expr, chosen: dict[str, str]) -> Expr:
             return Lit(chosen[n.args[0].name] == n.args[1].name)  # type: ignore[attr-defined]
         return None
 
-    return fold_bool(transform(e, decide))
+    if not chosen:  # nothing to decide: the lowering's monitors ask this of every forbid condition
+        return fold_bool(e)
+    return fold_bool(transform(e, decide, {}))
+
+
+#: Nodes fold_bool has folded, kept between calls (a refined spec's forbid conditions are folded
+#: in many commands); emptied past FOLDED_NODES.
+_FOLDED: dict[int, tuple[Expr, Expr]] = {}
+FOLDED_NODES = 1 << 16
 
 
 def fold_bool(e: Expr) -> Expr:
     """Boolean constants folded away (``p & true`` is ``p``, ``p | true`` is ``true``, ...)."""
-    def fold(n: Expr) -> Expr | None:
-        if isinstance(n, Binary) and n.op == "&":
-            return conj(n.left, n.right)
-        if isinstance(n, Binary) and n.op == "|":
-            return disj(n.left, n.right)
-        if isinstance(n, Unary) and n.op == "!" and isinstance(n.operand, Lit):
-            return neg(n.operand)
-        return None
+    if len(_FOLDED) > FOLDED_NODES:
+        _FOLDED.clear()
+    return transform(e, _fold, _FOLDED)
 
-    return transform(e, fold)
+
+def _fold(n: Expr) -> Expr | None:
+    if isinstance(n, Binary) and n.op == "&":
+        return conj(n.left, n.right)
+    if isinstance(n, Binary) and n.op == "|":
+        return disj(n.left, n.right)
+    if isinstance(n, Unary) and n.op == "!" and isinstance(n.operand, Lit):
+        return neg(n.operand)
+    return None
 
 
 def is_boolean(e: Expr, bool_names: set[str]) -> bool:

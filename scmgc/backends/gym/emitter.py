@@ -23,6 +23,7 @@ from scmgc.envs.model_dynamics import DEFAULT_MAX_STEPS, attribution
 from scmgc.ir.game import Game, RewardItem
 from scmgc.ir.numpy_printer import NumpyPrinter
 from scmgc.ir.printer import print_expr
+from scmgc.verify.compile import ExprCompiler
 from scmgc.verify.kernel import Kernel
 from scmgc.warehouse.lower import robot_agents
 
@@ -45,7 +46,7 @@ def class_stem(name: str) -> str:
 def emit_env(game: Game, warehouse=None, source: str | None = None, max_steps: int | None = None) -> str:
     """The text of ``<game.name>_env.py``."""
     stem = class_stem(game.name)
-    kernel = Kernel(game)
+    kernel = Kernel(game, compiler_type=_Deferred)
     c = kernel.compiler
     printer = NumpyPrinter(c.columns, c.constants, c.formulas, c.labels, c.booleans, "S")
     structures = [_structure(kernel, printer, i, rs) for i, rs in enumerate(game.rewards)]
@@ -67,6 +68,22 @@ def emit_env(game: Game, warehouse=None, source: str | None = None, max_steps: i
         env_class=f"{stem}Env", parallel_class=f"{stem}ParallelEnv", stem=stem,
         warehouse_env_id=f"scmgc/{game.name}-warehouse-v0",
         warehouse_literal=None if warehouse is None else table_source(to_table(warehouse)))
+
+
+class _Deferred(ExprCompiler):
+    """Compiles an expression when it is first evaluated: the backend reads the kernel's layout
+    (variables, ranges, agents, actions), not its guards, and compiling a refined spec's guards
+    was most of ``compile --target gym`` (the env module compiles them itself, when it steps)."""
+
+    def compile(self, e):
+        compiled = None
+
+        def deferred(S):
+            nonlocal compiled
+            if compiled is None:
+                compiled = ExprCompiler.compile(self, e)
+            return compiled(S)
+        return deferred
 
 
 def _structure(kernel: Kernel, printer: NumpyPrinter, index: int, rs) -> dict:
