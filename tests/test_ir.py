@@ -10,6 +10,7 @@ from scmgc.ir import (
     RewardOp, RewardStructure, Unary, Until, Update, Variable, conj, disj, neg, substitute,
 )
 from scmgc.ir.dump import dump_game
+from scmgc.ir.expr import Primed, transform
 from scmgc.ir.printer import print_expr, print_property
 from scmgc.ir.validate import validate
 
@@ -71,6 +72,24 @@ def test_builders_simplify_constants():
     assert substitute(Binary("+", x, y), {"x": Lit(3)}) == Binary("+", Lit(3), y)
 
 
+def test_transform_with_a_memo_rewrites_a_node_object_once():
+    shared = Binary("&", x, Lit(True))  # one object in two places, as a forbid condition in two guards
+    e = Binary("|", shared, Unary("!", shared))
+    seen = []
+
+    def fold(n):
+        seen.append(n)
+        return n.left if isinstance(n, Binary) and n.op == "&" and n.right == Lit(True) else None
+
+    plain = transform(e, fold)
+    rewrites_plain, seen[:] = len(seen), []
+    memo = {}
+    assert transform(e, fold, memo) == plain == Binary("|", x, Unary("!", x))
+    assert (rewrites_plain, len(seen)) == (8, 5)  # shared's three nodes once, not twice
+    seen[:] = []
+    assert transform(e, fold, memo) is transform(e, fold, memo) and not seen  # a later call reads the memo
+
+
 def _module(commands, variables=(Variable("x", IntType(Lit(0), Lit(3)), Lit(0)),), name="m"):
     return Module(name, tuple(variables), tuple(commands))
 
@@ -83,6 +102,8 @@ def _game(modules, players=(Player("p", ("m",), ("go",)),), model_type="csg", **
     return Game("t", model_type, modules=tuple(modules), players=tuple(players), **kw)
 
 
+SHARED_BAD = Binary("&", Binary("<", x, Lit(3)), Binary("=", Ref("z"), Lit(1)))
+SHARED_PRIMED = Binary("-", Primed("x"), Lit(0))
 GOOD = _game([_module([_cmd(("go",), Binary("<", x, Lit(3)), Update(Lit(1), (Assignment("x", Binary("+", x, Lit(1))),)))])])
 
 VALIDATE_CASES = [
@@ -125,6 +146,13 @@ VALIDATE_CASES = [
     ("unknown label in property", _game([_module([_cmd()])], properties=(
         Property(ProbOp(Eventually(LabelRef("goal")), optimum="max")),)),
      ['property Pmax=? [ F "goal" ]: unknown label "goal"']),
+    # One condition object in several commands (as a refined spec's forbid conditions): each node
+    # object is checked once when clean, and a problem is still reported at each of its places.
+    ("shared condition with a problem", _game([_module([_cmd(("go",), SHARED_BAD), _cmd(("go",), conj(x, SHARED_BAD))])]),
+     ["command [go] of module `m`: unknown name `z`"] * 2),
+    ("shared value, primes allowed in an update only", _game([_module([
+        _cmd(("go",), Lit(True), Update(Lit(1), (Assignment("x", SHARED_PRIMED),))), _cmd(("go",), SHARED_PRIMED)])]),
+     ["command [go] of module `m`: `x'` (a successor value) is allowed only inside an update's value"]),
 ]
 
 
