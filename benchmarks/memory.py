@@ -75,10 +75,10 @@ def array_bytes(obj) -> int:
 
 
 def _embedded(spec: Path) -> dict:
-    from scmgc import pipeline
+    from scmgc.models import load_spec
     from scmgc.verify import explore
 
-    game = pipeline.derive(pipeline.load(spec, {}), "mdp")
+    game = load_spec(spec).game("mdp")
     before = _rss_mb()
     _reset_peak()
     explored = explore(game)
@@ -90,10 +90,10 @@ def _embedded(spec: Path) -> dict:
 def _storm(spec: Path) -> dict:
     import stormpy
 
-    from scmgc import pipeline
+    from scmgc.models import load_spec
     from scmgc.backends.prism import write_prism
 
-    game = pipeline.derive(pipeline.load(spec, {}), "mdp")
+    game = load_spec(spec).game("mdp")
     with tempfile.TemporaryDirectory(prefix="scmgc-memory-") as tmp:
         path, _ = write_prism(game, Path(tmp))
         program = stormpy.parse_prism_program(str(path), prism_compatibility=True)

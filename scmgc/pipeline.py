@@ -1,6 +1,8 @@
 """The stages behind the CLI, as plain functions: spec → game IR → derived model type → files.
 
 The CLI only parses options and prints; everything it does is callable (and tested) from here.
+Each stage takes the command's :class:`scmgc.models.LoadedSpec` (or a path, loaded then), so a
+command that runs several stages reads and parses its spec once.
 """
 
 from __future__ import annotations
@@ -11,37 +13,37 @@ from pathlib import Path
 
 from scmgc.diagnostics import SpecError
 from scmgc.ir.game import Game
-from scmgc.models import is_prism_model, load, load_for_check, model_types
+from scmgc.models import LoadedSpec, is_prism_model, load_for_check, loaded
 from scmgc.passes import derive
 
 log = logging.getLogger(__name__)
 
 
-def dump_ast(spec: Path) -> str:
-    from scmgc.frontend import parse_spec
+def dump_ast(spec: Path | LoadedSpec) -> str:
     from scmgc.syntax.ast import dump
 
-    return dump(parse_spec(spec))
+    return dump(loaded(spec).ast)
 
 
-def compile_targets(spec: Path, defines: dict[str, str] | None, model_type: str | None, target: str,
+def compile_targets(spec: Path | LoadedSpec, defines: dict[str, str] | None, model_type: str | None, target: str,
                     outdir: Path) -> list[Path]:
     """``scmgc compile``: the first model type into ``outdir``, each further declared one into
     ``outdir/<model type>/`` (as ``pipeline`` lays them out); returns the paths written. The gym
     target is one env module, built from the first model type."""
-    base = load(spec, defines)
+    spec = loaded(spec, defines)
     written: list[Path] = []
-    types = model_types(spec, model_type)
+    types = (model_type,) if model_type is not None else spec.model_types
     for i, mt in enumerate(types[:1] if target in ("gym", "config") else types):
-        written += write_target(derive(base, mt), target, outdir if i == 0 else outdir / mt, spec, defines)
+        written += write_target(spec.game(mt), target, outdir if i == 0 else outdir / mt, spec)
     return written
 
 
-def write_target(game: Game, target: str, outdir: Path, spec: Path | None = None,
-                 defines: dict[str, str] | None = None) -> list[Path]:
+def write_target(game: Game, target: str, outdir: Path, spec: Path | LoadedSpec | None = None) -> list[Path]:
     """Write the files of one target; returns their paths. ``spec`` (the source of ``game``) gives
-    the gym target the warehouse layer and the episode length to emit as constants, and the
-    config target its train blocks."""
+    the gym target the warehouse layer and the episode length (its default ``train`` block's
+    ``max_steps``, as the warehouse env reads it) to emit as constants, and the config target its
+    train blocks."""
+    spec = None if spec is None else loaded(spec)
     if target == "config" and spec is not None:
         from scmgc.train.config_target import write_config
 
@@ -55,13 +57,11 @@ def write_target(game: Game, target: str, outdir: Path, spec: Path | None = None
         from scmgc.backends.gym import write_gym
 
         warehouse, max_steps = None, None
-        if spec is not None and not is_prism_model(spec):
-            from scmgc.frontend import check
-
-            checked = check(spec, defines)
-            warehouse = checked.warehouse
-            max_steps = next((int(s["max_steps"]) for s in checked.train.values() if "max_steps" in s), None)
-        return write_gym(game, outdir, warehouse, None if spec is None else str(spec), max_steps)
+        if spec is not None:
+            warehouse = spec.warehouse
+            value = spec.train.settings()[0].get("max_steps")
+            max_steps = int(value) if isinstance(value, (int, float)) else None
+        return write_gym(game, outdir, warehouse, None if spec is None else str(spec.path), max_steps)
     raise SpecError(f"unknown target `{target}`")
 
 
@@ -74,15 +74,16 @@ def run_main_job(spec: Path, defines: dict[str, str], outdir: Path, echo, train_
     spec → shield → a short shielded SCPO run on the refined spec's env. ``echo`` prints a line;
     returns the exit status (0 when the refined spec meets every property, 1 when refinement
     cannot; ``train_steps`` 0 skips the training)."""
-    from scmgc.frontend import declared_model_types
+    from scmgc.models import load_spec
     from scmgc.refine.command import run_refine
 
-    base = load(spec, defines)
-    for model_type in declared_model_types(spec):
-        for path in write_target(derive(base, model_type), "prism", outdir / model_type):
+    source = loaded(spec, defines)
+    spec = source.path
+    for model_type in source.model_types:
+        for path in write_target(source.game(model_type), "prism", outdir / model_type):
             echo(f"compile [{model_type}]: wrote {path}")
     echo(f"\ncheck {spec}:")
-    echo(check_model(spec, defines=defines).table())
+    echo(check_model(source, defines=defines).table())
     refined = outdir / "refine" / f"{spec.stem}.refined.scmg"
     echo(f"\nrefine {spec}:")
     run = run_refine(spec, refined, report=outdir / "refine" / "report.md", defines=defines)
@@ -90,6 +91,7 @@ def run_main_job(spec: Path, defines: dict[str, str], outdir: Path, echo, train_
     if run.exit_code != 0:
         return run.exit_code
     echo(f"\ncheck {refined}:")
+    refined = load_spec(refined, defines)  # the refined spec, loaded once for its check, shield and training
     report = check_model(refined, defines=defines)
     echo(report.table())
     shield = write_shield(refined, outdir / "shield.npz", defines=defines)
@@ -99,7 +101,7 @@ def run_main_job(spec: Path, defines: dict[str, str], outdir: Path, echo, train_
     return 1 if report.failed else 0
 
 
-def write_shield(spec: str | Path, output: str | Path, horizon: int | None = None, init: str | Path | None = None,
+def write_shield(spec: str | Path | LoadedSpec, output: str | Path, horizon: int | None = None, init: str | Path | None = None,
                  defines: dict[str, str] | None = None, kind: str = "full"):
     """``scmgc shield SPEC -o shield.npz [--horizon k --init snapshot.json] [--shield-kind K]``: the
     shield of the spec's (or PRISM model's) safety properties, written to ``output`` (a full-model
@@ -110,21 +112,17 @@ def write_shield(spec: str | Path, output: str | Path, horizon: int | None = Non
     if kind != "full" and (horizon is not None or init is not None):
         raise SpecError(f"--shield-kind {kind} is a shield for every state; --horizon and --init build a runtime "
                         f"shield of the full model", hint="drop --horizon/--init, or use --shield-kind full")
-    game = load(Path(spec), defines)
+    spec = loaded(spec, defines)
+    game = spec.base_game
     if init is not None:  # checked as `check --init` checks it: the spec's robots, walls and shelves too
-        warehouse = None
-        if not is_prism_model(Path(spec)):
-            from scmgc.frontend import check
-
-            warehouse = check(Path(spec), defines).warehouse
-        game = at_runtime(game, Path(init), None, warehouse)
+        game = at_runtime(game, Path(init), None, spec.warehouse)
     shield = shield_for_game(game, horizon) if kind == "full" else shield_of_kind(game, kind)
     if getattr(shield, "kind", "full") != "online":
         shield.save(output)
     return shield
 
 
-def _short_training(spec: Path, outdir: Path, steps: int, echo) -> None:
+def _short_training(spec: LoadedSpec, outdir: Path, steps: int, echo) -> None:
     """SCPO with the shield on ``spec``'s default env (the warehouse env for a warehouse spec),
     one seed: the paper's stage 3 in miniature. Its hard costs are 0 from the first episode."""
     import sys
@@ -135,7 +133,7 @@ def _short_training(spec: Path, outdir: Path, steps: int, echo) -> None:
     set_threads()
     kind = default_env(spec)
     cfg = resolve_config(spec, "scpo", None, {"steps": steps, "seeds": [0], "shield": True})
-    echo(f"\ntrain {spec}: SCPO, shielded, {steps} steps on the {kind} env")
+    echo(f"\ntrain {spec.path}: SCPO, shielded, {steps} steps on the {kind} env")
     r = Trainer.create(spec, "scpo", cfg, 0, outdir, kind, progress_bar=sys.stderr.isatty()).train()
     costs = ", ".join(f"{n} {v:.4g}" for n, v in r.mean_costs.items())
     echo(f"  mean episode return {r.mean_return:.4g}, mean episode cost: {costs} ({r.steps_per_second:.0f} steps/s)"
@@ -164,7 +162,7 @@ def convert_spec(spec: Path, output: Path | None = None) -> Path:
     return output
 
 
-def check_model(model: Path, props: Path | None = None, defines: dict[str, str] | None = None, *,
+def check_model(model: Path | LoadedSpec, props: Path | None = None, defines: dict[str, str] | None = None, *,
                 engine: str = "embedded", model_type: str | None = None, snapshot: Path | None = None,
                 horizon: int | None = None, strategy: Path | None = None, strategy_property: str | None = None,
                 epsilon: float | None = None, max_iters: int | None = None,
@@ -186,22 +184,20 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
     from scmgc.property_selection import properties_from_text, select_properties
 
     defines = defines or {}
+    source = model if isinstance(model, LoadedSpec) else None if is_prism_model(model) else loaded(model, defines)
+    model = Path(model.path if isinstance(model, LoadedSpec) else model)
     if strategy is not None and engine != "embedded":
         raise SpecError(f"--export-strategy needs the embedded engine, not `{engine}`")
     convergence = _convergence(engine, epsilon, max_iters)
     bounds = _precision(engine, sound, precision, relative)
     if engine == "storm" and model_type is None and not is_prism_model(model):
         model_type = "mdp"  # Storm reads no csg; the mdp target is the one it checks
-    game, skipped, props = load_for_check(model, props, defines)
+    game, skipped, props = load_for_check(model if source is None or source.is_prism else source, props, defines)
     if texts:
         game, skipped = properties_from_text(model, game, texts, defines), ()
     if select:
         game, skipped = replace(game, properties=select_properties(game.properties, select)), ()
-    warehouse = None
-    if snapshot is not None and not is_prism_model(model):
-        from scmgc.frontend import check
-
-        warehouse = check(model, defines).warehouse
+    warehouse = None if snapshot is None or source is None else source.warehouse
     game = at_runtime(derive(_safety_expectations(game), model_type), snapshot, horizon, warehouse)
     skipped_rows = tuple(
         check_report.PropertyRow(None, s.text, None, None, None, s.reason, 0.0) for s in skipped

@@ -61,13 +61,15 @@ class Trajectory:
     pictures: list[np.ndarray] | None
 
 
-def simulate(spec: Path, actors: JointPolicy, steps: int, seed: int, shield: bool,
+def simulate(spec, actors: JointPolicy, steps: int, seed: int, shield: bool,
              env_kind: str = "model") -> Trajectory:
-    """``steps`` steps of one copy of ``spec``'s ``env_kind`` env under ``actors``."""
-    from scmgc.models import load
-    from scmgc.train.collector import Collector, build_env, cost_info
+    """``steps`` steps of one copy of ``spec``'s ``env_kind`` env under ``actors`` (``spec``: a
+    path or a :class:`scmgc.models.LoadedSpec`)."""
+    from scmgc.models import loaded
+    from scmgc.train.collector import Collector, build_env, cost_info, training_game
 
-    game = load(spec)
+    spec = loaded(spec)
+    game = training_game(spec)
     costs = cost_info(game).names
     names = [v.name for v in game.all_variables()]
     env = build_env(spec, env_kind, 1, shield, max_steps=steps + 1, game=game)
@@ -197,17 +199,19 @@ def write_gif(trajectory: Trajectory, path: Path, ms_per_frame: int = 300) -> in
 def run_simulate(spec: Path, policy_run: Path | None, steps: int, seed: int, shield: bool | None,
                  table: Path | None, gif: Path | None, env_kind: str | None = None) -> str:
     """The command: simulate, write the CSV/GIF asked for, return the table (and what was written)."""
+    from scmgc.models import load_spec
     from scmgc.train.trainer import set_threads
 
     if steps < 1:
         raise SpecError(f"--steps must be at least 1, not {steps}")
+    source = load_spec(spec)
     set_threads()  # one torch thread, as training: the nets are small
     if policy_run is not None:
         from scmgc.train.run_folder import read_run
         from scmgc.train.run_spec import same_spec
 
         meta = read_run(policy_run)  # checked against SPEC before any checkpoint is read
-        if not same_spec(meta, Path(spec)):
+        if not same_spec(meta, source):
             raise SpecError(f"run `{policy_run}` was trained on `{meta.spec}`, not `{spec}`",
                             hint="simulate the spec the run was trained on (or its copy in the run's spec/ folder)")
         if env_kind is not None and env_kind != meta.env:
@@ -220,9 +224,9 @@ def run_simulate(spec: Path, policy_run: Path | None, steps: int, seed: int, shi
     else:
         from scmgc.train.command import default_env
 
-        env_kind = env_kind or default_env(Path(spec))
+        env_kind = env_kind or default_env(source)
         actors, shield, who = RandomActors(), bool(shield), "random policy"
-    trajectory = simulate(Path(spec), actors, steps, seed, shield, env_kind)
+    trajectory = simulate(source, actors, steps, seed, shield, env_kind)
     rows = trajectory.rows
     n_hits = sum(1 for r in rows if r[COLLISION])
     lines = [f"{spec}: {steps} steps of the {who} on the {env_kind} env, seed {seed}, "

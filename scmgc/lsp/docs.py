@@ -34,7 +34,8 @@ KEYWORD_DOCS: dict[str, str] = {
              "what it drops becomes nondeterminism (sound for safety).",
     "forbid": "`forbid ROBOT.ACTION when condition`: the action is disabled where the condition holds "
               "(refinement writes these).",
-    "train": "`train ALGORITHM { key = value ... }`: training settings.",
+    "train": "`train { key = value ... }`: training settings of every algorithm; "
+             "`train ALGORITHM { ... }`: that algorithm's, over them.",
     "module": "`module NAME variables commands endmodule` (generic layer, as in PRISM).",
     "global": "`global NAME : [lo..hi] init v;`: a global variable.",
     "init": "`init condition endinit`: the initial states (instead of per-variable `init`).",

@@ -18,6 +18,7 @@ from scmgc.ir import props as P
 from scmgc.sema import generic as G
 from scmgc.sema.evaluate import Value, evaluate
 from scmgc.sema.reserved import check_reserved_names
+from scmgc.sema.train_blocks import TrainBlocks, check_train_blocks
 from scmgc.sema.types import Checker, Scope, Symbol, Where
 from scmgc.sema.warehouse import build_warehouse, default_players, has_warehouse
 from scmgc.syntax import ast as A
@@ -44,8 +45,8 @@ class CheckedSpec:
     properties: tuple[A.PropertyDecl, ...] = ()
     module_forbids: tuple[A.ForbidDecl, ...] = ()
     warehouse: Warehouse | None = None
-    #: ``train`` sections: algorithm -> settings, as plain Python values.
-    train: dict[str, dict] = field(default_factory=dict)
+    #: ``train`` blocks: the default one and each algorithm's (read them with ``train.settings(algo)``).
+    train: TrainBlocks = TrainBlocks()
 
 
 def check_spec(spec: A.Spec, defines: dict[str, str] | None = None) -> CheckedSpec:
@@ -89,7 +90,7 @@ def check_spec(spec: A.Spec, defines: dict[str, str] | None = None) -> CheckedSp
         _check_property(prop, checker, bag)
     _check_property_names(spec, bag)
     module_forbids = _module_forbids(spec, modules, scope, checker, bag)
-    train = _train(spec, bag)
+    train = check_train_blocks(spec, bag)
     bag.raise_if_errors()
     return CheckedSpec(
         name=spec.name or "spec", file=spec.file, targets=targets, constants=tuple(constants), values=values,
@@ -363,18 +364,4 @@ def _module_forbids(spec: A.Spec, modules: list[A.ModuleDecl], scope: Scope, che
             continue
         checker.expect(f.when, "bool", Where("condition of a forbid rule"), f.span)
         out.append(f)
-    return out
-
-
-def _train(spec: A.Spec, bag: DiagnosticBag) -> dict[str, dict]:
-    out: dict[str, dict] = {}
-    for t in spec.of_type(A.TrainDecl):
-        if t.algorithm in out:
-            bag.error(f"two `train {t.algorithm}` sections", t.span, code="duplicate")
-        keys: set[str] = set()
-        for e in t.body.entries:
-            if e.key in keys:
-                bag.error(f"`{e.key}` is set twice in `train {t.algorithm}`", e.span, code="duplicate")
-            keys.add(e.key)
-        out[t.algorithm] = t.body.to_dict()
     return out

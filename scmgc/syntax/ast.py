@@ -281,9 +281,16 @@ def _plain(value: object) -> object:
     return value
 
 
+#: The YAML form's key of the default ``train { ... }`` block (the DSL writes it without a name).
+DEFAULT_TRAIN_KEY = "default"
+
+
 @dataclass(frozen=True)
 class TrainDecl:
-    algorithm: str
+    """``train ALGO { ... }``, or (``algorithm`` None) ``train { ... }``: the default block that
+    every algorithm's settings start from."""
+
+    algorithm: str | None
     body: TrainBlock
     span: Span | None = field(**_SPAN)
 

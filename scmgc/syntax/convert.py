@@ -109,7 +109,7 @@ _DSL: dict[type, Callable[[object], str]] = {
     A.AbstractionDecl: lambda d: "model { " + "; ".join(
         [f"keep {', '.join(d.keep)}"] * bool(d.keep) + [f"drop {', '.join(d.drop)}"] * bool(d.drop)) + " }",
     A.ForbidDecl: lambda d: f"forbid {d.robot}.{d.action} when {ex(d.when)}" + (f"  // {d.comment}" if d.comment else ""),
-    A.TrainDecl: lambda d: f"train {d.algorithm} " + _train_value(d.body),
+    A.TrainDecl: lambda d: "train " + (f"{d.algorithm} " if d.algorithm else "") + _train_value(d.body),
     A.LabelDecl: lambda d: f"label {_name(d.name) if not d.quoted else chr(34) + d.name + chr(34)} = {ex(d.expr)}",
     A.FormulaDecl: lambda d: f"formula {d.name} = {ex(d.expr)}",
     A.PropertyDecl: lambda d: f"{d.tag} " + (f"{_name(d.name)}: " if d.name else ": ") + ex(d.formula)
@@ -206,7 +206,7 @@ _YAML: dict[type, tuple[str, str, Callable[[object], object]]] = {
     A.AbstractionDecl: ("model", "one", lambda d: {"keep": list(d.keep), "drop": list(d.drop)}),
     A.ForbidDecl: ("forbid", "list", lambda d: _optional(robot=d.robot, action=d.action, when=ex(d.when),
                                                          comment=d.comment)),
-    A.TrainDecl: ("train", "map", lambda d: (d.algorithm, _train_plain(d.body))),
+    A.TrainDecl: ("train", "map", lambda d: (d.algorithm or A.DEFAULT_TRAIN_KEY, _train_plain(d.body))),
     A.LabelDecl: ("labels", "map", lambda d: (d.name, ex(d.expr))),
     A.FormulaDecl: ("formulas", "map", lambda d: (d.name, ex(d.expr))),
     A.PropertyDecl: ("properties", "list", lambda d: _optional(name=d.name, tag=d.tag, formula=ex(d.formula),

@@ -155,8 +155,8 @@ SYNTAX_EXAMPLES: dict[str, tuple[str | None, tuple[str, ...]]] = {
         ("forbid r1 when x", "forbid r1.up x", "forbid r1.up", "forbid up when x"),
     ),
     "expected `key = value` in the train section": (
-        "e.g. `train scpo { steps = 2e6  seeds = [0, 1, 2]  cost_limit = { collision = 0 } }`",
-        ("train scpo { steps 2e6 }", "train scpo { steps = }", "train scpo steps = 1", "train { }"),
+        "e.g. `train { max_steps = 100 }` (every algorithm) or `train scpo { steps = 2e6  seeds = [0, 1, 2] }`",
+        ("train scpo { steps 2e6 }", "train scpo { steps = }", "train scpo steps = 1", "train { steps 2e6 }"),
     ),
     "expected `endrewards` or a reward item `guard : value;`": (
         "reward items read `guard : value;` (state rewards) or `[action] guard : value;`",

@@ -211,7 +211,9 @@ class _ToAst(Transformer):
         return None
 
     def train(self, meta, children):
-        return A.TrainDecl(str(children[0]), A.TrainBlock(tuple(children[1:])), span=self._span(meta))
+        named = bool(children) and not isinstance(children[0], A.TrainEntry)
+        algorithm = str(children[0]) if named else None
+        return A.TrainDecl(algorithm, A.TrainBlock(tuple(children[1:] if named else children)), span=self._span(meta))
 
     def train_entry(self, meta, children):
         return A.TrainEntry(str(children[0]), children[1], span=self._span(meta))

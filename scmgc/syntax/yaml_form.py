@@ -406,7 +406,9 @@ def _frozen(value: object) -> object:
 
 
 def _train(r, k, v):
-    return [A.TrainDecl(name, _train_block(r, value), span=r.span(knode)) for name, knode, value in r.mapping(v, "`train`")]
+    """``train: {default: {...}, scpo: {...}}``: ``default`` is the DSL's unnamed ``train { ... }``."""
+    return [A.TrainDecl(None if name == A.DEFAULT_TRAIN_KEY else name, _train_block(r, value), span=r.span(knode))
+            for name, knode, value in r.mapping(v, "`train`")]
 
 
 def _var(r: _Reader, name: str, knode: Node, node: Node) -> A.VarDecl | None:

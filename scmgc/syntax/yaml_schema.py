@@ -83,7 +83,7 @@ PROPERTIES: dict[str, dict] = {
     "forbid": _list_of(_object("a forbid rule (refinement writes these)", {
         "robot": {"type": "string"}, "action": {"type": "string"}, "when": _EXPR, "comment": {"type": "string"}},
         ("robot", "action", "when")), "forbidden actions"),
-    "train": _map_of({"type": "object"}, "training settings by algorithm"),
+    "train": _map_of({"type": "object"}, "training settings: `default` for every algorithm, then by algorithm"),
     "modules": _list_of(_object("a module (generic layer)", {
         "name": _NAME, "variables": _map_of(_VARIABLE, "variables"),
         "commands": _list_of(_s("`[action] guard -> updates;`", type="string"), "guarded commands"),

@@ -50,18 +50,29 @@ def cost_info(game, overrides: dict[str, float] | None = None) -> CostInfo:
     return CostInfo(tuple(names), tuple(limits))
 
 
-def build_env(spec: Path, kind: str, num_envs: int, shield: bool, max_steps: int, game=None,
-              shield_kind: str = "auto"):
-    """The vector env of ``spec`` (``kind`` model or warehouse), wrapped in its shield when asked
-    (``shield_kind``: see :data:`scmgc.shield.SHIELD_KINDS`)."""
-    from scmgc.envs import ShieldedVector, make_env
+def training_game(spec):
+    """The game training trains on: the spec's game as written (a spec's csg, whose players are
+    the warehouse env's robots; a PRISM model's own type), whatever model type ``targets`` lists
+    first. Its env, its shield and its costs all come from this one game."""
+    return spec.base_game
 
+
+def build_env(spec, kind: str, num_envs: int, shield: bool, max_steps: int, game=None,
+              shield_kind: str = "auto"):
+    """The vector env of ``spec`` (a path or a :class:`scmgc.models.LoadedSpec`; ``kind`` model
+    or warehouse), wrapped in its shield when asked (``shield_kind``: see
+    :data:`scmgc.shield.SHIELD_KINDS`). ``game`` (default :func:`training_game`) is the game of
+    both the model env and the shield, so their players agree."""
+    from scmgc.envs import ShieldedVector, make_env
+    from scmgc.models import loaded
+
+    spec = loaded(spec)
+    game = game if game is not None else training_game(spec)
     if shield:  # first: a refused online shield should not wait for the env to be built
-        from scmgc.models import load
         from scmgc.shield import shield_of_kind
 
-        guard = shield_of_kind(game if game is not None else load(spec), shield_kind)
-    env = make_env(spec, kind, num_envs, max_steps=max_steps)
+        guard = shield_of_kind(game, shield_kind)
+    env = make_env(spec, kind, num_envs, model_type=game.model_type, max_steps=max_steps)
     return ShieldedVector(env, guard) if shield else env
 
 

@@ -4,19 +4,20 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 from scmgc.diagnostics import SpecError
 from scmgc.train.config import CommonConfig, read_yaml, resolve, spec_train_block
 
+if TYPE_CHECKING:
+    from scmgc.models import LoadedSpec
 
-def default_env(spec: Path) -> str:
+
+def default_env(spec: "Path | LoadedSpec") -> str:
     """``warehouse`` for a spec with a warehouse layer when that env is built in, else ``model``."""
-    if spec.suffix not in (".scmg", ".yaml", ".yml"):
-        return "model"
-    from scmgc.frontend import check
+    from scmgc.models import loaded
 
-    if check(spec).warehouse is None:
+    if loaded(spec).warehouse is None:
         return "model"
     try:
         import scmgc.envs.warehouse  # noqa: F401
@@ -25,12 +26,15 @@ def default_env(spec: Path) -> str:
     return "warehouse"
 
 
-def resolve_config(spec: Path, algo: str, config_file: Path | None, overrides: dict[str, Any],
+def resolve_config(spec: "Path | LoadedSpec", algo: str, config_file: Path | None, overrides: dict[str, Any],
                    env_kind: str | None = None) -> CommonConfig:
-    """Defaults < the spec's ``train ALGO`` block < ``--config FILE`` < the command line; then
-    checked against the spec's costs and the machine's memory (``env_kind``: default the spec's)."""
+    """Defaults < the spec's ``train`` block < its ``train ALGO`` block < ``--config FILE`` < the
+    command line; then checked against the spec's costs and the machine's memory (``env_kind``:
+    default the spec's)."""
+    from scmgc.models import loaded
     from scmgc.train.config_check import check_against_spec
 
+    spec = loaded(spec)
     block, spans = spec_train_block(spec, algo)
     layers, layer_spans = [block], [spans]
     if config_file is not None:
@@ -61,6 +65,9 @@ def run_train(spec: Path | None, algo: str, env: str | None, config_file: Path |
     else:
         if spec is None or not spec.exists():
             raise SpecError(f"spec file `{spec}` does not exist" if spec else "train needs a SPEC (or --resume RUN)")
+        from scmgc.models import load_spec
+
+        spec = load_spec(spec)  # once: the config, the env, the shield and every seed's trainer read this
         kind = env or default_env(spec)
         cfg = resolve_config(spec, algo, config_file, overrides, kind)
         results = []

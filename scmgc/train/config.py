@@ -1,8 +1,9 @@
 """Training configs resolved: the classes (:mod:`~scmgc.train.config_classes`, one per algorithm as
 :mod:`~scmgc.train.registry` pairs them) filled from layers of settings (docs/training.md).
 
-A config is resolved from three layers, later ones winning: the dataclass defaults, the spec's
-``train ALGO { ... }`` block, a YAML file (``--config``), then the command line. A key no
+A config is resolved from layers, later ones winning: the dataclass defaults, the spec's
+``train { ... }`` block (every algorithm's), its ``train ALGO { ... }`` block, a YAML file
+(``--config``), then the command line. A key no
 config has, or a value of the wrong type, is a :class:`SpecError` at the spec's or the YAML's
 position.
 
@@ -120,18 +121,17 @@ def resolve(algo: str, *layers: Mapping[str, Any], spans: Mapping[str, Span] | N
     return cls(**values)
 
 
-def spec_train_block(spec: Path, algo: str) -> tuple[dict[str, Any], dict[str, Span]]:
-    """The spec's ``train ALGO`` settings (``mappo-lag`` is written ``mappo_lag``) and their spans."""
-    if spec.suffix in (".prism", ".nm", ".smg", ".csg"):
-        return {}, {}
-    from scmgc.frontend import parse_spec
-    from scmgc.syntax import ast as A
+def spec_train_block(spec, algo: str) -> tuple[dict[str, Any], dict[str, Span]]:
+    """The spec's settings for ``algo`` and their spans: its ``train { ... }`` block with its
+    ``train ALGO { ... }`` block over it (``mappo-lag`` may be written ``mappo_lag``). ``spec``:
+    a path or a :class:`scmgc.models.LoadedSpec` (a PRISM model has no blocks). A setting of the
+    default block that only other algorithms have is theirs, not an error for ``algo``; one that
+    no algorithm has is (:func:`resolve` names it)."""
+    from scmgc.models import loaded
 
-    wanted = {algo, algo.replace("-", "_")}
-    for decl in parse_spec(spec).of_type(A.TrainDecl):
-        if decl.algorithm in wanted:
-            return decl.body.to_dict(), {e.key: e.span for e in decl.body.entries if e.span is not None}
-    return {}, {}
+    own = set(config_fields(registry.lookup(algo).config))
+    others = {name for cls in registry.config_classes() for name in config_fields(cls)} - own
+    return loaded(spec).train.settings(algo, frozenset(others))
 
 
 #: A config file larger than this is refused unread (a resolved config is about 3 KB).

@@ -34,13 +34,13 @@ class Dims:
     costs: int
 
 
-def env_dims(spec: Path, env_kind: str, n_costs: int) -> Dims:
+def env_dims(spec, env_kind: str, n_costs: int, game=None) -> Dims:
     """The dimensions of ``spec``'s ``env_kind`` env, read off one copy of it (as the collector reads them)."""
     import numpy as np
 
     from scmgc.envs import make_env
 
-    env = make_env(spec, env_kind, 1)
+    env = make_env(spec, env_kind, 1, model_type=None if game is None else game.model_type)
     try:
         nvec = np.asarray(env.action_space.nvec).reshape(-1)
         shape = env.single_observation_space.shape
@@ -127,12 +127,15 @@ def check_cost_names(algo: str, cost_limit: Mapping[str, float], costs: tuple[st
                             spans.get("cost_limit"), Severity.WARNING, hint))
 
 
-def check_against_spec(spec: Path, algo: str, cfg: CommonConfig, env_kind: str,
+def check_against_spec(spec, algo: str, cfg: CommonConfig, env_kind: str,
                        spans: Mapping[str, Span]) -> None:
-    """Both checks for ``scmgc train`` and ``sweep``: the spec's costs, then the memory."""
-    from scmgc.models import load
-    from scmgc.train.collector import cost_info
+    """Both checks for ``scmgc train`` and ``sweep`` (``spec``: a path or a
+    :class:`scmgc.models.LoadedSpec`): the spec's costs, then the memory."""
+    from scmgc.models import loaded
+    from scmgc.train.collector import cost_info, training_game
 
-    costs = cost_info(load(spec)).names
+    spec = loaded(spec)
+    game = training_game(spec)
+    costs = cost_info(game).names
     check_cost_names(algo, cfg.cost_limit, costs, spans)
-    check_memory(algo, cfg, env_dims(spec, env_kind, len(costs)), spans, available_bytes())
+    check_memory(algo, cfg, env_dims(spec, env_kind, len(costs), game), spans, available_bytes())

@@ -17,19 +17,19 @@ from scmgc.train.config import render_yaml, resolve, spec_train_block
 from scmgc.train.config_check import check_cost_names
 
 
-def spec_algorithms(spec: Path) -> list[str]:
-    """The algorithms of the spec's ``train`` blocks, in order (``mappo_lag`` read as ``mappo-lag``)."""
-    if spec.suffix in (".prism", ".nm", ".smg", ".csg"):
-        return []
-    from scmgc.frontend import parse_spec
-    from scmgc.syntax import ast as A
+def spec_algorithms(spec) -> list[str]:
+    """The algorithms with a ``train ALGO`` block of their own, in order (``mappo_lag`` read as ``mappo-lag``)."""
+    from scmgc.models import loaded
 
-    return [d.algorithm.replace("_", "-") for d in parse_spec(spec).of_type(A.TrainDecl)]
+    return list(loaded(spec).train.algorithms)
 
 
-def write_config(spec: Path, game: Game, outdir: Path) -> list[Path]:
+def write_config(spec, game: Game, outdir: Path) -> list[Path]:
+    """``spec``: a path or a :class:`scmgc.models.LoadedSpec`."""
+    from scmgc.models import loaded
     from scmgc.train.command import default_env
 
+    spec = loaded(spec)
     outdir.mkdir(parents=True, exist_ok=True)
     algos = spec_algorithms(spec) or ["scpo"]
     env = default_env(spec)
@@ -40,8 +40,8 @@ def write_config(spec: Path, game: Game, outdir: Path) -> list[Path]:
         check_cost_names(algo, cfg.cost_limit, cost_info(game).names, spans)
         limits = dict(zip(*(lambda c: (c.names, c.limits))(cost_info(game, dict(cfg.cost_limit)))))
         cfg = replace(cfg, cost_limit=limits)
-        header = (f"scmgc train {spec} --algo {algo} --env {env} --config THIS_FILE\n"
-                  f"Resolved from {spec}'s `train {algo}` block and the defaults (docs/training.md).\n"
+        header = (f"scmgc train {spec.path} --algo {algo} --env {env} --config THIS_FILE\n"
+                  f"Resolved from {spec.path}'s `train` and `train {algo}` blocks and the defaults (docs/training.md).\n"
                   f"env: {env} (the default env kind of this spec; --env picks another)")
         path = outdir / (f"{game.name}.train.yaml" if n == 0 else f"{game.name}.{algo}.train.yaml")
         path.write_text(render_yaml(algo, cfg, header), encoding="utf-8")

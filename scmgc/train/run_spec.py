@@ -26,15 +26,17 @@ def sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def spec_sources(spec: Path) -> list[Path]:
-    """The spec and the files it includes (resolved paths, the spec first, each once)."""
-    spec = Path(spec).resolve()
-    if spec.suffix not in DSL_SUFFIXES:
-        return [spec]
-    from scmgc.frontend import parse_spec
+def spec_sources(spec) -> list[Path]:
+    """The spec (a path or a :class:`scmgc.models.LoadedSpec`) and the files it includes
+    (resolved paths, the spec first, each once)."""
+    from scmgc.models import LoadedSpec, load_spec
 
-    included = [Path(p).resolve() for p in parse_spec(spec).includes]
-    return list(dict.fromkeys([spec, *included]))
+    path = Path(spec.path if isinstance(spec, LoadedSpec) else spec).resolve()
+    if path.suffix not in DSL_SUFFIXES:
+        return [path]
+    ast = (spec if isinstance(spec, LoadedSpec) else load_spec(path)).ast
+    included = [Path(p).resolve() for p in ast.includes]
+    return list(dict.fromkeys([path, *included]))
 
 
 def _layout(sources: list[Path]) -> list[tuple[str, Path]]:
@@ -43,7 +45,7 @@ def _layout(sources: list[Path]) -> list[tuple[str, Path]]:
     return [(f"{SPEC_DIR}/{p.relative_to(root).as_posix()}", p) for p in sources]
 
 
-def copy_spec(run: Path, spec: Path) -> list[tuple[str, str]]:
+def copy_spec(run: Path, spec) -> list[tuple[str, str]]:
     """The spec's files copied into ``run/spec/``; returns ``(path in the run, sha256)`` of each."""
     out = []
     for name, source in _layout(spec_sources(spec)):
@@ -76,9 +78,12 @@ def _original_matches(meta: run_folder.RunMeta) -> bool:
     return now == list(meta.spec_files)
 
 
-def same_spec(meta: run_folder.RunMeta, spec: Path) -> bool:
-    """``spec`` is the run's spec: the same file, or files that hash as the run's recorded ones."""
-    if Path(meta.spec).resolve() == Path(spec).resolve():
+def same_spec(meta: run_folder.RunMeta, spec) -> bool:
+    """``spec`` (a path or a :class:`scmgc.models.LoadedSpec`) is the run's spec: the same file,
+    or files that hash as the run's recorded ones."""
+    from scmgc.models import LoadedSpec
+
+    if Path(meta.spec).resolve() == Path(spec.path if isinstance(spec, LoadedSpec) else spec).resolve():
         return True
     try:
         sources = spec_sources(spec)

@@ -41,17 +41,18 @@ def load_policy(run: Path, updates: int | None = None, meta: run_folder.RunMeta 
     """The policy of run folder ``run`` at checkpoint ``updates`` (default: the latest); the folder
     is left as it is, and torch's global random stream untouched."""
     from scmgc.envs import make_env
-    from scmgc.models import load
-    from scmgc.train.collector import Collector, cost_info
+    from scmgc.models import load_spec
+    from scmgc.train.collector import Collector, cost_info, training_game
     from scmgc.train.state_codec import check_structure
 
     meta = meta or run_folder.read_run(run)
     cfg = meta.resolved()
     choice = run_spec.spec_of_run(meta)
     ckpt = run_folder.read_checkpoint(run, updates)
-    game = load(choice.path)
+    spec = load_spec(choice.path)
+    game = training_game(spec)
     costs = cost_info(game, dict(cfg.cost_limit))
-    env = make_env(choice.path, meta.env, 1, max_steps=cfg.max_steps)
+    env = make_env(spec, meta.env, 1, model_type=game.model_type, max_steps=cfg.max_steps)
     try:
         with torch.random.fork_rng(devices=[]):  # the networks' initialisation draws from a copy of the stream
             collector = Collector(env, len(costs.names), meta.seed)

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from scmgc.train import evaluation, registry, run_folder, run_spec
-from scmgc.train.collector import Collector, CostInfo, build_env, check_episodes, cost_info
+from scmgc.train.collector import Collector, CostInfo, build_env, check_episodes, cost_info, training_game
 from scmgc.train.episode_window import EpisodeWindow
 from scmgc.train.config import CommonConfig, render_yaml, to_plain
 from scmgc.train.protocol import TrainingAlgorithm
@@ -90,20 +90,22 @@ class _StopFlag:
 class Trainer:
     """One run of one algorithm with one seed (see the module docstring for the run folder)."""
 
-    def __init__(self, spec: Path, algo: str, cfg: CommonConfig, seed: int, run: Path, env_kind: str = "model",
+    def __init__(self, spec, algo: str, cfg: CommonConfig, seed: int, run: Path, env_kind: str = "model",
                  echo: Callable[[str], None] | None = None, progress_bar: bool = False,
                  log_every: int | None = None):
-        """``log_every``: a progress.csv row every this many env steps (0: one per update; None:
-        :data:`LOG_EVERY_STEPS`)."""
-        from scmgc.models import load
+        """``spec``: a path or the command's :class:`scmgc.models.LoadedSpec`; ``log_every``: a
+        progress.csv row every this many env steps (0: one per update; None: :data:`LOG_EVERY_STEPS`)."""
+        from scmgc.models import loaded
 
+        self.source = source = loaded(spec)
+        spec = source.path
         self.spec, self.algo, self.cfg, self.seed, self.run = Path(spec), algo, cfg, int(seed), Path(run)
         self.env_kind, self.echo, self.progress_bar = env_kind, echo or (lambda s: None), progress_bar
         self.log_every = LOG_EVERY_STEPS if log_every is None else int(log_every)
-        self.game = game = load(self.spec)
+        self.game = game = training_game(source)
         self.costs: CostInfo = cost_info(game, dict(cfg.cost_limit))
         torch.manual_seed(self.seed)
-        env = build_env(self.spec, env_kind, cfg.num_envs, cfg.shield, cfg.max_steps, game, cfg.shield_kind)
+        env = build_env(source, env_kind, cfg.num_envs, cfg.shield, cfg.max_steps, game, cfg.shield_kind)
         self.collector = Collector(env, len(self.costs.names), self.seed)
         self.algorithm: TrainingAlgorithm = registry.lookup(algo).algorithm_class()(cfg, self.collector, self.costs)
         self.updates = 0
@@ -118,20 +120,25 @@ class Trainer:
         self.spec_choice = run_spec.SpecChoice(self.spec, False, "")  # from_run: the original or the run's copy
 
     @classmethod
-    def create(cls, spec: Path, algo: str, cfg: CommonConfig, seed: int, out: Path, env_kind: str = "model",
+    def create(cls, spec, algo: str, cfg: CommonConfig, seed: int, out: Path, env_kind: str = "model",
                command: list[str] | None = None, **kw) -> "Trainer":
         """A new run folder ``out/<spec>-<algo>-s<seed>`` (numbered when it exists), holding a copy
-        of the spec; run.json records ``command`` (default: this process's command line)."""
+        of the spec (a path or a :class:`scmgc.models.LoadedSpec`); run.json records ``command``
+        (default: this process's command line)."""
+        from scmgc.models import loaded
+
+        source = loaded(spec)
+        spec = source.path
         base = Path(out) / f"{Path(spec).stem}-{algo}-s{seed}"
         run, n = base, 1
         while run.exists():
             run, n = base.with_name(f"{base.name}-{n}"), n + 1
         run.mkdir(parents=True)
-        spec_files = run_spec.copy_spec(run, spec)
+        spec_files = run_spec.copy_spec(run, source)
         run_folder.write_run(run, str(Path(spec).resolve()), algo, env_kind, seed, to_plain(cfg), spec_files,
                              versions(), command or [Path(sys.argv[0]).name, *sys.argv[1:]])
         run_folder.write_config_yaml(run, render_yaml(algo, cfg, f"scmgc train {spec} --algo {algo} (seed {seed})"))
-        return cls(spec, algo, cfg, seed, run, env_kind, **kw)
+        return cls(source, algo, cfg, seed, run, env_kind, **kw)
 
     @classmethod
     def from_run(cls, run: Path, updates: int | None = None, meta: run_folder.RunMeta | None = None,
@@ -257,7 +264,7 @@ class Trainer:
 
     def _evaluate(self) -> None:
         if self._evaluator is None:
-            self._evaluator = evaluation.Evaluator(self.spec, self.env_kind, self.cfg, self.game, self.costs, self.seed)
+            self._evaluator = evaluation.Evaluator(self.source, self.env_kind, self.cfg, self.game, self.costs, self.seed)
         self._last_eval = self._evaluator.evaluate(self.algorithm.actors, self.updates)
         self.echo(f"eval (update {self.updates}): return greedy {self._last_eval['eval/return_greedy']:.4g}"
                   f"  sampled {self._last_eval['eval/return_sampled']:.4g}")

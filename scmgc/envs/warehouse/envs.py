@@ -51,10 +51,8 @@ class _Models:
     @property
     def game(self):
         if self._game is None:
-            if self.sim.spec_path is not None:
-                from scmgc.frontend import load_game
-
-                self._game = load_game(self.sim.spec_path)
+            if self.sim.source is not None:
+                self._game = self.sim.source.base_game
             else:
                 from scmgc.warehouse.lower import lower_warehouse
 

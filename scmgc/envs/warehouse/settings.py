@@ -9,13 +9,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from scmgc.diagnostics import Diagnostic, SpecError, did_you_mean
 from scmgc.warehouse.model import ACTIONS, Warehouse
 from scmgc.warehouse.predicates import HEADING_CODES, STEPS
+
+if TYPE_CHECKING:
+    from scmgc.models import LoadedSpec
 
 REWARD_TYPES = ("individual", "global", "two_stage")
 OBSERVATIONS = ("flattened", "dict", "image")
@@ -63,18 +66,19 @@ class Settings:
         return self
 
 
-def load_warehouse(spec: str | Path | Warehouse) -> tuple[Warehouse, dict[str, Any], str, Path | None]:
-    """The spec's warehouse, its ``train`` settings, its name and its path (None for a Warehouse)."""
+def load_warehouse(spec: "str | Path | Warehouse | LoadedSpec") -> tuple[Warehouse, dict[str, Any], str, "LoadedSpec | None"]:
+    """The spec's warehouse, the settings of its default ``train { ... }`` block (an env serves
+    every algorithm, so an algorithm's own block is not read here: training passes its settings),
+    its name and the loaded spec (None for a bare Warehouse)."""
     if isinstance(spec, Warehouse):
         return spec, {}, "warehouse", None
-    from scmgc.frontend import check
+    from scmgc.models import loaded
 
-    checked = check(Path(spec))
-    if checked.warehouse is None:
-        raise SpecError(f"{spec}: the spec has no warehouse layer (no layout or robots), so it has no warehouse env",
-                        hint="use make_env(spec, kind='model') for the model env of any spec")
-    train = next(iter(checked.train.values()), {}) if checked.train else {}
-    return checked.warehouse, train, checked.name, Path(spec)
+    source = loaded(spec)
+    if source.warehouse is None:
+        raise SpecError(f"{source.path}: the spec has no warehouse layer (no layout or robots), so it has no "
+                        f"warehouse env", hint="use make_env(spec, kind='model') for the model env of any spec")
+    return source.warehouse, source.train.settings()[0], source.name, source
 
 
 def settings_for(wh: Warehouse, train: dict[str, Any], overrides: dict[str, Any]) -> Settings:

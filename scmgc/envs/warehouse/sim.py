@@ -50,8 +50,8 @@ _SAVED = tuple(f for f in State.__dataclass_fields__ if f not in ("agent_grid", 
 
 
 class Simulator:
-    def __init__(self, spec: str | Path | Warehouse, overrides: dict[str, Any]):
-        wh, train, self.name, self.spec_path = load_warehouse(spec)
+    def __init__(self, spec: "str | Path | Warehouse | LoadedSpec", overrides: dict[str, Any]):
+        wh, train, self.name, self.source = load_warehouse(spec)
         self.wh = wh
         self.settings: Settings = settings_for(wh, train, overrides)
         requests = wh.requests
