@@ -1,4 +1,5 @@
-"""The `scmgc` command line.
+"""The `scmgc` command line: option parsing and printing; each command calls its entry point in
+:mod:`scmgc.commands` (the table there).
 
 Every command renders bad input as diagnostics (``file:line:col: error: ...`` with a source
 excerpt) and exits with status 2; it never shows a Python traceback for a spec error.
@@ -158,24 +159,9 @@ def compile_cmd(spec: Path, outdir: Path, target: str, model_type: str | None, e
                 defines: tuple[str, ...]) -> None:
     """Compile SPEC (.scmg or .yaml) to a PRISM-games model and properties, or (--target gym) to
     OUTDIR/<name>_env.py, its Gymnasium / PettingZoo environment."""
-    from scmgc import pipeline
+    from scmgc.commands.compile import run_compile
 
-    if not spec.exists():
-        raise SpecError(f"spec file `{spec}` does not exist")
-    consts = parse_defines(defines)
-    if emit == "ast":
-        click.echo(pipeline.dump_ast(spec))
-        return
-    if emit == "ir":
-        from scmgc.ir.dump import dump_game
-        from scmgc.models import compile_game
-
-        click.echo(dump_game(compile_game(spec, consts, model_type)), nl=False)
-        return
-    targets = ("prism", "gym", "config") if target == "all" else (target,)
-    for t in targets:
-        for path in pipeline.compile_targets(spec, consts, model_type, t, outdir):
-            click.echo(f"wrote {path}")
+    run_compile(spec, outdir, target, model_type, emit, parse_defines(defines), click.echo)
 
 
 @main.command("check")
@@ -224,16 +210,13 @@ def check_cmd(model: Path, props: Path | None, engine: str, model_type: str | No
     undecided, 2 on bad input."""
     import json
 
-    from scmgc import pipeline
+    from scmgc.commands.check import run_check
 
-    if not model.exists():
-        raise SpecError(f"model file `{model}` does not exist")
-    with deadline(timeout):
-        report = pipeline.check_model(model, props, parse_defines(defines), engine=engine, model_type=model_type,
-                                      snapshot=snapshot, horizon=horizon, strategy=strategy,
-                                      strategy_property=strategy_property, epsilon=epsilon, max_iters=max_iters,
-                                      select=select, texts=texts, sound=sound, precision=precision,
-                                      relative=relative)
+    report = run_check(model, props, parse_defines(defines), timeout, engine=engine, model_type=model_type,
+                       snapshot=snapshot, horizon=horizon, strategy=strategy,
+                       strategy_property=strategy_property, epsilon=epsilon, max_iters=max_iters,
+                       select=select, texts=texts, sound=sound, precision=precision,
+                       relative=relative)
     click.echo(json.dumps(report.to_json(), indent=2) if as_json else report.table())
     if report.failed:
         sys.exit(1)
@@ -259,7 +242,7 @@ def refine_cmd(spec: Path, output: Path | None, max_iters: int, report: Path | N
 
     Exit status: 0 when every property holds after refinement, 1 when refinement cannot meet them
     together (the report says which requirement conflicts with which), 2 on bad input."""
-    from scmgc.refine.command import run_refine
+    from scmgc.commands.refine import run_refine
 
     with deadline(timeout):
         run = run_refine(spec, output, max_iters, report, as_json, passes, parse_defines(defines))
@@ -283,15 +266,10 @@ def refine_cmd(spec: Path, output: Path | None, max_iters: int, report: Path | N
 def shield_cmd(spec: Path, output: Path, horizon: int | None, snapshot: Path | None, shield_kind: str,
                defines: tuple[str, ...]) -> None:
     """Export the maximally permissive safe joint-action sets of SPEC's model (docs/refinement.md, docs/shields.md)."""
-    from scmgc.pipeline import write_shield
+    from scmgc.commands.shield import run_shield
 
-    shield = write_shield(spec, output, horizon, snapshot, parse_defines(defines), shield_kind)
-    click.echo(shield.summary())
-    if getattr(shield, "kind", "full") == "online":
-        click.echo("nothing written: the online shield checks each state as it comes (training and envs build it "
-                   "from the spec); --shield-kind full exports the whole model's shield")
-    else:
-        click.echo(f"wrote {output}")
+    for line in run_shield(spec, output, horizon, snapshot, parse_defines(defines), shield_kind):
+        click.echo(line)
 
 
 @main.command("convert")
@@ -302,9 +280,9 @@ def shield_cmd(spec: Path, output: Path, horizon: int | None, snapshot: Path | N
 @with_verbosity
 def convert_cmd(spec: Path, output: Path | None) -> None:
     """Write SPEC in the other form: .yaml to .scmg (e.g. for refine, which writes .scmg) or back."""
-    from scmgc import pipeline
+    from scmgc.commands.convert import convert_spec
 
-    click.echo(f"wrote {pipeline.convert_spec(spec, output)}")
+    click.echo(f"wrote {convert_spec(spec, output)}")
 
 
 @main.command("train")
@@ -379,13 +357,13 @@ def pipeline_cmd(spec: Path | None, outdir: Path, defines: tuple[str, ...]) -> N
     refine it until its safety properties hold (OUTDIR/refine/), check the refined spec, export
     its shield (OUTDIR/shield.npz), and train shielded SCPO briefly (262,144 env steps) on the
     refined spec's env (OUTDIR/train/; not with -D)."""
-    from scmgc import pipeline
     from scmgc.bundled import bundled_spec
+    from scmgc.commands.main_job import run_main_job
 
     spec = spec or bundled_spec()
     if not spec.exists():
         raise SpecError(f"spec file `{spec}` does not exist")
-    sys.exit(pipeline.run_main_job(spec, parse_defines(defines), outdir, click.echo))
+    sys.exit(run_main_job(spec, parse_defines(defines), outdir, click.echo))
 
 
 @main.command("fmt")
@@ -442,13 +420,11 @@ def schema_cmd(output: Path | None) -> None:
 def sweep_cmd(spec, algos, seeds, steps, num_envs, backend, address, jobs, log_every, config_file, out) -> None:
     """One training run per (algorithm, seed) of SPEC, in parallel; finished runs are skipped and
     interrupted ones resumed when the sweep is started again (docs/experiments.md)."""
-    from scmgc.experiments.sweep import plan, sweep
+    from scmgc.commands.sweep import run_sweep
 
-    runs = plan(spec, algos, seeds, out, {"steps": steps, "num_envs": num_envs}, config_file)
     quiet = verbosity() == "quiet"  # -q: the runs' results only, no progress lines while they train
-    results = sweep(runs, backend, jobs, address, click.echo, log_every,
-                    progress_echo=(lambda line: None) if quiet else click.echo)
-    sys.exit(130 if any(r["interrupted"] for r in results) else 0)
+    sys.exit(run_sweep(spec, algos, seeds, out, {"steps": steps, "num_envs": num_envs}, config_file, backend, jobs,
+                       address, log_every, click.echo, (lambda line: None) if quiet else click.echo))
 
 
 @main.command("report")
@@ -462,11 +438,11 @@ def sweep_cmd(spec, algos, seeds, steps, num_envs, backend, address, jobs, log_e
 def report_cmd(runs, outdir, checkpoints) -> None:
     """Table 2 (cost per algorithm at env-step checkpoints) and Figure 6 (return and cost curves)
     of training RUNS (run folders, or folders holding them) in OUTDIR/report.md."""
-    from scmgc.experiments.report import parse_checkpoints, write_report
+    from scmgc.commands.report import run_report
 
     quiet = verbosity() == "quiet"
-    written = write_report(list(runs), outdir, parse_checkpoints(checkpoints),
-                           warn=(lambda line: None) if quiet else (lambda line: click.echo(f"warning: {line}", err=True)))
+    written = run_report(list(runs), outdir, checkpoints,
+                         warn=(lambda line: None) if quiet else (lambda line: click.echo(f"warning: {line}", err=True)))
     for path in written:
         click.echo(f"wrote {path}")
 
@@ -488,7 +464,7 @@ def report_cmd(runs, outdir, checkpoints) -> None:
 @with_verbosity
 def simulate_cmd(spec, policy_run, steps, seed, shield, table, gif, env_kind) -> None:
     """The robots' states per step under a learned or random policy (the paper's Figures 5 and 7)."""
-    from scmgc.experiments.simulate import run_simulate
+    from scmgc.commands.simulate import run_simulate
 
     click.echo(run_simulate(spec, policy_run, steps, seed, None if shield is None else shield == "on", table, gif,
                             env_kind))

@@ -22,7 +22,11 @@ log = logging.getLogger(__name__)
 def dump_ast(spec: Path | LoadedSpec) -> str:
     from scmgc.syntax.ast import dump
 
-    return dump(loaded(spec).ast)
+    spec = loaded(spec)
+    if spec.ast is None:
+        raise SpecError(f"`{spec.path}` is a PRISM-games model; --emit ast prints the AST of a spec",
+                        hint="--emit ir prints the game IR of either")
+    return dump(spec.ast)
 
 
 def compile_targets(spec: Path | LoadedSpec, defines: dict[str, str] | None, model_type: str | None, target: str,
@@ -65,42 +69,6 @@ def write_target(game: Game, target: str, outdir: Path, spec: Path | LoadedSpec 
     raise SpecError(f"unknown target `{target}`")
 
 
-#: Env steps of the main job's shielded SCPO run: about half a minute on 2 cores.
-MAIN_JOB_TRAIN_STEPS = 262_144
-
-
-def run_main_job(spec: Path, defines: dict[str, str], outdir: Path, echo, train_steps: int = MAIN_JOB_TRAIN_STEPS) -> int:
-    """The main job: compile (every declared model type) → check → refine → check the refined
-    spec → shield → a short shielded SCPO run on the refined spec's env. ``echo`` prints a line;
-    returns the exit status (0 when the refined spec meets every property, 1 when refinement
-    cannot; ``train_steps`` 0 skips the training)."""
-    from scmgc.models import load_spec
-    from scmgc.refine.command import run_refine
-
-    source = loaded(spec, defines)
-    spec = source.path
-    for model_type in source.model_types:
-        for path in write_target(source.game(model_type), "prism", outdir / model_type):
-            echo(f"compile [{model_type}]: wrote {path}")
-    echo(f"\ncheck {spec}:")
-    echo(check_model(source, defines=defines).table())
-    refined = outdir / "refine" / f"{spec.stem}.refined.scmg"
-    echo(f"\nrefine {spec}:")
-    run = run_refine(spec, refined, report=outdir / "refine" / "report.md", defines=defines)
-    echo(run.output)
-    if run.exit_code != 0:
-        return run.exit_code
-    echo(f"\ncheck {refined}:")
-    refined = load_spec(refined, defines)  # the refined spec, loaded once for its check, shield and training
-    report = check_model(refined, defines=defines)
-    echo(report.table())
-    shield = write_shield(refined, outdir / "shield.npz", defines=defines)
-    echo(f"\nshield: {shield.summary()}\n  wrote {outdir / 'shield.npz'}")
-    if train_steps and not defines:
-        _short_training(refined, outdir / "train", train_steps, echo)
-    return 1 if report.failed else 0
-
-
 def write_shield(spec: str | Path | LoadedSpec, output: str | Path, horizon: int | None = None, init: str | Path | None = None,
                  defines: dict[str, str] | None = None, kind: str = "full"):
     """``scmgc shield SPEC -o shield.npz [--horizon k --init snapshot.json] [--shield-kind K]``: the
@@ -120,46 +88,6 @@ def write_shield(spec: str | Path | LoadedSpec, output: str | Path, horizon: int
     if getattr(shield, "kind", "full") != "online":
         shield.save(output)
     return shield
-
-
-def _short_training(spec: LoadedSpec, outdir: Path, steps: int, echo) -> None:
-    """SCPO with the shield on ``spec``'s default env (the warehouse env for a warehouse spec),
-    one seed: the paper's stage 3 in miniature. Its hard costs are 0 from the first episode."""
-    import sys
-
-    from scmgc.train.command import default_env, resolve_config
-    from scmgc.train.trainer import Trainer, set_threads
-
-    set_threads()
-    kind = default_env(spec)
-    cfg = resolve_config(spec, "scpo", None, {"steps": steps, "seeds": [0], "shield": True})
-    echo(f"\ntrain {spec.path}: SCPO, shielded, {steps} steps on the {kind} env")
-    r = Trainer.create(spec, "scpo", cfg, 0, outdir, kind, progress_bar=sys.stderr.isatty()).train()
-    costs = ", ".join(f"{n} {v:.4g}" for n, v in r.mean_costs.items())
-    echo(f"  mean episode return {r.mean_return:.4g}, mean episode cost: {costs} ({r.steps_per_second:.0f} steps/s)"
-         f"\n  wrote {r.run}")
-
-
-def convert_spec(spec: Path, output: Path | None = None) -> Path:
-    """`scmgc convert`: write ``spec`` (.scmg or .yaml) in the other form, to ``output`` (default:
-    beside it, with the other suffix), includes renamed to stay valid from there; the result is
-    parsed back before it is reported. Returns its path."""
-    from scmgc.frontend import parse_file
-    from scmgc.syntax.source import YAML_SUFFIXES
-    from scmgc.syntax.convert import to_dsl, to_yaml
-    from scmgc.syntax.includes import moved_includes
-
-    forms = (".scmg", *YAML_SUFFIXES)
-    output = output or spec.with_suffix(".scmg" if spec.suffix in YAML_SUFFIXES else ".yaml")
-    for path in (spec, output):
-        if path.suffix not in forms:
-            raise SpecError(f"`{path}` is neither a .scmg nor a .yaml spec",
-                            hint="scmgc convert SPEC.yaml -o SPEC.scmg, or SPEC.scmg -o SPEC.yaml")
-    ast = moved_includes(parse_file(spec), spec.parent, output.parent)
-    output.parent.mkdir(parents=True, exist_ok=True)
-    output.write_text((to_dsl if output.suffix == ".scmg" else to_yaml)(ast), encoding="utf-8")
-    parse_file(output)
-    return output
 
 
 def check_model(model: Path | LoadedSpec, props: Path | None = None, defines: dict[str, str] | None = None, *,

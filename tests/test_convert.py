@@ -11,7 +11,7 @@ from click.testing import CliRunner
 from scmgc.backends.prism import emit_prism
 from scmgc.cli import main
 from scmgc.frontend import load_game
-from scmgc.pipeline import convert_spec
+from scmgc.commands.convert import convert_spec
 
 ROOT = Path(__file__).resolve().parent.parent
 BUNDLED = sorted((ROOT / "specs").glob("*.scmg")) + sorted((ROOT / "examples").glob("*.scmg")) \

@@ -70,7 +70,7 @@ def test_a_huge_capacity_costs_what_a_small_one_does(tmp_path: Path, grid_spec) 
 def test_a_refined_spec_compiles_wherever_it_is_written(tmp_path: Path) -> None:
     """examples/forbid-zones.scmg includes parts/...; refining it into another folder rewrites
     the include so the refined spec loads there, and its game is the refined game."""
-    from scmgc.refine.command import run_refine
+    from scmgc.commands.refine import run_refine
 
     out = tmp_path / "elsewhere" / "deeper" / "refined.scmg"
     run = run_refine(ROOT / "examples" / "forbid-zones.scmg", out)

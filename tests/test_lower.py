@@ -123,9 +123,10 @@ def test_generic_forbid_in_a_warehouse_spec_expands_predicates(tmp_path: Path) -
     assert print_expr(toggle.guard) == "!(r1_x = 2 & r1_y = 2)"
 
 
-def test_train_section_becomes_a_plain_dict() -> None:
+def test_train_section_becomes_plain_settings() -> None:
     checked = check(ROOT / "specs/paper-warehouse.scmg")
-    assert checked.train == {"scpo": {"steps": 2e6, "seeds": [0, 1, 2], "cost_limit": {"collision": 0}}}
+    assert checked.train.settings("scpo")[0] == {"steps": 2e6, "seeds": [0, 1, 2], "cost_limit": {"collision": 0}}
+    assert checked.train.settings("seac")[0] == {} and checked.train.algorithms == ("scpo",)
     assert checked.warehouse.layout.width == 10 and checked.warehouse.layout.height == 11
     assert checked.warehouse.layout.goals == ((4, 10), (5, 10))
     assert checked.warehouse.requests.size == 2 and checked.warehouse.requests.shelves == 2

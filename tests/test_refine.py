@@ -18,7 +18,7 @@ from scmgc.ir.printer import print_expr
 from scmgc.passes import run_passes
 from scmgc.prism_import import load_model, load_properties, parse_model
 from scmgc.refine import refine
-from scmgc.refine.command import run_refine
+from scmgc.commands.refine import run_refine
 from scmgc.refine.examples import SMALL_GENERIC_SPEC, SMALL_SPEC, write_example
 from scmgc.refine.report import to_dict, to_markdown
 from scmgc.refine.writeback import MARKER

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from scmgc.refine.command import partial_output, run_refine
+from scmgc.commands.refine import partial_output, run_refine
 from scmgc.refine.loop import refine
 
 pytestmark = pytest.mark.slow  # two refinements, two seconds each (docs/testing.md)

@@ -14,7 +14,7 @@ from scmgc.ir.expr import Binary, Call, Expr, Ite, Lit, Ref, Unary, conj, eq
 from scmgc.ir.game import Game
 from scmgc.ir.printer import print_expr
 from scmgc.warehouse.layout import parametric, parse_grid
-from scmgc.warehouse.lower import lower_warehouse
+from scmgc.lower.warehouse import lower_warehouse
 from scmgc.warehouse.model import CostSpec, Forbid, RewardSpec, Robot, Warehouse
 from scmgc.warehouse.predicates import expand_predicates
 

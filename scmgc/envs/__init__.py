@@ -23,7 +23,7 @@ if TYPE_CHECKING:
 KINDS = ("warehouse", "model")
 
 
-def make_env(spec: "str | Path | LoadedSpec", kind: str = "warehouse", num_envs: int | None = None, *,
+def make_env(spec: str | Path | LoadedSpec, kind: str = "warehouse", num_envs: int | None = None, *,
              parallel: bool = False, defines: dict[str, str] | None = None, model_type: str | None = None,
              **overrides):
     """The ``kind`` env of the spec (or PRISM model) ``spec``, a path or a :class:`scmgc.models.LoadedSpec`
@@ -44,7 +44,7 @@ def make_env(spec: "str | Path | LoadedSpec", kind: str = "warehouse", num_envs:
     if kind == "model":
         game = spec.game(model_type)
         if not spec.is_prism:  # a warehouse spec's agents are its robots, as in the warehouse env
-            from scmgc.warehouse.lower import robot_agents
+            from scmgc.lower.warehouse import robot_agents
 
             wh = spec.warehouse
             overrides.setdefault("agent_names", None if wh is None else robot_agents(game, wh))

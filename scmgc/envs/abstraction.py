@@ -1,7 +1,7 @@
 """The abstraction: a warehouse env state (a snapshot) → the verification model's state.
 
 The spec's ``model { keep ...; drop ... }`` decides what the model tracks; the lowering
-(:mod:`scmgc.warehouse.lower`) has one variable per kept part of each robot: ``r_x``, ``r_y``,
+(:mod:`scmgc.lower.warehouse`) has one variable per kept part of each robot: ``r_x``, ``r_y``,
 ``r_load`` and, under heading kinematics, ``r_dir``. Everything else a snapshot holds is dropped:
 ``step``, ``shelves`` (where shelves stand, which one a robot carries: only *whether* it carries
 one is kept) and ``requests``; so is ``heading`` where the model has no ``r_dir`` (absolute
@@ -10,7 +10,7 @@ snapshot does not know, so they are false unless given. This one function serves
 wrapper, the runtime checks (``scmgc check SPEC --init SNAPSHOT``) and the fidelity tests.
 
 >>> from scmgc.warehouse.layout import parse_grid
->>> from scmgc.warehouse.lower import lower_warehouse
+>>> from scmgc.lower.warehouse import lower_warehouse
 >>> from scmgc.warehouse.model import Robot, Warehouse
 >>> wh = Warehouse(parse_grid("...\\n.x.\\n.g."), (Robot("r1", (0, 0)), Robot("r2", (2, 0))))
 >>> game = lower_warehouse(wh).game("w")

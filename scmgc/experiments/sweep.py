@@ -133,10 +133,12 @@ def execute(run: RunSpec, log_every: int | None = None) -> dict[str, Any]:
     else:
         if status == "broken":  # killed before its first checkpoint: nothing to resume from
             shutil.rmtree(run.folder)
+        from scmgc.models import load_spec
+
         overrides = {**overrides, "seeds": [run.seed], "shield": run.shield}
-        cfg = resolve_config(run.spec, run.algo, run.config_file, overrides)
-        trainer = T.Trainer.create(run.spec, run.algo, cfg, run.seed, run.folder.parent, default_env(run.spec),
-                                   **rows)
+        spec = load_spec(run.spec)  # once per run (each run is its own process)
+        cfg = resolve_config(spec, run.algo, run.config_file, overrides)
+        trainer = T.Trainer.create(spec, run.algo, cfg, run.seed, run.folder.parent, default_env(spec), **rows)
         if trainer.run != run.folder:
             raise SpecError(f"run folder `{trainer.run}` is not where the sweep expected `{run.folder}`")
         result = trainer.train()

@@ -1,5 +1,5 @@
 """Lowering a checked spec to the game IR: the generic layer directly, the warehouse layer via
-:func:`scmgc.warehouse.lower.lower_warehouse`, then labels, properties and forbid rules.
+:func:`scmgc.lower.warehouse.lower_warehouse`, then labels, properties and forbid rules.
 
 A forbid rule on a generic module strengthens the guard of each of that module's commands
 labelled with the action (``guard & !(when)``); a forbid rule on a robot is lowered by the
@@ -31,7 +31,7 @@ def lower_spec(spec: CheckedSpec) -> Game:
     wh = spec.warehouse
     parts = None
     if wh is not None:
-        from scmgc.warehouse.lower import lower_warehouse
+        from scmgc.lower.warehouse import lower_warehouse
 
         parts = lower_warehouse(wh)
 

@@ -254,7 +254,7 @@ def _declare(spec: A.Spec, modules: list[A.ModuleDecl], scope: Scope, constants:
 
 
 def warehouse_formulas(robots: list[str]) -> list[str]:
-    """Formulas the warehouse lowering declares (:func:`scmgc.warehouse.lower._formulas`), usable
+    """Formulas the warehouse lowering declares (:func:`scmgc.lower.warehouse._formulas`), usable
     by name in labels, properties and costs."""
     pairs = [(a, b) for i, a in enumerate(robots) for b in robots[i + 1:]]
     out = [f"{kind}_{a}_{b}" for a, b in pairs for kind in ("same_cell", "collision")]

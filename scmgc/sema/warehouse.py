@@ -13,8 +13,8 @@ from scmgc.sema.types import Checker, Where
 from scmgc.syntax import ast as A
 from scmgc.warehouse import layout as L
 from scmgc.warehouse.model import (
-    ACTIONS, BUILTIN_PREDICATES, Abstraction, Coord, CostSpec, Forbid, Layout, Requests, RewardSpec, Robot,
-    Warehouse,
+    ACTIONS, BUILTIN_PREDICATES, DROPPABLE, KEEPABLE, Abstraction, Coord, CostSpec, Forbid, Layout, Requests,
+    RewardSpec, Robot, Warehouse,
 )
 from scmgc.warehouse.reachability import layout_warnings
 
@@ -397,8 +397,6 @@ def _forbids(spec: A.Spec, robots: list[str], kinematics: str, ctx: _Ctx) -> lis
 
 def _abstraction(spec: A.Spec, kinematics: str, bag: DiagnosticBag) -> Abstraction:
     """The model block, checked against what the warehouse lowering can keep and drop."""
-    from scmgc.warehouse.lower import DROPPABLE, KEEPABLE
-
     decls = spec.of_type(A.AbstractionDecl)
     if not decls:
         return Abstraction()

@@ -13,7 +13,7 @@ if TYPE_CHECKING:
     from scmgc.models import LoadedSpec
 
 
-def default_env(spec: "Path | LoadedSpec") -> str:
+def default_env(spec: Path | LoadedSpec) -> str:
     """``warehouse`` for a spec with a warehouse layer when that env is built in, else ``model``."""
     from scmgc.models import loaded
 
@@ -26,7 +26,7 @@ def default_env(spec: "Path | LoadedSpec") -> str:
     return "warehouse"
 
 
-def resolve_config(spec: "Path | LoadedSpec", algo: str, config_file: Path | None, overrides: dict[str, Any],
+def resolve_config(spec: Path | LoadedSpec, algo: str, config_file: Path | None, overrides: dict[str, Any],
                    env_kind: str | None = None) -> CommonConfig:
     """Defaults < the spec's ``train`` block < its ``train ALGO`` block < ``--config FILE`` < the
     command line; then checked against the spec's costs and the machine's memory (``env_kind``:

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Mapping
 
 from scmgc.diagnostics import Diagnostic, Severity, Span, SpecError, did_you_mean, warn

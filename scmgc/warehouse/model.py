@@ -1,7 +1,7 @@
 """The warehouse domain model: what a spec's warehouse layer says, resolved and checked.
 
 This is the interface between the spec front end (:mod:`scmgc.sema`, which builds a
-:class:`Warehouse` from the AST) and the warehouse lowering (:mod:`scmgc.warehouse.lower`, which
+:class:`Warehouse` from the AST) and the warehouse lowering (:mod:`scmgc.lower.warehouse`, which
 turns it into game-IR modules, formulas, labels and cost/reward structures). User expressions
 (costs, rewards, labels, forbid conditions) are IR expressions in which robot parameters appear
 as ``Ref`` and warehouse predicates as ``Call`` (see :data:`BUILTIN_PREDICATES`); lowering
@@ -28,6 +28,11 @@ ACTIONS: dict[str, tuple[str, ...]] = {
     "absolute": ("up", "down", "left", "right", "load", "unload"),   # the paper, Section 5.1
     "heading": ("noop", "forward", "left", "right", "toggle_load"),  # rware's Action enum
 }
+
+#: What a ``model { keep ...; drop ... }`` block may name: the parts of a robot the lowering can
+#: keep as variables, and what it can only drop (nondeterminism in the model).
+KEEPABLE = frozenset({"position", "heading", "load"})
+DROPPABLE = frozenset({"requests", "shelves"})
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,5 @@
 """Warehouse predicates (``at``, ``same_cell``, ``swap``, ...) expanded into plain IR expressions
-over the variables that :mod:`scmgc.warehouse.lower` declares, and the names of those variables.
+over the variables that :mod:`scmgc.lower.warehouse` declares, and the names of those variables.
 
 >>> from scmgc.ir.expr import Call, Ref
 >>> from scmgc.ir.printer import print_expr

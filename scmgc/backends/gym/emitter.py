@@ -24,7 +24,7 @@ from scmgc.ir.game import Game, RewardItem
 from scmgc.ir.numpy_printer import NumpyPrinter
 from scmgc.ir.printer import print_expr
 from scmgc.verify.kernel import Kernel
-from scmgc.warehouse.lower import robot_agents
+from scmgc.lower.warehouse import robot_agents
 
 LAYOUT_CODES = {"corridor": 0, "shelf": 1, "goal": 2, "wall": 3}
 

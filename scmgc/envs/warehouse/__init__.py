@@ -1,7 +1,7 @@
 """The warehouse env: the concrete system a warehouse spec's verification model abstracts.
 
 Heading kinematics is rware 2.0.0's dynamics and observations exactly; absolute kinematics is the
-lowering's semantics (``scmgc/warehouse/lower.py``). B copies step in one numpy call. See
+lowering's semantics (``scmgc/lower/warehouse.py``). B copies step in one numpy call. See
 docs/environment-warehouse.md.
 
 >>> env = make_warehouse_env(_SPECS / "rware-tiny-2ag.scmg")

@@ -24,7 +24,7 @@ from scmgc.diagnostics import Diagnostic, SpecError
 from scmgc.envs.warehouse.core import State, StepEvents
 from scmgc.ir.expr import Call, Expr, Lit, Ref, transform
 from scmgc.verify.compile import ExprCompiler
-from scmgc.warehouse.lower import lower_warehouse
+from scmgc.lower.warehouse import lower_warehouse
 from scmgc.warehouse.model import ACTIONS, RewardSpec, Warehouse
 from scmgc.warehouse.predicates import does_atoms, expand_predicates, robot_pairs, swap_var
 

@@ -2,7 +2,7 @@
 
 ``heading`` kinematics is rware 2.0.0's ``Warehouse.step`` (cancelled loaded moves into standing
 shelves, conflict resolution, toggle-load, deliveries with rware's request replacement, rewards,
-limits); ``absolute`` kinematics is the lowering's semantics (``scmgc/warehouse/lower.py``): a
+limits); ``absolute`` kinematics is the lowering's semantics (``scmgc/lower/warehouse.py``): a
 move that is not enabled leaves the robot where it is, nothing resolves conflicts. Nothing loops
 over copies (see :mod:`.resolve` for the one exception rware's tie-breaking forces).
 """

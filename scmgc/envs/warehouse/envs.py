@@ -54,7 +54,7 @@ class _Models:
             if self.sim.source is not None:
                 self._game = self.sim.source.base_game
             else:
-                from scmgc.warehouse.lower import lower_warehouse
+                from scmgc.lower.warehouse import lower_warehouse
 
                 self._game = lower_warehouse(self.sim.wh).game(self.sim.name)
         return self._game

@@ -66,7 +66,7 @@ class Settings:
         return self
 
 
-def load_warehouse(spec: "str | Path | Warehouse | LoadedSpec") -> tuple[Warehouse, dict[str, Any], str, "LoadedSpec | None"]:
+def load_warehouse(spec: str | Path | Warehouse | LoadedSpec) -> tuple[Warehouse, dict[str, Any], str, LoadedSpec | None]:
     """The spec's warehouse, the settings of its default ``train { ... }`` block (an env serves
     every algorithm, so an algorithm's own block is not read here: training passes its settings),
     its name and the loaded spec (None for a bare Warehouse)."""

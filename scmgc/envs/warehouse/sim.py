@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -18,6 +18,9 @@ from scmgc.envs.warehouse.scalar import ScalarHeading
 from scmgc.envs.warehouse.settings import Settings, build_tables, load_warehouse, settings_for
 from scmgc.envs.warehouse.snapshot import from_snapshot, to_snapshot
 from scmgc.warehouse.model import ACTIONS, Warehouse
+
+if TYPE_CHECKING:
+    from scmgc.models import LoadedSpec
 
 
 @dataclass(eq=False)
@@ -50,7 +53,7 @@ _SAVED = tuple(f for f in State.__dataclass_fields__ if f not in ("agent_grid", 
 
 
 class Simulator:
-    def __init__(self, spec: "str | Path | Warehouse | LoadedSpec", overrides: dict[str, Any]):
+    def __init__(self, spec: str | Path | Warehouse | LoadedSpec, overrides: dict[str, Any]):
         wh, train, self.name, self.source = load_warehouse(spec)
         self.wh = wh
         self.settings: Settings = settings_for(wh, train, overrides)

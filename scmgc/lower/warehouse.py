@@ -35,7 +35,7 @@ from scmgc.ir.game import (
     RewardStructure, Update, Variable,
 )
 from scmgc.ir.props import Property
-from scmgc.warehouse.model import ACTIONS, CostSpec, RewardSpec, Robot, Warehouse
+from scmgc.warehouse.model import ACTIONS, DROPPABLE, KEEPABLE, CostSpec, RewardSpec, Robot, Warehouse
 from scmgc.warehouse.predicates import (
     HEADING_CODES, STEPS, action_label, assume_actions, cells_expr, does_atoms, expand_predicates, fold_bool,
     is_boolean, module_name, move_sources, robot_pairs, shelf_entries, swap_var, var,
@@ -45,8 +45,6 @@ from scmgc.warehouse.predicates import (
 LEFT_TURN = {0: 2, 2: 1, 1: 3, 3: 0}
 RIGHT_TURN = {0: 3, 3: 1, 1: 2, 2: 0}
 #: Abstraction vocabulary: what a model may keep, and what it always drops.
-KEEPABLE = frozenset({"position", "heading", "load"})
-DROPPABLE = frozenset({"requests", "shelves"})
 IDLE = "<idle>"  # pseudo-action of a robot that has no enabled action this step
 
 
