@@ -46,6 +46,8 @@ CASES = {
     "CRLF kept": ('scmg m\r\nconst n = 1 ;\r\nlayout g = """\r\n  .g\r\n"""\r\n',
                   'scmg m\r\nconst n = 1;\r\nlayout g = """\r\n  .g\r\n"""\r\n'),
     "strings untouched": ('label "a ,b" = true ;\n', 'label "a ,b" = true;\n'),
+    "default train block": ("scmg m\n  train {max_steps = 100 ,steps=5}\n   train scpo {\n  lr = 1\n}\n",
+                            "scmg m\ntrain {max_steps = 100, steps=5}\ntrain scpo {\n  lr = 1\n}\n"),
 }
 
 

@@ -14,16 +14,10 @@ if TYPE_CHECKING:
 
 
 def default_env(spec: Path | LoadedSpec) -> str:
-    """``warehouse`` for a spec with a warehouse layer when that env is built in, else ``model``."""
+    """``warehouse`` for a spec with a warehouse layer, else ``model``."""
     from scmgc.models import loaded
 
-    if loaded(spec).warehouse is None:
-        return "model"
-    try:
-        import scmgc.envs.warehouse  # noqa: F401
-    except ImportError:
-        return "model"
-    return "warehouse"
+    return "model" if loaded(spec).warehouse is None else "warehouse"
 
 
 def resolve_config(spec: Path | LoadedSpec, algo: str, config_file: Path | None, overrides: dict[str, Any],

@@ -25,7 +25,8 @@ from scmgc.train.protocol import JointPolicy
 class SavedPolicy:
     """A run's policy after ``updates`` updates: its ``actors`` and the ``encoder`` of its env's
     observations; ``meta`` and ``config`` are the run's (spec, algorithm, env, seed, settings),
-    ``game`` its spec's game, read from ``spec_choice`` (the original spec, or the run's copy)."""
+    ``game`` its spec's game, read from ``spec_choice`` (the original spec, or the run's copy),
+    loaded once as ``spec`` (a :class:`scmgc.models.LoadedSpec`, for the envs built to verify it)."""
 
     run: Path
     meta: run_folder.RunMeta
@@ -35,6 +36,7 @@ class SavedPolicy:
     encoder: ObsEncoder
     game: Game
     spec_choice: run_spec.SpecChoice
+    spec: object  # scmgc.models.LoadedSpec
 
 
 def load_policy(run: Path, updates: int | None = None, meta: run_folder.RunMeta | None = None) -> SavedPolicy:
@@ -63,4 +65,4 @@ def load_policy(run: Path, updates: int | None = None, meta: run_folder.RunMeta 
             algorithm.load_state_dict(state)
     finally:
         env.close()
-    return SavedPolicy(Path(run), meta, cfg, ckpt.updates, algorithm.actors, collector.encoder, game, choice)
+    return SavedPolicy(Path(run), meta, cfg, ckpt.updates, algorithm.actors, collector.encoder, game, choice, spec)

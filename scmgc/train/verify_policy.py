@@ -240,9 +240,10 @@ def write_report(run: Path, updates: int, checks: list[PolicyCheck]) -> Path:
     return write_verify_report(run, updates, report_json(checks))
 
 
-def verify(spec: Path, env_kind: str, cfg, seed: int, game: Game, actors: JointPolicy, encoder: ObsEncoder,
+def verify(spec, env_kind: str, cfg, seed: int, game: Game, actors: JointPolicy, encoder: ObsEncoder,
            episodes: int = 1000) -> list[PolicyCheck]:
-    """Verify a joint policy trained on ``spec``'s ``env_kind`` env with config ``cfg`` and ``seed``:
+    """Verify a joint policy trained on ``spec``'s (a path or a :class:`scmgc.models.LoadedSpec`)
+    ``env_kind`` env with config ``cfg`` and ``seed``:
     the induced chain on the model env, and SMC on a fresh copy of the env (both envs, shielded as
     the run was), so a training run's own env and random streams are untouched."""
     from scmgc.train.collector import build_env, cost_info
@@ -257,14 +258,14 @@ def verify(spec: Path, env_kind: str, cfg, seed: int, game: Game, actors: JointP
 
 def verify_trainer(trainer, episodes: int = 1000) -> list[PolicyCheck]:
     """Verify a trainer's current joint policy (Algorithm 1, line 14, during training)."""
-    return verify(trainer.spec, trainer.env_kind, trainer.cfg, trainer.seed, trainer.game,
+    return verify(trainer.source, trainer.env_kind, trainer.cfg, trainer.seed, trainer.game,
                   trainer.algorithm.actors, trainer.collector.encoder, episodes)
 
 
 def verify_saved(policy, episodes: int = 1000) -> list[PolicyCheck]:
     """Verify a policy read by :func:`scmgc.train.saved_policy.load_policy` (``scmgc verify-policy``)."""
     meta = policy.meta
-    return verify(policy.spec_choice.path, meta.env, policy.config, meta.seed, policy.game, policy.actors, policy.encoder,
+    return verify(policy.spec, meta.env, policy.config, meta.seed, policy.game, policy.actors, policy.encoder,
                   episodes)
 
 

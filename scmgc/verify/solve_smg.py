@@ -121,12 +121,6 @@ def progress_choices(tb: TurnBased, target: np.ndarray, region: np.ndarray) -> n
         Y |= joins
 
 
-def can_reach(game: ExploredGame, target: np.ndarray, allowed: np.ndarray) -> np.ndarray:
-    """States with some path through ``allowed`` to ``target`` (whoever chooses)."""
-    tb = TurnBased.uniform(game, True)
-    return prob_positive(tb, target, allowed)
-
-
 def infinite_reward(tb: TurnBased, positive: np.ndarray, stop: np.ndarray) -> np.ndarray:
     """States where the maximiser collects infinitely many ``positive`` choices (per choice) with
     positive probability before ``stop``: there the expected total reward is infinite.
