@@ -75,3 +75,29 @@ def test_loaded_spec_caches_each_game(tmp_path):
     assert spec.game("csg") is spec.base_game
     assert spec.game("mdp").players == () and len(spec.base_game.players) == 2
     assert len(spec.sha256) == 64 and spec.text == (tmp_path / "corridor.scmg").read_text()
+
+
+@pytest.mark.parametrize("args", [
+    ["compile", "{spec}", "--target", "all", "-o", "{out}"],
+    ["compile", "{spec}", "--emit", "ir", "--model-type", "mdp"],
+    ["check", "{spec}"],
+    ["shield", "{spec}", "-o", "{out}/shield.npz"],
+    ["simulate", "{spec}", "--steps", "3", "--shield", "on"],
+], ids=lambda a: " ".join(a[:1] + a[2:3]))
+def test_each_command_parses_its_spec_once(tmp_path, parses, args):
+    argv = [a.format(spec=CORRIDOR, out=tmp_path) for a in args]
+    res = CliRunner().invoke(main, argv)
+    assert res.exit_code in (0, 1), res.output  # check: 1 when an expectation fails
+    assert parses == ["corridor-2ag.scmg"]
+
+
+def test_a_run_read_back_parses_its_spec_once(tmp_path, parses):
+    res = CliRunner().invoke(main, ["train", str(CORRIDOR), "--algo", "iac", "--steps", "10", "--envs", "2",
+                                    "--env", "model", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    run = tmp_path / "corridor-2ag-iac-s0"
+    for argv in (["verify-policy", str(run), "--episodes", "4"], ["train", "--resume", str(run), "--steps", "20"]):
+        parses.clear()
+        res = CliRunner().invoke(main, argv)
+        assert res.exit_code == 0, res.output
+        assert parses == ["corridor-2ag.scmg"], argv  # choosing the original (its hashes) and loading it: one parse

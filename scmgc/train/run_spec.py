@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from scmgc.diagnostics import SpecError
@@ -59,23 +59,34 @@ def copy_spec(run: Path, spec) -> list[tuple[str, str]]:
 
 @dataclass(frozen=True)
 class SpecChoice:
-    """The spec file a reader of the run uses, whether it is the run's copy, and why."""
+    """The spec file a reader of the run uses, whether it is the run's copy, and why; ``spec``:
+    the file loaded, when choosing it took loading it (see :meth:`loaded`)."""
 
     path: Path
     copy: bool
     reason: str
+    spec: object | None = field(default=None, compare=False)  # scmgc.models.LoadedSpec
 
     def describe(self) -> str:
         return f"spec: {self.path}" + (f" (the run's copy: {self.reason})" if self.copy else "")
 
+    def loaded(self):
+        """The chosen spec as a :class:`scmgc.models.LoadedSpec`, loaded once."""
+        from scmgc.models import load_spec
 
-def _original_matches(meta: run_folder.RunMeta) -> bool:
+        return self.spec if self.spec is not None else load_spec(self.path)
+
+
+def _original_if_unchanged(meta: run_folder.RunMeta):
+    """The run's original spec, loaded, when it and its includes still hash as recorded; else None."""
+    from scmgc.models import load_spec
+
     try:
-        sources = spec_sources(Path(meta.spec))
-        now = [(name, sha256(path.read_bytes())) for name, path in _layout(sources)]
+        spec = load_spec(Path(meta.spec).resolve())
+        now = [(name, sha256(path.read_bytes())) for name, path in _layout(spec_sources(spec))]
     except (OSError, SpecError):
-        return False
-    return now == list(meta.spec_files)
+        return None
+    return spec if now == list(meta.spec_files) else None
 
 
 def same_spec(meta: run_folder.RunMeta, spec) -> bool:
@@ -97,8 +108,9 @@ def spec_of_run(meta: run_folder.RunMeta) -> SpecChoice:
     original = Path(meta.spec)
     if not meta.spec_files:  # a run from before spec_files: its spec as written
         return SpecChoice(original, False, "")
-    if original.is_file() and _original_matches(meta):
-        return SpecChoice(original, False, "")
+    unchanged = _original_if_unchanged(meta) if original.is_file() else None
+    if unchanged is not None:
+        return SpecChoice(original, False, "", unchanged)
     folder = (meta.folder / SPEC_DIR).resolve()
     for name, digest in meta.spec_files:
         path = meta.folder / name

@@ -43,7 +43,6 @@ def load_policy(run: Path, updates: int | None = None, meta: run_folder.RunMeta 
     """The policy of run folder ``run`` at checkpoint ``updates`` (default: the latest); the folder
     is left as it is, and torch's global random stream untouched."""
     from scmgc.envs import make_env
-    from scmgc.models import load_spec
     from scmgc.train.collector import Collector, cost_info, training_game
     from scmgc.train.state_codec import check_structure
 
@@ -51,7 +50,7 @@ def load_policy(run: Path, updates: int | None = None, meta: run_folder.RunMeta 
     cfg = meta.resolved()
     choice = run_spec.spec_of_run(meta)
     ckpt = run_folder.read_checkpoint(run, updates)
-    spec = load_spec(choice.path)
+    spec = choice.loaded()
     game = training_game(spec)
     costs = cost_info(game, dict(cfg.cost_limit))
     env = make_env(spec, meta.env, 1, model_type=game.model_type, max_steps=cfg.max_steps)

@@ -152,7 +152,7 @@ class Trainer:
             cfg = replace(cfg, steps=steps)
         choice = run_spec.spec_of_run(meta)
         ckpt = run_folder.read_checkpoint(run, updates)
-        trainer = cls(choice.path, meta.algo, cfg, meta.seed, Path(run), meta.env, **kw)
+        trainer = cls(choice.loaded(), meta.algo, cfg, meta.seed, Path(run), meta.env, **kw)
         trainer.spec_choice = choice
         trainer.restore(ckpt)
         return trainer
