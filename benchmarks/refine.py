@@ -47,10 +47,10 @@ def worker(spec: Path) -> dict:
     if result.ok:
         with tempfile.TemporaryDirectory() as tmp:
             refined = load_spec_text(Path(tmp) / spec.name, result.refined_text)
-        results = check_explored(explore(refined.game))
+        results = check_explored(explore(refined.base_game))
         first = {property_name(r.property, k): r for k, r in enumerate(result.results)}
         before = {property_name(r.property, k): r for k, r in
-                  enumerate(check_explored(explore(load_spec_text(spec, spec.read_text()).game)))}
+                  enumerate(check_explored(explore(load_spec_text(spec, spec.read_text()).base_game)))}
         out["recheck"] = {
             property_name(r.property, k): {
                 "value": r.value,

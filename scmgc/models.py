@@ -103,21 +103,23 @@ class LoadedSpec:
         return TrainBlocks() if self.ast is None else self.checked.train
 
 
-def load_spec(path: str | Path, defines: Mapping[str, str] | None = None) -> LoadedSpec:
-    """The model file at ``path`` read and parsed (a spec's includes spliced in); checking and
+def load_spec(path: str | Path, defines: Mapping[str, str] | None = None, text: str | None = None) -> LoadedSpec:
+    """The model file at ``path`` read and parsed (a spec's includes spliced in); with ``text``,
+    that text as if it were the file at ``path`` (refinement's extended specs). Checking and
     lowering wait for their first use. A missing or unreadable file is a :class:`SpecError`."""
     path = Path(path)
     if is_prism_model(path):
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as error:
-            raise SpecError(f"cannot read PRISM model `{path}`: {error.strerror}") from None
+        if text is None:
+            try:
+                text = path.read_text(encoding="utf-8")
+            except OSError as error:
+                raise SpecError(f"cannot read PRISM model `{path}`: {error.strerror}") from None
         ast = None
     else:
         from scmgc.frontend import parse_spec
         from scmgc.syntax.source import read_source
 
-        text = read_source(path)
+        text = read_source(path) if text is None else text
         ast = parse_spec(path, text)
     return LoadedSpec(path, dict(defines or {}), text, hashlib.sha256(text.encode("utf-8")).hexdigest(), ast)
 

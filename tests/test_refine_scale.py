@@ -60,9 +60,9 @@ def test_three_robots_refine_to_a_safe_spec(three_robots) -> None:
 def test_rules_for_an_idling_robot_are_short_and_cover_the_bad_steps(three_robots) -> None:
     _, checkpoint, _, _ = three_robots
     loaded = load_spec_text(checkpoint, checkpoint.read_text(encoding="utf-8"))
-    explored = explore(loaded.game)
+    explored = explore(loaded.base_game)
     semantics = CsgSemantics(explored.game, explored.player_actions)
-    goal = safety_goals(loaded.game)[0]
+    goal = safety_goals(loaded.base_game)[0]
     groups = bad_groups(explored, semantics, explored.evaluate(goal.bad), goal.bad, "S1")
     idle = [g for g in groups if g.relaxed is not None]
     assert idle and all(-1 in g.profile for g in idle)

@@ -28,7 +28,7 @@ def run_main_job(spec: Path, defines: dict[str, str], outdir: Path, echo, train_
     echo(check_model(source, defines=defines).table())
     refined = outdir / "refine" / f"{spec.stem}.refined.scmg"
     echo(f"\nrefine {spec}:")
-    run = run_refine(spec, refined, report=outdir / "refine" / "report.md", defines=defines)
+    run = run_refine(source, refined, report=outdir / "refine" / "report.md", defines=defines)
     echo(run.output)
     if run.exit_code != 0:
         return run.exit_code

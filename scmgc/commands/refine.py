@@ -1,4 +1,5 @@
-"""What ``scmgc refine`` does, as one function the CLI calls (it only parses options and prints).
+"""``scmgc refine SPEC``: what the command does, as one function the CLI calls (it only parses
+options and prints).
 
 ``scmgc refine SPEC [-o REFINED.scmg] [--max-iters N] [--report report.md] [--json] [--passes a,b]``
 """
@@ -8,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from scmgc.models import LoadedSpec, loaded
 from scmgc.refine.loop import DEFAULT_PASSES, RefineResult, refine
 from scmgc.refine.report import default_output, to_json, to_markdown, write_refined
 
@@ -24,15 +26,17 @@ class RefineRun:
         return self.result.exit_code
 
 
-def run_refine(spec: str | Path, output: str | Path | None = None, max_iters: int = 10,
+def run_refine(spec: str | Path | LoadedSpec, output: str | Path | None = None, max_iters: int = 10,
                report: str | Path | None = None, as_json: bool = False, passes: str | tuple[str, ...] | None = None,
                defines: dict[str, str] | None = None) -> RefineRun:
     """Refine ``spec``; write the refined spec (default ``<stem>.refined.scmg``) with its
     ``.prism``/``.props`` beside it, and the markdown report to ``report`` (a ``.json`` suffix
-    writes the JSON report). ``passes``: a comma-separated string or a tuple of pass names."""
+    writes the JSON report). ``passes``: a comma-separated string or a tuple of pass names.
+    ``spec``: a path, or the :class:`scmgc.models.LoadedSpec` a command already loaded."""
     if isinstance(passes, str):
         passes = tuple(p.strip() for p in passes.split(",") if p.strip())
-    target = Path(output) if output is not None else default_output(Path(spec))
+    spec = loaded(spec, defines)
+    target = Path(output) if output is not None else default_output(spec.path)
     checkpoint = partial_output(target)
     result = refine(spec, defines, max_iters, passes or DEFAULT_PASSES, checkpoint)
     if result.ok:

@@ -23,7 +23,8 @@ from scmgc.analysis.semantics import CsgSemantics
 from scmgc.diagnostics import SpecError
 from scmgc.ir.game import Game
 from scmgc.passes import REFINEMENT_PASSES
-from scmgc.refine.spec_text import LoadedSpec, SpecNames, load_spec, load_spec_text, profile_text
+from scmgc.models import LoadedSpec
+from scmgc.refine.spec_text import SpecNames, load_spec_text, profile_text, refinable
 from scmgc.refine.writeback import append_rules, forbid_line
 from scmgc.verify import check_explored, explore
 from scmgc.verify.explore import ExploredGame
@@ -113,9 +114,10 @@ class RefineResult:
         return tuple(r for it in self.iterations for r in it.rules)
 
 
-def refine(spec_path: str | Path, defines: dict[str, str] | None = None, max_iters: int = 10,
+def refine(spec_path: str | Path | LoadedSpec, defines: dict[str, str] | None = None, max_iters: int = 10,
            passes: Sequence[str] = DEFAULT_PASSES, checkpoint: str | Path | None = None) -> RefineResult:
-    """Refine the spec at ``spec_path`` until its safety properties hold (see the module doc).
+    """Refine the spec at ``spec_path`` (or the command's :class:`scmgc.models.LoadedSpec`) until
+    its safety properties hold (see the module doc).
 
     Bad input raises :class:`~scmgc.diagnostics.SpecError`; a refinement that cannot succeed is
     a result with ``ok`` False, its ``message`` saying which requirements clash. ``checkpoint``:
@@ -129,27 +131,29 @@ def refine(spec_path: str | Path, defines: dict[str, str] | None = None, max_ite
                         f"refinement passes: {', '.join(PASSES)}")
     if max_iters < 1:
         raise SpecError(f"--max-iters must be at least 1, not {max_iters}")
-    refinement = _Refinement(Path(spec_path), defines, max_iters, tuple(passes))
+    refinement = _Refinement(spec_path, defines, max_iters, tuple(passes))
     refinement.checkpoint = None if checkpoint is None else Path(checkpoint)
     return refinement.run()
 
 
 class _Refinement:
-    def __init__(self, path: Path, defines: dict[str, str] | None, max_iters: int, passes: tuple[str, ...]):
-        self.path, self.defines, self.max_iters, self.passes = path, defines, max_iters, passes
+    def __init__(self, spec: Path | LoadedSpec, defines: dict[str, str] | None, max_iters: int, passes: tuple[str, ...]):
+        self.spec = spec
+        self.path = spec.path if isinstance(spec, LoadedSpec) else Path(spec)
+        self.defines, self.max_iters, self.passes = defines, max_iters, passes
         self.iterations: list[Iteration] = []
         self.counterexamples = 0
         self.start = time.perf_counter()
 
     def run(self) -> RefineResult:
-        loaded = load_spec(self.path, self.defines)
+        loaded = refinable(self.spec, self.defines)
         self.original = loaded.text
         self.names = SpecNames.of(loaded.checked)
-        if loaded.game.model_type != "csg":
-            raise SpecError(f"refinement works on the spec's concurrent game, not a {loaded.game.model_type}")
-        explored = explore(loaded.game)
+        if loaded.base_game.model_type != "csg":
+            raise SpecError(f"refinement works on the spec's concurrent game, not a {loaded.base_game.model_type}")
+        explored = explore(loaded.base_game)
         results = check_explored(explored)
-        self.goals = safety_goals(loaded.game)
+        self.goals = safety_goals(loaded.base_game)
         self.baseline = {property_name(r.property, k): r for k, r in enumerate(results) if r.property.tag == "functional"}
         failing = [n for n, r in self.baseline.items() if r.satisfied is False]
         if failing:
@@ -235,7 +239,7 @@ class _Refinement:
             except SpecError as err:  # a rule the front end does not accept: a bug; say so, try the next
                 rejected.append(Rejection(f"rules not accepted by the spec language: {err}"))
                 continue
-            new_explored = explore(new.game)
+            new_explored = explore(new.base_game)
             new_results = check_explored(new_explored)
             broken = [n for n, before in self.baseline.items()
                       if not functional_ok(before, self._by_name(new_results, n))]
@@ -303,7 +307,7 @@ class _Refinement:
                          elapsed_s=time.perf_counter() - self.start)
 
     def _result(self, loaded: LoadedSpec, ok: bool, message: str, results, conflict=None) -> RefineResult:
-        return RefineResult(self.path, ok, message, self.original, loaded.text, tuple(self.iterations), loaded.game,
+        return RefineResult(self.path, ok, message, self.original, loaded.text, tuple(self.iterations), loaded.base_game,
                             conflict, time.perf_counter() - self.start, self.passes, tuple(results))
 
     def _fail(self, loaded, it: Iteration, results, message: str, conflict) -> RefineResult:

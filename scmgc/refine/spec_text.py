@@ -11,33 +11,31 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from scmgc.diagnostics import SpecError
-from scmgc.frontend import load_checked
 from scmgc.ir.expr import Expr, Ref, transform
-from scmgc.ir.game import Game
 from scmgc.ir.printer import print_expr
+from scmgc.models import LoadedSpec, loaded
+from scmgc.models import load_spec as load_model_file
 from scmgc.sema.check import CheckedSpec
-from scmgc.syntax.source import YAML_SUFFIXES, read_source
+from scmgc.syntax.source import YAML_SUFFIXES
 from scmgc.warehouse.predicates import ATTRIBUTES, module_name, swap_var, var
 
 
-@dataclass(frozen=True)
-class LoadedSpec:
-    text: str
-    checked: CheckedSpec
-    game: Game
+def refinable(spec: Path | LoadedSpec, defines: dict[str, str] | None = None, text: str | None = None) -> LoadedSpec:
+    """The spec refinement works on: ``spec`` loaded (a ``.scmg`` spec: refinement writes rules
+    into its text; ``text``: that text as if it were the file at ``spec``), checked and lowered
+    now, so a rule the front end does not accept is an error here."""
+    path = spec.path if isinstance(spec, LoadedSpec) else Path(spec)
+    if path.suffix in YAML_SUFFIXES:
+        raise SpecError(f"refinement writes forbid rules back into `.scmg` specs; `{path}` is YAML",
+                        hint=f"convert it first: `scmgc convert {path} -o {path.with_suffix('.scmg')}`, then refine that")
+    out = load_model_file(path, defines, text) if text is not None else loaded(spec, defines)
+    _ = out.base_game  # checked, lowered and validated now: a rule the front end refuses fails here
+    return out
 
 
 def load_spec_text(path: Path, text: str, defines: dict[str, str] | None = None) -> LoadedSpec:
     """``text`` as if it were the file at ``path`` (includes resolve relative to ``path``)."""
-    if path.suffix in YAML_SUFFIXES:
-        raise SpecError(f"refinement writes forbid rules back into `.scmg` specs; `{path}` is YAML",
-                        hint=f"convert it first: `scmgc convert {path} -o {path.with_suffix('.scmg')}`, then refine that")
-    checked, game = load_checked(path, defines, text)
-    return LoadedSpec(text, checked, game)
-
-
-def load_spec(path: Path, defines: dict[str, str] | None = None) -> LoadedSpec:
-    return load_spec_text(path, read_source(path), defines)
+    return refinable(path, defines, text)
 
 
 @dataclass(frozen=True)
@@ -95,4 +93,4 @@ def profile_text(names: SpecNames, profile: tuple[str, ...]) -> str:
     return "(" + ", ".join(names.action(a) for a in profile) + ")"
 
 
-__all__ = ["LoadedSpec", "SpecNames", "load_spec", "load_spec_text", "profile_text"]
+__all__ = ["SpecNames", "load_spec_text", "profile_text", "refinable"]
