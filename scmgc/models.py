@@ -140,16 +140,6 @@ def compile_game(spec: Path | LoadedSpec, defines: dict[str, str] | None, model_
     return loaded(spec, defines).game(model_type)
 
 
-def model_types(spec: Path | LoadedSpec, model_type: str | None) -> tuple[str, ...]:
-    """The model types to compile ``spec`` for: ``model_type`` when given, else those the spec's
-    ``targets`` declares (a PRISM model file: its own type, as None)."""
-    if model_type is not None:
-        return (model_type,)
-    if is_prism_model(spec.path if isinstance(spec, LoadedSpec) else spec):
-        return (None,)
-    return loaded(spec).model_types
-
-
 def load_for_check(model: Path | LoadedSpec, props: Path | None, defines: dict[str, str]) -> tuple[Game, tuple, Path | None]:
     """The game to check, the properties the importer had to skip (with reasons), and the
     properties file read.
