@@ -90,6 +90,7 @@ def test_warehouse_env_reads_the_default_block_only(tmp_path):
     ("train { lr = 0.1  lr = 0.2 }\n", "s.scmg:7:19: error: `lr` is set twice in `train`"),
     ("train default { lr = 0.1 }\n", "s.scmg:7:1: error: `train default` names no algorithm"),
     ("train {\n  lr 0.1\n}\n", "s.scmg:8:6: error: expected `key = value` in the train section"),
+    ("train = { lr = 0.1 }\n", "s.scmg:7:7: error: unexpected `=`"),  # its own line, not "the line before"
 ])
 def test_bad_blocks_are_diagnostics_at_their_line(tmp_path, body, message):
     res = CliRunner().invoke(main, ["compile", str(write(tmp_path, body, ".scmg")), "-o", str(tmp_path / "out")])

@@ -226,9 +226,13 @@ def syntax_diagnostic(err: UnexpectedInput, text: str, span_of: Callable[..., Sp
                           code="syntax")
     if previous is not None and previous[0] in ("any", "all"):
         return Diagnostic(QUANTIFIER_MESSAGE, span, hint=QUANTIFIER_HINT, code="syntax")
-    if previous is not None and previous[0] in DECLARATION_KEYWORDS and isinstance(err, UnexpectedToken):
+    history = getattr(err, "token_history", None) or ()
+    read_as_keyword = bool(history) and previous is not None and history[-1].type == previous[0].upper()
+    if previous is not None and previous[0] in DECLARATION_KEYWORDS and isinstance(err, UnexpectedToken) \
+            and not read_as_keyword:
         # The contextual lexer read the next declaration's keyword as a name ending the
-        # unfinished expression above, so the error surfaces one token late.
+        # unfinished expression above, so the error surfaces one token late. (Read as the
+        # keyword, the declaration itself is malformed: `train = {`; the line above is fine.)
         word, (ln, col) = previous
         return Diagnostic(f"expected an expression before `{word}`", span_of(ln, col),
                           hint="the expression before this declaration is unfinished", code="syntax")
