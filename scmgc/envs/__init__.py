@@ -37,7 +37,11 @@ def make_env(spec: str | Path | LoadedSpec, kind: str = "warehouse", num_envs: i
 
     if kind not in KINDS:
         raise SpecError(f"unknown env kind `{kind}`", hint="kind is one of: warehouse, model")
-    if not isinstance(spec, LoadedSpec):
+    if isinstance(spec, LoadedSpec):
+        if defines:
+            raise SpecError(f"`{spec.path}` is already loaded, with its own -D values; `defines` go with a path",
+                            hint="load_spec(path, defines), or make_env(path, defines=...)")
+    else:
         if not Path(spec).exists():
             raise SpecError(f"spec file `{spec}` does not exist")
         spec = load_spec(spec, defines)
