@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from scmgc.diagnostics import SpecError
@@ -26,15 +26,17 @@ def sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def spec_sources(spec: Path) -> list[Path]:
-    """The spec and the files it includes (resolved paths, the spec first, each once)."""
-    spec = Path(spec).resolve()
-    if spec.suffix not in DSL_SUFFIXES:
-        return [spec]
-    from scmgc.frontend import parse_spec
+def spec_sources(spec) -> list[Path]:
+    """The spec (a path or a :class:`scmgc.models.LoadedSpec`) and the files it includes
+    (resolved paths, the spec first, each once)."""
+    from scmgc.models import LoadedSpec, load_spec
 
-    included = [Path(p).resolve() for p in parse_spec(spec).includes]
-    return list(dict.fromkeys([spec, *included]))
+    path = Path(spec.path if isinstance(spec, LoadedSpec) else spec).resolve()
+    if path.suffix not in DSL_SUFFIXES:
+        return [path]
+    ast = (spec if isinstance(spec, LoadedSpec) else load_spec(path)).ast
+    included = [Path(p).resolve() for p in ast.includes]
+    return list(dict.fromkeys([path, *included]))
 
 
 def _layout(sources: list[Path]) -> list[tuple[str, Path]]:
@@ -43,7 +45,7 @@ def _layout(sources: list[Path]) -> list[tuple[str, Path]]:
     return [(f"{SPEC_DIR}/{p.relative_to(root).as_posix()}", p) for p in sources]
 
 
-def copy_spec(run: Path, spec: Path) -> list[tuple[str, str]]:
+def copy_spec(run: Path, spec) -> list[tuple[str, str]]:
     """The spec's files copied into ``run/spec/``; returns ``(path in the run, sha256)`` of each."""
     out = []
     for name, source in _layout(spec_sources(spec)):
@@ -57,28 +59,42 @@ def copy_spec(run: Path, spec: Path) -> list[tuple[str, str]]:
 
 @dataclass(frozen=True)
 class SpecChoice:
-    """The spec file a reader of the run uses, whether it is the run's copy, and why."""
+    """The spec file a reader of the run uses, whether it is the run's copy, and why; ``spec``:
+    the file loaded, when choosing it took loading it (see :meth:`loaded`)."""
 
     path: Path
     copy: bool
     reason: str
+    spec: object | None = field(default=None, compare=False)  # scmgc.models.LoadedSpec
 
     def describe(self) -> str:
         return f"spec: {self.path}" + (f" (the run's copy: {self.reason})" if self.copy else "")
 
+    def loaded(self):
+        """The chosen spec as a :class:`scmgc.models.LoadedSpec`, loaded once."""
+        from scmgc.models import load_spec
 
-def _original_matches(meta: run_folder.RunMeta) -> bool:
+        return self.spec if self.spec is not None else load_spec(self.path)
+
+
+def _original_if_unchanged(meta: run_folder.RunMeta):
+    """The run's original spec, loaded, when it and its includes still hash as recorded; else None."""
+    from scmgc.models import load_spec
+
     try:
-        sources = spec_sources(Path(meta.spec))
-        now = [(name, sha256(path.read_bytes())) for name, path in _layout(sources)]
+        spec = load_spec(Path(meta.spec).resolve())
+        now = [(name, sha256(path.read_bytes())) for name, path in _layout(spec_sources(spec))]
     except (OSError, SpecError):
-        return False
-    return now == list(meta.spec_files)
+        return None
+    return spec if now == list(meta.spec_files) else None
 
 
-def same_spec(meta: run_folder.RunMeta, spec: Path) -> bool:
-    """``spec`` is the run's spec: the same file, or files that hash as the run's recorded ones."""
-    if Path(meta.spec).resolve() == Path(spec).resolve():
+def same_spec(meta: run_folder.RunMeta, spec) -> bool:
+    """``spec`` (a path or a :class:`scmgc.models.LoadedSpec`) is the run's spec: the same file,
+    or files that hash as the run's recorded ones."""
+    from scmgc.models import LoadedSpec
+
+    if Path(meta.spec).resolve() == Path(spec.path if isinstance(spec, LoadedSpec) else spec).resolve():
         return True
     try:
         sources = spec_sources(spec)
@@ -92,8 +108,9 @@ def spec_of_run(meta: run_folder.RunMeta) -> SpecChoice:
     original = Path(meta.spec)
     if not meta.spec_files:  # a run from before spec_files: its spec as written
         return SpecChoice(original, False, "")
-    if original.is_file() and _original_matches(meta):
-        return SpecChoice(original, False, "")
+    unchanged = _original_if_unchanged(meta) if original.is_file() else None
+    if unchanged is not None:
+        return SpecChoice(original, False, "", unchanged)
     folder = (meta.folder / SPEC_DIR).resolve()
     for name, digest in meta.spec_files:
         path = meta.folder / name

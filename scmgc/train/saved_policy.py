@@ -25,7 +25,8 @@ from scmgc.train.protocol import JointPolicy
 class SavedPolicy:
     """A run's policy after ``updates`` updates: its ``actors`` and the ``encoder`` of its env's
     observations; ``meta`` and ``config`` are the run's (spec, algorithm, env, seed, settings),
-    ``game`` its spec's game, read from ``spec_choice`` (the original spec, or the run's copy)."""
+    ``game`` its spec's game, read from ``spec_choice`` (the original spec, or the run's copy),
+    loaded once as ``spec`` (a :class:`scmgc.models.LoadedSpec`, for the envs built to verify it)."""
 
     run: Path
     meta: run_folder.RunMeta
@@ -35,23 +36,24 @@ class SavedPolicy:
     encoder: ObsEncoder
     game: Game
     spec_choice: run_spec.SpecChoice
+    spec: object  # scmgc.models.LoadedSpec
 
 
 def load_policy(run: Path, updates: int | None = None, meta: run_folder.RunMeta | None = None) -> SavedPolicy:
     """The policy of run folder ``run`` at checkpoint ``updates`` (default: the latest); the folder
     is left as it is, and torch's global random stream untouched."""
     from scmgc.envs import make_env
-    from scmgc.models import load
-    from scmgc.train.collector import Collector, cost_info
+    from scmgc.train.collector import Collector, cost_info, training_game
     from scmgc.train.state_codec import check_structure
 
     meta = meta or run_folder.read_run(run)
     cfg = meta.resolved()
     choice = run_spec.spec_of_run(meta)
     ckpt = run_folder.read_checkpoint(run, updates)
-    game = load(choice.path)
+    spec = choice.loaded()
+    game = training_game(spec)
     costs = cost_info(game, dict(cfg.cost_limit))
-    env = make_env(choice.path, meta.env, 1, max_steps=cfg.max_steps)
+    env = make_env(spec, meta.env, 1, model_type=game.model_type, max_steps=cfg.max_steps)
     try:
         with torch.random.fork_rng(devices=[]):  # the networks' initialisation draws from a copy of the stream
             collector = Collector(env, len(costs.names), meta.seed)
@@ -62,4 +64,4 @@ def load_policy(run: Path, updates: int | None = None, meta: run_folder.RunMeta 
             algorithm.load_state_dict(state)
     finally:
         env.close()
-    return SavedPolicy(Path(run), meta, cfg, ckpt.updates, algorithm.actors, collector.encoder, game, choice)
+    return SavedPolicy(Path(run), meta, cfg, ckpt.updates, algorithm.actors, collector.encoder, game, choice, spec)

@@ -25,8 +25,8 @@ from scmgc.ir.numpy_printer import NumpyPrinter
 from scmgc.ir.printer import print_expr
 from scmgc.verify.compile import ExprCompiler
 from scmgc.verify.kernel import Kernel
+from scmgc.lower.warehouse import robot_agents
 from scmgc.verify.semantics import DEADLOCK_ACTION, reward_label
-from scmgc.warehouse.lower import robot_agents
 
 LAYOUT_CODES = {"corridor": 0, "shelf": 1, "goal": 2, "wall": 3}
 
