@@ -118,9 +118,15 @@ class SpecWarning(UserWarning):
     :mod:`warnings` (so library callers filter or record it as any warning); the CLI renders
     its diagnostic like an error's, as ``file:line:col: warning: ...``."""
 
-    def __init__(self, diagnostic: Diagnostic):
+    def __init__(self, diagnostic: Diagnostic | str):
+        # A str is a warning rebuilt from its rendered text (pytest-xdist ships warnings between
+        # processes as their args): it keeps the text, without a span.
+        if isinstance(diagnostic, str):
+            diagnostic = Diagnostic(diagnostic, None, Severity.WARNING)
+            super().__init__(diagnostic.message)
+        else:
+            super().__init__(diagnostic.render())
         self.diagnostic = diagnostic
-        super().__init__(diagnostic.render())
 
 
 def warn(diagnostic: Diagnostic) -> None:

@@ -69,7 +69,7 @@ def test_a_hostile_config_is_refused_at_its_setting(tmp_path, text, line, expect
     first = err.splitlines()[0]
     assert first.startswith(f"{config}:{line}:") and " error: " in first, err
     assert expected in first, err
-    assert len(first) < 300  # bounded, whatever the input's size
+    assert len(first.replace(str(config), "C")) < 300  # bounded, whatever the input's size (the path aside)
     assert config.read_text(encoding="utf-8") == text
     assert not out.exists()  # refused before a run folder is made
 

@@ -67,7 +67,7 @@ def test_check_refuses_a_hostile_snapshot_naming_file_and_key(tmp_path, text, ex
     assert code == 2, err
     first = err.splitlines()[0]
     assert first.startswith(f"error: {snap}") and expected in first, err
-    assert len(first) < 300
+    assert len(first.replace(str(snap), "S")) < 300  # bounded (the path aside)
     assert snap.read_bytes() == (text if isinstance(text, bytes) else text.encode("utf-8"))
 
 
