@@ -8,6 +8,9 @@ The JSON form is::
                      "satisfied": <bool or null>, "expected": ..., "unsupported": <reason or null>,
                      "time_s": ...}]}
 
+A runtime check adds ``"reduction": {"name": "robot pairs" | "none", "states": N | null, "note":
+...}`` to each property (the exact reduction that answered it, or why the plain product did).
+
 With several initial states (embedded engine), a numeric value is their range
 ``{"min": lo, "max": hi}`` (PRISM-games' default ``filter(range, ..., "init")``), ``model`` gains
 ``"initial_states": [{variable: value}, ...]`` and each property ``"initial_values": [...]``, the
@@ -46,6 +49,12 @@ class PropertyRow:
     undecided: bool = False
     #: Plain mode: why the value's shown digits are not guaranteed.
     warning: str | None = None
+    #: A runtime check (``--init``/``--horizon``): the exact reduction that answered the property
+    #: (``"robot pairs"``; ``"none"`` when the plain product did, ``reduction_note`` saying why),
+    #: the states it explored, and what decided the value (scmgc/runtime_check.py).
+    reduction: str | None = None
+    reduction_states: int | None = None
+    reduction_note: str | None = None
 
 
 @dataclass(frozen=True)
@@ -82,6 +91,8 @@ class CheckReport:
                  **({"interval": [json_value(v) for v in r.interval], "undecided": r.undecided}
                     if r.interval is not None else {}),
                  **({"warning": r.warning} if r.warning is not None else {}),
+                 **({"reduction": {"name": r.reduction, "states": r.reduction_states, "note": r.reduction_note}}
+                    if r.reduction is not None else {}),
                  **({"witness": r.witness.to_dict()} if r.witness is not None else {})}
                 for r in self.rows
             ],
@@ -117,6 +128,9 @@ class CheckReport:
                 lines.append(f"  unsupported ({r.name or r.text}): {r.unsupported}")
             if r.warning:
                 lines.append(f"  warning ({r.name or r.text}): {r.warning}")
+            if r.reduction is not None:
+                states = "" if r.reduction_states is None else f", {r.reduction_states} states explored"
+                lines.append(f"  reduction ({r.name or r.text}): {r.reduction}{states}; {r.reduction_note}")
         if sound:
             lines.append("  interval: a lower and an upper bound of the value (--sound), guaranteed up to float "
                          "rounding; the value is their midpoint")

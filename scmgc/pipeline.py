@@ -206,7 +206,9 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
     skipped_rows = tuple(
         check_report.PropertyRow(None, s.text, None, None, None, s.reason, 0.0) for s in skipped
     ) + _dropped_rows(game)
-    if engine == "embedded":
+    if engine == "embedded" and (snapshot is not None or horizon is not None):
+        report = _check_runtime(game, strategy, strategy_property, horizon, convergence, bounds)
+    elif engine == "embedded":
         report = _check_embedded(game, strategy, strategy_property, _exploration_depth(game, horizon), convergence,
                                  bounds)
     else:
@@ -338,6 +340,42 @@ def _check_embedded(game: Game, strategy: Path | None = None, strategy_property:
         for row, r in zip(report.rows, results)
     )
     return replace(report, rows=rows)
+
+
+def _check_runtime(game: Game, strategy: Path | None, strategy_property: str | None, horizon: int | None,
+                   convergence, sound):
+    """A runtime check: each property answered by an exact reduction where its conditions hold
+    (:mod:`scmgc.runtime_check`), the others by the plain product, explored as deep as they look;
+    every row says which answered it."""
+    import time
+
+    from scmgc import check_report
+    from scmgc.ir.printer import print_expr
+    from scmgc.runtime_check import Reduced, Refused, reduce_property
+    from scmgc.verify.results import verdict
+
+    start = time.perf_counter()
+    if strategy is not None or sound is not None:
+        why = Refused("--export-strategy reads the product's strategy" if strategy is not None
+                      else "--sound bounds the product's value iteration")
+        answers = [why for _ in game.properties]
+    else:
+        answers = [reduce_property(game, p) for p in game.properties]
+    rest = tuple(p for p, a in zip(game.properties, answers) if not isinstance(a, Reduced))
+    if rest:
+        plain_game = replace(game, properties=rest)
+        report = _check_embedded(plain_game, strategy, strategy_property, _exploration_depth(plain_game, horizon),
+                                 convergence, sound)
+    else:
+        report = check_report.CheckReport("embedded", game.model_type, None, None, None, 0.0, ())
+    plain = iter(report.rows)
+    rows = tuple(
+        check_report.PropertyRow(p.name, print_expr(p.formula), a.value, verdict(a.value, p.expect), p.expect, None,
+                                 a.time_s, reduction=a.reduction, reduction_states=a.states, reduction_note=a.detail)
+        if isinstance(a, Reduced) else replace(next(plain), reduction="none", reduction_note=f"plain product: {a.reason}")
+        for p, a in zip(game.properties, answers)
+    )
+    return replace(report, rows=rows, time_s=time.perf_counter() - start)
 
 
 def _witness(explored, result):

@@ -129,18 +129,22 @@ def _collision_properties(game: Game, robots: dict[str, str]) -> tuple[str, ...]
     if not goals:
         raise SpecError("the model has no `safety` property, so a shield has nothing to enforce",
                         hint="tag the property a shield should keep, e.g. `safety S1: <<p1, p2>> Pmax=? [F collision]`")
-    names = list(robots.values())
-    expected = set()
-    for a, b in itertools.combinations(names, 2):
-        expected.add(conj(Binary("=", Ref(var(a, "x")), Ref(var(b, "x"))), Binary("=", Ref(var(a, "y")), Ref(var(b, "y")))))
-        expected.add(Ref(swap_var(a, b)))
     for g in goals:
-        parts = set(disjuncts(inline(g.bad, game)))
-        if parts != expected:
+        if not is_pairwise_collision(g.bad, game, list(robots.values())):
             raise NotLocal(f"safety property {g.property.name or '(unnamed)'} is not the pairwise collision invariant "
                            f"(two robots in one cell or swapping cells): the one-step argument covers that property "
                            f"only; {FALLBACK}")
     return tuple(g.property.name or "safety" for g in goals)
+
+
+def is_pairwise_collision(bad: Expr, game: Game, robots: list[str]) -> bool:
+    """Whether ``bad`` (formulas and labels inlined) is exactly the disjunction, over all pairs of
+    ``robots``, of "in one cell" and the pair's swap flag: the lowering's ``collision``."""
+    expected = set()
+    for a, b in itertools.combinations(robots, 2):
+        expected.add(conj(Binary("=", Ref(var(a, "x")), Ref(var(b, "x"))), Binary("=", Ref(var(a, "y")), Ref(var(b, "y")))))
+        expected.add(Ref(swap_var(a, b)))
+    return set(disjuncts(inline(bad, game))) == expected
 
 
 def _robot_tables(game: Game, player_name: str, robot: str, columns: dict[str, int], constants) -> RobotTables:
