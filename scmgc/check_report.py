@@ -8,8 +8,9 @@ The JSON form is::
                      "satisfied": <bool or null>, "expected": ..., "unsupported": <reason or null>,
                      "time_s": ...}]}
 
-A runtime check adds ``"reduction": {"name": "robot pairs" | "none", "states": N | null, "note":
-...}`` to each property (the exact reduction that answered it, or why the plain product did).
+A runtime check adds ``"reduction": {"name": "robot pairs" | "single robots" | "none", "states":
+N | null, "note": ...}`` to each property (the exact reduction that answered it, or why the plain
+product did).
 
 With several initial states (embedded engine), a numeric value is their range
 ``{"min": lo, "max": hi}`` (PRISM-games' default ``filter(range, ..., "init")``), ``model`` gains
@@ -50,8 +51,9 @@ class PropertyRow:
     #: Plain mode: why the value's shown digits are not guaranteed.
     warning: str | None = None
     #: A runtime check (``--init``/``--horizon``): the exact reduction that answered the property
-    #: (``"robot pairs"``; ``"none"`` when the plain product did, ``reduction_note`` saying why),
-    #: the states it explored, and what decided the value (scmgc/runtime_check.py).
+    #: (``"robot pairs"``, ``"single robots"``; ``"none"`` when the plain product did,
+    #: ``reduction_note`` saying why), the states it explored, and what decided the value
+    #: (scmgc/runtime_check.py).
     reduction: str | None = None
     reduction_states: int | None = None
     reduction_note: str | None = None

@@ -372,7 +372,8 @@ def _check_runtime(game: Game, strategy: Path | None, strategy_property: str | N
     rows = tuple(
         check_report.PropertyRow(p.name, print_expr(p.formula), a.value, verdict(a.value, p.expect), p.expect, None,
                                  a.time_s, reduction=a.reduction, reduction_states=a.states, reduction_note=a.detail)
-        if isinstance(a, Reduced) else replace(next(plain), reduction="none", reduction_note=f"plain product: {a.reason}")
+        if isinstance(a, Reduced)
+        else replace(next(plain), reduction="none", reduction_note=f"plain product: {a.reason}")
         for p, a in zip(game.properties, answers)
     )
     return replace(report, rows=rows, time_s=time.perf_counter() - start)

@@ -2,21 +2,25 @@
 property without the product of all robots where a condition, checked on the game, shows that the
 answer is the product's; otherwise say why not, and the plain product answers it.
 
-One reduction so far, **robot pairs**, for ``Pmax=? [F<=k collision]`` of the grand coalition
-(docs/verification.md, "Runtime verification at scale", gives the argument):
+Both reductions answer ``Pmax=? [F<=k target]`` where (docs/verification.md, "Runtime verification
+at scale", gives the argument)
 
+- every player is in the coalition (``<<*>>``, all players by name, or none), and there is one
+  initial state;
 - the game meets the online shield's conditions (:func:`scmgc.shield.locality.step_tables`):
-  warehouse robots whose steps read only their own variables, no slips, a stay action, and the
-  property's bad states are exactly the pairwise collisions (one cell, or swapped cells);
-- every player is in the coalition (``<<*>>``, all players by name, or none), the optimum is
-  ``max`` and there is one initial state.
+  warehouse robots whose steps read only their own variables, no slips, a stay action.
 
 Then the coalition decides every move and nothing is random, so the value is 1 when some joint
-path of at most k steps collides and 0 otherwise; a pair's collision depends only on the pair, and
-the robots move independently, so such a path exists exactly when, for some pair and some step
-t <= k, a cell is reachable by both robots at step t, or one robot can move c -> c' at step t
-while the other moves c' -> c. Each robot's reachable local states per step are computed from its
-own step table, step by step for all robots at once, stopping at the first step a pair can collide.
+path of at most k steps reaches the target and 0 otherwise, and the robots move independently:
+each robot's reachable local states per step (from its own step table, all robots step by step,
+stopping at the first step that decides) answer it.
+
+- **robot pairs**: the target is the pairwise collision (one cell, or swapped cells). It is
+  reachable exactly when, for some pair and some step t <= k, a cell is reachable by both robots
+  at step t, or one robot can move c -> c' at step t while the other moves c' -> c.
+- **single robots**: every disjunct of the target reads one robot's variables (the rware specs'
+  ``loaded_at_goal``). It is reachable exactly when some robot can reach a local state where one
+  of its disjuncts holds.
 """
 
 from __future__ import annotations
@@ -28,12 +32,17 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from scmgc.diagnostics import SpecError
+from scmgc.analysis.semantics import inline
+from scmgc.analysis.simplify import disjuncts
+from scmgc.ir.expr import Expr, LabelRef, free_names
 from scmgc.ir.game import Game
-from scmgc.ir.props import Eventually, ProbOp, Property
+from scmgc.ir.printer import print_expr
+from scmgc.ir.props import Coalition, Eventually, ProbOp, Property
 from scmgc.shield.locality import FALLBACK, NotLocal, RobotTables, StepTables, is_pairwise_collision, step_tables
 from scmgc.verify.compile import ExprCompiler, constant_values
 
 PAIRS = "robot pairs"
+SINGLES = "single robots"
 
 
 @dataclass(frozen=True)
@@ -61,16 +70,26 @@ def reduce_property(game: Game, prop: Property) -> Reduced | Refused:
     start = time.perf_counter()
     try:
         k = _bounded_reachability(game, prop)
+        target = inline(prop.formula.path.operand, game)
         robots = [p.modules[0].removeprefix("robot_") for p in game.players if len(p.modules) == 1]
-        if not is_pairwise_collision(prop.formula.path.operand, game, robots):
-            raise _Outside("its target is not the pairwise collision (two robots in one cell or swapping cells)")
-        tables = step_tables(replace(game, properties=(replace(prop, tag="safety"),)))
-        value, states, detail = _pairs_can_collide(tables, _initial_state(game), k)
+        if is_pairwise_collision(target, game, robots):
+            tables = step_tables(replace(game, properties=(replace(prop, tag="safety"),)))
+            name, (value, states, detail) = PAIRS, _pairs_can_collide(tables, _initial_state(game), k)
+        else:
+            tables = step_tables(replace(game, properties=(_COLLISION_PROBE,)))
+            sat = _robot_terms(game, tables, target)
+            name, (value, states, detail) = SINGLES, _robots_can_reach(tables, sat, _initial_state(game), k)
     except NotLocal as err:
         return Refused(str(err.diagnostics[0].message).removesuffix(f"; {FALLBACK}"))
     except _Outside as err:
         return Refused(str(err))
-    return Reduced(value, PAIRS, states, detail, time.perf_counter() - start)
+    return Reduced(value, name, states, detail, time.perf_counter() - start)
+
+
+#: step_tables checks its conditions against a safety property; for a target other than the
+#: collision, the lowering's own collision stands in (its conditions on the robots are the same).
+_COLLISION_PROBE = Property(ProbOp(Eventually(LabelRef("collision")), Coalition(everyone=True), "max"),
+                            "collision", "safety")
 
 
 class _Outside(Exception):
@@ -137,7 +156,50 @@ def _pairs_can_collide(tables: StepTables, initial: np.ndarray, k: int) -> tuple
             back = (moves[j] % n_cells) * n_cells + moves[j] // n_cells
             if len(np.intersect1d(moves[i], back)):
                 return 1.0, explored, f"{names[i]} and {names[j]} can swap cells at step {t}"
-    return 0.0, explored, f"no pair of the {len(robots)} robots can collide within {k} steps"
+    return 0.0, explored, f"no pair of the {len(robots)} robots can collide within {_steps(k)}"
+
+
+def _robot_terms(game: Game, tables: StepTables, target: Expr) -> list[np.ndarray]:
+    """Per robot, its local states where a disjunct of ``target`` reading only that robot's
+    variables holds; refused when a disjunct reads several robots (or none)."""
+    constants = constant_values(game)
+    own = [[tables.variables[c] for c in r.columns] for r in tables.robots]
+    sat = [np.zeros(len(r.enabled), bool) for r in tables.robots]
+    for term in disjuncts(target):
+        names = free_names(term) - set(constants)
+        owner = next((i for i, names_i in enumerate(own) if names and names <= set(names_i)), None)
+        if owner is None:
+            raise _Outside(f"the target's disjunct `{print_expr(term)}` does not read exactly one robot's variables "
+                           "(neither the pairwise collision nor a condition on single robots)")
+        r = tables.robots[owner]
+        radix = r.highs - r.lows + 1
+        local = r.lows + (np.arange(len(r.enabled))[:, None] // r.strides) % radix
+        compiler = ExprCompiler({n: i for i, n in enumerate(own[owner])}, constants)
+        sat[owner] |= np.broadcast_to(np.asarray(compiler.compile(term)(local), bool), sat[owner].shape)
+    return sat
+
+
+def _robots_can_reach(tables: StepTables, sat: list[np.ndarray], initial: np.ndarray, k: int) -> tuple[float, int, str]:
+    """(value, local states explored, what decided it): step by step, each robot's reachable local
+    states; the first step at which one of them is in its part of the target."""
+    robots = tables.robots
+    layers = [np.array([int(r.codes(initial[None, :])[0])]) for r in robots]
+    if min(int(layer[0]) for layer in layers) < 0:
+        raise _Outside("a robot of the initial state is outside its variables' ranges")
+    explored = len(robots)
+    for t in range(k + 1):
+        if t:
+            layers = [np.unique(_successors(r, layer)[1]) for r, layer in zip(robots, layers)]
+            explored += sum(len(layer) for layer in layers)
+        for r, layer, s in zip(robots, layers, sat):
+            if s[layer].any():
+                return 1.0, explored, (f"{r.player} can reach the target at step {t}" if t
+                                       else f"{r.player} is in the target in the snapshot")
+    return 0.0, explored, f"no robot of the {len(robots)} can reach the target within {_steps(k)}"
+
+
+def _steps(k: int) -> str:
+    return "1 step" if k == 1 else f"{k} steps"
 
 
 def _successors(r: RobotTables, layer: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -15,7 +15,7 @@ from scmgc.passes.runtime_snapshot import at_runtime
 from scmgc.passes.step_counter import with_step_counter
 from scmgc.pipeline import check_model
 from scmgc.property_selection import properties_from_text
-from scmgc.runtime_check import PAIRS, Reduced, Refused, reduce_property
+from scmgc.runtime_check import PAIRS, SINGLES, Reduced, Refused, reduce_property
 from scmgc.verify import check_explored, explore
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -31,12 +31,14 @@ kinematics heading
 {robots}
 {forbid}
 cost collision limit 0
+label loaded_at_goal = any r: at(r, goal) and carrying(r)
 safety S1: <<*>> Pmax=? [F collision]
 model {{ keep position, heading, load; drop requests, shelves }}
 '''
 
 
-def write_case(tmp_path: Path, robots: list[tuple[int, int, str]], forbid: str = "", variables=None) -> tuple[Path, Path]:
+def write_case(tmp_path: Path, robots: list[tuple[int, int, str]], forbid: str = "",
+               variables=None) -> tuple[Path, Path]:
     """A heading spec with len(robots) robots starting at random, and a snapshot placing them."""
     spec = tmp_path / "spec.scmg"
     spec.write_text(SPEC.format(n=len(robots), forbid=forbid,
@@ -81,12 +83,36 @@ def test_the_pair_reduction_gives_the_products_value(tmp_path, robots, k, swaps,
     assert plain_value(game, k) == value
 
 
+# (robots, k, property, value, what decides it): targets made of one-robot conditions
+SINGLE = [
+    # down onto the shelf (1), lift it (2), down (3), turn east (4), onto the goal (2, 2) (5)
+    ([(1, 0, "down"), (5, 0, "up")], 4, "<<*>> Pmax=? [F loaded_at_goal]", 0.0,
+     "no robot of the 2 can reach the target within 4 steps"),
+    ([(1, 0, "down"), (5, 0, "up")], 5, "<<*>> Pmax=? [F loaded_at_goal]", 1.0, "r1 can reach the target at step 5"),
+    ([(0, 0, "up"), (5, 0, "left"), (5, 2, "up")], 2, "<<*>> Pmax=? [F r1.x = 3 | r3.y = 0]", 1.0,
+     "r3 can reach the target at step 2"),
+    ([(0, 0, "up"), (5, 0, "left"), (5, 2, "up")], 1, "<<*>> Pmax=? [F r1.x = 3 | r3.y = 0]", 0.0,
+     "no robot of the 3 can reach the target within 1 step"),
+    ([(3, 0, "up"), (5, 0, "left")], 1, "<<*>> Pmax=? [F r1.x = 3]", 1.0, "r1 is in the target in the snapshot"),
+]
+
+
+@pytest.mark.parametrize("robots, k, text, value, detail", SINGLE)
+def test_the_single_robot_reduction_gives_the_products_value(tmp_path, robots, k, text, value, detail):
+    spec, snapshot = write_case(tmp_path, robots)
+    game = at_runtime(properties_from_text(spec, load_game(spec), (text,), {}), snapshot, k)
+    answer = reduce_property(game, game.properties[0])
+    assert isinstance(answer, Reduced), answer
+    assert (answer.value, answer.reduction, answer.detail) == (value, SINGLES, detail)
+    assert plain_value(game, k) == value
+
+
 TWO = [(0, 0, "right"), (5, 2, "left")]
 # (snapshot robots, forbid rule, property, why the reduction refuses)
 REFUSED = [
     (TWO, "", "<<r1>> Pmax=? [F collision]", "the coalition is not every player"),
     (TWO, "", "<<*>> Pmin=? [F collision]", "not a Pmax=? query"),
-    (TWO, "", "<<*>> Pmax=? [F r1.x = 3]", "its target is not the pairwise collision"),
+    (TWO, "", "<<*>> Pmax=? [F r1.x = r2.x]", "does not read exactly one robot's variables"),
     (TWO, "", "<<*>> Pmax=? [G !collision]", "not a probability of F<=k"),
     (TWO, "forbid r1.forward when r2.x = 4", "<<*>> Pmax=? [F collision]", "reads r2_x, not only its own variables"),
     (None, "", "<<*>> Pmax=? [F collision]", "several initial states"),  # --horizon without --init
@@ -124,7 +150,8 @@ def test_check_reports_the_reduction_and_the_states_it_explored(tmp_path):
     states = sum(states_within(tmp_path, r, t) for r in robots for t in range(4))
     assert row["reduction"] == {"name": PAIRS, "states": states, "note": "r1 and r2 can be in one cell at step 3"}
     assert report.states is None  # no product was explored
-    assert f"reduction (S1): {PAIRS}, {states} states explored; r1 and r2 can be in one cell at step 3" in report.table()
+    line = f"reduction (S1): {PAIRS}, {states} states explored; r1 and r2 can be in one cell at step 3"
+    assert line in report.table()
 
 
 @pytest.mark.parametrize("robots, k", [([(0, 0, "right"), (5, 0, "left")], 2),
