@@ -226,10 +226,21 @@ def check_model(model: Path, props: Path | None = None, defines: dict[str, str] 
             from scmgc.backends.prism import write_prism
 
             with tempfile.TemporaryDirectory(prefix="scmgc-") as tmp:
-                model_path, _ = write_prism(game, Path(tmp))
+                model_path, _ = write_prism(_k_step_model(game, horizon), Path(tmp))
                 result = check_with_engine(engine, model_path, properties, defines)
         report = check_report.from_engine(result, game.properties)
     return replace(report, rows=report.rows + skipped_rows)
+
+
+def _k_step_model(game: Game, horizon: int | None) -> Game:
+    """What an external engine is given for ``--horizon k``: a csg stopped after as many steps as
+    its properties look (scmgc/passes/step_counter.py), since it builds every reachable state;
+    the game itself when a property is unbounded, without a horizon, or for an mdp/smg (whose
+    unlabelled commands interleave, so no counter can count their steps)."""
+    from scmgc.passes.step_counter import with_step_counter
+
+    depth = _exploration_depth(game, horizon)
+    return game if depth is None or game.model_type != "csg" else with_step_counter(game, depth)
 
 
 def _convergence(engine: str, epsilon: float | None, max_iters: int | None):

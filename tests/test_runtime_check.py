@@ -166,18 +166,14 @@ def test_the_step_counter_model_is_the_k_step_model(tmp_path, robots, k):
 
 
 @pytest.mark.external
-def test_prism_games_gives_the_reduced_value_on_the_k_step_model(tmp_path):
-    from scmgc.backends.prism import write_prism
-    from scmgc.engines.prism_games import check_with_prism_games, find_prism_games
-    from scmgc.ir.printer import print_property
+def test_prism_games_gets_the_k_step_model_and_gives_the_reduced_value(tmp_path):
+    from scmgc.engines.prism_games import find_prism_games
 
     if find_prism_games() is None:
         pytest.skip("prism-games is not installed")
-    for robots, k, value in (([(0, 0, "right"), (5, 0, "left")], 2, 0.0), ([(0, 0, "right"), (5, 0, "left")], 3, 1.0)):
-        spec, snapshot = write_case(tmp_path, robots)
+    for k, value in ((2, 0.0), (3, 1.0)):
+        spec, snapshot = write_case(tmp_path, [(0, 0, "right"), (5, 0, "left")])
+        report = check_model(spec, snapshot=snapshot, horizon=k, engine="prism-games")
         game = at_runtime(load_game(spec), snapshot, k)
-        assert reduce_property(game, game.properties[0]).value == value
-        bounded = with_step_counter(game, k)
-        model, _ = write_prism(bounded, tmp_path / f"k{k}")
-        result = check_with_prism_games(model, [print_property(p) for p in bounded.properties], timeout_s=120)
-        assert result.properties[0].value == value
+        assert report.rows[0].value == reduce_property(game, game.properties[0]).value == value
+        assert report.states == explore(with_step_counter(game, k)).n_states  # not the whole reachable model
