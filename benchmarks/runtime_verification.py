@@ -5,9 +5,9 @@ For every snapshot under benchmarks/rv_snapshots/<spec>/ and k in 1, 2, 3, 5, 10
 safety property with its bound set by the horizon, `<<*>> Pmax=? [F collision]` under `--horizon
 k` (= `F<=k`; the spec's own S1 is the k = 5 row), once with the embedded engine as `scmgc check`
 runs it (the reduction it picked, the states it explored, the wall time of the whole call, spec
-loading included, best of 3), and once with PRISM-games on the k-step model of the same snapshot
+loading included, best of 3, and its CPU time), and once with PRISM-games on the k-step model of the same snapshot
 (scmgc/passes/step_counter.py: the runtime model with a step counter that stops it after k steps),
-under a time limit. A snapshot whose PRISM-games run timed out at some k is not run again at a
+under a time limit, at nice 10. A snapshot whose PRISM-games run timed out at some k is not run again at a
 larger k (its k-step model only grows). Prints a markdown table (docs/benchmarks.md records it):
 
     .venv/bin/python benchmarks/runtime_verification.py                    # PRISM-games limit 120 s
@@ -36,17 +36,17 @@ PROPERTY = "<<*>> Pmax=? [F collision]"
 TIME_LIMIT_S = 5.0
 
 
-def ours(spec: Path, snapshot: Path, k: int, repeats: int) -> tuple[float, str, int | None, float]:
-    """(value, reduction, states explored, seconds: the best of ``repeats``) of `scmgc check` as
-    the CLI runs it (spec loading included)."""
+def ours(spec: Path, snapshot: Path, k: int, repeats: int) -> tuple[float, str, int | None, float, float]:
+    """(value, reduction, states explored, wall and CPU seconds: the best of ``repeats``) of
+    `scmgc check` as the CLI runs it (spec loading included)."""
     from scmgc.pipeline import check_model
 
-    best = float("inf")
+    wall = cpu = float("inf")
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         row = check_model(spec, snapshot=snapshot, horizon=k, texts=(PROPERTY,)).rows[0]
-        best = min(best, time.perf_counter() - start)
-    return float(row.value), row.reduction or "none", row.reduction_states, best
+        wall, cpu = min(wall, time.perf_counter() - start), min(cpu, time.process_time() - start_cpu)
+    return float(row.value), row.reduction or "none", row.reduction_states, wall, cpu
 
 
 def k_step_model(spec: Path, snapshot: Path, k: int):
@@ -69,16 +69,19 @@ def prism(spec: Path, snapshot: Path, k: int, timeout_s: float) -> tuple[float |
     "timeout" or the error."""
     from scmgc.backends.prism import write_prism
     from scmgc.diagnostics import SpecError
-    from scmgc.engines.prism_games import check_with_prism_games
+    from scmgc.engines.prism_games import check_with_prism_games, find_prism_games
     from scmgc.ir.printer import print_property
 
     game = k_step_model(spec, snapshot, k)
     with tempfile.TemporaryDirectory(prefix="scmgc-rv-") as tmp:
         model_path, _ = write_prism(game, Path(tmp))
+        niced = Path(tmp) / "prism-games"  # the JVM yields to our timings and to the machine's other jobs
+        niced.write_text(f'#!/bin/sh\nexec nice -n 10 "{find_prism_games()}" "$@"\n')
+        niced.chmod(0o755)
         start = time.perf_counter()
         try:
             result = check_with_prism_games(model_path, [print_property(p) for p in game.properties],
-                                            timeout_s=timeout_s)
+                                            timeout_s=timeout_s, executable=niced)
         except SpecError as err:
             seconds = time.perf_counter() - start
             message = err.diagnostics[0].message
@@ -101,9 +104,9 @@ def main() -> int:
     from scmgc.engines.prism_games import find_prism_games
 
     use_prism = not args.no_prism and find_prism_games() is not None
-    print("| spec | snapshot | robots | k | reduction | states explored | our time | PRISM-games states | "
+    print("| spec | snapshot | robots | k | reduction | states explored | our time (CPU) | PRISM-games states | "
           "PRISM-games time | our value | PRISM-games value | equal |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---:|---:|---:|---:|---|---|---|")
     ok = True
     for name in args.specs:
         spec = REPO / "specs" / f"{name}.scmg"
@@ -111,7 +114,7 @@ def main() -> int:
         for snapshot in sorted((SNAPSHOTS / name).glob("*.json")):
             prism_gave_up = None
             for k in args.horizons:
-                value, reduction, states, seconds = ours(spec, snapshot, k, args.repeats)
+                value, reduction, states, seconds, cpu = ours(spec, snapshot, k, args.repeats)
                 ok &= seconds <= TIME_LIMIT_S
                 theirs, their_states, their_seconds, status = None, None, None, "not run"
                 if use_prism and prism_gave_up is None:
@@ -125,7 +128,7 @@ def main() -> int:
                 their_time = "" if their_seconds is None else (
                     f">{args.prism_timeout:.0f} s (timeout)" if status == "timeout" else f"{their_seconds:.1f} s")
                 print(f"| {name} | {snapshot.stem} | {robots} | {k} | {reduction} | "
-                      f"{'' if states is None else f'{states:,}'} | {seconds:.2f} s | "
+                      f"{'' if states is None else f'{states:,}'} | {seconds:.2f} s ({cpu:.2f} s) | "
                       f"{'' if their_states is None else f'{their_states:,}'} | {their_time or status} | "
                       f"{value:g} | {'' if theirs is None else f'{theirs:g}'} | {equal} |", flush=True)
     return 0 if ok else 1

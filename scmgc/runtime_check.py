@@ -37,7 +37,7 @@ from scmgc.analysis.simplify import disjuncts
 from scmgc.ir.expr import Expr, LabelRef, free_names
 from scmgc.ir.game import Game
 from scmgc.ir.printer import print_expr
-from scmgc.ir.props import Coalition, Eventually, ProbOp, Property
+from scmgc.ir.props import Coalition, Eventually, ProbOp, Property, RewardOp
 from scmgc.shield.locality import FALLBACK, NotLocal, RobotTables, StepTables, is_pairwise_collision, step_tables
 from scmgc.verify.compile import ExprCompiler, constant_values
 
@@ -103,9 +103,10 @@ def _bounded_reachability(game: Game, prop: Property) -> int:
         raise _Outside("the property is not a probability of F<=k (what the robot-pair reduction answers)")
     if f.bound is not None or f.optimum != "max":
         raise _Outside("the property is not a Pmax=? query (the robot-pair reduction gives the maximum's value)")
-    players = {p.name for p in game.players}
+    players = [p.name for p in game.players]
     c = f.coalition
-    if c is not None and not c.everyone and set(c.players) != players:
+    named = {players[n - 1] if isinstance(n, int) and 0 < n <= len(players) else n for n in c.players} if c else set()
+    if c is not None and not c.everyone and named != set(players):
         raise _Outside("the coalition is not every player: the others' choices oppose it, so no single path decides")
     try:
         k = ExprCompiler({}, constant_values(game)).evaluate(f.path.bound)
@@ -166,6 +167,8 @@ def _robot_terms(game: Game, tables: StepTables, target: Expr) -> list[np.ndarra
     own = [[tables.variables[c] for c in r.columns] for r in tables.robots]
     sat = [np.zeros(len(r.enabled), bool) for r in tables.robots]
     for term in disjuncts(target):
+        if any(isinstance(n, (ProbOp, RewardOp, LabelRef)) for n in term.walk()):
+            raise _Outside(f"the target's disjunct `{print_expr(term)}` is not a condition on the state's variables")
         names = free_names(term) - set(constants)
         owner = next((i for i, names_i in enumerate(own) if names and names <= set(names_i)), None)
         if owner is None:

@@ -94,6 +94,8 @@ SINGLE = [
     ([(0, 0, "up"), (5, 0, "left"), (5, 2, "up")], 1, "<<*>> Pmax=? [F r1.x = 3 | r3.y = 0]", 0.0,
      "no robot of the 3 can reach the target within 1 step"),
     ([(3, 0, "up"), (5, 0, "left")], 1, "<<*>> Pmax=? [F r1.x = 3]", 1.0, "r1 is in the target in the snapshot"),
+    ([(3, 0, "up"), (5, 0, "left")], 1, "<<1, 2>> Pmax=? [F r2.x = 3]", 0.0,  # players by index
+     "no robot of the 2 can reach the target within 1 step"),
 ]
 
 
@@ -114,6 +116,8 @@ REFUSED = [
     (TWO, "", "<<*>> Pmin=? [F collision]", "not a Pmax=? query"),
     (TWO, "", "<<*>> Pmax=? [F r1.x = r2.x]", "does not read exactly one robot's variables"),
     (TWO, "", "<<*>> Pmax=? [G !collision]", "not a probability of F<=k"),
+    (TWO, "", "<<1>> Pmax=? [F collision]", "the coalition is not every player"),
+    (TWO, "", "<<*>> Pmax=? [F r1.x = 0 | P>0.5 [X r2.x = 0]]", "not a condition on the state's variables"),
     (TWO, "forbid r1.forward when r2.x = 4", "<<*>> Pmax=? [F collision]", "reads r2_x, not only its own variables"),
     (None, "", "<<*>> Pmax=? [F collision]", "several initial states"),  # --horizon without --init
 ]
