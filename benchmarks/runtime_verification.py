@@ -6,7 +6,8 @@ spec's two properties with their bounds set by the horizon — the safety proper
 Pmax=? [F collision]` and the functional F1 as `<<*>> Pmax=? [F loaded_at_goal]`, under
 `--horizon k` both `F<=k` (the spec's own S1 is `F<=5`: the k = 5 rows) — once with the embedded
 engine as `scmgc check` runs it (the reduction it picked and the states it explored for each, the
-wall time of the whole call, spec loading included, best of 3, and its CPU time), and once with
+wall time of the whole call in a warm process, spec loading included, best of 3, and its CPU
+time), and once with
 PRISM-games on the k-step model of the same snapshot (scmgc/passes/step_counter.py: the runtime
 model with a step counter that stops it after k steps), under a time limit, at nice 10. A
 snapshot whose PRISM-games run timed out at some k is not run again at a larger k (its k-step
@@ -112,6 +113,8 @@ def main() -> int:
     from scmgc.engines.prism_games import find_prism_games
 
     use_prism = not args.no_prism and find_prism_games() is not None
+    # Our times are a warm process's: a fresh `scmgc check` also pays its imports once (about 1 s CPU).
+    ours(REPO / "specs" / f"{SPECS[0]}.scmg", next((SNAPSHOTS / SPECS[0]).glob("*.json")), 1, 1)
     print("| spec | snapshot | robots | k | S1@k (reduction, states explored) | F1@k (reduction, states explored) | "
           "our time (CPU) | PRISM-games states | PRISM-games time | PRISM-games S1@k, F1@k | equal |")
     print("|---|---|---|---|---|---|---:|---:|---:|---|---|")

@@ -181,3 +181,28 @@ def test_prism_games_gets_the_k_step_model_and_gives_the_reduced_value(tmp_path)
         game = at_runtime(load_game(spec), snapshot, k)
         assert report.rows[0].value == reduce_property(game, game.properties[0]).value == value
         assert report.states == explore(with_step_counter(game, k)).n_states  # not the whole reachable model
+
+
+# benchmarks/runtime_verification.py on rware-small-4ag: (snapshot, k) -> (S1@k, F1@k). Worked out by
+# hand: "spread" has r1 and r2 nine cells apart facing each other on the top row (they meet at
+# step 5); "spread-facing-out" the same corners facing the walls; "loaded-near-goal" a loaded r1
+# two cells above a goal, facing it, 12 cells from the nearest robot, the others 9 or more apart.
+SMALL_4AG = {("aisle-bunched", 3): (1, 0), ("aisle-bunched", 10): (1, 0), ("aisle-row-up", 3): (1, 0),
+             ("aisle-row-up", 10): (1, 0), ("loaded-near-goal", 3): (0, 1), ("loaded-near-goal", 10): (1, 1),
+             ("spread-facing-out", 3): (0, 0), ("spread-facing-out", 10): (1, 0), ("spread", 3): (0, 0),
+             ("spread", 10): (1, 0)}
+
+
+@pytest.mark.benchmark
+def test_the_benchmark_answers_every_small_4ag_snapshot():
+    import subprocess
+    import sys
+
+    run = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "runtime_verification.py"), "--no-prism",
+                          "--specs", "rware-small-4ag", "--horizons", "3", "10", "--repeats", "1"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert "Traceback" not in run.stderr, run.stderr
+    rows = [line.split(" | ") for line in run.stdout.splitlines() if line.startswith("| rware-small-4ag")]
+    got = {(r[1], int(r[3])): (int(r[4].split()[0]), int(r[5].split()[0])) for r in rows}
+    assert got == SMALL_4AG
+    assert all("robot pairs" in r[4] and "single robots" in r[5] for r in rows)
