@@ -31,14 +31,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from scmgc.diagnostics import SpecError
 from scmgc.analysis.semantics import inline
 from scmgc.analysis.simplify import disjuncts
+from scmgc.diagnostics import SpecError
 from scmgc.ir.expr import Expr, LabelRef, free_names
 from scmgc.ir.game import Game
 from scmgc.ir.printer import print_expr
 from scmgc.ir.props import Coalition, Eventually, ProbOp, Property, RewardOp
-from scmgc.shield.locality import FALLBACK, NotLocal, RobotTables, StepTables, is_pairwise_collision, step_tables
+from scmgc.shield.locality import FALLBACK, RobotTables, StepTables, is_pairwise_collision, step_tables
 from scmgc.verify.compile import ExprCompiler, constant_values
 
 PAIRS = "robot pairs"
@@ -79,7 +79,7 @@ def reduce_property(game: Game, prop: Property) -> Reduced | Refused:
             tables = step_tables(replace(game, properties=(_COLLISION_PROBE,)))
             sat = _robot_terms(game, tables, target)
             name, (value, states, detail) = SINGLES, _robots_can_reach(tables, sat, _initial_state(game), k)
-    except NotLocal as err:
+    except SpecError as err:  # NotLocal: a condition of the tables; any other: the product reports it
         return Refused(str(err.diagnostics[0].message).removesuffix(f"; {FALLBACK}"))
     except _Outside as err:
         return Refused(str(err))
@@ -100,9 +100,9 @@ def _bounded_reachability(game: Game, prop: Property) -> int:
     """k of ``Pmax=? [F<=k bad]`` with every player in the coalition."""
     f = prop.formula
     if not (isinstance(f, ProbOp) and isinstance(f.path, Eventually) and f.path.bound is not None):
-        raise _Outside("the property is not a probability of F<=k (what the robot-pair reduction answers)")
+        raise _Outside("the property is not a probability of F<=k (what the runtime reductions answer)")
     if f.bound is not None or f.optimum != "max":
-        raise _Outside("the property is not a Pmax=? query (the robot-pair reduction gives the maximum's value)")
+        raise _Outside("the property is not a Pmax=? query (the runtime reductions give the maximum's value)")
     players = [p.name for p in game.players]
     c = f.coalition
     named = {players[n - 1] if isinstance(n, int) and 0 < n <= len(players) else n for n in c.players} if c else set()

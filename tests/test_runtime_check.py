@@ -67,7 +67,7 @@ REDUCED = [
     ([(0, 0, "left"), (5, 0, "right"), (0, 2, "down")], 2, None, 0.0,
      "no pair of the 3 robots can collide within 2 steps"),
     ([(0, 0, "left"), (5, 0, "right"), (0, 2, "up")], 2, None, 1.0, "r1 and r3 can be in one cell at step 2"),
-    ([(0, 0, "down"), (5, 2, "up"), (2, 0, "left")], 3, None, 1.0, "r1 and r3 can be in one cell at step 2"),
+    ([(0, 0, "down"), (5, 2, "up"), (2, 0, "left")], 2, None, 1.0, "r1 and r3 can be in one cell at step 2"),
     ([(0, 0, "up"), (5, 0, "up")], 0, None, 0.0, "no pair of the 2 robots can collide within 0 steps"),
     ([(0, 0, "up"), (5, 0, "up")], 0, {"swap_r1_r2": True}, 1.0, "a swap flag is set in the snapshot"),
 ]
