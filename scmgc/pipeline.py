@@ -373,7 +373,7 @@ def _check_runtime(game: Game, strategy: Path | None, strategy_property: str | N
     else:
         answers = [reduce_property(game, p) for p in game.properties]
     rest = tuple(p for p, a in zip(game.properties, answers) if not isinstance(a, Reduced))
-    if rest:
+    if rest or not game.properties:  # no property at all: the model's size is the report
         plain_game = replace(game, properties=rest)
         report = _check_embedded(plain_game, strategy, strategy_property, _exploration_depth(plain_game, horizon),
                                  convergence, sound)
