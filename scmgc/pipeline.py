@@ -130,7 +130,9 @@ def check_model(model: Path | LoadedSpec, props: Path | None = None, defines: di
     skipped_rows = tuple(
         check_report.PropertyRow(None, s.text, None, None, None, s.reason, 0.0) for s in skipped
     ) + _dropped_rows(game)
-    if engine == "embedded":
+    if engine == "embedded" and (snapshot is not None or horizon is not None):
+        report = _check_runtime(game, strategy, strategy_property, horizon, convergence, bounds)
+    elif engine == "embedded":
         report = _check_embedded(game, strategy, strategy_property, _exploration_depth(game, horizon), convergence,
                                  bounds)
     else:
@@ -148,10 +150,21 @@ def check_model(model: Path | LoadedSpec, props: Path | None = None, defines: di
             from scmgc.backends.prism import write_prism
 
             with tempfile.TemporaryDirectory(prefix="scmgc-") as tmp:
-                model_path, _ = write_prism(game, Path(tmp))
+                model_path, _ = write_prism(_k_step_model(game, horizon), Path(tmp))
                 result = check_with_engine(engine, model_path, properties, defines)
         report = check_report.from_engine(result, game.properties)
     return replace(report, rows=report.rows + skipped_rows)
+
+
+def _k_step_model(game: Game, horizon: int | None) -> Game:
+    """What an external engine is given for ``--horizon k``: a csg stopped after as many steps as
+    its properties look (scmgc/passes/step_counter.py), since it builds every reachable state;
+    the game itself when a property is unbounded, without a horizon, or for an mdp/smg (whose
+    unlabelled commands interleave, so no counter can count their steps)."""
+    from scmgc.passes.step_counter import with_step_counter
+
+    depth = _exploration_depth(game, horizon)
+    return game if depth is None or game.model_type != "csg" else with_step_counter(game, depth)
 
 
 def _convergence(engine: str, epsilon: float | None, max_iters: int | None):
@@ -262,6 +275,43 @@ def _check_embedded(game: Game, strategy: Path | None = None, strategy_property:
         for row, r in zip(report.rows, results)
     )
     return replace(report, rows=rows)
+
+
+def _check_runtime(game: Game, strategy: Path | None, strategy_property: str | None, horizon: int | None,
+                   convergence, sound):
+    """A runtime check: each property answered by an exact reduction where its conditions hold
+    (:mod:`scmgc.runtime_check`), the others by the plain product, explored as deep as they look;
+    every row says which answered it."""
+    import time
+
+    from scmgc import check_report
+    from scmgc.ir.printer import print_expr
+    from scmgc.runtime_check import Reduced, Refused, reduce_property
+    from scmgc.verify.results import verdict
+
+    start = time.perf_counter()
+    if strategy is not None or sound is not None:
+        why = Refused("--export-strategy reads the product's strategy" if strategy is not None
+                      else "--sound bounds the product's value iteration")
+        answers = [why for _ in game.properties]
+    else:
+        answers = [reduce_property(game, p) for p in game.properties]
+    rest = tuple(p for p, a in zip(game.properties, answers) if not isinstance(a, Reduced))
+    if rest or not game.properties:  # no property at all: the model's size is the report
+        plain_game = replace(game, properties=rest)
+        report = _check_embedded(plain_game, strategy, strategy_property, _exploration_depth(plain_game, horizon),
+                                 convergence, sound)
+    else:
+        report = check_report.CheckReport("embedded", game.model_type, None, None, None, 0.0, ())
+    plain = iter(report.rows)
+    rows = tuple(
+        check_report.PropertyRow(p.name, print_expr(p.formula), a.value, verdict(a.value, p.expect), p.expect, None,
+                                 a.time_s, reduction=a.reduction, reduction_states=a.states, reduction_note=a.detail)
+        if isinstance(a, Reduced)
+        else replace(next(plain), reduction="none", reduction_note=f"plain product: {a.reason}")
+        for p, a in zip(game.properties, answers)
+    )
+    return replace(report, rows=rows, time_s=time.perf_counter() - start)
 
 
 def _witness(explored, result):
