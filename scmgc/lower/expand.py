@@ -6,6 +6,7 @@ and (in the warehouse layer) predicates and robot attributes, via
 >>> from scmgc.ir.expr import Call, Ref
 >>> from scmgc.ir.printer import print_expr
 >>> from scmgc.syntax.ast import Quantifier
+>>> from scmgc.syntax.quantifiers import expand_quantifiers
 >>> q = Quantifier("any", "r", Call("at", (Ref("r"), Ref("goal"))))
 >>> print_expr(expand_quantifiers(q, ("r1", "r2")))
 'at(r1, goal) | at(r2, goal)'
@@ -16,21 +17,9 @@ from __future__ import annotations
 from typing import Mapping
 
 from scmgc.ir.expr import Expr, LabelRef, Ref, conj, disj, transform
-from scmgc.syntax.ast import Quantifier, map_names
+from scmgc.syntax.ast import map_names
+from scmgc.syntax.quantifiers import expand_quantifiers
 from scmgc.warehouse.model import Warehouse
-
-
-def expand_quantifiers(e: Expr, robots: tuple[str, ...]) -> Expr:
-    """``any r: body`` -> ``body[r1/r] | body[r2/r] | ...``; ``all`` with ``&``; innermost first."""
-
-    def rewrite(n: Expr) -> Expr | None:
-        if not isinstance(n, Quantifier):
-            return None
-        parts = [map_names(n.body, lambda ref, r=r: Ref(r, ref.span) if isinstance(ref, Ref) and ref.name == n.var else None)
-                 for r in robots]
-        return disj(*parts) if n.kind == "any" else conj(*parts)
-
-    return transform(e, rewrite)
 
 
 def inline_labels(e: Expr, labels: Mapping[str, Expr]) -> Expr:

@@ -33,7 +33,7 @@ KEYWORD_DOCS: dict[str, str] = {
     "model": "`model { keep position, load; drop requests }`: what the verified model keeps; "
              "what it drops becomes nondeterminism (sound for safety).",
     "forbid": "`forbid ROBOT.ACTION when condition`: the action is disabled where the condition holds "
-              "(refinement writes these).",
+              "(refinement writes these); `forbid all r: r.ACTION when ...` is one rule per robot.",
     "train": "`train ALGORITHM { key = value ... }`: training settings.",
     "module": "`module NAME variables commands endmodule` (generic layer, as in PRISM).",
     "global": "`global NAME : [lo..hi] init v;`: a global variable.",

@@ -170,6 +170,8 @@ def _binders(item: object) -> list[tuple[str, str, tuple[int, int], tuple[int, i
     param = getattr(item, "param", None)
     if param and span is not None and span.end_line is not None:
         out.append((param, span.file, (span.line, span.column), (span.end_line, span.end_column)))
+    if isinstance(item, A.ForbidDecl) and item.for_all and span is not None and span.end_line is not None:
+        out.append((item.robot, span.file, (span.line, span.column), (span.end_line, span.end_column)))
     for node in _nodes(item):
         if isinstance(node, A.Quantifier) and node.span is not None and node.span.end_line is not None:
             s = node.span

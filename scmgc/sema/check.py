@@ -347,8 +347,13 @@ def _module_forbids(spec: A.Spec, modules: list[A.ModuleDecl], scope: Scope, che
     by_name = {m.name: m for m in modules}
     out = []
     for f in spec.of_type(A.ForbidDecl):
-        if f.robot in scope.robots:
+        if f.robot in scope.robots or (f.for_all and scope.robots):
             continue  # the warehouse layer's
+        if f.for_all:
+            bag.error(f"`forbid all {f.robot}:` ranges over robots, but the spec declares none", f.span,
+                      hint="quantified forbid rules belong to the warehouse layer: declare robots with `robot`, "
+                      "or forbid one module's action (`forbid m.a when ...`)", code="quantifier")
+            continue
         module = by_name.get(f.robot)
         if module is None:
             bag.error(f"forbid rule names unknown robot or module `{f.robot}`", f.span,

@@ -211,8 +211,14 @@ class Checker:
                            hint="quantifiers belong to the warehouse layer: declare robots with `robot`",
                            code="quantifier")
             return "error"
+        if e.other is not None and e.other not in where.robots and e.other not in self.scope.robots:
+            self.bag.error(f"`{e.head}:` compares with `{e.other}`, which is no robot", e.span,
+                           hint=did_you_mean(e.other, list(self.scope.robots) + list(where.robots))
+                           or "write a robot or the variable of an enclosing quantifier: `any r: any s != r: ...`",
+                           code="unknown-robot")
+            return "error"
         inner = replace(where, robots=where.robots | {e.var})
-        self.expect(e.body, "bool", replace(inner, what=f"body of `{e.kind} {e.var}:`"))
+        self.expect(e.body, "bool", replace(inner, what=f"body of `{e.head}:`"))
         return "bool"
 
     def _t_Call(self, e: Call, where: Where) -> str:

@@ -7,10 +7,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from scmgc.diagnostics import DiagnosticBag, Span, SpecError, did_you_mean, spec_value, warn
-from scmgc.ir.expr import Call, Expr, Ref
+from scmgc.ir.expr import FALSE, Call, Expr, Ref
 from scmgc.sema.evaluate import Value, evaluate
 from scmgc.sema.types import Checker, Where
 from scmgc.syntax import ast as A
+from scmgc.syntax.quantifiers import bind_robot, expand_quantifiers
 from scmgc.warehouse import layout as L
 from scmgc.warehouse.model import (
     ACTIONS, BUILTIN_PREDICATES, Abstraction, Coord, CostSpec, Forbid, Layout, Requests, RewardSpec, Robot,
@@ -384,14 +385,27 @@ def _rewards(spec: A.Spec, ctx: _Ctx) -> list[RewardSpec]:
 def _forbids(spec: A.Spec, robots: list[str], kinematics: str, ctx: _Ctx) -> list[Forbid]:
     out = []
     for f in spec.of_type(A.ForbidDecl):
-        if f.robot not in robots:
+        if f.robot not in robots and not f.for_all:
             continue  # a generic module's forbid; checked with the generic layer
+        who = f"robot `{f.robot}`" if not f.for_all else "a robot"
+        if f.for_all and f.robot in robots:
+            ctx.bag.error(f"`forbid all {f.robot}:` uses the robot's name `{f.robot}` as its variable", f.span,
+                          hint=f"name the variable otherwise: `forbid all r: r.{f.action} when ...`", code="shadowing")
+            continue
         if f.action not in ACTIONS[kinematics]:
-            ctx.bag.error(f"robot `{f.robot}` has no action `{f.action}` under {kinematics} kinematics", f.span,
+            ctx.bag.error(f"{who} has no action `{f.action}` under {kinematics} kinematics", f.span,
                           hint=did_you_mean(f.action, ACTIONS[kinematics]) or f"actions: {', '.join(ACTIONS[kinematics])}",
                           code="unknown-action")
-        ctx.checker.expect(f.when, "bool", Where("condition of a forbid rule", transition=True, does=True), f.span)
-        out.append(Forbid(f.robot, f.action, f.when, f.comment, span=f.span))
+        bound = frozenset({f.robot}) if f.for_all else frozenset()
+        ctx.checker.expect(f.when, "bool", Where("condition of a forbid rule", transition=True, does=True, robots=bound),
+                           f.span)
+        # a quantified rule is one rule per robot, and quantifiers are expanded here: every
+        # consumer of the warehouse's forbid rules (lowering, envs, emitters) sees plain ones
+        for robot in robots if f.for_all else [f.robot]:
+            when = expand_quantifiers(bind_robot(f.when, f.robot, robot) if f.for_all else f.when, tuple(robots))
+            if f.for_all and when == FALSE:
+                continue  # forbids nothing (`any s < r1:` ranges over no robot): as if not written
+            out.append(Forbid(robot, f.action, when, f.comment, span=f.span))
     return out
 
 

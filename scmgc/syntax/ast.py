@@ -26,12 +26,21 @@ _SPAN = dict(default=None, compare=False, repr=False)
 
 @dataclass(frozen=True)
 class Quantifier(Expr):
-    """``any r: body`` (``kind="any"``, a disjunction over robots) or ``all r: body``."""
+    """``any r: body`` (``kind="any"``, a disjunction over robots) or ``all r: body``; with
+    ``relation`` and ``other`` (``any s != r: body``) over the robots other than ``other``, or
+    declared before (``<``) or after (``>``) it."""
 
     kind: str
     var: str
     body: Expr
     span: Span | None = field(**_SPAN)
+    relation: str | None = None  # "!=", "<" or ">"
+    other: str | None = None  # a robot, or the variable of an enclosing quantifier
+
+    @property
+    def head(self) -> str:
+        """``any s != r`` (the text before the colon)."""
+        return f"{self.kind} {self.var}" + (f" {self.relation} {self.other}" if self.relation else "")
 
     def children(self) -> tuple[Expr, ...]:
         return (self.body,)
@@ -40,7 +49,7 @@ class Quantifier(Expr):
 @_printer._print.register
 def _(e: Quantifier) -> tuple[str, int]:
     # Only `dump` prints quantifiers: they are expanded before any backend sees an expression.
-    return f"({e.kind} {e.var}: {_printer.print_expr(e.body)})", _printer.ATOM
+    return f"({e.head}: {_printer.print_expr(e.body)})", _printer.ATOM
 
 
 def is_attribute(e: Expr) -> bool:
@@ -76,6 +85,7 @@ def map_names(e: Expr, fn: Callable[[Ref | LabelRef], Expr | None]) -> Expr:
         return replace(n, **dict(zip(names, new)))
 
     return rewrite(e)
+
 
 
 def name_refs(e: Expr) -> list[Ref | LabelRef]:
@@ -244,13 +254,21 @@ class AbstractionDecl:
 
 @dataclass(frozen=True)
 class ForbidDecl:
-    """``forbid r1.up when cond  // comment``; ``robot`` may also name a generic module."""
+    """``forbid r1.up when cond  // comment``; ``robot`` may also name a generic module. With
+    ``for_all`` (``forbid all r: r.up when cond``) ``robot`` is a variable over the robots: one
+    rule per robot, the variable bound to it in ``when``."""
 
     robot: str
     action: str
     when: Expr
     comment: str | None = None
     span: Span | None = field(**_SPAN)
+    for_all: bool = False
+
+    @property
+    def head(self) -> str:
+        """``forbid all r: r.up`` / ``forbid r1.up`` (the text before ``when``)."""
+        return "forbid " + (f"all {self.robot}: " if self.for_all else "") + f"{self.robot}.{self.action}"
 
 
 TrainValue = Union[int, float, bool, str, tuple["TrainValue", ...], tuple["TrainEntry", ...]]

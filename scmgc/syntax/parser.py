@@ -196,8 +196,15 @@ class _ToAst(Transformer):
 
     def forbid(self, meta, children):
         span = self._span(meta)
+        bound = children.pop(0) if isinstance(children[0], tuple) else None
+        if bound is not None and bound[1] != str(children[0]):
+            raise SpecError(f"`forbid all {bound[1]}:` binds `{bound[1]}`, but the rule names `{children[0]}`",
+                            span, hint=f"write `forbid all {bound[1]}: {bound[1]}.{children[1]} when ...`")
         return A.ForbidDecl(str(children[0]), str(children[1]), children[2], self._trailing_comment(meta),
-                            span=span)
+                            span=span, for_all=bound is not None)
+
+    def forbid_all(self, meta, children):
+        return ("all", str(children[0]))
 
     def _trailing_comment(self, meta) -> str | None:
         """The ``// ...`` comment after a forbid rule on its last line: refinement writes the
@@ -355,7 +362,12 @@ class _ToAst(Transformer):
     # --- expressions ---
 
     def _quant(self, kind, meta, children):
-        return A.Quantifier(kind, str(children[0]), children[1], span=self._span(meta))
+        among = children[1] if len(children) == 3 else None
+        return A.Quantifier(kind, str(children[0]), children[-1], span=self._span(meta),
+                            relation=None if among is None else among[0], other=None if among is None else among[1])
+
+    def quant_among(self, meta, children):
+        return (str(children[0]), str(children[1]))
 
     def any_quant(self, meta, children):
         return self._quant("any", meta, children)

@@ -18,7 +18,7 @@ def print_spec_expr(e: Expr) -> str:
     """DSL text of ``e``; a quantifier inside a larger expression is parenthesised (it extends to
     the end of the expression otherwise)."""
     if isinstance(e, Quantifier):
-        return f"{e.kind} {e.var}: {print_spec_expr(e.body)}"
+        return f"{e.head}: {print_spec_expr(e.body)}"
     quantified: dict[str, str] = {}
 
     def spec_form(node: Expr) -> Expr | None:
@@ -26,7 +26,7 @@ def print_spec_expr(e: Expr) -> str:
             return Ref(f"{node.args[0].name}.{node.args[1].name}")
         if isinstance(node, Quantifier):
             key = f"\x00{len(quantified)}\x00"
-            quantified[key] = f"({node.kind} {node.var}: {print_spec_expr(node.body)})"
+            quantified[key] = f"({node.head}: {print_spec_expr(node.body)})"
             return Ref(key)
         return None
 

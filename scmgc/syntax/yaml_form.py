@@ -380,13 +380,22 @@ def _model(r, k, v):
 def _forbid(r, k, v):
     out = []
     for node in r.sequence(v, "`forbid`"):
-        f = _fields(r, node, "a forbid rule", ("robot", "action", "when", "comment"), ("robot", "action", "when"))
-        if not all(key in f for key in ("robot", "action", "when")):
+        # `for_all: r` instead of `robot:` is `forbid all r: r.<action>` (one rule per robot)
+        f = _fields(r, node, "a forbid rule", ("robot", "for_all", "action", "when", "comment"), ("action", "when"))
+        if ("robot" in f) == ("for_all" in f):
+            if isinstance(node, MappingNode):
+                r.error(node, "a forbid rule needs `robot` (one robot) or `for_all` (a variable over every robot), "
+                        "not both" if "robot" in f else "a forbid rule needs `robot` (one robot) or `for_all` (a "
+                        "variable over every robot)")
             continue
+        if not all(key in f for key in ("action", "when")):
+            continue
+        who = "for_all" if "for_all" in f else "robot"
         when = r.expr(f["when"], "when")
         if when is not None:
-            out.append(A.ForbidDecl(r.scalar(f["robot"], "robot") or "?", r.scalar(f["action"], "action") or "?", when,
-                                    r.scalar(f["comment"], "comment") if "comment" in f else None, span=r.span(node)))
+            out.append(A.ForbidDecl(r.scalar(f[who], who) or "?", r.scalar(f["action"], "action") or "?", when,
+                                    r.scalar(f["comment"], "comment") if "comment" in f else None, span=r.span(node),
+                                    for_all=who == "for_all"))
     return out
 
 
