@@ -249,12 +249,18 @@ def check_cmd(model: Path, props: Path | None, engine: str, model_type: str | No
 @click.option("--passes", default=None, metavar="A,B",
               help="Refinement passes to apply, in order (default guard-strengthening,action-elimination).")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+@click.option("--rules", "rule_kind", type=click.Choice(("auto", "quantified", "per-state")), default="auto",
+              show_default=True, help="quantified: first try a few rules quantified over robots; per-state: only "
+              "per-state rules; auto: quantified from three robots on (docs/refinement.md).")
+@click.option("--compare-per-state", is_flag=True,
+              help="Also refine with per-state rules and report both models' allowed joint actions.")
 @timeout_option
 @define_option
 @reports_spec_errors
 @with_verbosity
 def refine_cmd(spec: Path, output: Path | None, max_iters: int, report: Path | None, passes: str | None,
-               as_json: bool, timeout: float | None, defines: tuple[str, ...]) -> None:
+               as_json: bool, rule_kind: str, compare_per_state: bool, timeout: float | None,
+               defines: tuple[str, ...]) -> None:
     """Refine SPEC from counterexamples until its safety properties hold (the paper's Figure 3 loop).
 
     Exit status: 0 when every property holds after refinement, 1 when refinement cannot meet them
@@ -262,7 +268,9 @@ def refine_cmd(spec: Path, output: Path | None, max_iters: int, report: Path | N
     from scmgc.refine.command import run_refine
 
     with deadline(timeout):
-        run = run_refine(spec, output, max_iters, report, as_json, passes, parse_defines(defines))
+        run = run_refine(spec, output, max_iters, report, as_json, passes, parse_defines(defines),
+                         generalise={"auto": None, "quantified": True, "per-state": False}[rule_kind],
+                         compare_per_state=compare_per_state)
     click.echo(run.output)
     sys.exit(run.exit_code)
 

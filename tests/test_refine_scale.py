@@ -1,5 +1,7 @@
-"""Refinement with three robots finishes, its refined spec is safe (checked again with the
-embedded engine), and rules for joint actions with an idling robot stay short (issue 10)."""
+"""Refinement with three robots and per-state rules (`generalise=False`; by default three robots
+get quantified rules, tests/test_refine_generalise.py) finishes, its refined spec is safe
+(checked again with the embedded engine), and rules for joint actions with an idling robot stay
+short (issue 10)."""
 
 from __future__ import annotations
 
@@ -12,26 +14,14 @@ from scmgc.refine import refine
 from scmgc.analysis.goals import safety_goals
 from scmgc.analysis.rewrite import bad_groups, strengthen
 from scmgc.analysis.semantics import CsgSemantics
+from scmgc.refine.examples import THREE_ROBOT_SPEC
 from scmgc.refine.spec_text import SpecNames, load_spec_text
 from scmgc.refine.writeback import forbid_line
 from scmgc.verify import explore
 
 pytestmark = pytest.mark.slow  # three-robot refinements: about 40 s (docs/testing.md)
 
-THREE_ROBOTS = '''scmg three_tiny
-layout l = """
-  .x.
-  ..g
-"""
-kinematics absolute
-robot r1 at (0, 0)
-robot r2 at (2, 0)
-robot r3 at (0, 1)
-cost collision limit 0
-label reach_target = any r: at(r, goal) and carrying(r)
-functional P1: <<r1, r2, r3>> Pmax=? [F reach_target]   expect 1.0
-safety S1: <<r1, r2, r3>> Pmax=? [F collision]
-'''
+THREE_ROBOTS = THREE_ROBOT_SPEC
 
 
 @pytest.fixture(scope="module")
@@ -41,8 +31,8 @@ def three_robots(tmp_path_factory):
     folder = tmp_path_factory.mktemp("three")
     spec, checkpoint = folder / "three.scmg", folder / "three.partial.scmg"
     spec.write_text(THREE_ROBOTS, encoding="utf-8")
-    first = refine(spec, max_iters=1, checkpoint=checkpoint)
-    return spec, checkpoint, first, refine(checkpoint)
+    first = refine(spec, max_iters=1, checkpoint=checkpoint, generalise=False)
+    return spec, checkpoint, first, refine(checkpoint, generalise=False)
 
 
 def test_three_robots_refine_to_a_safe_spec(three_robots) -> None:
@@ -51,6 +41,9 @@ def test_three_robots_refine_to_a_safe_spec(three_robots) -> None:
     assert not first.ok and rest.ok, rest.message
     assert [it.model.states for it in first.iterations + rest.iterations[1:]] == [888, 1889, 468, 400]
     assert [len(it.rules) for it in first.iterations[:1] + rest.iterations] == [165, 28, 1, 0]
+    # the joint actions the refined model allows over its reachable states: the figure the
+    # quantified rules are compared with (PER_STATE_JOINT_ACTIONS in test_refine_generalise.py)
+    assert rest.iterations[-1].model.choices == 759
     # the last check is of the refined spec as written (reloaded through the front end): no
     # joint behaviour collides from the initial state, and the delivery stays possible
     assert {r.property.name: r.value for r in rest.results} == {"P1": 1.0, "S1": 0.0}

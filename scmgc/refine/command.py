@@ -1,6 +1,7 @@
 """What ``scmgc refine`` does, as one function the CLI calls (it only parses options and prints).
 
-``scmgc refine SPEC [-o REFINED.scmg] [--max-iters N] [--report report.md] [--json] [--passes a,b]``
+``scmgc refine SPEC [-o REFINED.scmg] [--max-iters N] [--report report.md] [--json] [--passes a,b]
+[--rules auto|quantified|per-state] [--compare-per-state]``
 """
 
 from __future__ import annotations
@@ -26,15 +27,22 @@ class RefineRun:
 
 def run_refine(spec: str | Path, output: str | Path | None = None, max_iters: int = 10,
                report: str | Path | None = None, as_json: bool = False, passes: str | tuple[str, ...] | None = None,
-               defines: dict[str, str] | None = None) -> RefineRun:
+               defines: dict[str, str] | None = None, generalise: bool | None = None,
+               compare_per_state: bool = False) -> RefineRun:
     """Refine ``spec``; write the refined spec (default ``<stem>.refined.scmg``) with its
     ``.prism``/``.props`` beside it, and the markdown report to ``report`` (a ``.json`` suffix
-    writes the JSON report). ``passes``: a comma-separated string or a tuple of pass names."""
+    writes the JSON report). ``passes``: a comma-separated string or a tuple of pass names.
+    ``generalise``: try rules quantified over robots first (None: from three robots on, see
+    :func:`~scmgc.refine.loop.refine`); ``compare_per_state``: where they
+    were kept, also refine with per-state rules (in memory) and report both models' allowed
+    joint actions (:class:`~scmgc.refine.loop.Permissiveness`)."""
     if isinstance(passes, str):
         passes = tuple(p.strip() for p in passes.split(",") if p.strip())
     target = Path(output) if output is not None else default_output(Path(spec))
     checkpoint = partial_output(target)
-    result = refine(spec, defines, max_iters, passes or DEFAULT_PASSES, checkpoint)
+    result = refine(spec, defines, max_iters, passes or DEFAULT_PASSES, checkpoint, generalise)
+    if compare_per_state and result.ok and result.generalised:
+        result = result.compared_with(refine(spec, defines, max_iters, passes or DEFAULT_PASSES, generalise=False))
     if result.ok:
         checkpoint.unlink(missing_ok=True)  # the refined spec holds every rule
     written = list(write_refined(result, target)) if result.ok else [checkpoint] if checkpoint.exists() else []
@@ -58,5 +66,7 @@ def summary(result: RefineResult, written: list[Path]) -> str:
         lines.append(f"  iteration {it.index}: {it.model.states} states, joint actions/state mean "
                      f"{it.model.joint_mean:.2f} min {it.model.joint_min}; {values}"
                      + (f"; +{len(it.rules)} forbid rules" if it.rules else ""))
+    if result.permissiveness is not None:
+        lines.append(f"  {result.permissiveness.summary()}")
     lines += [f"  wrote {p}" for p in written]
     return "\n".join(lines)

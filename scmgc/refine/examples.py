@@ -1,5 +1,6 @@
 """Small specs for doctests, tests and docs/refinement.md: a 4x3 warehouse with two robots
-(warehouse layer) and its twin on a 3x3 grid in the generic layer (the paper's listing, shrunk).
+(warehouse layer) and its twin on a 3x3 grid in the generic layer (the paper's listing, shrunk),
+and a 3x2 warehouse with three robots (refined with rules quantified over robots).
 
 >>> import tempfile, pathlib
 >>> from scmgc.frontend import load_game
@@ -73,6 +74,23 @@ label "goal" = r1_x = n & r1_y = n;
 
 functional P1: <<player1, player2>> Pmax=? [F "goal"]   expect 1.0
 safety S1: <<player1, player2>> Pmax=? [F collision]
+'''
+
+
+THREE_ROBOT_SPEC = '''// Three robots on a 3 x 2 warehouse: one shelf cell (x), one goal (g).
+scmg three_tiny
+layout l = """
+  .x.
+  ..g
+"""
+kinematics absolute
+robot r1 at (0, 0)
+robot r2 at (2, 0)
+robot r3 at (0, 1)
+cost collision limit 0
+label reach_target = any r: at(r, goal) and carrying(r)
+functional P1: <<r1, r2, r3>> Pmax=? [F reach_target]   expect 1.0
+safety S1: <<r1, r2, r3>> Pmax=? [F collision]
 '''
 
 

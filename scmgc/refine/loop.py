@@ -18,11 +18,12 @@ import numpy as np
 
 from scmgc.analysis.counterexample import Witness, shortest_witness
 from scmgc.analysis.goals import SafetyGoal, functional_ok, property_name, safety_goals
-from scmgc.analysis.rewrite import BadGroup, ForbidRule, bad_groups, eliminate, strengthen
+from scmgc.analysis.rewrite import BadGroup, ForbidRule, bad_choices, bad_groups, eliminate, strengthen
 from scmgc.analysis.semantics import CsgSemantics
 from scmgc.diagnostics import SpecError
 from scmgc.ir.game import Game
 from scmgc.passes import REFINEMENT_PASSES
+from scmgc.refine.generalise import candidates as quantified_candidates, collision_shaped, moving_directions
 from scmgc.refine.spec_text import LoadedSpec, SpecNames, load_spec, load_spec_text, profile_text
 from scmgc.refine.writeback import append_rules, forbid_line
 from scmgc.verify import check_explored, explore
@@ -49,6 +50,28 @@ class ModelSummary:
         per_state = np.diff(explored.choice_offsets)
         return ModelSummary(explored.n_states, explored.n_choices, explored.n_transitions,
                             float(per_state.mean()), int(per_state.min()))
+
+
+@dataclass(frozen=True)
+class Permissiveness:
+    """The joint actions allowed over the reachable states of the model refined with quantified
+    rules, against the one refined with per-state rules (the same spec)."""
+
+    quantified: ModelSummary
+    per_state: ModelSummary
+    per_state_rules: int
+
+    @property
+    def loss(self) -> float:
+        """The share of the per-state model's joint actions the quantified one lacks (<0: more)."""
+        return 1 - self.quantified.choices / self.per_state.choices
+
+    def summary(self) -> str:
+        q, p = self.quantified, self.per_state
+        verdict = ("as permissive as the per-state rules" if q.choices == p.choices else
+                   f"{abs(self.loss):.1%} {'fewer' if self.loss > 0 else 'more'} than the per-state rules")
+        return (f"permissiveness: the quantified rules allow {q.choices:,} joint actions over {q.states:,} reachable "
+                f"states, the {self.per_state_rules} per-state rules {p.choices:,} over {p.states:,}: {verdict}")
 
 
 @dataclass(frozen=True)
@@ -99,6 +122,23 @@ class RefineResult:
     time_s: float = 0.0
     passes: tuple[str, ...] = PASSES
     results: tuple[PropertyResult, ...] = field(default=(), repr=False)
+    #: set by :meth:`compared_with`
+    permissiveness: Permissiveness | None = None
+
+    @property
+    def generalised(self) -> bool:
+        """Whether the rules written are quantified over robots."""
+        return any(r.kind == "generalisation" for r in self.rules)
+
+    def compared_with(self, per_state: "RefineResult") -> "RefineResult":
+        """This result with the permissiveness of its model against ``per_state``'s (a
+        refinement of the same spec with per-state rules)."""
+        from dataclasses import replace
+
+        if not per_state.ok:
+            return self
+        return replace(self, permissiveness=Permissiveness(self.iterations[-1].model, per_state.iterations[-1].model,
+                                                           len(per_state.rules)))
 
     @property
     def exit_code(self) -> int:
@@ -114,7 +154,8 @@ class RefineResult:
 
 
 def refine(spec_path: str | Path, defines: dict[str, str] | None = None, max_iters: int = 10,
-           passes: Sequence[str] = DEFAULT_PASSES, checkpoint: str | Path | None = None) -> RefineResult:
+           passes: Sequence[str] = DEFAULT_PASSES, checkpoint: str | Path | None = None,
+           generalise: bool | None = None) -> RefineResult:
     """Refine the spec at ``spec_path`` until its safety properties hold (see the module doc).
 
     Bad input raises :class:`~scmgc.diagnostics.SpecError`; a refinement that cannot succeed is
@@ -131,6 +172,7 @@ def refine(spec_path: str | Path, defines: dict[str, str] | None = None, max_ite
         raise SpecError(f"--max-iters must be at least 1, not {max_iters}")
     refinement = _Refinement(Path(spec_path), defines, max_iters, tuple(passes))
     refinement.checkpoint = None if checkpoint is None else Path(checkpoint)
+    refinement.generalise = generalise
     return refinement.run()
 
 
@@ -193,12 +235,23 @@ class _Refinement:
                 if witness is not None:
                     self.counterexamples += 1
                     cxs.append(Counterexample(name, self.counterexamples, witness))
-                groups += bad_groups(explored, semantics, bad, g.bad, name)
             it = _replace(it, counterexamples=tuple(cxs))
+            tried: list[Rejection] = []
+            if self._may_generalise(explored, violated):
+                accepted, tried = self._try_generalised(loaded, explored, violated)
+                if accepted is not None:
+                    loaded, explored, results, rules, after = accepted
+                    log.info("refine: iteration %d: +%d quantified forbid rules", index, len(rules))
+                    self.iterations.append(_replace(it, rules=tuple(rules), lines=tuple(r.line() for r in rules),
+                                                    rejected=tuple(r.reason for r in tried), after=after))
+                    self._write_checkpoint(loaded.text, index)
+                    continue
+            groups += [x for g in violated for x in self._groups(explored, semantics, g)]
             if not groups:
                 return self._fail(loaded, it, results, f"{_names(list(it.violated))} violated, but no step into a bad "
                                   f"state was found that a forbid rule could remove", (it.violated, ()))
             accepted, rejected = self._try(loaded, explored, semantics, groups, cxs, index)
+            rejected = tried + rejected
             it = _replace(it, rejected=tuple(r.reason for r in rejected))
             if accepted is None:
                 broken = tuple(dict.fromkeys(n for r in rejected for n in r.broken))
@@ -222,6 +275,44 @@ class _Refinement:
                                    encoding="utf-8")
         log.info("refine: iteration %d's rules written to %s (a killed run resumes with `scmgc refine %s`)",
                  index, self.checkpoint, self.checkpoint)
+
+    generalise: bool | None = None
+
+    def _groups(self, explored: ExploredGame, semantics: CsgSemantics, goal: SafetyGoal) -> list[BadGroup]:
+        return bad_groups(explored, semantics, explored.evaluate(goal.bad), goal.bad, goal.property.name or "safety")
+
+    def _may_generalise(self, explored: ExploredGame, violated: Sequence[SafetyGoal]) -> bool:
+        """Quantified rules are proposed once a run, for collisions of robots under absolute
+        kinematics (the shape they are written for)."""
+        wanted = len(self.names.robots) >= 3 if self.generalise is None else self.generalise
+        if not wanted or self.names.kinematics != "absolute" or len(self.names.robots) < 2:
+            return False
+        self.generalise = False
+        return collision_shaped(explored, self.names.robots, [g.bad for g in violated])
+
+    def _try_generalised(self, loaded, explored, violated: Sequence[SafetyGoal]):
+        """The first quantified candidate after which every safety property holds and every
+        functional one keeps its value (None if none does), and the candidates rejected."""
+        bad = np.zeros(explored.n_states, bool)
+        for g in violated:
+            bad |= explored.evaluate(g.bad)
+        goal = _names([g.property.name or "safety" for g in violated])
+        rejected: list[Rejection] = []
+        for rules in quantified_candidates(moving_directions(explored, bad_choices(explored, bad)), goal):
+            new = load_spec_text(self.path, append_rules(loaded.text, rules, self.names), self.defines)
+            new_explored = explore(new.game)
+            new_results = check_explored(new_explored)
+            unsafe = [g for g in safety_goals(new.game) if g.violated(self._value(new_results, g))]
+            broken = [n for n, before in self.baseline.items() if not functional_ok(before, self._by_name(new_results, n))]
+            order = "earlier" if "any s > r" in rules[-1].condition else "later"
+            if unsafe or broken:
+                why = (f"leave {self._values(new_results, [property_name(g.property, 0) for g in unsafe])}" if unsafe
+                       else f"break functional {_names(broken)} ({self._change(new_results, broken)})")
+                rejected.append(Rejection(f"{len(rules)} quantified rules (the {order} declared robot yields) {why}",
+                                          tuple(broken)))
+                continue
+            return (new, new_explored, new_results, rules, ModelSummary.of(new_explored)), rejected
+        return None, rejected
 
     def _try(self, loaded, explored, semantics, groups, cxs, index):
         """The first candidate rewrite that keeps every functional property (None if none does),

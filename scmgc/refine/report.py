@@ -44,6 +44,8 @@ def to_markdown(result: RefineResult) -> str:
     first = result.iterations[0].model if result.iterations else None
     for it in result.iterations:
         out += _iteration_md(it, first)  # type: ignore[arg-type]
+    if result.permissiveness is not None:
+        out += ["## Permissiveness", "", result.permissiveness.summary() + ".", ""]
     return "\n".join(out).rstrip() + "\n"
 
 
@@ -62,6 +64,9 @@ def to_dict(result: RefineResult) -> dict:
             "counterexamples": [{"number": cx.number, "property": cx.goal, **cx.witness.to_dict()} for cx in it.counterexamples],
             "rules": list(it.lines), "rejected": list(it.rejected), "after": model(it.after),
         } for it in result.iterations],
+        "permissiveness": None if result.permissiveness is None else {
+            "quantified": model(result.permissiveness.quantified), "per_state": model(result.permissiveness.per_state),
+            "per_state_rules": result.permissiveness.per_state_rules, "loss": result.permissiveness.loss},
     }
 
 

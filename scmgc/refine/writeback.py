@@ -15,18 +15,21 @@ forbid robot2.left2 when r1_x = 3  // refine: S1, counterexample 1, step 4 (righ
 from __future__ import annotations
 
 from scmgc.analysis.rewrite import ForbidRule
+from scmgc.refine.generalise import QuantifiedRule
 from scmgc.refine.spec_text import SpecNames
 
 MARKER = "// --- scmgc refine: forbid rules from counterexamples (edit or delete them like any rule) ---"
 
 
-def forbid_line(rule: ForbidRule, names: SpecNames) -> str:
+def forbid_line(rule: ForbidRule | QuantifiedRule, names: SpecNames) -> str:
+    if isinstance(rule, QuantifiedRule):
+        return rule.line()
     owner, action = names.owner(rule.module, rule.action)
     line = f"forbid {owner}.{action} when {names.expression(rule.condition)}"
     return f"{line}  // {rule.note}" if rule.note else line
 
 
-def append_rules(text: str, rules: list[ForbidRule], names: SpecNames) -> str:
+def append_rules(text: str, rules: list[ForbidRule] | list[QuantifiedRule], names: SpecNames) -> str:
     """``text`` with ``rules`` appended under the marker (added once, the first time)."""
     if not rules:
         return text
