@@ -1,5 +1,6 @@
 """How long ``scmgc refine`` takes on small multi-robot warehouses (issue 10: three robots used
-to run past ten minutes).
+to run past ten minutes), and how many rules it writes (issue 17: from three robots on, rules
+quantified over robots; ``--per-state`` gives the per-state rules' figures).
 
 Each spec of ``benchmarks/refine_specs/`` is refined in its own subprocess (killed past
 ``--timeout-s``), which prints per iteration the time since the start, the model's states and
@@ -9,6 +10,7 @@ property must hold and every functional property keep its value (``recheck``).
 
     .venv/bin/python benchmarks/refine.py                 # every spec (a few minutes)
     .venv/bin/python benchmarks/refine.py --quick         # the two-robot spec only (seconds)
+    .venv/bin/python benchmarks/refine.py --per-state     # per-state rules only (minutes; 600 s a spec)
     PYTHONPATH=/path/to/old/checkout .venv/bin/python benchmarks/refine.py   # "before" figures
 
 Figures in docs/benchmarks.md.
@@ -28,21 +30,23 @@ SPECS = Path(__file__).resolve().parent / "refine_specs"
 QUICK = ("two-robots-5x3.scmg",)
 
 
-def worker(spec: Path) -> dict:
+def worker(spec: Path, per_state: bool = False) -> dict:
     from scmgc.analysis.goals import functional_ok, property_name
     from scmgc.refine.loop import refine
     from scmgc.refine.spec_text import load_spec_text
     from scmgc.verify import check_explored, explore
 
     wall, cpu = time.perf_counter(), time.process_time()
-    result = refine(spec)
+    result = refine(spec, generalise=False if per_state else None)
     out = {
+        "quantified": result.generalised,
         "spec": spec.name, "ok": result.ok, "message": result.message,
         "wall_s": time.perf_counter() - wall, "cpu_s": time.process_time() - cpu,
         "iterations": [{"index": it.index, "elapsed_s": getattr(it, "elapsed_s", None), "states": it.model.states,
                         "rules": len(it.rules)} for it in result.iterations],
         "rules": len(result.rules),
         "longest_rule": max((len(line) for it in result.iterations for line in it.lines), default=0),
+        "joint_actions": result.iterations[-1].model.choices,
     }
     if result.ok:
         with tempfile.TemporaryDirectory() as tmp:
@@ -61,11 +65,11 @@ def worker(spec: Path) -> dict:
     return out
 
 
-def run(spec: Path, timeout_s: float) -> dict:
+def run(spec: Path, timeout_s: float, per_state: bool = False) -> dict:
     start = time.perf_counter()
     try:
-        done = subprocess.run([sys.executable, __file__, "--worker", str(spec)], capture_output=True, text=True,
-                              timeout=timeout_s)
+        done = subprocess.run([sys.executable, __file__, "--worker", str(spec)] + ["--per-state"] * per_state,
+                              capture_output=True, text=True, timeout=timeout_s)
     except subprocess.TimeoutExpired:
         return {"spec": spec.name, "timeout": timeout_s, "wall_s": time.perf_counter() - start}
     if done.returncode != 0:
@@ -79,7 +83,9 @@ def report(row: dict) -> str:
     if "error" in row:
         return f"{row['spec']}: error {row['error']}"
     lines = [f"{row['spec']}: {'ok' if row['ok'] else 'FAILED'} in {row['wall_s']:.1f} s wall, {row['cpu_s']:.1f} s CPU; "
-             f"{len(row['iterations'])} model checks, {row['rules']} rules (longest {row['longest_rule']} chars)"]
+             f"{len(row['iterations'])} model checks, {row['rules']} {'quantified' if row.get('quantified') else 'per-state'} "
+             f"rules (longest {row['longest_rule']} chars); the refined model allows {row.get('joint_actions', 0):,} "
+             f"joint actions over its reachable states"]
     previous = 0.0
     for it in row["iterations"]:
         at = it["elapsed_s"]
@@ -100,15 +106,16 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="only the two-robot spec")
     ap.add_argument("--timeout-s", type=float, default=600.0, help="per spec (default 600)")
     ap.add_argument("--json", type=Path, help="also write the rows as JSON")
+    ap.add_argument("--per-state", action="store_true", help="per-state rules only (no quantified rules)")
     ap.add_argument("--worker", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker is not None:
-        print(json.dumps(worker(args.worker)))
+        print(json.dumps(worker(args.worker, args.per_state)))
         return
     specs = [SPECS / n for n in QUICK] if args.quick else sorted(SPECS.glob("*.scmg"))
     rows = []
     for spec in specs:
-        rows.append(run(spec, args.timeout_s))
+        rows.append(run(spec, args.timeout_s, args.per_state))
         print(report(rows[-1]), flush=True)
     if args.json is not None:
         args.json.write_text(json.dumps(rows, indent=1), encoding="utf-8")
