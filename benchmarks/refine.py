@@ -11,6 +11,7 @@ property must hold and every functional property keep its value (``recheck``).
     .venv/bin/python benchmarks/refine.py                 # every spec (a few minutes)
     .venv/bin/python benchmarks/refine.py --quick         # the two-robot spec only (seconds)
     .venv/bin/python benchmarks/refine.py --per-state     # per-state rules only (minutes; 600 s a spec)
+    .venv/bin/python benchmarks/refine.py quantified-4-robots-4x3.scmg   # named specs only
     PYTHONPATH=/path/to/old/checkout .venv/bin/python benchmarks/refine.py   # "before" figures
 
 Figures in docs/benchmarks.md.
@@ -107,12 +108,14 @@ def main() -> None:
     ap.add_argument("--timeout-s", type=float, default=600.0, help="per spec (default 600)")
     ap.add_argument("--json", type=Path, help="also write the rows as JSON")
     ap.add_argument("--per-state", action="store_true", help="per-state rules only (no quantified rules)")
+    ap.add_argument("specs", nargs="*", help="spec files of benchmarks/refine_specs/ to run (default: every one)")
     ap.add_argument("--worker", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker is not None:
         print(json.dumps(worker(args.worker, args.per_state)))
         return
-    specs = [SPECS / n for n in QUICK] if args.quick else sorted(SPECS.glob("*.scmg"))
+    names = QUICK if args.quick else args.specs
+    specs = [SPECS / n for n in names] if names else sorted(SPECS.glob("*.scmg"))
     rows = []
     for spec in specs:
         rows.append(run(spec, args.timeout_s, args.per_state))

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from scmgc.backends.prism import emit_prism
@@ -111,3 +112,23 @@ def test_two_robots_keep_per_state_rules_unless_asked(tmp_path: Path) -> None:
     asked = refine(spec, generalise=True)
     assert asked.ok and [r.kind for r in asked.rules] == ["generalisation"] * 8
     assert {r.property.name: r.value for r in asked.results} == {"P1": 1.0, "S1": 0.0}
+
+
+@pytest.mark.parametrize("name, collide", [("three_robots.scmg", True), ("three_robots.refined.scmg", False)])
+def test_the_warehouse_env_applies_the_quantified_rules(name: str, collide: bool) -> None:
+    """Random play under the env's action masks (envs/warehouse/forbids.py): the unrefined
+    spec's robots collide, the refined spec's never do."""
+    from scmgc.envs.warehouse import make_warehouse_env
+
+    env = make_warehouse_env(EXAMPLES / name)
+    rng = np.random.default_rng(0)
+    collisions = 0
+    for episode in range(20):
+        env.reset(seed=episode)
+        mask = env.sim.action_mask()[0]
+        for _ in range(50):
+            joint = tuple(int(rng.choice(np.flatnonzero(m))) if m.any() else 0 for m in mask)
+            _, _, _, _, info = env.step(joint)
+            collisions += sum(info["cost"]["collision"]) > 0
+            mask = info["action_mask"]
+    assert (collisions > 0) == collide
