@@ -1,7 +1,8 @@
 """Refinement that generalises (issue 17, item 5): on a three-robot spec the loop writes a few
 forbid rules quantified over robots instead of ~200 per-state ones; the refined spec, as
 written, is safe with the functional values of the unrefined one, allows more joint actions
-than the per-state refinement, and every consumer of forbid rules reads the quantified ones."""
+than the per-state refinement, and every consumer of forbid rules reads the quantified ones.
+The fast lane runs the one three-robot refinement (a few seconds); re-checks are `slow`."""
 
 from __future__ import annotations
 
@@ -50,6 +51,7 @@ def test_three_robots_get_eight_quantified_rules(refined) -> None:
     assert refined.refined_text == (EXAMPLES / "three_robots.refined.scmg").read_text(encoding="utf-8")
 
 
+@pytest.mark.slow  # explores or refines again: seconds
 def test_the_refined_spec_as_written_is_safe_with_the_functional_values_kept(refined, tmp_path: Path) -> None:
     unrefined = {r.property.name: r.value for r in check(load_game(tmp_path / "u.scmg", text=THREE_ROBOT_SPEC)).results}
     explored = explore(load_game(tmp_path / "r.scmg", text=refined.refined_text))
@@ -76,6 +78,7 @@ def test_the_rules_round_trip_through_the_parser_and_the_formatter(refined, tmp_
     assert [f.for_all for f in spec.items if type(f).__name__ == "ForbidDecl"] == [True] * 8
 
 
+@pytest.mark.slow  # explores or refines again: seconds
 def test_the_prism_printer_writes_the_rules_per_robot(refined, tmp_path: Path) -> None:
     """The refined model as PRISM-games text, read back by the importer: the same values."""
     model, props = emit_prism(load_game(tmp_path / "r.scmg", text=refined.refined_text))
@@ -103,6 +106,7 @@ def test_candidates_cover_the_directions_used_later_robot_yielding_first() -> No
     assert "any s < r" in first[-1].condition and "any s > r" in second[-1].condition
 
 
+@pytest.mark.slow  # explores or refines again: seconds
 def test_two_robots_keep_per_state_rules_unless_asked(tmp_path: Path) -> None:
     from scmgc.refine.examples import SMALL_SPEC, write_example
 
@@ -114,6 +118,7 @@ def test_two_robots_keep_per_state_rules_unless_asked(tmp_path: Path) -> None:
     assert {r.property.name: r.value for r in asked.results} == {"P1": 1.0, "S1": 0.0}
 
 
+@pytest.mark.slow  # 2,000 env steps
 @pytest.mark.parametrize("name, collide", [("three_robots.scmg", True), ("three_robots.refined.scmg", False)])
 def test_the_warehouse_env_applies_the_quantified_rules(name: str, collide: bool) -> None:
     """Random play under the env's action masks (envs/warehouse/forbids.py): the unrefined
@@ -132,3 +137,14 @@ def test_the_warehouse_env_applies_the_quantified_rules(name: str, collide: bool
             collisions += sum(info["cost"]["collision"]) > 0
             mask = info["action_mask"]
     assert (collisions > 0) == collide
+
+
+def test_quantified_rules_that_break_a_functional_property_fall_back_to_per_state_rules() -> None:
+    """The corridor (tests/fixtures/refine): r1 must pass r2, so no yielding order keeps P1; the
+    rejection is reported and the per-state rules take over (and fail as before)."""
+    result = refine(Path(__file__).resolve().parent / "fixtures" / "refine" / "corridor.scmg", generalise=True)
+    assert not result.ok and "S1 cannot be met together with functional P1" in result.message
+    assert result.iterations[0].rejected == (
+        "4 quantified rules (the later declared robot yields) break functional P1 (P1: 1 → 0)",
+        "4 quantified rules (the earlier declared robot yields) break functional P1 (P1: 1 → 0)")
+    assert [r.kind for r in result.iterations[0].rules] == ["guard-strengthening"] * 2
