@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from typing import Mapping
 
-from scmgc.ir.expr import Expr, LabelRef, Ref, conj, disj, transform
+from scmgc.ir.expr import Expr, LabelRef, Ref
 from scmgc.syntax.ast import map_names
 from scmgc.syntax.quantifiers import expand_quantifiers
 from scmgc.warehouse.model import Warehouse

@@ -39,8 +39,8 @@ def _iteration_md(it: Iteration, first: ModelSummary) -> list[str]:
 def to_markdown(result: RefineResult) -> str:
     verdict = "refined" if result.ok and result.changed else ("unchanged" if result.ok else "FAILED")
     out = [f"# Refinement of {result.spec}: {verdict}", "", result.message, "",
-           f"Passes: {', '.join(result.passes)}"
-           f"{' (after rules quantified over robots)' if result.generalised else ''}; {len(result.iterations)} model check(s); "
+           (f"Rules quantified over robots (fallback passes: {', '.join(result.passes)})" if result.generalised
+            else f"Passes: {', '.join(result.passes)}") + f"; {len(result.iterations)} model check(s); "
            f"{len(result.rules)} forbid rule(s) added; {result.time_s:.1f} s.", ""]
     first = result.iterations[0].model if result.iterations else None
     for it in result.iterations:
