@@ -39,11 +39,14 @@ def _iteration_md(it: Iteration, first: ModelSummary) -> list[str]:
 def to_markdown(result: RefineResult) -> str:
     verdict = "refined" if result.ok and result.changed else ("unchanged" if result.ok else "FAILED")
     out = [f"# Refinement of {result.spec}: {verdict}", "", result.message, "",
-           f"Passes: {', '.join(result.passes)}; {len(result.iterations)} model check(s); "
+           (f"Rules quantified over robots (fallback passes: {', '.join(result.passes)})" if result.generalised
+            else f"Passes: {', '.join(result.passes)}") + f"; {len(result.iterations)} model check(s); "
            f"{len(result.rules)} forbid rule(s) added; {result.time_s:.1f} s.", ""]
     first = result.iterations[0].model if result.iterations else None
     for it in result.iterations:
         out += _iteration_md(it, first)  # type: ignore[arg-type]
+    if result.permissiveness is not None:
+        out += ["## Permissiveness", "", result.permissiveness.summary() + ".", ""]
     return "\n".join(out).rstrip() + "\n"
 
 
@@ -62,6 +65,9 @@ def to_dict(result: RefineResult) -> dict:
             "counterexamples": [{"number": cx.number, "property": cx.goal, **cx.witness.to_dict()} for cx in it.counterexamples],
             "rules": list(it.lines), "rejected": list(it.rejected), "after": model(it.after),
         } for it in result.iterations],
+        "permissiveness": None if result.permissiveness is None else {
+            "quantified": model(result.permissiveness.quantified), "per_state": model(result.permissiveness.per_state),
+            "per_state_rules": result.permissiveness.per_state_rules, "loss": result.permissiveness.loss},
     }
 
 
