@@ -105,7 +105,7 @@ def with_verbosity(fn: Callable) -> Callable:
         logger.setLevel(logging.DEBUG if verbose else logging.INFO if show else logging.WARNING)
         try:
             mode = "quiet" if quiet else "verbose" if verbose else "normal"
-            with warnings.catch_warnings(), reporting(log_reporter(logger) if show else lambda *_: None), \
+            with warnings.catch_warnings(), reporting(log_reporter(logger) if show else None), \
                     verbosity_set(mode):
                 if quiet:
                     warnings.simplefilter("ignore", SpecWarning)

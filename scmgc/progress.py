@@ -54,7 +54,8 @@ def watching() -> bool:
 
 
 @contextmanager
-def reporting(reporter: Reporter) -> Iterator[None]:
+def reporting(reporter: Reporter | None) -> Iterator[None]:
+    """Install ``reporter`` for the block; None: nobody watches (work done only to report is skipped)."""
     token = _reporter.set(reporter)
     try:
         yield

@@ -36,6 +36,10 @@ CONCURRENT_EPSILON = 1e-6
 ABSOLUTE_FLOOR = 1e-2
 MAX_ITERATIONS = 100_000
 POLISH_EVERY = 1_000
+#: Every this many iterations the distance to the fixed point is estimated (from two changes).
+ESTIMATE_EVERY = 100
+#: How close to the iterate a polished game value must be (where fixed points need not be unique).
+POLISH_WITHIN = 1e-6
 #: Polishing a concurrent game solves the chain of its mixed strategies up to 12 times: up to this many
 #: maybe states (on 20,736 states it took 16 s, longer than the iteration it would shorten).
 POLISH_MAX_CONCURRENT = 5_000
@@ -74,6 +78,8 @@ class Optimiser(Protocol):
 
 def converged(new: np.ndarray, old: np.ndarray, epsilon: float = EPSILON) -> bool:
     finite = np.isfinite(new)
+    if finite.all() and np.isfinite(old).all():  # the common case, without copies
+        return bool((np.abs(new - old) <= epsilon * np.maximum(np.abs(new), ABSOLUTE_FLOOR)).all())
     if not np.array_equal(finite, np.isfinite(old)):
         return False
     diff = np.abs(new[finite] - old[finite])
@@ -97,21 +103,46 @@ def _report_iteration(what: str, i: int, new: np.ndarray, old: np.ndarray, **whe
 
 
 def iterate(opt: Optimiser, step, x: np.ndarray, what: str, exact=None, conv: Convergence = DEFAULT) -> np.ndarray:
-    """Apply ``x <- step(x)`` until converged. Every ``POLISH_EVERY`` iterations ``exact(x)``
-    (if given) may return the exact solution, which ends the iteration (policy iteration's
-    shortcut on slowly converging models)."""
+    """Apply ``x <- step(x)`` until converged. Every ``POLISH_EVERY`` iterations ``exact(x,
+    distance)`` (if given) may return the exact solution, which ends the iteration (policy
+    iteration's shortcut on slowly converging models); ``distance`` estimates how far ``x``
+    still is from the fixed point (relative, None when unknown). Every ``ESTIMATE_EVERY``
+    iterations it is tried too where that estimate is already within :data:`POLISH_WITHIN`."""
+    change_before = None
     for i in range(1, conv.max_iters + 1):
         new = step(x)
         _report_iteration(what, i, new, x)
         if converged(new, x, conv.tolerance(opt)):
             return new
+        if exact is not None and i % ESTIMATE_EVERY in (0, ESTIMATE_EVERY - 1):
+            change = _largest_change(new, x)
+            if i % ESTIMATE_EVERY == ESTIMATE_EVERY - 1:
+                change_before = change
+            else:
+                distance = _distance(change, change_before, new)
+                if i % POLISH_EVERY == 0 or (distance is not None and distance <= POLISH_WITHIN):
+                    solved = exact(new, distance)
+                    if solved is not None:
+                        return solved
         x = new
-        if exact is not None and i % POLISH_EVERY == 0:
-            solved = exact(x)
-            if solved is not None:
-                return solved
     raise Unsupported(f"value iteration for {what} did not converge in {conv.max_iters} iterations"
                       + (" (the value may be infinite)" if "reward" in what else ""))
+
+
+def _largest_change(new: np.ndarray, old: np.ndarray) -> float:
+    finite = np.isfinite(new) & np.isfinite(old)
+    return float(np.abs(new[finite] - old[finite]).max(initial=0.0))
+
+
+def _distance(change: float, change_before: float | None, x: np.ndarray) -> float | None:
+    """How far the iterate is from the fixed point, relative to its largest value, if the last
+    two changes shrink geometrically at the rate ``r = change / change_before``: the changes
+    still to come add up to ``change * r / (1 - r)``. None when they do not shrink."""
+    if change_before is None or not 0 < change < change_before:
+        return None
+    rate = change / change_before
+    scale = max(float(np.abs(x[np.isfinite(x)]).max(initial=0.0)), ABSOLUTE_FLOOR)
+    return change * rate / (1 - rate) / scale
 
 
 def by_blocks(opt, choice_reward: np.ndarray, fixed: np.ndarray, x: np.ndarray, zeroed: np.ndarray, what: str,
@@ -163,7 +194,8 @@ def until(opt: Optimiser, target: np.ndarray, allowed: np.ndarray, yes: np.ndarr
     if hasattr(opt, "restricted"):
         x = by_blocks(opt, zero, ~maybe, x, np.zeros(len(x), bool), "a probability", conv)
     else:
-        x = iterate(opt, step, x, "a probability", lambda v: polish(opt, v, maybe, zero, step), conv)
+        stopping = stopping_memo(opt.game)
+        x = iterate(opt, step, x, "a probability", lambda v, d: polish(opt, v, maybe, zero, step, d, stopping), conv)
     polished = polish(opt, x, maybe, zero, step)
     return x if polished is None else polished
 
@@ -218,14 +250,26 @@ def total(opt: Optimiser, choice_reward: np.ndarray, stop: np.ndarray, infinite:
     fixed = stop | infinite
     x = np.where(infinite, np.inf, 0.0)
 
+    some_infinite = infinite.any()
+
     def step(v):
-        vv = np.where(infinite, 0.0, v)
-        q = np.where(hits_inf, np.inf, choice_reward + P @ vv)
+        if some_infinite:
+            q = np.where(hits_inf, np.inf, choice_reward + P @ np.where(infinite, 0.0, v))
+        else:  # the same without two array passes
+            q = choice_reward + P @ v
         return np.where(fixed, x, opt.optimise(q))
     rewards = np.where(hits_inf, np.inf, choice_reward)
 
-    def exact(v):  # 0: no reward reachable (and maybe a 0-reward cycle), left out of the solve
-        return polish(opt, v, ~fixed & np.isfinite(v) & (v > 0), rewards, step)
+    stopping = stopping_memo(g)
+    solved: list[np.ndarray] = []  # what polishing returned: solving it again gives the same
+
+    def exact(v, distance=None):  # 0: no reward reachable (and maybe a 0-reward cycle), left out of the solve
+        if any(v is y for y in solved):
+            return v
+        y = polish(opt, v, ~fixed & np.isfinite(v) & (v > 0), rewards, step, distance, stopping)
+        if y is not None:
+            solved.append(y)
+        return y
     first = x if start is None else np.where(fixed, x, start)
     if hasattr(opt, "restricted"):
         out = by_blocks(opt, rewards, fixed, first, infinite, what, conv)
@@ -272,13 +316,18 @@ def _from_above(opt, step, rewards: np.ndarray, stop: np.ndarray, infinite: np.n
     return iterate(opt, step, upper, what, conv=conv)
 
 
-def polish(opt: Optimiser, x: np.ndarray, maybe: np.ndarray, choice_reward: np.ndarray, step) -> np.ndarray | None:
+def polish(opt: Optimiser, x: np.ndarray, maybe: np.ndarray, choice_reward: np.ndarray, step,
+           distance: float | None = None, stopping=None) -> np.ndarray | None:
     """Solve the Markov chain of the choices optimal for ``x`` exactly; return the solution if it
     is a fixed point of the Bellman operator ``step``, else None.
 
     A fixed point that is the value of a strategy is the optimum when only a maximiser chooses
     (strategy values lie below the optimum, fixed points above); otherwise, where fixed points
-    need not be unique, it is also required to lie within 1e-6 of the iterated ``x``."""
+    need not be unique, it is also required to lie within 1e-6 of the iterated ``x`` (unless the
+    game is stopping there: then the fixed point is unique). ``distance``: the iteration's
+    estimate of how far ``x`` is from the fixed point; past 1e-6 the solve is not tried where
+    that closeness is needed (it would fail, and a solve can take seconds). ``stopping``: a
+    :func:`stopping_memo` to reuse across calls."""
     best_choices = getattr(opt, "best_choices", None)
     concurrent = hasattr(opt, "certify_reach")
     if best_choices is None and not concurrent or not maybe.any():
@@ -288,11 +337,18 @@ def polish(opt: Optimiser, x: np.ndarray, maybe: np.ndarray, choice_reward: np.n
     q = choice_reward + P @ np.where(np.isfinite(x), x, 0.0)
     idx = np.flatnonzero(maybe)
     if best_choices is not None:
-        chosen = best_choices(q, x, tol=1e-6)
-        if len(chosen) != g.n_states:
+        # Only the maybe states need an optimal choice: a fixed state (a target of R[F], value 0)
+        # may have none whose q matches its value, and it keeps that value anyway.
+        chosen = np.full(g.n_states, -1, np.int64)
+        best = best_choices(q, opt.optimise(q), tol=1e-6)  # greedy for x, as policy iteration
+        chosen[g.choice_state[best]] = best
+        if (chosen[idx] < 0).any():
             return None
         rows, reward = P[chosen[idx]], choice_reward[chosen[idx]]
         only_a_maximiser = opt.maximise.all()
+        stopping = None if only_a_maximiser else (stopping or stopping_memo(g))(maybe)
+        if not only_a_maximiser and not stopping and distance is not None and distance > POLISH_WITHIN:
+            return None
     else:  # concurrent: only reachability probabilities, where the result can be certified
         if len(idx) > POLISH_MAX_CONCURRENT or (choice_reward != 0).any():
             return None
@@ -303,9 +359,26 @@ def polish(opt: Optimiser, x: np.ndarray, maybe: np.ndarray, choice_reward: np.n
     y_m = y[idx]
     if not np.allclose(step(y)[idx], y_m, rtol=1e-12, atol=1e-13):
         return None
-    if not only_a_maximiser and not np.allclose(y_m, x[idx], rtol=1e-6, atol=1e-9):
+    if not only_a_maximiser and not stopping and not np.allclose(y_m, x[idx], rtol=POLISH_WITHIN, atol=1e-9):
         return None
     return y
+
+
+def stopping_memo(game: ExploredGame):
+    """``stopping(maybe)``: whether every strategy profile leaves ``maybe`` surely, whatever the
+    choices. Then the Bellman equations on ``maybe`` have one solution, and a fixed point is the
+    value however far the iterate still is. Remembered per region: polishing asks again and again."""
+    from scmgc.verify.solve_smg import TurnBased, prob_one
+    every_profile = TurnBased.uniform(game, False)  # each choice an adversary's option
+    everywhere = np.ones(game.n_states, bool)
+    memo: dict[bytes, bool] = {}
+
+    def stopping(maybe: np.ndarray) -> bool:
+        key = maybe.tobytes()
+        if key not in memo:
+            memo[key] = bool((prob_one(every_profile, ~maybe, everywhere) | ~maybe).all())
+        return memo[key]
+    return stopping
 
 
 def solve_chain(rows: sp.csr_matrix, maybe: np.ndarray, x: np.ndarray, reward: np.ndarray) -> np.ndarray | None:

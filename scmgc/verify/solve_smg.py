@@ -36,11 +36,19 @@ class TurnBased:
     def _starts(self) -> np.ndarray:
         return self.game.choice_offsets[:-1]
 
+    @cached_property
+    def _signs(self) -> tuple[np.ndarray, np.ndarray]:
+        """+1 for a maximiser's choices and states, -1 for a minimiser's."""
+        per_state = np.where(self.maximise, 1.0, -1.0)
+        return per_state[self.game.choice_state], per_state
+
     def optimise(self, q: np.ndarray) -> np.ndarray:
-        """State values from choice values: the owner's best choice in every state."""
-        hi = np.maximum.reduceat(q, self._starts)
-        lo = np.minimum.reduceat(q, self._starts)
-        return np.where(self.maximise, hi, lo)
+        """State values from choice values: the owner's best choice in every state (one
+        reduction: a minimiser's minimum is the maximum of the negated values, exactly)."""
+        if self.maximise.all():
+            return np.maximum.reduceat(q, self._starts)
+        per_choice, per_state = self._signs
+        return np.maximum.reduceat(q * per_choice, self._starts) * per_state
 
     def best_choices(self, q: np.ndarray, values: np.ndarray, tol: float = 1e-12) -> np.ndarray:
         """One optimal choice per state (the first within ``tol`` of the state's value)."""
