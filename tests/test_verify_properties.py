@@ -182,3 +182,41 @@ def test_boolean_variables_are_conditions_in_properties():
                        "[] true -> (b'=!b) & (c'=b); endmodule")
     props = parse_properties("Pmax=? [F b]; Pmin=? [G (c | b)]; Pmax=? [X !c]", game)
     assert [r.value for r in check(game, props).results] == [1.0, 1.0, 1.0]  # next: b, !c
+
+
+#: A turn-based game whose R[F] value iteration converges slowly (rate 0.999 per step), with a
+#: reward in the target state too (as PRISM models write `true : 1`): the minimiser in s=0 pays 1
+#: a step for a 0.001 chance of moving to s=1, or 10,000 for a fair coin to the target s=2; the
+#: maximiser in s=1 may go straight on (1) or loop on a fair coin (2 expected). By hand:
+#: v1 = 2, v0 = 1 + 0.999 v0 + 0.001 v1, so v0 = 1000 + 2 = 1002; the minimiser with its 10,000
+#: option keeps the game out of the maximiser-only case, where polishing needs no closeness.
+SLOW_SMG = """smg
+player p1 [a], [b] endplayer
+player p2 [c], [d], [e] endplayer
+module m
+  s : [0..2] init 0;
+  [a] s=0 -> 0.999 : true + 0.001 : (s'=1);
+  [b] s=0 -> 0.5 : true + 0.5 : (s'=2);
+  [c] s=1 -> (s'=2);
+  [d] s=1 -> 0.5 : true + 0.5 : (s'=2);
+  [e] s=2 -> true;
+endmodule
+rewards "cost"
+  true : 1;
+  [b] true : 9999;
+endrewards
+"""
+SLOW_PROPERTIES = [('<<p1>> R{"cost"}min=? [ F s=2 ]', 1002.0), ('<<p2>> R{"cost"}max=? [ F s=2 ]', 1002.0)]
+
+
+@pytest.mark.parametrize("text, expected", SLOW_PROPERTIES, ids=[t for t, _ in SLOW_PROPERTIES])
+def test_slow_game_reward_comes_out_exact(text, expected):
+    # Value iteration stops at a relative 1e-10 (about 1e-7 short of 1002 here); the polish solves
+    # the chain of the optimal choices, which needs a choice only in the maybe states (the target's
+    # [e] earns 1, never matching its value 0), and must land on 1002 itself.
+    from scmgc.prism_import import parse_model, parse_properties
+
+    game = parse_model(SLOW_SMG, "slow.prism")
+    result = check(game, parse_properties(text, game, "slow.props")).results[0]
+    assert result.unsupported is None
+    assert abs(result.value - expected) < 1e-12 * expected

@@ -21,7 +21,6 @@ from typing import Protocol
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from scmgc.progress import report, watching
 from scmgc.verify import topological
@@ -389,6 +388,8 @@ def solve_chain(rows: sp.csr_matrix, maybe: np.ndarray, x: np.ndarray, reward: n
     idx = np.flatnonzero(maybe)
     if not _transient(rows[:, idx], rows[:, ~maybe]):
         return None
+    import scipy.sparse.linalg as spla  # here: it imports scipy.linalg, a tenth of a second at start-up
+
     A = sp.identity(len(idx), format="csr") - rows[:, idx]
     b = rows[:, ~maybe] @ x[~maybe] + reward
     try:

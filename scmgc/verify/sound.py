@@ -33,7 +33,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from scmgc.verify.errors import Unsupported
 from scmgc.verify.matrix_games import SUPPORT_MIN, sharpened
@@ -490,6 +489,8 @@ def chain_values(rows: sp.csr_matrix, region: np.ndarray, boundary: np.ndarray,
     live = np.flatnonzero(leaves)
     if not len(live):
         return y
+    import scipy.sparse.linalg as spla  # here: it imports scipy.linalg, a tenth of a second at start-up
+
     A = (sp.identity(len(live), format="csc") - inner[live][:, live]).tocsc()
     b = outer[live] @ boundary[~region] + (0.0 if reward is None else reward[live])
     try:

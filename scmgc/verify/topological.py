@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 #: At most about this many blocks (each costs a few numpy calls per iteration).
 MAX_BLOCKS = 64
@@ -43,6 +42,8 @@ def blocks(P: sp.csr_matrix, choice_state: np.ndarray, free: np.ndarray) -> list
     keep = free[src] & free[tgt] & (src != tgt)
     src, tgt = src[keep], tgt[keep]
     graph = sp.csr_matrix((np.ones(len(src), np.int8), (src, tgt)), shape=(n, n))
+    from scipy.sparse.csgraph import connected_components  # here: csgraph imports scipy.linalg (start-up)
+
     _, comp = connected_components(graph, directed=True, connection="strong")
     cu, cv = comp[src], comp[tgt]
     cross = cu != cv
