@@ -27,6 +27,7 @@ Usage::
     python benchmarks/verify.py --budget-s 1200 --json out.json
     python benchmarks/verify.py --zero-sum      # split-coalition csgs (benchmarks/csg_zero_sum.py)
     python benchmarks/verify.py --memory        # bytes per transition vs Storm (benchmarks/memory.py)
+    python benchmarks/verify.py --case-studies  # PRISM-games' case studies, both tools (benchmarks/case_studies.py)
 """
 
 from __future__ import annotations
@@ -735,6 +736,14 @@ def main(argv: list[str] | None = None) -> int:
                         help="plain vs --sound checking time side by side (benchmarks/sound.py: the grid crossing, "
                              "case studies, the paper's csg, the rware-tiny-2ag mdp with Storm's sound mode; "
                              "with --quick the first three)")
+    parser.add_argument("--case-studies", action="store_true",
+                        help="PRISM-games' own smg and csg case studies (prism-examples' auto scripts), PRISM-games "
+                             "and `scmgc check` each timed as a user runs it, with the ratio and both values "
+                             "(benchmarks/case_studies.py; with --quick two small cases)")
+    parser.add_argument("--examples", type=Path,
+                        help="with --case-studies: PRISM-games' prism-examples folder (default: beside prism-games)")
+    parser.add_argument("--case-timeout-s", type=float, default=600.0,
+                        help="with --case-studies: the most one tool may take on one case (default 600)")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
@@ -749,6 +758,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.json:
             args.json.write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")
         return 0
+    if args.case_studies:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import case_studies
+
+        return case_studies.main(args.quick, args.examples, args.case_timeout_s, args.json, args.markdown)
     if args.sound:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         import sound
