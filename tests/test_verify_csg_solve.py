@@ -173,16 +173,20 @@ def test_blocks_are_solved_bottom_up():
     assert all(len(np.unique(g.states[p][:, [0, 3]].sum(axis=1))) == 1 for p in parts)
 
 
-def test_blocks_of_a_chain_deeper_than_the_level_rounds():
-    """A chain of 300 states (each moves to the one below; 0 is a sink): too deep for the level
+@pytest.mark.parametrize("downwards", [True, False], ids=["sink-0", "sink-last"])
+def test_blocks_of_a_chain_deeper_than_the_level_rounds(downwards):
+    """A chain of 300 states (each moves to the one below, 0 the sink; or to the one above, 299
+    the sink, where the components' labels are not the states' numbers): too deep for the level
     relaxation, so the blocks are runs of components in topological order, still bottom-up."""
     import scipy.sparse as sp
 
     n = 300
-    P = sp.csr_matrix((np.ones(n), (np.arange(n), np.maximum(np.arange(n) - 1, 0))), shape=(n, n))
+    below = np.maximum(np.arange(n) - 1, 0) if downwards else np.minimum(np.arange(n) + 1, n - 1)
+    P = sp.csr_matrix((np.ones(n), (np.arange(n), below)), shape=(n, n))
     parts = topological.blocks(P, np.arange(n), np.ones(n, bool))
     assert n // topological.MAX_LEVEL_ROUNDS > 1 and len(parts) > 1
-    assert np.array_equal(np.concatenate(parts), np.arange(n))  # sinks first: 0, 1, 2, ...
+    sinks_first = np.arange(n) if downwards else np.arange(n)[::-1]  # 0, 1, 2, ... or 299, 298, ...
+    assert np.array_equal(np.concatenate([np.sort(p)[::1 if downwards else -1] for p in parts]), sinks_first)
 
 
 @pytest.mark.parametrize("prop, mdp", [

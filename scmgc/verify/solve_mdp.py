@@ -144,17 +144,28 @@ def _distance(change: float, change_before: float | None, x: np.ndarray) -> floa
     return change * rate / (1 - rate) / scale
 
 
+def topological_blocks(opt, free: np.ndarray) -> list[np.ndarray] | None:
+    """The blocks :func:`by_blocks` solves ``free`` in, or None to iterate all at once: always
+    blocks for a concurrent game (its iterations are dear); for a turn-based one only where
+    there is more than one (the global iteration polishes as it goes, the blocks do not)."""
+    if not hasattr(opt, "restricted"):
+        return None
+    g = opt.game
+    parts = topological.blocks(g.matrix, g.choice_state, free)
+    return parts if len(parts) > 1 or not hasattr(opt, "best_choices") else None
+
+
 def by_blocks(opt, choice_reward: np.ndarray, fixed: np.ndarray, x: np.ndarray, zeroed: np.ndarray, what: str,
-              conv: Convergence = DEFAULT) -> np.ndarray:
+              conv: Convergence = DEFAULT, parts: list[np.ndarray] | None = None) -> np.ndarray:
     """The Bellman fixed point ``x = optimise(choice_reward + P x)`` outside ``fixed`` (which
     keep their ``x``), iterated from ``x`` block by block, bottom-up
     (:mod:`scmgc.verify.topological`); ``zeroed`` states (infinite values) count as 0 in ``P x``
     (the choices into them carry an infinite ``choice_reward``). For optimisers with
-    ``restricted`` (concurrent games), whose iterations are dear."""
+    ``restricted``; ``parts``: the blocks, if :func:`topological_blocks` has found them already."""
     g = opt.game
     P = g.matrix
     x = x.copy()
-    for block, states in enumerate(topological.blocks(P, g.choice_state, ~fixed), 1):
+    for block, states in enumerate(parts if parts is not None else topological.blocks(P, g.choice_state, ~fixed), 1):
         choices = topological.choices_of(g.choice_offsets, states)
         rows = P[choices]
         inside = np.zeros(g.n_states, bool)
@@ -190,8 +201,8 @@ def until(opt: Optimiser, target: np.ndarray, allowed: np.ndarray, yes: np.ndarr
         out = opt.optimise(P @ v)
         return np.where(maybe, out, v)
     zero = np.zeros(opt.game.n_choices)
-    if hasattr(opt, "restricted"):
-        x = by_blocks(opt, zero, ~maybe, x, np.zeros(len(x), bool), "a probability", conv)
+    if (parts := topological_blocks(opt, maybe)) is not None:
+        x = by_blocks(opt, zero, ~maybe, x, np.zeros(len(x), bool), "a probability", conv, parts)
     else:
         stopping = stopping_memo(opt.game)
         x = iterate(opt, step, x, "a probability", lambda v, d: polish(opt, v, maybe, zero, step, d, stopping), conv)
@@ -270,8 +281,8 @@ def total(opt: Optimiser, choice_reward: np.ndarray, stop: np.ndarray, infinite:
             solved.append(y)
         return y
     first = x if start is None else np.where(fixed, x, start)
-    if hasattr(opt, "restricted"):
-        out = by_blocks(opt, rewards, fixed, first, infinite, what, conv)
+    if (parts := topological_blocks(opt, ~fixed)) is not None:
+        out = by_blocks(opt, rewards, fixed, first, infinite, what, conv, parts)
     else:
         out = iterate(opt, step, first, what, exact, conv)
     if must_reach and hasattr(opt, "best_choices") and not _proper(opt, choice_reward + P @ np.where(np.isfinite(out), out, 0.0), out, stop):
@@ -345,8 +356,8 @@ def polish(opt: Optimiser, x: np.ndarray, maybe: np.ndarray, choice_reward: np.n
             return None
         rows, reward = P[chosen[idx]], choice_reward[chosen[idx]]
         only_a_maximiser = opt.maximise.all()
-        stopping = None if only_a_maximiser else (stopping or stopping_memo(g))(maybe)
-        if not only_a_maximiser and not stopping and distance is not None and distance > POLISH_WITHIN:
+        stopping = stopping or stopping_memo(g)
+        if not only_a_maximiser and distance is not None and distance > POLISH_WITHIN and not stopping(maybe):
             return None
     else:  # concurrent: only reachability probabilities, where the result can be certified
         if len(idx) > POLISH_MAX_CONCURRENT or (choice_reward != 0).any():
@@ -358,7 +369,7 @@ def polish(opt: Optimiser, x: np.ndarray, maybe: np.ndarray, choice_reward: np.n
     y_m = y[idx]
     if not np.allclose(step(y)[idx], y_m, rtol=1e-12, atol=1e-13):
         return None
-    if not only_a_maximiser and not stopping and not np.allclose(y_m, x[idx], rtol=POLISH_WITHIN, atol=1e-9):
+    if not only_a_maximiser and not np.allclose(y_m, x[idx], rtol=POLISH_WITHIN, atol=1e-9) and not stopping(maybe):
         return None
     return y
 
@@ -375,9 +386,24 @@ def stopping_memo(game: ExploredGame):
     def stopping(maybe: np.ndarray) -> bool:
         key = maybe.tobytes()
         if key not in memo:
-            memo[key] = bool((prob_one(every_profile, ~maybe, everywhere) | ~maybe).all())
+            memo[key] = _acyclic(game, maybe) or bool((prob_one(every_profile, ~maybe, everywhere) | ~maybe).all())
         return memo[key]
     return stopping
+
+
+def _acyclic(game: ExploredGame, region: np.ndarray) -> bool:
+    """Whether no path stays in ``region`` for ever: its graph (any choice) has no cycle, so every
+    play leaves it (a cheap sufficient test before the fixed point; months-counting case studies)."""
+    src = np.repeat(game.choice_state, np.diff(game.trans_offsets))
+    tgt = game.targets
+    keep = region[src] & region[tgt]
+    if (src[keep] == tgt[keep]).any():
+        return False
+    from scipy.sparse.csgraph import connected_components  # here: csgraph imports scipy.linalg (start-up)
+
+    graph = sp.csr_matrix((np.ones(int(keep.sum()), np.int8), (src[keep], tgt[keep])), shape=(len(region),) * 2)
+    n_components, _ = connected_components(graph, directed=True, connection="strong")
+    return n_components == len(region)
 
 
 def solve_chain(rows: sp.csr_matrix, maybe: np.ndarray, x: np.ndarray, reward: np.ndarray) -> np.ndarray | None:

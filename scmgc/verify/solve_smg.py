@@ -50,6 +50,13 @@ class TurnBased:
         per_choice, per_state = self._signs
         return np.maximum.reduceat(q * per_choice, self._starts) * per_state
 
+    def restricted(self, states: np.ndarray, choices: np.ndarray) -> "TurnBasedBlock":
+        """The optimiser of only ``states`` (sorted), whose choices are ``choices`` (sorted), in
+        the block's own indices (:func:`scmgc.verify.solve_mdp.by_blocks`)."""
+        counts = np.diff(self.game.choice_offsets)[states]
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        return TurnBasedBlock(starts, self.maximise[states], np.repeat(self.maximise[states], counts))
+
     def best_choices(self, q: np.ndarray, values: np.ndarray, tol: float = 1e-12) -> np.ndarray:
         """One optimal choice per state (the first within ``tol`` of the state's value)."""
         cs = self.game.choice_state
@@ -158,3 +165,22 @@ def infinite_reward(tb: TurnBased, positive: np.ndarray, stop: np.ndarray) -> np
     if not Z.any():
         return Z
     return prob_positive(tb, Z, ~stop)
+
+
+@dataclass(frozen=True, eq=False)
+class TurnBasedBlock:
+    """:meth:`TurnBased.optimise` on a block of states, in the block's own indices."""
+
+    starts: np.ndarray
+    maximise: np.ndarray
+    choice_maximise: np.ndarray
+
+    @cached_property
+    def _signs(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.where(self.choice_maximise, 1.0, -1.0), np.where(self.maximise, 1.0, -1.0)
+
+    def optimise(self, q: np.ndarray) -> np.ndarray:
+        if self.maximise.all():
+            return np.maximum.reduceat(q, self.starts)
+        per_choice, per_state = self._signs
+        return np.maximum.reduceat(q * per_choice, self.starts) * per_state

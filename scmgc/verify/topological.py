@@ -51,8 +51,8 @@ def blocks(P: sp.csr_matrix, choice_state: np.ndarray, free: np.ndarray) -> list
         return [np.flatnonzero(free)]
     pairs = np.unique(np.stack([cu[cross], cv[cross]]), axis=1)
     level = _levels(comp.max() + 1, pairs[0], pairs[1])
-    if level is None:
-        level = comp  # consecutive components in topological order
+    if level is None:  # consecutive components in topological order: the labels themselves
+        level = np.arange(comp.max() + 1)
     order = np.flatnonzero(free)
     order = order[np.argsort(level[comp[order]], kind="stable")]
     bounds = np.flatnonzero(np.diff(level[comp[order]])) + 1
@@ -72,12 +72,13 @@ def _levels(n_comp: int, up: np.ndarray, down: np.ndarray) -> np.ndarray | None:
 
 
 def _merge(parts: list[np.ndarray], least: int) -> list[np.ndarray]:
-    out, pending = [], []
+    out, pending, size = [], [], 0  # the running size: 10^5 one-state parts are common (deep chains)
     for part in parts:
         pending.append(part)
-        if sum(len(p) for p in pending) >= least:
+        size += len(part)
+        if size >= least:
             out.append(np.sort(np.concatenate(pending)))
-            pending = []
+            pending, size = [], 0
     if pending:
         out.append(np.sort(np.concatenate(pending)))
     return out
