@@ -350,8 +350,20 @@ def run(cases, examples: Path, timeout_s: float, echo=print) -> tuple[list[Row],
     return rows, start
 
 
+def select(cases, names: str | None) -> tuple[Case, ...]:
+    """The cases whose name contains one of the comma-separated ``names`` (all for None).
+
+    >>> [c.name for c in select(CASES, "mdsm2,investor")]
+    ['mdsm2', 'investor', 'two_investors']
+    """
+    if not names:
+        return tuple(cases)
+    words = [w.strip() for w in names.split(",") if w.strip()]
+    return tuple(c for c in cases if any(w in c.name for w in words))
+
+
 def main(quick: bool, examples: Path | None, timeout_s: float, json_path: Path | None,
-         markdown_path: Path | None = None) -> int:
+         markdown_path: Path | None = None, names: str | None = None) -> int:
     folder = find_examples(examples)
     if folder is None:
         print("error: PRISM-games' prism-examples not found (give --examples DIR, or put prism-games on PATH "
@@ -359,7 +371,7 @@ def main(quick: bool, examples: Path | None, timeout_s: float, json_path: Path |
         return 2
     if shutil.which("prism-games") is None and "PRISM_GAMES" not in os.environ:
         print("# PRISM-games is not on PATH: only scmgc is timed", flush=True)
-    rows, start = run(QUICK if quick else CASES, folder, timeout_s, lambda line: print(line, flush=True))
+    rows, start = run(QUICK if quick else select(CASES, names), folder, timeout_s, lambda line: print(line, flush=True))
     lines = verdicts(rows, start)
     for line in lines:
         print(line)

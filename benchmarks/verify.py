@@ -742,6 +742,9 @@ def main(argv: list[str] | None = None) -> int:
                              "(benchmarks/case_studies.py; with --quick two small cases)")
     parser.add_argument("--examples", type=Path,
                         help="with --case-studies: PRISM-games' prism-examples folder (default: beside prism-games)")
+    parser.add_argument("--cases", metavar="NAMES",
+                        help="with --case-studies: only the cases whose name contains one of these (comma-separated), "
+                             "e.g. mdsm,aloha")
     parser.add_argument("--case-timeout-s", type=float, default=600.0,
                         help="with --case-studies: the most one tool may take on one case (default 600)")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
@@ -762,7 +765,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         import case_studies
 
-        return case_studies.main(args.quick, args.examples, args.case_timeout_s, args.json, args.markdown)
+        return case_studies.main(args.quick, args.examples, args.case_timeout_s, args.json, args.markdown, args.cases)
     if args.sound:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         import sound

@@ -74,15 +74,20 @@ class TurnBased:
         return sp.csr_matrix((np.ones(g.n_transitions, dtype=np.int32), g.targets, g.trans_offsets),
                              shape=(g.n_choices, g.n_states))
 
+    @cached_property
+    def _minimiser(self) -> tuple[np.ndarray, np.ndarray]:
+        """Whether a choice's, and a state's, owner minimises."""
+        return ~self.maximise[self.game.choice_state], ~self.maximise
+
     def _quantify(self, per_choice: np.ndarray, eligible: np.ndarray | None = None) -> np.ndarray:
         """Per state: some choice satisfies (maximiser), every choice does (minimiser); only
-        ``eligible`` choices count (all by default)."""
-        some_in, every_in = per_choice, per_choice
+        ``eligible`` choices count (all by default). One reduction: "every choice satisfies" is
+        "no eligible choice fails", so a minimiser's choices are negated before and after."""
+        choice_min, state_min = self._minimiser
+        flipped = per_choice ^ choice_min
         if eligible is not None:
-            some_in, every_in = per_choice & eligible, per_choice | ~eligible
-        some = np.logical_or.reduceat(some_in, self._starts)
-        every = np.logical_and.reduceat(every_in, self._starts)
-        return np.where(self.maximise, some, every)
+            flipped &= eligible
+        return np.logical_or.reduceat(flipped, self._starts) ^ state_min
 
 
 def prob_positive(tb: TurnBased, target: np.ndarray, allowed: np.ndarray) -> np.ndarray:

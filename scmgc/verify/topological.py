@@ -55,8 +55,25 @@ def blocks(P: sp.csr_matrix, choice_state: np.ndarray, free: np.ndarray) -> list
         level = np.arange(comp.max() + 1)
     order = np.flatnonzero(free)
     order = order[np.argsort(level[comp[order]], kind="stable")]
-    bounds = np.flatnonzero(np.diff(level[comp[order]])) + 1
-    return _merge(np.split(order, bounds), max(1, len(order) // MAX_BLOCKS))
+    ends = np.append(np.flatnonzero(np.diff(level[comp[order]])) + 1, len(order))  # where each level ends
+    return [np.sort(part) for part in np.split(order, _cuts(ends, max(1, len(order) // MAX_BLOCKS)))]
+
+
+def _cuts(ends: np.ndarray, least: int) -> np.ndarray:
+    """Where blocks of consecutive levels (ending at ``ends``, increasing) of at least ``least``
+    states end, the last one excepted (it takes what is left): one search per block, not a
+    Python step per level (10^5 levels of one state each are common in deep chains).
+
+    >>> _cuts(np.array([1, 2, 5, 6, 9]), 3).tolist()
+    [5]
+    """
+    cuts, start = [], 0
+    while True:
+        k = int(np.searchsorted(ends, start + least))
+        if k >= len(ends) - 1:
+            return np.array(cuts, dtype=np.int64)
+        start = int(ends[k])
+        cuts.append(start)
 
 
 def _levels(n_comp: int, up: np.ndarray, down: np.ndarray) -> np.ndarray | None:
@@ -69,19 +86,6 @@ def _levels(n_comp: int, up: np.ndarray, down: np.ndarray) -> np.ndarray | None:
             return level
         level = new
     return None
-
-
-def _merge(parts: list[np.ndarray], least: int) -> list[np.ndarray]:
-    out, pending, size = [], [], 0  # the running size: 10^5 one-state parts are common (deep chains)
-    for part in parts:
-        pending.append(part)
-        size += len(part)
-        if size >= least:
-            out.append(np.sort(np.concatenate(pending)))
-            pending, size = [], 0
-    if pending:
-        out.append(np.sort(np.concatenate(pending)))
-    return out
 
 
 def choices_of(choice_offsets: np.ndarray, states: np.ndarray) -> np.ndarray:
