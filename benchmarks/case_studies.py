@@ -232,10 +232,12 @@ class Row:
         return all(close(a, b) for a, b in zip(p.values, s.values))
 
     def verdict(self) -> str:
-        """``yes``; ``at 1e-10`` (PRISM-games' default value is off, its precise one agrees); ``NO``; ``-``."""
+        """``yes``; ``at 1e-10`` (PRISM-games' default value is off, its precise one agrees);
+        ``open`` (they differ and the precise run did not finish); ``NO``; ``-`` (one side has no value)."""
         equal = self.equal()
-        if equal is False and self.precise is not None and self.equal(self.precise):
-            return "at 1e-10"
+        if equal is False and self.precise is not None:
+            precise = self.equal(self.precise)
+            return {True: "at 1e-10", False: "NO", None: "open"}[precise]
         return {None: "-", True: "yes", False: "NO"}[equal]
 
 
@@ -310,6 +312,8 @@ def verdicts(rows: list[Row], start: dict[str, float]) -> list[str]:
     if imprecise := [r.case.name for r in rows if r.verdict() == "at 1e-10"]:
         lines.append(f"PRISM-games' default values are off by more than {RELATIVE:g} (relative) on "
                      f"{', '.join(imprecise)}; at -epsilon 1e-10 they agree with scmgc's")
+    if unsettled := [f"{r.case.name} ({r.precise.problem})" for r in rows if r.verdict() == "open"]:
+        lines.append(f"values differ and PRISM-games at -epsilon 1e-10 did not finish: {', '.join(unsettled)}")
     if differ := [r.case.name for r in rows if r.verdict() == "NO"]:
         lines.append(f"BUG: values differ from PRISM-games' (at -epsilon 1e-10 too) on {', '.join(differ)}")
     return lines

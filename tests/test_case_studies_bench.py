@@ -33,6 +33,8 @@ VERDICTS = [
     ("range", row(1.0, 1.0, [(0.00395725, 0.00611872)], [(0.003957255, 0.006118721)]), "yes"),
     ("infinite", row(1.0, 1.0, [math.inf], [math.inf]), "yes"),
     ("differ", row(12.0, 1.0, [0.5], [0.6], [0.5]), "NO"),
+    ("precise run unfinished", cs.Row(CASE, cs.Run("prism-games", 12.0, 12.0, 10, [0.5]), cs.Run("scmgc", 1.0, 1.0, 10,
+                                      [0.6]), cs.Run("prism-games", 300.0, 60.0, problem="timeout after 300 s")), "open"),
     ("one side failed", cs.Row(CASE, cs.Run("prism-games", 1.0, 1.0, problem="timeout after 5 s"),
                                cs.Run("scmgc", 1.0, 1.0, 10, [0.5])), "-"),
 ]

@@ -35,6 +35,9 @@ CONCURRENT_EPSILON = 1e-6
 ABSOLUTE_FLOOR = 1e-2
 MAX_ITERATIONS = 100_000
 POLISH_EVERY = 1_000
+#: Turn-based games are solved in topological blocks from this many states on: below, the
+#: decomposition (and importing scipy.sparse.csgraph) costs more than the iterations it saves.
+TOPOLOGICAL_MIN_STATES = 10_000
 #: Every this many iterations the distance to the fixed point is estimated (from two changes).
 ESTIMATE_EVERY = 100
 #: How close to the iterate a polished game value must be (where fixed points need not be unique).
@@ -147,12 +150,16 @@ def _distance(change: float, change_before: float | None, x: np.ndarray) -> floa
 def topological_blocks(opt, free: np.ndarray) -> list[np.ndarray] | None:
     """The blocks :func:`by_blocks` solves ``free`` in, or None to iterate all at once: always
     blocks for a concurrent game (its iterations are dear); for a turn-based one only where
-    there is more than one (the global iteration polishes as it goes, the blocks do not)."""
+    there is more than one (the global iteration polishes as it goes, the blocks do not), and
+    from :data:`TOPOLOGICAL_MIN_STATES` states on."""
     if not hasattr(opt, "restricted"):
         return None
     g = opt.game
+    turn_based = hasattr(opt, "best_choices")
+    if turn_based and g.n_states < TOPOLOGICAL_MIN_STATES:
+        return None
     parts = topological.blocks(g.matrix, g.choice_state, free)
-    return parts if len(parts) > 1 or not hasattr(opt, "best_choices") else None
+    return parts if len(parts) > 1 or not turn_based else None
 
 
 def by_blocks(opt, choice_reward: np.ndarray, fixed: np.ndarray, x: np.ndarray, zeroed: np.ndarray, what: str,
