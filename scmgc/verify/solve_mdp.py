@@ -374,7 +374,9 @@ def polish(opt: Optimiser, x: np.ndarray, maybe: np.ndarray, choice_reward: np.n
     if y is None:
         return None
     y_m = y[idx]
-    if not np.allclose(step(y)[idx], y_m, rtol=1e-12, atol=1e-13):
+    # A fixed point in every state, not only the solved ones: a state left out of the solve because
+    # its iterate is still 0 (a reward the iteration has not reached yet) must be 0 indeed.
+    if not np.allclose(step(y), y, rtol=1e-12, atol=1e-13):
         return None
     if not only_a_maximiser and not np.allclose(y_m, x[idx], rtol=POLISH_WITHIN, atol=1e-9) and not stopping(maybe):
         return None
