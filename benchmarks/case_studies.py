@@ -219,11 +219,15 @@ class Row:
     precise: Run | None = None
 
     def ratio(self, what: str = "wall_s") -> float | None:
-        """PRISM-games' time over scmgc's: wall clock (``wall_s``) or CPU time (``cpu_s``)."""
+        """PRISM-games' time over scmgc's: wall clock (``wall_s``) or CPU time (``cpu_s``); where
+        PRISM-games ran past its time, a lower bound (see :meth:`timed_out`)."""
         p, s = self.prism_games, self.scmgc
-        if p.problem or s.problem or not getattr(p, what) or not getattr(s, what):
+        if (p.problem and not self.timed_out()) or s.problem or not getattr(p, what) or not getattr(s, what):
             return None
         return getattr(p, what) / getattr(s, what)
+
+    def timed_out(self) -> bool:
+        return (self.prism_games.problem or "").startswith("timeout")
 
     def equal(self, prism_games: Run | None = None) -> bool | None:
         p, s = prism_games or self.prism_games, self.scmgc
@@ -259,11 +263,14 @@ def cells(row: Row) -> tuple[str, ...]:
     ratio, cpu_ratio = row.ratio(), row.ratio("cpu_s")
     return (row.case.name, str(s.states or p.states or "-"),
             p.problem.split(" (")[0] if p.problem and p.wall_s is None else f"{p.wall_s:.2f}",
-            f"{s.wall_s:.2f}", "-" if ratio is None else f"{ratio:.1f}x",
-            "-" if p.cpu_s is None else f"{p.cpu_s:.2f}", f"{s.cpu_s:.2f}",
-            "-" if cpu_ratio is None else f"{cpu_ratio:.1f}x",
+            f"{s.wall_s:.2f}", _ratio(ratio, row.timed_out()),
+            "-" if p.cpu_s is None else f"{p.cpu_s:.2f}", f"{s.cpu_s:.2f}", _ratio(cpu_ratio, row.timed_out()),
             p.problem if p.problem else _show(p.values), s.problem if s.problem else _show(s.values),
             row.verdict())
+
+
+def _ratio(ratio: float | None, lower_bound: bool) -> str:
+    return "-" if ratio is None else f"{'>' if lower_bound else ''}{ratio:.1f}x"
 
 
 def format_row(row: Row) -> str:
@@ -286,16 +293,21 @@ def startup(examples: Path, repeats: int = 3) -> dict[str, float]:
 
 def verdicts(rows: list[Row], start: dict[str, float]) -> list[str]:
     slow = [r for r in rows if r.prism_games.wall_s and r.prism_games.wall_s > SLOW_PRISM_GAMES_S]
-    short = [r for r in slow if (r.ratio() or 0) < TARGET_RATIO]
+    # where PRISM-games ran out of time the ratio is a lower bound: undecided while it is below 10x
+    short = [r for r in slow if (r.ratio() or 0) < TARGET_RATIO and not r.timed_out()]
+    undecided = [r for r in slow if (r.ratio() or 0) < TARGET_RATIO and r.timed_out()]
     lines = []
     if not any(r.prism_games.wall_s for r in rows):
         lines.append("target (>= 10x where PRISM-games takes > 10 s): NOT MEASURED (PRISM-games did not run)")
     else:
         lines.append(
             f"target (>= {TARGET_RATIO:.0f}x on every case where PRISM-games takes > {SLOW_PRISM_GAMES_S:.0f} s): "
-            f"{len(slow)} such cases; " + ("MET on all" if not short else
-                                           "NOT MET on " + ", ".join(f"{r.case.name} ({r.ratio() or 0:.1f}x)"
-                                                                     for r in short)))
+            f"{len(slow)} such cases; " + (("MET on all" if not undecided else "MET on every one PRISM-games finished")
+                                           if not short else
+                                           "NOT MET on " + ", ".join(f"{r.case.name} ({_ratio(r.ratio() or 0, r.timed_out())})"
+                                                                     for r in short))
+            + ("" if not undecided else "; undecided where PRISM-games ran out of time: " + ", ".join(
+                f"{r.case.name} ({_ratio(r.ratio() or 0, True)})" for r in undecided)))
     wall, cpu = max(start["help_s"], start["tiny_s"]), max(start["help_cpu_s"], start["tiny_cpu_s"])
     lines.append(f"target (scmgc check start-up < {TARGET_STARTUP_S:.0f} s): --help {start['help_s']:.2f} s "
                  f"(CPU {start['help_cpu_s']:.2f} s), tiny model answered in {start['tiny_s']:.2f} s "
@@ -308,7 +320,7 @@ def verdicts(rows: list[Row], start: dict[str, float]) -> list[str]:
     if any(r.prism_games.cpu_s for r in rows):
         lines.append(f"same target on CPU time (PRISM-games over {SLOW_PRISM_GAMES_S:.0f} s CPU): {len(cpu_slow)} such "
                      "cases; " + ("MET on all" if not cpu_short else "NOT MET on " + ", ".join(
-                         f"{r.case.name} ({r.ratio('cpu_s') or 0:.1f}x)" for r in cpu_short)))
+                         f"{r.case.name} ({_ratio(r.ratio('cpu_s') or 0, r.timed_out())})" for r in cpu_short)))
     if imprecise := [r.case.name for r in rows if r.verdict() == "at 1e-10"]:
         lines.append(f"PRISM-games' default values are off by more than {RELATIVE:g} (relative) on "
                      f"{', '.join(imprecise)}; at -epsilon 1e-10 they agree with scmgc's")

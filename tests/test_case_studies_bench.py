@@ -76,6 +76,16 @@ def test_json_round_trip() -> None:
     assert cs.markdown(again, start).count("\n| demo |") == 2
 
 
+def test_a_prism_games_timeout_gives_a_lower_bound() -> None:
+    timed_out = cs.Row(CASE, cs.Run("prism-games", 300.0, 60.0, problem="timeout after 300 s"),
+                       cs.Run("scmgc", 20.0, 4.0, 10, [0.5]))
+    assert cs.cells(timed_out)[4] == ">15.0x" and cs.cells(timed_out)[7] == ">15.0x"
+    assert cs.verdicts([timed_out], FAST)[0].endswith("1 such cases; MET on all")
+    slow_scmgc = cs.Row(CASE, timed_out.prism_games, cs.Run("scmgc", 60.0, 13.0, 10, [0.5]))
+    assert cs.verdicts([slow_scmgc], FAST)[0].endswith("MET on every one PRISM-games finished; undecided where PRISM-games ran out of time: "
+                                                       "demo (>5.0x)")
+
+
 def test_slow_start_up_is_not_met() -> None:
     lines = cs.verdicts([], {**FAST, "tiny_s": 1.4, "tiny_cpu_s": 1.2})
     assert lines[0].endswith("NOT MEASURED (PRISM-games did not run)")
