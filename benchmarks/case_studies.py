@@ -316,11 +316,15 @@ def verdicts(rows: list[Row], start: dict[str, float]) -> list[str]:
     # The wall clock of a loaded machine inflates both sides (PRISM-games' JVM less, it runs threads
     # beside its main one): the same target read on CPU time, slow cases by PRISM-games' CPU time.
     cpu_slow = [r for r in rows if r.prism_games.cpu_s and r.prism_games.cpu_s > SLOW_PRISM_GAMES_S]
-    cpu_short = [r for r in cpu_slow if (r.ratio("cpu_s") or 0) < TARGET_RATIO]
+    cpu_short = [r for r in cpu_slow if (r.ratio("cpu_s") or 0) < TARGET_RATIO and not r.timed_out()]
+    cpu_undecided = [r for r in cpu_slow if (r.ratio("cpu_s") or 0) < TARGET_RATIO and r.timed_out()]
     if any(r.prism_games.cpu_s for r in rows):
         lines.append(f"same target on CPU time (PRISM-games over {SLOW_PRISM_GAMES_S:.0f} s CPU): {len(cpu_slow)} such "
-                     "cases; " + ("MET on all" if not cpu_short else "NOT MET on " + ", ".join(
-                         f"{r.case.name} ({_ratio(r.ratio('cpu_s') or 0, r.timed_out())})" for r in cpu_short)))
+                     "cases; " + (("MET on all" if not cpu_undecided else "MET on every one PRISM-games finished")
+                                  if not cpu_short else "NOT MET on " + ", ".join(
+                                      f"{r.case.name} ({_ratio(r.ratio('cpu_s') or 0, False)})" for r in cpu_short))
+                     + ("" if not cpu_undecided else "; undecided where PRISM-games ran out of time: " + ", ".join(
+                         f"{r.case.name} ({_ratio(r.ratio('cpu_s') or 0, True)})" for r in cpu_undecided)))
     if imprecise := [r.case.name for r in rows if r.verdict() == "at 1e-10"]:
         lines.append(f"PRISM-games' default values are off by more than {RELATIVE:g} (relative) on "
                      f"{', '.join(imprecise)}; at -epsilon 1e-10 they agree with scmgc's")
