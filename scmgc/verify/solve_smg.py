@@ -36,11 +36,26 @@ class TurnBased:
     def _starts(self) -> np.ndarray:
         return self.game.choice_offsets[:-1]
 
+    @cached_property
+    def _signs(self) -> tuple[np.ndarray, np.ndarray]:
+        """+1 for a maximiser's choices and states, -1 for a minimiser's."""
+        per_state = np.where(self.maximise, 1.0, -1.0)
+        return per_state[self.game.choice_state], per_state
+
     def optimise(self, q: np.ndarray) -> np.ndarray:
-        """State values from choice values: the owner's best choice in every state."""
-        hi = np.maximum.reduceat(q, self._starts)
-        lo = np.minimum.reduceat(q, self._starts)
-        return np.where(self.maximise, hi, lo)
+        """State values from choice values: the owner's best choice in every state (one
+        reduction: a minimiser's minimum is the maximum of the negated values, exactly)."""
+        if self.maximise.all():
+            return np.maximum.reduceat(q, self._starts)
+        per_choice, per_state = self._signs
+        return np.maximum.reduceat(q * per_choice, self._starts) * per_state
+
+    def restricted(self, states: np.ndarray, choices: np.ndarray) -> "TurnBasedBlock":
+        """The optimiser of only ``states`` (sorted), whose choices are ``choices`` (sorted), in
+        the block's own indices (:func:`scmgc.verify.solve_mdp.by_blocks`)."""
+        counts = np.diff(self.game.choice_offsets)[states]
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        return TurnBasedBlock(starts, self.maximise[states], np.repeat(self.maximise[states], counts))
 
     def best_choices(self, q: np.ndarray, values: np.ndarray, tol: float = 1e-12) -> np.ndarray:
         """One optimal choice per state (the first within ``tol`` of the state's value)."""
@@ -59,15 +74,20 @@ class TurnBased:
         return sp.csr_matrix((np.ones(g.n_transitions, dtype=np.int32), g.targets, g.trans_offsets),
                              shape=(g.n_choices, g.n_states))
 
+    @cached_property
+    def _minimiser(self) -> tuple[np.ndarray, np.ndarray]:
+        """Whether a choice's, and a state's, owner minimises."""
+        return ~self.maximise[self.game.choice_state], ~self.maximise
+
     def _quantify(self, per_choice: np.ndarray, eligible: np.ndarray | None = None) -> np.ndarray:
         """Per state: some choice satisfies (maximiser), every choice does (minimiser); only
-        ``eligible`` choices count (all by default)."""
-        some_in, every_in = per_choice, per_choice
+        ``eligible`` choices count (all by default). One reduction: "every choice satisfies" is
+        "no eligible choice fails", so a minimiser's choices are negated before and after."""
+        choice_min, state_min = self._minimiser
+        flipped = per_choice ^ choice_min
         if eligible is not None:
-            some_in, every_in = per_choice & eligible, per_choice | ~eligible
-        some = np.logical_or.reduceat(some_in, self._starts)
-        every = np.logical_and.reduceat(every_in, self._starts)
-        return np.where(self.maximise, some, every)
+            flipped &= eligible
+        return np.logical_or.reduceat(flipped, self._starts) ^ state_min
 
 
 def prob_positive(tb: TurnBased, target: np.ndarray, allowed: np.ndarray) -> np.ndarray:
@@ -144,3 +164,22 @@ def infinite_reward(tb: TurnBased, positive: np.ndarray, stop: np.ndarray) -> np
     if not Z.any():
         return Z
     return prob_positive(tb, Z, ~stop)
+
+
+@dataclass(frozen=True, eq=False)
+class TurnBasedBlock:
+    """:meth:`TurnBased.optimise` on a block of states, in the block's own indices."""
+
+    starts: np.ndarray
+    maximise: np.ndarray
+    choice_maximise: np.ndarray
+
+    @cached_property
+    def _signs(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.where(self.choice_maximise, 1.0, -1.0), np.where(self.maximise, 1.0, -1.0)
+
+    def optimise(self, q: np.ndarray) -> np.ndarray:
+        if self.maximise.all():
+            return np.maximum.reduceat(q, self.starts)
+        per_choice, per_state = self._signs
+        return np.maximum.reduceat(q * per_choice, self.starts) * per_state

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 #: At most about this many blocks (each costs a few numpy calls per iteration).
 MAX_BLOCKS = 64
@@ -43,6 +42,8 @@ def blocks(P: sp.csr_matrix, choice_state: np.ndarray, free: np.ndarray) -> list
     keep = free[src] & free[tgt] & (src != tgt)
     src, tgt = src[keep], tgt[keep]
     graph = sp.csr_matrix((np.ones(len(src), np.int8), (src, tgt)), shape=(n, n))
+    from scipy.sparse.csgraph import connected_components  # here: csgraph imports scipy.linalg (start-up)
+
     _, comp = connected_components(graph, directed=True, connection="strong")
     cu, cv = comp[src], comp[tgt]
     cross = cu != cv
@@ -50,12 +51,29 @@ def blocks(P: sp.csr_matrix, choice_state: np.ndarray, free: np.ndarray) -> list
         return [np.flatnonzero(free)]
     pairs = np.unique(np.stack([cu[cross], cv[cross]]), axis=1)
     level = _levels(comp.max() + 1, pairs[0], pairs[1])
-    if level is None:
-        level = comp  # consecutive components in topological order
+    if level is None:  # consecutive components in topological order: the labels themselves
+        level = np.arange(comp.max() + 1)
     order = np.flatnonzero(free)
     order = order[np.argsort(level[comp[order]], kind="stable")]
-    bounds = np.flatnonzero(np.diff(level[comp[order]])) + 1
-    return _merge(np.split(order, bounds), max(1, len(order) // MAX_BLOCKS))
+    ends = np.append(np.flatnonzero(np.diff(level[comp[order]])) + 1, len(order))  # where each level ends
+    return [np.sort(part) for part in np.split(order, _cuts(ends, max(1, len(order) // MAX_BLOCKS)))]
+
+
+def _cuts(ends: np.ndarray, least: int) -> np.ndarray:
+    """Where blocks of consecutive levels (ending at ``ends``, increasing) of at least ``least``
+    states end, the last one excepted (it takes what is left): one search per block, not a
+    Python step per level (10^5 levels of one state each are common in deep chains).
+
+    >>> _cuts(np.array([1, 2, 5, 6, 9]), 3).tolist()
+    [5]
+    """
+    cuts, start = [], 0
+    while True:
+        k = int(np.searchsorted(ends, start + least))
+        if k >= len(ends) - 1:
+            return np.array(cuts, dtype=np.int64)
+        start = int(ends[k])
+        cuts.append(start)
 
 
 def _levels(n_comp: int, up: np.ndarray, down: np.ndarray) -> np.ndarray | None:
@@ -68,18 +86,6 @@ def _levels(n_comp: int, up: np.ndarray, down: np.ndarray) -> np.ndarray | None:
             return level
         level = new
     return None
-
-
-def _merge(parts: list[np.ndarray], least: int) -> list[np.ndarray]:
-    out, pending = [], []
-    for part in parts:
-        pending.append(part)
-        if sum(len(p) for p in pending) >= least:
-            out.append(np.sort(np.concatenate(pending)))
-            pending = []
-    if pending:
-        out.append(np.sort(np.concatenate(pending)))
-    return out
 
 
 def choices_of(choice_offsets: np.ndarray, states: np.ndarray) -> np.ndarray:
