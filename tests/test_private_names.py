@@ -17,8 +17,6 @@ PACKAGE = Path(__file__).resolve().parent.parent / "scmgc"
 ALLOWED = {
     ("experiments/sweep.py", "_processes"): "the standard library's ProcessPoolExecutor has no public handle",
     ("verify/sound.py", "_caches"): "Concurrent._caches; the soundspeed branch edits this line: public after it merges",
-    ("syntax/ast.py", "_print"): "the printer's dispatch; the quantrefine branch edits this printer: "
-                                 "scmgc.ir.printer.register after it merges",
 }
 
 

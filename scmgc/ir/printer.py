@@ -40,6 +40,13 @@ def _print(e: Expr) -> tuple[str, int]:
     raise TypeError(f"no PRISM printer for IR node {type(e).__name__}")
 
 
+def register(printer):
+    """Adds ``printer`` (a function of one node type, annotated, returning (text, precedence)) to
+    the printer's dispatch: how a layer above the IR prints its own nodes (the spec syntax's
+    quantifiers) without reaching into this module."""
+    return _print.register(printer)
+
+
 @_print.register
 def _(e: Lit) -> tuple[str, int]:
     if isinstance(e.value, bool):

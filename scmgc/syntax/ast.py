@@ -46,7 +46,7 @@ class Quantifier(Expr):
         return (self.body,)
 
 
-@_printer._print.register
+@_printer.register
 def _(e: Quantifier) -> tuple[str, int]:
     # Only `dump` prints quantifiers: they are expanded before any backend sees an expression.
     return f"({e.head}: {_printer.print_expr(e.body)})", _printer.ATOM
