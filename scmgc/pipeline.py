@@ -106,6 +106,8 @@ def write_shield(spec: str | Path, output: str | Path, horizon: int | None = Non
     shield; an online one is checked and returned, with nothing to write); returns the shield."""
     from scmgc.passes.runtime_snapshot import at_runtime
     from scmgc.shield import shield_for_game, shield_of_kind
+    from scmgc.shield.provenance import provenance_of, sources_sha256
+    from scmgc.train.run_spec import spec_sources
 
     if kind != "full" and (horizon is not None or init is not None):
         raise SpecError(f"--shield-kind {kind} is a shield for every state; --horizon and --init build a runtime "
@@ -120,7 +122,9 @@ def write_shield(spec: str | Path, output: str | Path, horizon: int | None = Non
         game = at_runtime(game, Path(init), None, warehouse)
     shield = shield_for_game(game, horizon) if kind == "full" else shield_of_kind(game, kind)
     if getattr(shield, "kind", "full") != "online":
-        shield.save(output)
+        made = "full" if horizon is None and init is None else "runtime"
+        digest = sources_sha256(spec_sources(Path(spec)))
+        shield.save(output, provenance_of(digest, defines, game, made, horizon))
     return shield
 
 

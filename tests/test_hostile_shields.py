@@ -1,11 +1,12 @@
 """Shield files a hostile or careless user hands over: corrupt, truncated, tampered or foreign.
-Each is refused by ``Shield.load`` (the run-time entry point; no command reads a shield file)
-with one ShieldError line naming the file and the array, never a raw BadZipFile, KeyError or
+Each is refused by ``Shield.load`` (the run-time entry point: ``train``, ``verify-policy`` and
+``simulate`` read a file given with ``--shield-file`` through it) with one ShieldError line naming the file and the array, never a raw BadZipFile, KeyError or
 IndexError, and never a shield that answers wrongly."""
 
 from __future__ import annotations
 
 import io
+import json
 import zipfile
 from pathlib import Path
 from typing import Callable
@@ -16,6 +17,7 @@ import pytest
 from scmgc.frontend import load_game
 from scmgc.refine.examples import SMALL_GENERIC_SPEC, write_example
 from scmgc.shield import Shield, ShieldError, shield_for_game
+from scmgc.shield.provenance import provenance_of
 
 
 @pytest.fixture(scope="module")
@@ -83,6 +85,58 @@ def test_a_tampered_shield_is_refused_naming_the_array(tmp_path, saved, name, ed
     assert diag.message.startswith(f"shield `{path}`"), diag.message
     assert expected in diag.message, diag.message
     assert path.read_bytes() == before
+
+
+@pytest.fixture(scope="module")
+def recorded(saved, tmp_path_factory) -> dict[str, np.ndarray]:
+    """The arrays of the same shield saved with its provenance, as `scmgc shield` writes it."""
+    path, _, game = saved
+    target = tmp_path_factory.mktemp("recorded") / "recorded.npz"
+    Shield.load(path).save(target, provenance_of("ab" * 32, {}, game, "full", None))
+    with np.load(target, allow_pickle=False) as data:
+        return {k: data[k] for k in data.files}
+
+
+def _provenance(edit: Callable[[dict], object]) -> Callable[[dict], None]:
+    def change(a: dict) -> None:
+        fields = json.loads(str(a["provenance"]))
+        a["provenance"] = np.array(edit(fields) or json.dumps(fields))
+    return change
+
+
+def _drop_first_state(a: dict) -> None:
+    first = int(a["offsets"][1])
+    a.update(states=a["states"][1:], offsets=a["offsets"][1:] - first, joint=a["joint"][first:])
+
+
+#: A shield whose arrays still look right, or whose record of its making was edited.
+TAMPERED_RECORDED = [
+    ("a joint action swapped for another valid one", _set("joint", (0, 0), 5),
+     "its arrays do not have the sha256 its provenance records"),
+    ("a state dropped, the other arrays made to fit", _drop_first_state,
+     "its arrays do not have the sha256 its provenance records"),
+    ("provenance as numbers", lambda a: a.update(provenance=np.arange(3)), "array `provenance` holds text"),
+    ("provenance not JSON", lambda a: a.update(provenance=np.array("{spec")), "array `provenance` is not JSON"),
+    ("provenance without a field", _provenance(lambda f: f.pop("game") and None),
+     "array `provenance` is not a JSON object with the fields"),
+    ("provenance with a bad digest", _provenance(lambda f: f.update(spec_sha256="../x")),
+     "field `spec_sha256` is not 64 lowercase hex digits"),
+    ("provenance with an unknown kind", _provenance(lambda f: f.update(kind="trusted")), "field `kind` is not one of"),
+]
+
+
+@pytest.mark.parametrize("name, edit, expected", TAMPERED_RECORDED, ids=[c[0] for c in TAMPERED_RECORDED])
+def test_a_shield_tampered_behind_its_provenance_is_refused(tmp_path, recorded, name, edit, expected):
+    path = _tampered(tmp_path, recorded, edit)
+    with pytest.raises(ShieldError) as info:
+        Shield.load(path)
+    (diag,) = info.value.diagnostics
+    assert diag.message.startswith(f"shield `{path}`") and expected in diag.message, diag.message
+
+
+def test_the_recorded_file_loads_with_its_provenance(tmp_path, recorded):
+    path = _tampered(tmp_path, recorded, lambda a: None)
+    assert Shield.load(path).provenance.spec_sha256 == "ab" * 32
 
 
 def _truncated(good: bytes) -> bytes:

@@ -15,6 +15,8 @@ saved to and loaded from ``shield.npz``.
 ``action_offsets`` (n_players + 1,) int64 — player i's are ``action_names[o[i]:o[i+1]]``
 ``horizon``        () int64 — steps guaranteed safe (-1: forever)
 ``properties``     (n,) str — the safety properties the shield enforces
+``provenance``     () str — JSON: the spec, defines and game it was built from, and the
+                   arrays' digest (scmgc/shield/provenance.py); absent in older files
 =================  ==================================================================
 
 Boolean variables are stored as 0/1. A state outside the region has no safe joint action.
@@ -22,7 +24,7 @@ Boolean variables are stored as 0/1. A state outside the region has no safe join
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -30,6 +32,7 @@ import numpy as np
 
 from scmgc.diagnostics import SpecError
 from scmgc.shield.cancellation import realisations
+from scmgc.shield.provenance import PROVENANCE_ARRAY, Provenance, arrays_sha256
 from scmgc.shield.region import safe_region
 from scmgc.verify.explore import ExploredGame
 
@@ -53,6 +56,8 @@ class Shield:
     player_actions: tuple[tuple[str, ...], ...]
     horizon: int | None = None
     properties: tuple[str, ...] = ()
+    #: Where the shield came from (what it was loaded with, or given to :meth:`save`); None: unknown.
+    provenance: Provenance | None = None
 
     # --- building, saving, loading ---
 
@@ -70,18 +75,25 @@ class Shield:
         return Shield(explored.variables, explored.lows.copy(), explored.highs.copy(), explored.states[region].copy(),
                       offsets, joint.astype(np.int64), explored.players, explored.player_actions, horizon, properties)
 
-    def save(self, path: str | Path) -> Path:
+    def save(self, path: str | Path, provenance: Provenance | None = None) -> Path:
+        """The shield written to ``path``; with ``provenance`` (scmgc/shield/provenance.py), that
+        record too, completed with the digest of the arrays written."""
+        from scmgc.shield.shield_file import ARRAYS
+
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         names = [a for acts in self.player_actions for a in acts]
         action_offsets = np.cumsum([0] + [len(a) for a in self.player_actions]).astype(np.int64)
+        arrays = dict(variables=np.array(self.variables, dtype=str), lows=self.lows, highs=self.highs,
+                      states=self.states, offsets=self.offsets, joint=self.joint,
+                      players=np.array(self.players, dtype=str), action_names=np.array(names, dtype=str),
+                      action_offsets=action_offsets, horizon=np.int64(-1 if self.horizon is None else self.horizon),
+                      properties=np.array(self.properties, dtype=str))
+        if provenance is not None:
+            provenance = replace(provenance, arrays_sha256=arrays_sha256(arrays, ARRAYS))
+            arrays[PROVENANCE_ARRAY] = np.array(provenance.to_text())
         with path.open("wb") as fh:
-            np.savez_compressed(
-                fh, variables=np.array(self.variables, dtype=str), lows=self.lows, highs=self.highs,
-                states=self.states, offsets=self.offsets, joint=self.joint, players=np.array(self.players, dtype=str),
-                action_names=np.array(names, dtype=str), action_offsets=action_offsets,
-                horizon=np.int64(-1 if self.horizon is None else self.horizon),
-                properties=np.array(self.properties, dtype=str))
+            np.savez_compressed(fh, **arrays)
         return path
 
     @staticmethod
@@ -89,10 +101,11 @@ class Shield:
         """The shield in ``path``, every array checked (scmgc/shield/shield_file.py); with ``game``,
         also checked to be a shield of that game. Problems are :class:`ShieldError` naming the
         file and the array."""
-        from scmgc.shield.shield_file import check_against_game, read_arrays
+        from scmgc.shield.shield_file import check_against_game, read_arrays, read_provenance
 
         try:
             data = read_arrays(Path(path))
+            provenance = read_provenance(data, f"shield `{path}`")
         except SpecError as err:
             raise ShieldError(err.diagnostics) from None
         names = [str(a) for a in data["action_names"]]
@@ -103,7 +116,7 @@ class Shield:
                         data["offsets"].astype(np.int64), data["joint"].astype(np.int64),
                         tuple(str(p) for p in data["players"]),
                         tuple(tuple(names[o[i]:o[i + 1]]) for i in range(len(o) - 1)),
-                        None if horizon < 0 else horizon, tuple(str(p) for p in data["properties"]))
+                        None if horizon < 0 else horizon, tuple(str(p) for p in data["properties"]), provenance)
         if game is not None:
             try:
                 check_against_game(shield, game, f"shield `{path}`")

@@ -16,6 +16,9 @@ offsets past the joint actions). What is checked, in order:
 4. with a game (:func:`check_against_game`): the same variables with the same bounds, the same
    players with the same actions, in the same order.
 
+5. the optional ``provenance`` (scmgc/shield/provenance.py): one JSON text, its fields checked, and
+   the digest it records equal to that of the arrays read (an edited array is refused).
+
 Arrays the format does not name are ignored (a later format may add some).
 """
 
@@ -29,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from scmgc.diagnostics import SpecError
+from scmgc.shield.provenance import PROVENANCE_ARRAY, Provenance, arrays_sha256, parse
 
 #: The most bytes a shield file's arrays may declare (a whole-warehouse shield is a few MB).
 MAX_SHIELD_BYTES = 4 * 2**30
@@ -56,6 +60,8 @@ def read_arrays(path: Path) -> dict[str, np.ndarray]:
                 raise SpecError(f"{where} lacks the array{'s' if len(missing) > 1 else ''} {', '.join(missing)}",
                                 hint="a shield file is what `scmgc shield` writes (docs/refinement.md, Shields)")
             arrays = {name: data[name] for name in ARRAYS}
+            if PROVENANCE_ARRAY in data.files:
+                arrays[PROVENANCE_ARRAY] = data[PROVENANCE_ARRAY]
     except SpecError:
         raise
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error, MemoryError) as err:
@@ -64,7 +70,20 @@ def read_arrays(path: Path) -> dict[str, np.ndarray]:
     for name, (kind, ndim) in ARRAYS.items():
         _check_kind(where, name, arrays[name], kind, ndim)
     _check_consistency(where, arrays)
+    if PROVENANCE_ARRAY in arrays:
+        _check_kind(where, PROVENANCE_ARRAY, arrays[PROVENANCE_ARRAY], "text", 0)
     return arrays
+
+
+def read_provenance(arrays: dict[str, np.ndarray], where: str) -> Provenance | None:
+    """The file's provenance (None when it has none), checked against the arrays it describes."""
+    if PROVENANCE_ARRAY not in arrays:
+        return None
+    prov = parse(str(arrays[PROVENANCE_ARRAY]), where)
+    if prov.arrays_sha256 != arrays_sha256(arrays, ARRAYS):
+        raise SpecError(f"{where}: its arrays do not have the sha256 its provenance records (an array was edited "
+                        f"after the file was written)", hint="write it again with `scmgc shield SPEC -o FILE`")
+    return prov
 
 
 def _first_line(err: BaseException) -> str:
