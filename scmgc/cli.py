@@ -117,6 +117,12 @@ def with_verbosity(fn: Callable) -> Callable:
     return wrapper
 
 
+shield_file_option = click.option(
+    "--shield-file", type=click.Path(dir_okay=False, exists=True, path_type=Path), default=None, metavar="FILE",
+    help="A full-model shield `scmgc shield SPEC -o FILE` wrote, used instead of building one; refused when it "
+         "was built from another spec, other defines or another game (docs/shields.md).")
+
+
 timeout_option = click.option("--timeout", type=float, default=None, metavar="SECONDS",
                               help=f"Give up after SECONDS of wall-clock time (exit status {EXIT_TIMEOUT}).")
 
@@ -328,10 +334,11 @@ def convert_cmd(spec: Path, output: Path | None) -> None:
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("runs"), show_default=True)
 @click.option("--resume", type=click.Path(file_okay=False, exists=True, path_type=Path), default=None,
               help="Continue the run in this folder from its latest checkpoint.")
+@shield_file_option
 @reports_spec_errors
 @with_verbosity
 def train_cmd(spec, algo, env, shield, shield_kind, steps, seeds, num_envs, verify_every, eval_every, eval_episodes,
-              config_file, out, resume) -> None:
+              config_file, out, resume, shield_file) -> None:
     """Train SCPO or a baseline on SPEC's env (docs/training.md)."""
     from scmgc.train.command import run_train
 
@@ -342,7 +349,7 @@ def train_cmd(spec, algo, env, shield, shield_kind, steps, seeds, num_envs, veri
     overrides = {"steps": steps, "seeds": seed_list, "num_envs": num_envs, "verify_every": verify_every,
                  "eval_every": eval_every, "eval_episodes": eval_episodes,
                  "shield": None if shield is None else shield == "on", "shield_kind": shield_kind}
-    sys.exit(run_train(spec, algo, env, config_file, out, resume, overrides, click.echo))
+    sys.exit(run_train(spec, algo, env, config_file, out, resume, overrides, click.echo, shield_file))
 
 
 @main.command("verify-policy")
@@ -350,9 +357,10 @@ def train_cmd(spec, algo, env, shield, shield_kind, steps, seeds, num_envs, veri
 @click.option("--checkpoint", "updates", type=int, default=None, help="The checkpoint after K updates (default: latest).")
 @click.option("--episodes", type=COUNT, default=1000, show_default=True, help="Episodes of statistical model checking.")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+@shield_file_option
 @reports_spec_errors
 @with_verbosity
-def verify_policy_cmd(run: Path, updates: int | None, episodes: int, as_json: bool) -> None:
+def verify_policy_cmd(run: Path, updates: int | None, episodes: int, as_json: bool, shield_file: Path | None) -> None:
     """Verify a trained policy (Algorithm 1, line 14): the induced chain on the model env, SMC on any env."""
     import json
 
@@ -360,7 +368,7 @@ def verify_policy_cmd(run: Path, updates: int | None, episodes: int, as_json: bo
     from scmgc.train.verify_policy import format_checks, report_json
 
     note = (lambda line: None) if verbosity() == "quiet" else (lambda line: click.echo(line, err=True))
-    k, checks, path = verify_run(run, updates, episodes, note)
+    k, checks, path = verify_run(run, updates, episodes, note, shield_file)
     click.echo(json.dumps(report_json(checks), indent=2) if as_json else f"policy after update {k}:\n{format_checks(checks)}")
     note(f"wrote {path}")
 
@@ -484,14 +492,15 @@ def report_cmd(runs, outdir, checkpoints) -> None:
 @click.option("--gif", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write an animation.")
 @click.option("--env", "env_kind", type=click.Choice(("warehouse", "model")), default=None,
               help="Env kind (default: the one the run was trained on; for the random policy, the spec's default).")
+@shield_file_option
 @reports_spec_errors
 @with_verbosity
-def simulate_cmd(spec, policy_run, steps, seed, shield, table, gif, env_kind) -> None:
+def simulate_cmd(spec, policy_run, steps, seed, shield, table, gif, env_kind, shield_file) -> None:
     """The robots' states per step under a learned or random policy (the paper's Figures 5 and 7)."""
     from scmgc.experiments.simulate import run_simulate
 
     click.echo(run_simulate(spec, policy_run, steps, seed, None if shield is None else shield == "on", table, gif,
-                            env_kind))
+                            env_kind, shield_file))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -305,6 +305,11 @@ def test_damaged_checkpoints_are_one_line_errors(work, damage):
     (lambda m: {**m, "spec": 3}, "field `spec` is 3, not a string"),
     (lambda m: {**m, "env": "../warehouse"}, "field `env` is '../warehouse', not one of model, warehouse"),
     (lambda m: {**m, "config": {**m["config"], "shield": "maybe"}}, "field `config`: `shield` of `train iac`"),
+    (lambda m: {**m, "shield": "shield.npz"}, "field `shield` is 'shield.npz', not a `kind`, a `file` and a `sha256`"),
+    (lambda m: {**m, "shield": {"kind": "trusted", "file": None, "sha256": None}}, "field `shield.kind` is 'trusted'"),
+    (lambda m: {**m, "shield": {"kind": "full", "file": "/etc/passwd", "sha256": None}},
+     "field `shield.sha256` is missing, not 64 lowercase hex digits"),
+    (lambda m: {**m, "shield": {"kind": "full", "file": 7, "sha256": "0" * 64}}, "field `shield.file` is 7"),
 ])
 def test_bad_run_json_is_named(work, edit, message):
     root, run = work

@@ -62,15 +62,16 @@ class Trajectory:
 
 
 def simulate(spec: Path, actors: JointPolicy, steps: int, seed: int, shield: bool,
-             env_kind: str = "model") -> Trajectory:
-    """``steps`` steps of one copy of ``spec``'s ``env_kind`` env under ``actors``."""
+             env_kind: str = "model", guard=None) -> Trajectory:
+    """``steps`` steps of one copy of ``spec``'s ``env_kind`` env under ``actors`` (shielded by
+    ``guard`` when given, else by a shield built here)."""
     from scmgc.models import load
     from scmgc.train.collector import Collector, build_env, cost_info
 
     game = load(spec)
     costs = cost_info(game).names
     names = [v.name for v in game.all_variables()]
-    env = build_env(spec, env_kind, 1, shield, max_steps=steps + 1, game=game)
+    env = build_env(spec, env_kind, 1, shield, max_steps=steps + 1, game=game, guard=guard)
     base = _base(env)
     draws = env_kind == "warehouse"
     collector = Collector(env, len(costs), seed)
@@ -195,12 +196,22 @@ def write_gif(trajectory: Trajectory, path: Path, ms_per_frame: int = 300) -> in
 
 
 def run_simulate(spec: Path, policy_run: Path | None, steps: int, seed: int, shield: bool | None,
-                 table: Path | None, gif: Path | None, env_kind: str | None = None) -> str:
-    """The command: simulate, write the CSV/GIF asked for, return the table (and what was written)."""
+                 table: Path | None, gif: Path | None, env_kind: str | None = None,
+                 shield_file: Path | None = None) -> str:
+    """The command: simulate, write the CSV/GIF asked for, return the table (and what was written).
+    ``shield_file`` (a file ``scmgc shield`` wrote) shields the actions instead of a shield built
+    here; a policy's run otherwise reuses the shield file it recorded (scmgc/train/run_shield.py)."""
+    from scmgc.models import load
+    from scmgc.train import run_shield
     from scmgc.train.trainer import set_threads
 
     if steps < 1:
         raise SpecError(f"--steps must be at least 1, not {steps}")
+    if shield_file is not None and shield is False:
+        raise SpecError(f"--shield-file `{shield_file}` shields the actions; it cannot be given with --shield off",
+                        hint="leave out one of --shield off and --shield-file")
+    notes: list[str] = []
+    guard = None
     set_threads()  # one torch thread, as training: the nets are small
     if policy_run is not None:
         from scmgc.train.run_folder import read_run
@@ -214,18 +225,22 @@ def run_simulate(spec: Path, policy_run: Path | None, steps: int, seed: int, shi
             raise SpecError(f"run `{policy_run}` was trained on the {meta.env} env, not the {env_kind} env",
                             hint=f"leave --env out, or pass --env {meta.env}: a policy reads its own env's observations")
         env_kind = meta.env
-        shield = meta.shield if shield is None else shield
+        shield = (meta.shield or shield_file is not None) if shield is None else shield
         actors = load_actors(policy_run, meta)
         who = f"policy of {policy_run} ({meta.algo})"
+        if shield:
+            guard = run_shield.for_run(meta, Path(spec), load(Path(spec)), shield_file, notes.append)
     else:
         from scmgc.train.command import default_env
 
         env_kind = env_kind or default_env(Path(spec))
-        actors, shield, who = RandomActors(), bool(shield), "random policy"
-    trajectory = simulate(Path(spec), actors, steps, seed, shield, env_kind)
+        actors, shield, who = RandomActors(), bool(shield) or shield_file is not None, "random policy"
+        if shield_file is not None:
+            guard = run_shield.load_file(shield_file, Path(spec), load(Path(spec)))
+    trajectory = simulate(Path(spec), actors, steps, seed, shield, env_kind, guard)
     rows = trajectory.rows
     n_hits = sum(1 for r in rows if r[COLLISION])
-    lines = [f"{spec}: {steps} steps of the {who} on the {env_kind} env, seed {seed}, "
+    lines = notes + [f"{spec}: {steps} steps of the {who} on the {env_kind} env, seed {seed}, "
              f"shield {'on' if shield else 'off'}: {n_hits} collision step(s)", table_text(rows)]
     if table is not None:
         write_csv(rows, table)

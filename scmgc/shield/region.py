@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from scmgc.progress import report, watching
 from scmgc.shield.cancellation import Realisations, realised
 from scmgc.verify.explore import ExploredGame
 
@@ -43,6 +44,8 @@ def safe_region(explored: ExploredGame, bad: np.ndarray, horizon: int | None = N
         ok = realised(_choices_inside(explored, region), realisations)
         new = region & _any_per_state(explored, ok)
         steps += 1
+        if watching():  # the fixpoint of a large model takes minutes: say how far it has got
+            report("shield region", states=int(new.sum()), iterations=steps)
         previous, region = region, new
         if np.array_equal(new, previous):
             break

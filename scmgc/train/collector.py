@@ -51,16 +51,17 @@ def cost_info(game, overrides: dict[str, float] | None = None) -> CostInfo:
 
 
 def build_env(spec: Path, kind: str, num_envs: int, shield: bool, max_steps: int, game=None,
-              shield_kind: str = "auto"):
-    """The vector env of ``spec`` (``kind`` model or warehouse), wrapped in its shield when asked
-    (``shield_kind``: see :data:`scmgc.shield.SHIELD_KINDS`)."""
+              shield_kind: str = "auto", guard=None):
+    """The vector env of ``spec`` (``kind`` model or warehouse), wrapped in its shield when asked:
+    ``guard`` when given (a shield built or loaded before, scmgc/train/run_shield.py), else one of
+    ``shield_kind`` (see :data:`scmgc.shield.SHIELD_KINDS`) built here."""
     from scmgc.envs import ShieldedVector, make_env
 
-    if shield:  # first: a refused online shield should not wait for the env to be built
+    if shield and guard is None:  # first: a refused online shield should not wait for the env to be built
         from scmgc.models import load
-        from scmgc.shield import shield_of_kind
+        from scmgc.train.run_shield import build
 
-        guard = shield_of_kind(game if game is not None else load(spec), shield_kind)
+        guard = build(spec, game if game is not None else load(spec), shield_kind)
     env = make_env(spec, kind, num_envs, max_steps=max_steps)
     return ShieldedVector(env, guard) if shield else env
 

@@ -48,13 +48,18 @@ def resolve_config(spec: Path, algo: str, config_file: Path | None, overrides: d
 
 
 def run_train(spec: Path | None, algo: str, env: str | None, config_file: Path | None, out: Path,
-              resume: Path | None, overrides: dict[str, Any], echo: Callable[[str], None]) -> int:
-    """Train (or resume) and print one result line per run; returns the exit status (130: interrupted)."""
+              resume: Path | None, overrides: dict[str, Any], echo: Callable[[str], None],
+              shield_file: Path | None = None) -> int:
+    """Train (or resume) and print one result line per run; returns the exit status (130: interrupted).
+    ``shield_file``: a shield ``scmgc shield`` wrote, used instead of building one (every seed)."""
     from scmgc.train.trainer import Trainer, set_threads
 
     set_threads()
     shown = _progress()
     if resume is not None:
+        if shield_file is not None:
+            raise SpecError("--resume continues a run with the shield it recorded; --shield-file cannot be given "
+                            "with it", hint="leave --shield-file out: the run's file is reused while it is unchanged")
         trainer = _resumed(resume, spec, config_file, {**overrides, "env": env}, shown)
         echo(trainer.spec_choice.describe())
         results = [trainer.train()]
@@ -62,10 +67,18 @@ def run_train(spec: Path | None, algo: str, env: str | None, config_file: Path |
         if spec is None or not spec.exists():
             raise SpecError(f"spec file `{spec}` does not exist" if spec else "train needs a SPEC (or --resume RUN)")
         kind = env or default_env(spec)
+        if shield_file is not None and overrides.get("shield") is None:  # a shield file shields any algorithm
+            overrides = {**overrides, "shield": True}
         cfg = resolve_config(spec, algo, config_file, overrides, kind)
-        results = []
+        results, shielded = [], None
+        if cfg.shield:  # once for every seed, before any run folder exists
+            from scmgc.models import load
+            from scmgc.train.run_shield import for_training
+
+            shielded = for_training(spec, load(spec), cfg.shield_kind, shield_file)
         for seed in cfg.seeds:
-            results.append(Trainer.create(spec, algo, cfg, seed, out, kind, **shown).train())
+            results.append(Trainer.create(spec, algo, cfg, seed, out, kind, shield_file=shield_file,
+                                          shielded=shielded, **shown).train())
             if results[-1].interrupted:
                 break
     for r in results:
@@ -115,10 +128,12 @@ def _resumed(run: Path, spec: Path | None, config_file: Path | None, overrides: 
 
 
 def verify_run(run: Path, updates: int | None = None, episodes: int = 1000,
-               echo: Callable[[str], None] | None = None) -> tuple[int, list, Path]:
-    """``scmgc verify-policy RUN [--checkpoint K]``: the policy of checkpoint K (default: the
-    latest) verified; the report is written to ``RUN/verify/update_K.json`` and ``RUN/verify.log``.
-    ``echo`` is told which spec was used (the original, or the run's copy and why)."""
+               echo: Callable[[str], None] | None = None, shield_file: Path | None = None) -> tuple[int, list, Path]:
+    """``scmgc verify-policy RUN [--checkpoint K] [--shield-file FILE]``: the policy of checkpoint K
+    (default: the latest) verified, shielded as the run was (FILE, else the run's recorded shield
+    file, else one built again); the report is written to ``RUN/verify/update_K.json`` and
+    ``RUN/verify.log``. ``echo`` is told which spec was used (the original, or the run's copy and
+    why) and why a shield is built again."""
     from scmgc.train.saved_policy import load_policy
     from scmgc.train.trainer import set_threads
     from scmgc.train.verify_policy import format_checks, verify_saved, write_report
@@ -127,7 +142,7 @@ def verify_run(run: Path, updates: int | None = None, episodes: int = 1000,
     policy = load_policy(run, updates)
     if echo is not None:
         echo(policy.spec_choice.describe())
-    checks = verify_saved(policy, episodes)
+    checks = verify_saved(policy, episodes, shield_file, echo)
     path = write_report(run, policy.updates, checks)
     with (Path(run) / "verify.log").open("a") as log:
         log.write(f"update {policy.updates}\n{format_checks(checks)}\n")

@@ -90,6 +90,8 @@ class RunMeta:
     spec_files: tuple[tuple[str, str], ...] = ()
     versions: Mapping[str, str] = dataclasses.field(default_factory=dict)
     command: tuple[str, ...] = ()
+    #: The shield the run trained with (None: unshielded, or a run from before it was recorded).
+    shield_used: "ShieldUsed | None" = None
 
     @property
     def path(self) -> Path:
@@ -110,12 +112,55 @@ class RunMeta:
 
     def provenance(self) -> dict[str, Any]:
         """The fields that say where the run came from, as :func:`write_run` takes them."""
-        return {"spec_files": self.spec_files, "versions": self.versions, "command": self.command}
+        return {"spec_files": self.spec_files, "versions": self.versions, "command": self.command,
+                "shield_used": self.shield_used}
+
+
+@dataclass(frozen=True)
+class ShieldUsed:
+    """run.json's ``shield``: the kind of shield the run trained with (``online`` or ``full``) and
+    where it came from: the file given with ``--shield-file`` (its absolute path and sha256), or
+    built at the run's start (``file`` None). :mod:`scmgc.train.run_shield` reads it."""
+
+    kind: str
+    file: str | None = None
+    sha256: str | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        return {"kind": self.kind, "file": self.file, "sha256": self.sha256}
+
+    def describe(self) -> str:
+        return f"{self.kind} shield " + (f"from `{self.file}`" if self.file else "built at the run's start")
+
+
+SHIELD_USED_KINDS = ("online", "full")
+
+
+def _shield_used(path: Path, value: Any) -> ShieldUsed | None:
+    """``shield``: absent or null, or ``{"kind": online|full, "file": path|null, "sha256": hex|null}``
+    (a file and its sha256 together, or neither)."""
+    if value is None:
+        return None
+    if not isinstance(value, dict) or set(value) != {"kind", "file", "sha256"}:
+        raise _bad(path, f"field `shield` is {_shown(value)}, not a `kind`, a `file` and a `sha256`")
+    if value["kind"] not in SHIELD_USED_KINDS:
+        raise _bad(path, f"field `shield.kind` is {_shown(value['kind'])}, not one of {', '.join(SHIELD_USED_KINDS)}")
+    file, digest = value["file"], value["sha256"]
+    if file is None and digest is None:
+        return ShieldUsed(value["kind"])
+    if not isinstance(file, str) or not 0 < len(file) <= 4096 or "\x00" in file:
+        raise _bad(path, f"field `shield.file` is {_shown(file)}, not a file's path or null")
+    if not isinstance(digest, str) or not SHA256.fullmatch(digest):
+        raise _bad(path, f"field `shield.sha256` is {_shown(digest)}, not 64 lowercase hex digits")
+    return ShieldUsed(value["kind"], file, digest)
 
 
 def write_run(folder: Path, spec: str, algo: str, env: str, seed: int, config: Mapping[str, Any],
-              spec_files=(), versions: Mapping[str, str] | None = None, command=()) -> Path:
+              spec_files=(), versions: Mapping[str, str] | None = None, command=(),
+              shield_used: ShieldUsed | None = None) -> Path:
     data: dict[str, Any] = {"spec": str(spec), "algo": algo, "env": env, "seed": seed, "config": dict(config)}
+    if shield_used is not None:
+        data["shield"] = shield_used.to_json()
     if spec_files:
         data["spec_files"] = [{"path": name, "sha256": digest} for name, digest in spec_files]
     if versions:
@@ -154,7 +199,7 @@ def read_run(folder: Path) -> RunMeta:
         raise _bad(path, f"field `seed` is {_shown(seed)}, not an integer from 0 to 2**63 - 1")
     return RunMeta(folder, data["spec"], data["algo"], data["env"], seed, data["config"],
                    _spec_files(path, data.get("spec_files")), _versions(path, data.get("versions")),
-                   _command(path, data.get("command")))
+                   _command(path, data.get("command")), _shield_used(path, data.get("shield")))
 
 
 #: A file of the run's spec copy: ``spec/`` then folder names and a file name, none `.` or `..`.

@@ -21,6 +21,7 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
+from scmgc.diagnostics import SpecError
 from scmgc.train import evaluation, registry, run_folder, run_spec
 from scmgc.train.collector import Collector, CostInfo, build_env, check_episodes, cost_info
 from scmgc.train.episode_window import EpisodeWindow
@@ -92,9 +93,10 @@ class Trainer:
 
     def __init__(self, spec: Path, algo: str, cfg: CommonConfig, seed: int, run: Path, env_kind: str = "model",
                  echo: Callable[[str], None] | None = None, progress_bar: bool = False,
-                 log_every: int | None = None):
+                 log_every: int | None = None, guard=None):
         """``log_every``: a progress.csv row every this many env steps (0: one per update; None:
-        :data:`LOG_EVERY_STEPS`)."""
+        :data:`LOG_EVERY_STEPS`); ``guard``: the shield, built or loaded before (None: built here
+        when ``cfg.shield``)."""
         from scmgc.models import load
 
         self.spec, self.algo, self.cfg, self.seed, self.run = Path(spec), algo, cfg, int(seed), Path(run)
@@ -103,7 +105,7 @@ class Trainer:
         self.game = game = load(self.spec)
         self.costs: CostInfo = cost_info(game, dict(cfg.cost_limit))
         torch.manual_seed(self.seed)
-        env = build_env(self.spec, env_kind, cfg.num_envs, cfg.shield, cfg.max_steps, game, cfg.shield_kind)
+        env = build_env(self.spec, env_kind, cfg.num_envs, cfg.shield, cfg.max_steps, game, cfg.shield_kind, guard)
         self.collector = Collector(env, len(self.costs.names), self.seed)
         self.algorithm: TrainingAlgorithm = registry.lookup(algo).algorithm_class()(cfg, self.collector, self.costs)
         self.updates = 0
@@ -119,9 +121,22 @@ class Trainer:
 
     @classmethod
     def create(cls, spec: Path, algo: str, cfg: CommonConfig, seed: int, out: Path, env_kind: str = "model",
-               command: list[str] | None = None, **kw) -> "Trainer":
+               command: list[str] | None = None, shield_file: Path | None = None, shielded=None,
+               **kw) -> "Trainer":
         """A new run folder ``out/<spec>-<algo>-s<seed>`` (numbered when it exists), holding a copy
-        of the spec; run.json records ``command`` (default: this process's command line)."""
+        of the spec; run.json records ``command`` (default: this process's command line) and the
+        shield: ``shielded`` (a ``(shield, ShieldUsed)`` pair made before, e.g. once for several
+        seeds), else read from ``shield_file`` or built (:func:`scmgc.train.run_shield.for_training`).
+        The shield comes first, so a Ctrl-C while it is built leaves no run folder behind."""
+        guard, used = None, None
+        if cfg.shield:
+            from scmgc.models import load
+            from scmgc.train.run_shield import for_training
+
+            guard, used = shielded or for_training(Path(spec), load(Path(spec)), cfg.shield_kind, shield_file)
+        elif shield_file is not None:
+            raise SpecError(f"--shield-file `{shield_file}` was given, but the run is not shielded",
+                            hint="leave out one of --shield off and --shield-file")
         base = Path(out) / f"{Path(spec).stem}-{algo}-s{seed}"
         run, n = base, 1
         while run.exists():
@@ -129,9 +144,9 @@ class Trainer:
         run.mkdir(parents=True)
         spec_files = run_spec.copy_spec(run, spec)
         run_folder.write_run(run, str(Path(spec).resolve()), algo, env_kind, seed, to_plain(cfg), spec_files,
-                             versions(), command or [Path(sys.argv[0]).name, *sys.argv[1:]])
+                             versions(), command or [Path(sys.argv[0]).name, *sys.argv[1:]], used)
         run_folder.write_config_yaml(run, render_yaml(algo, cfg, f"scmgc train {spec} --algo {algo} (seed {seed})"))
-        return cls(spec, algo, cfg, seed, run, env_kind, **kw)
+        return cls(spec, algo, cfg, seed, run, env_kind, guard=guard, **kw)
 
     @classmethod
     def from_run(cls, run: Path, updates: int | None = None, meta: run_folder.RunMeta | None = None,
@@ -145,6 +160,11 @@ class Trainer:
             cfg = replace(cfg, steps=steps)
         choice = run_spec.spec_of_run(meta)
         ckpt = run_folder.read_checkpoint(run, updates)
+        if cfg.shield and "guard" not in kw:  # the recorded shield file, while it is there and unchanged
+            from scmgc.models import load
+            from scmgc.train.run_shield import for_run
+
+            kw["guard"] = for_run(meta, choice.path, load(choice.path), note=kw.get("echo"))
         trainer = cls(choice.path, meta.algo, cfg, meta.seed, Path(run), meta.env, **kw)
         trainer.spec_choice = choice
         trainer.restore(ckpt)

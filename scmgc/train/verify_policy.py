@@ -241,13 +241,15 @@ def write_report(run: Path, updates: int, checks: list[PolicyCheck]) -> Path:
 
 
 def verify(spec: Path, env_kind: str, cfg, seed: int, game: Game, actors: JointPolicy, encoder: ObsEncoder,
-           episodes: int = 1000) -> list[PolicyCheck]:
+           episodes: int = 1000, guard=None) -> list[PolicyCheck]:
     """Verify a joint policy trained on ``spec``'s ``env_kind`` env with config ``cfg`` and ``seed``:
     the induced chain on the model env, and SMC on a fresh copy of the env (both envs, shielded as
-    the run was), so a training run's own env and random streams are untouched."""
+    the run was, by ``guard`` when given, else by a shield built here), so a training run's own env
+    and random streams are untouched."""
     from scmgc.train.collector import build_env, cost_info
 
-    env = build_env(spec, env_kind, min(cfg.num_envs, episodes), cfg.shield, cfg.max_steps, game, cfg.shield_kind)
+    env = build_env(spec, env_kind, min(cfg.num_envs, episodes), cfg.shield, cfg.max_steps, game, cfg.shield_kind,
+                    guard)
     checks = []
     if env_kind == "model":
         checks += check_induced(game, actors, encoder, cfg.max_steps, getattr(env, "shield", None))
@@ -256,16 +258,28 @@ def verify(spec: Path, env_kind: str, cfg, seed: int, game: Game, actors: JointP
 
 
 def verify_trainer(trainer, episodes: int = 1000) -> list[PolicyCheck]:
-    """Verify a trainer's current joint policy (Algorithm 1, line 14, during training)."""
+    """Verify a trainer's current joint policy (Algorithm 1, line 14, during training), shielded by
+    the training env's own shield (not built again)."""
     return verify(trainer.spec, trainer.env_kind, trainer.cfg, trainer.seed, trainer.game,
-                  trainer.algorithm.actors, trainer.collector.encoder, episodes)
+                  trainer.algorithm.actors, trainer.collector.encoder, episodes,
+                  getattr(trainer.collector.env, "shield", None))
 
 
-def verify_saved(policy, episodes: int = 1000) -> list[PolicyCheck]:
-    """Verify a policy read by :func:`scmgc.train.saved_policy.load_policy` (``scmgc verify-policy``)."""
-    meta = policy.meta
-    return verify(policy.spec_choice.path, meta.env, policy.config, meta.seed, policy.game, policy.actors, policy.encoder,
-                  episodes)
+def verify_saved(policy, episodes: int = 1000, shield_file: Path | None = None,
+                 note=None) -> list[PolicyCheck]:
+    """Verify a policy read by :func:`scmgc.train.saved_policy.load_policy` (``scmgc verify-policy``),
+    shielded as its run was: by ``shield_file``, else the run's recorded file or a shield built
+    again (:func:`scmgc.train.run_shield.for_run`; ``note`` is told why it is built)."""
+    from scmgc.train.run_shield import for_run
+
+    meta, spec = policy.meta, policy.spec_choice.path
+    guard = None
+    if policy.config.shield:
+        guard = for_run(meta, spec, policy.game, shield_file, note)
+    elif shield_file is not None:
+        raise SpecError(f"--shield-file `{shield_file}` was given, but run `{meta.folder}` trained unshielded",
+                        hint="leave --shield-file out: the policy is verified as it was trained")
+    return verify(spec, meta.env, policy.config, meta.seed, policy.game, policy.actors, policy.encoder, episodes, guard)
 
 
 def format_checks(checks: list[PolicyCheck]) -> str:
