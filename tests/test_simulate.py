@@ -75,6 +75,37 @@ def test_warehouse_gif_frames_are_the_envs_render(tmp_path):
     assert np.mean(np.all(np.abs(first.astype(int) - floor) <= 8, axis=-1)) > 0.3
 
 
+def _dark_pixels(frame: np.ndarray, x: int, y: int) -> int:
+    """Dark pixels (text, a heading tick) in cell (x, y) of a GIF frame (title line cut off, render() enlarged 2x)."""
+    from scmgc.envs.warehouse.render import CELL
+
+    side, x, y = 2 * CELL, int(x), int(y)
+    block = frame[18 + y * side:18 + (y + 1) * side, x * side:(x + 1) * side].astype(int)
+    return int((block.sum(axis=-1) < 300).sum())
+
+
+def test_warehouse_gif_labels_each_robot_and_draws_no_heading_tick_under_absolute(tmp_path):
+    gif = tmp_path / "run.gif"
+    _, rows = simulate(tmp_path, "--steps", "1", "--gif", str(gif), env="warehouse")
+    first = np.asarray(Image.open(gif).convert("RGB"))
+    robots = {cell(rows[0], r) for r in ("r1", "r2")}
+    assert robots == {(0, 1), (4, 1)}
+    for x, y in robots:  # the name's letters are the only black in a robot's cell: no heading tick
+        assert _dark_pixels(first, x, y) > 10
+    assert _dark_pixels(first, 2, 1) == 0  # an empty corridor cell: nothing written
+
+
+@pytest.mark.parametrize("spec, ticks", [(CORRIDOR, False), (ROOT / "specs" / "rware-tiny-2ag.scmg", True)])
+def test_the_heading_tick_is_drawn_only_under_heading_kinematics(spec, ticks):
+    from scmgc.envs.warehouse import WarehouseVectorEnv
+    from scmgc.envs.warehouse.render import COLOURS
+
+    env = WarehouseVectorEnv(spec, 1)
+    env.reset(seed=0)
+    picture = env.render()
+    assert bool(np.all(picture == COLOURS["heading"], axis=-1).any()) == ticks
+
+
 def test_same_seed_same_trajectory(tmp_path):
     assert simulate(tmp_path, "--steps", "40", "--seed", "3")[1] == simulate(tmp_path, "--steps", "40", "--seed", "3")[1]
 

@@ -5,9 +5,10 @@ as a GIF with one frame per state (the initial state, then one per step).
 A policy runs on the env it was trained on (``RUN/run.json``); a random policy on the spec's
 default env (the warehouse env for a spec with a warehouse layer), or the one ``env`` names. On the
 warehouse env a frame is its ``render()`` (rware's picture: shelves, requested shelves, goals,
-robots with their headings) under a title line. The model env's ``render()`` is text, so there a
+robots with their headings under heading kinematics) under a title line, each robot labelled with
+its name. The model env's ``render()`` is text, so there a
 frame is drawn here: the grid with each robot at its ``<robot>_x``/``<robot>_y`` (a filled marker
-when it carries a shelf), and the state's text below; specs whose variables have no such
+when it carries a shelf, its name above it), and the state's text below; specs whose variables have no such
 coordinates get the text alone.
 """
 
@@ -146,6 +147,8 @@ def frames(rows: list[dict]):
             carrying = any(bool(row[v]) for v in row if v.startswith(n) and ("shelf" in v or "carr" in v or "load" in v))
             ax.scatter([row[f"{n}_x"]], [row[f"{n}_y"]], s=300, color=f"C{k}",
                        facecolors=f"C{k}" if carrying else "none", linewidths=2, label=n)
+            ax.annotate(n, (row[f"{n}_x"], row[f"{n}_y"]), xytext=(0, 12), textcoords="offset points",
+                        ha="center", fontsize=8, color=f"C{k}")
         ax.set_xlim(min(xs) - 0.5, max(xs) + 0.5)
         ax.set_ylim(max(ys) + 0.5, min(ys) - 0.5)  # row 0 at the top, as in the layout
         ax.set_aspect("equal")
@@ -168,17 +171,24 @@ def _wrap(text: str, width: int) -> list[str]:
 
 
 def rendered_frames(rows: list[dict], pictures: list[np.ndarray], scale: int = 2):
-    """The env's own pictures, enlarged ``scale`` times, each under a title line (step, collision)."""
-    from PIL import Image, ImageDraw
+    """The env's own pictures, enlarged ``scale`` times, each under a title line (step, collision),
+    each robot labelled with its name in its cell (at the row's ``<robot>_x``/``<robot>_y``)."""
+    from PIL import Image, ImageDraw, ImageFont
 
+    from scmgc.envs.warehouse.render import CELL
+
+    font = ImageFont.load_default(size=7 * scale)  # a third of a cell: a name beside the robot's square
     out = []
     for row, picture in zip(rows, pictures):
         img = Image.fromarray(picture).resize((picture.shape[1] * scale, picture.shape[0] * scale), Image.NEAREST)
         frame = Image.new("RGB", (img.width, img.height + TITLE_HEIGHT), "white")
         frame.paste(img, (0, TITLE_HEIGHT))
         hit = bool(row[COLLISION])
-        ImageDraw.Draw(frame).text((4, 4), f"step {row['step']}" + ("  COLLISION" if hit else ""),
-                                   fill="red" if hit else "black")
+        draw = ImageDraw.Draw(frame)
+        draw.text((4, 4), f"step {row['step']}" + ("  COLLISION" if hit else ""), fill="red" if hit else "black")
+        for name in robots(row):
+            left, top = int(row[f"{name}_x"]) * CELL * scale, TITLE_HEIGHT + int(row[f"{name}_y"]) * CELL * scale
+            draw.text((left + 2 * scale, top + scale), name, fill="black", font=font)
         out.append(frame)
     return out
 

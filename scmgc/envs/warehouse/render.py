@@ -1,5 +1,6 @@
 """``render()``: a picture of one copy as an RGB array (shelves, requested shelves, goals, robots
-with their heading and load), drawn with numpy alone."""
+with their load and, under heading kinematics, their heading), drawn with numpy alone; robots are
+labelled with their names where the picture is framed (``scmgc simulate --gif``)."""
 
 from __future__ import annotations
 
@@ -34,6 +35,8 @@ def render_rgb(t: Tables, s: State, b: int = 0) -> np.ndarray:
         fill(cell, "requested" if k in requested else "shelf", 2)
     for i, cell in enumerate(s.pos[b]):
         fill(cell, "loaded" if s.load[b, i] > 0 else "robot", 6)
+        if t.kinematics != "heading":  # absolute moves have no heading: a tick would point up, meaning nothing
+            continue
         y, x = divmod(int(cell), t.width)
         cy, cx = y * CELL + CELL // 2, x * CELL + CELL // 2
         dy, dx = ((-1, 0), (1, 0), (0, -1), (0, 1))[int(s.heading[b, i])]
