@@ -378,22 +378,25 @@ def verify_policy_cmd(run: Path, updates: int | None, episodes: int, as_json: bo
 @click.argument("spec", type=click.Path(dir_okay=False, path_type=Path), required=False)
 @click.option("-o", "--output", "outdir", type=click.Path(file_okay=False, path_type=Path), default=Path("out"),
               show_default=True)
+@click.option("--train-steps", type=COUNT, default=None, metavar="N",
+              help="Env steps of the closing SCPO run (default 262,144; 0 skips it).")
 @define_option
 @reports_spec_errors
 @with_verbosity
-def pipeline_cmd(spec: Path | None, outdir: Path, defines: tuple[str, ...]) -> None:
+def pipeline_cmd(spec: Path | None, outdir: Path, train_steps: int | None, defines: tuple[str, ...]) -> None:
     """The main job on SPEC (default: the bundled paper case study, specs/paper-warehouse.scmg):
     compile it for every model type it declares (OUTDIR/<model type>/), check its properties,
     refine it until its safety properties hold (OUTDIR/refine/), check the refined spec, export
-    its shield (OUTDIR/shield.npz), and train shielded SCPO briefly (262,144 env steps) on the
-    refined spec's env (OUTDIR/train/; not with -D)."""
+    its shield (OUTDIR/shield.npz), and train SCPO briefly (--train-steps, default 262,144 env
+    steps) with that shield on the refined spec's env (OUTDIR/train/; not with -D)."""
     from scmgc import pipeline
     from scmgc.bundled import bundled_spec
 
     spec = spec or bundled_spec()
     if not spec.exists():
         raise SpecError(f"spec file `{spec}` does not exist")
-    sys.exit(pipeline.run_main_job(spec, parse_defines(defines), outdir, click.echo))
+    steps = pipeline.MAIN_JOB_TRAIN_STEPS if train_steps is None else train_steps
+    sys.exit(pipeline.run_main_job(spec, parse_defines(defines), outdir, click.echo, steps))
 
 
 @main.command("fmt")

@@ -95,7 +95,7 @@ def run_main_job(spec: Path, defines: dict[str, str], outdir: Path, echo, train_
     shield = write_shield(refined, outdir / "shield.npz", defines=defines)
     echo(f"\nshield: {shield.summary()}\n  wrote {outdir / 'shield.npz'}")
     if train_steps and not defines:
-        _short_training(refined, outdir / "train", train_steps, echo)
+        _short_training(refined, outdir / "train", train_steps, echo, outdir / "shield.npz")
     return 1 if report.failed else 0
 
 
@@ -128,9 +128,10 @@ def write_shield(spec: str | Path, output: str | Path, horizon: int | None = Non
     return shield
 
 
-def _short_training(spec: Path, outdir: Path, steps: int, echo) -> None:
-    """SCPO with the shield on ``spec``'s default env (the warehouse env for a warehouse spec),
-    one seed: the paper's stage 3 in miniature. Its hard costs are 0 from the first episode."""
+def _short_training(spec: Path, outdir: Path, steps: int, echo, shield_file: Path) -> None:
+    """SCPO with the shield just exported (``shield_file``, not built again) on ``spec``'s default
+    env (the warehouse env for a warehouse spec), one seed: the paper's stage 3 in miniature. Its
+    hard costs are 0 from the first episode."""
     import sys
 
     from scmgc.train.command import default_env, resolve_config
@@ -140,7 +141,8 @@ def _short_training(spec: Path, outdir: Path, steps: int, echo) -> None:
     kind = default_env(spec)
     cfg = resolve_config(spec, "scpo", None, {"steps": steps, "seeds": [0], "shield": True})
     echo(f"\ntrain {spec}: SCPO, shielded, {steps} steps on the {kind} env")
-    r = Trainer.create(spec, "scpo", cfg, 0, outdir, kind, progress_bar=sys.stderr.isatty()).train()
+    r = Trainer.create(spec, "scpo", cfg, 0, outdir, kind, shield_file=shield_file,
+                       progress_bar=sys.stderr.isatty()).train()
     costs = ", ".join(f"{n} {v:.4g}" for n, v in r.mean_costs.items())
     echo(f"  mean episode return {r.mean_return:.4g}, mean episode cost: {costs} ({r.steps_per_second:.0f} steps/s)"
          f"\n  wrote {r.run}")
