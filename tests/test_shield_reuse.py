@@ -141,7 +141,8 @@ def test_a_run_records_its_shield_file_and_its_readers_reuse_it(tmp_path, export
     recorded = json.loads((run / "run.json").read_text())["shield"]
     assert recorded == {"kind": "full", "file": str(path.resolve()),
                         "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
-    for args in (["verify-policy", run, "--episodes", "8"], ["simulate", spec, "--policy", run, "--steps", "3"]):
+    for args in (["verify-policy", run, "--episodes", "8"], ["simulate", spec, "--policy", run, "--steps", "3"],
+                 ["train", "--resume", run, "--steps", "160"]):
         code, out = invoke(*args, "-v")
         assert code == 0 and "building the full shield" not in out, (args, out)
     moved = path.with_name("moved.npz")
