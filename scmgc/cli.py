@@ -118,6 +118,12 @@ def with_verbosity(fn: Callable) -> Callable:
     return wrapper
 
 
+shield_file_option = click.option(
+    "--shield-file", type=click.Path(dir_okay=False, exists=True, path_type=Path), default=None, metavar="FILE",
+    help="A full-model shield `scmgc shield SPEC -o FILE` wrote, used instead of building one; refused when it "
+         "was built from another spec, other defines or another game (docs/shields.md).")
+
+
 timeout_option = click.option("--timeout", type=float, default=None, metavar="SECONDS",
                               help=f"Give up after SECONDS of wall-clock time (exit status {EXIT_TIMEOUT}).")
 
@@ -314,10 +320,11 @@ def convert_cmd(spec: Path, output: Path | None) -> None:
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("runs"), show_default=True)
 @click.option("--resume", type=click.Path(file_okay=False, exists=True, path_type=Path), default=None,
               help="Continue the run in this folder from its latest checkpoint.")
+@shield_file_option
 @reports_spec_errors
 @with_verbosity
 def train_cmd(spec, algo, env, shield, shield_kind, steps, seeds, num_envs, verify_every, eval_every, eval_episodes,
-              config_file, out, resume) -> None:
+              config_file, out, resume, shield_file) -> None:
     """Train SCPO or a baseline on SPEC's env (docs/training.md)."""
     from scmgc.train.command import run_train
 
@@ -328,7 +335,7 @@ def train_cmd(spec, algo, env, shield, shield_kind, steps, seeds, num_envs, veri
     overrides = {"steps": steps, "seeds": seed_list, "num_envs": num_envs, "verify_every": verify_every,
                  "eval_every": eval_every, "eval_episodes": eval_episodes,
                  "shield": None if shield is None else shield == "on", "shield_kind": shield_kind}
-    sys.exit(run_train(spec, algo, env, config_file, out, resume, overrides, click.echo))
+    sys.exit(run_train(spec, algo, env, config_file, out, resume, overrides, click.echo, shield_file))
 
 
 @main.command("verify-policy")
@@ -336,9 +343,10 @@ def train_cmd(spec, algo, env, shield, shield_kind, steps, seeds, num_envs, veri
 @click.option("--checkpoint", "updates", type=int, default=None, help="The checkpoint after K updates (default: latest).")
 @click.option("--episodes", type=COUNT, default=1000, show_default=True, help="Episodes of statistical model checking.")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+@shield_file_option
 @reports_spec_errors
 @with_verbosity
-def verify_policy_cmd(run: Path, updates: int | None, episodes: int, as_json: bool) -> None:
+def verify_policy_cmd(run: Path, updates: int | None, episodes: int, as_json: bool, shield_file: Path | None) -> None:
     """Verify a trained policy (Algorithm 1, line 14): the induced chain on the model env, SMC on any env."""
     import json
 
@@ -346,7 +354,7 @@ def verify_policy_cmd(run: Path, updates: int | None, episodes: int, as_json: bo
     from scmgc.train.verify_policy import format_checks, report_json
 
     note = (lambda line: None) if verbosity() == "quiet" else (lambda line: click.echo(line, err=True))
-    k, checks, path = verify_run(run, updates, episodes, note)
+    k, checks, path = verify_run(run, updates, episodes, note, shield_file)
     click.echo(json.dumps(report_json(checks), indent=2) if as_json else f"policy after update {k}:\n{format_checks(checks)}")
     note(f"wrote {path}")
 
@@ -356,22 +364,25 @@ def verify_policy_cmd(run: Path, updates: int | None, episodes: int, as_json: bo
 @click.argument("spec", type=click.Path(dir_okay=False, path_type=Path), required=False)
 @click.option("-o", "--output", "outdir", type=click.Path(file_okay=False, path_type=Path), default=Path("out"),
               show_default=True)
+@click.option("--train-steps", type=COUNT, default=None, metavar="N",
+              help="Env steps of the closing SCPO run (default 262,144; 0 skips it).")
 @define_option
 @reports_spec_errors
 @with_verbosity
-def pipeline_cmd(spec: Path | None, outdir: Path, defines: tuple[str, ...]) -> None:
+def pipeline_cmd(spec: Path | None, outdir: Path, train_steps: int | None, defines: tuple[str, ...]) -> None:
     """The main job on SPEC (default: the bundled paper case study, specs/paper-warehouse.scmg):
     compile it for every model type it declares (OUTDIR/<model type>/), check its properties,
     refine it until its safety properties hold (OUTDIR/refine/), check the refined spec, export
-    its shield (OUTDIR/shield.npz), and train shielded SCPO briefly (262,144 env steps) on the
-    refined spec's env (OUTDIR/train/; not with -D)."""
+    its shield (OUTDIR/shield.npz), and train SCPO briefly (--train-steps, default 262,144 env
+    steps) with that shield on the refined spec's env (OUTDIR/train/; not with -D)."""
     from scmgc.bundled import bundled_spec
-    from scmgc.commands.main_job import run_main_job
+    from scmgc.commands.main_job import MAIN_JOB_TRAIN_STEPS, run_main_job
 
     spec = spec or bundled_spec()
     if not spec.exists():
         raise SpecError(f"spec file `{spec}` does not exist")
-    sys.exit(run_main_job(spec, parse_defines(defines), outdir, click.echo))
+    steps = MAIN_JOB_TRAIN_STEPS if train_steps is None else train_steps
+    sys.exit(run_main_job(spec, parse_defines(defines), outdir, click.echo, steps))
 
 
 @main.command("fmt")
@@ -468,14 +479,15 @@ def report_cmd(runs, outdir, checkpoints) -> None:
 @click.option("--gif", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write an animation.")
 @click.option("--env", "env_kind", type=click.Choice(("warehouse", "model")), default=None,
               help="Env kind (default: the one the run was trained on; for the random policy, the spec's default).")
+@shield_file_option
 @reports_spec_errors
 @with_verbosity
-def simulate_cmd(spec, policy_run, steps, seed, shield, table, gif, env_kind) -> None:
+def simulate_cmd(spec, policy_run, steps, seed, shield, table, gif, env_kind, shield_file) -> None:
     """The robots' states per step under a learned or random policy (the paper's Figures 5 and 7)."""
     from scmgc.commands.simulate import run_simulate
 
     click.echo(run_simulate(spec, policy_run, steps, seed, None if shield is None else shield == "on", table, gif,
-                            env_kind))
+                            env_kind, shield_file))
 
 
 if __name__ == "__main__":  # pragma: no cover

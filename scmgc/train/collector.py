@@ -57,20 +57,21 @@ def training_game(spec):
 
 
 def build_env(spec, kind: str, num_envs: int, shield: bool, max_steps: int, game=None,
-              shield_kind: str = "auto"):
+              shield_kind: str = "auto", guard=None):
     """The vector env of ``spec`` (a path or a :class:`scmgc.models.LoadedSpec`; ``kind`` model
-    or warehouse), wrapped in its shield when asked (``shield_kind``: see
-    :data:`scmgc.shield.SHIELD_KINDS`). ``game`` (default :func:`training_game`) is the game of
-    both the model env and the shield, so their players agree."""
+    or warehouse), wrapped in its shield when asked: ``guard`` when given (a shield built or
+    loaded before, scmgc/train/run_shield.py), else one of ``shield_kind`` (see
+    :data:`scmgc.shield.SHIELD_KINDS`) built here. ``game`` (default :func:`training_game`) is the
+    game of both the model env and the shield, so their players agree."""
     from scmgc.envs import ShieldedVector, make_env
     from scmgc.models import loaded
 
     spec = loaded(spec)
     game = game if game is not None else training_game(spec)
-    if shield:  # first: a refused online shield should not wait for the env to be built
-        from scmgc.shield import shield_of_kind
+    if shield and guard is None:  # first: a refused online shield should not wait for the env to be built
+        from scmgc.train.run_shield import build
 
-        guard = shield_of_kind(game, shield_kind)
+        guard = build(spec.path, game, shield_kind)
     env = make_env(spec, kind, num_envs, model_type=game.model_type, max_steps=max_steps)
     return ShieldedVector(env, guard) if shield else env
 
