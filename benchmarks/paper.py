@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 from scmgc.experiments.report import write_report  # noqa: E402
 from scmgc.experiments.sweep import plan, sweep  # noqa: E402
 from scmgc.train import run_folder  # noqa: E402
-from scmgc.train.command import verify_run  # noqa: E402
+from scmgc.commands.train import verify_run  # noqa: E402
 from scmgc.train.counts import parse_count  # noqa: E402
 
 ALGOS = "scpo,scpo-noshield,seac,snac,iac,mappo-lag"

@@ -326,7 +326,7 @@ def convert_cmd(spec: Path, output: Path | None) -> None:
 def train_cmd(spec, algo, env, shield, shield_kind, steps, seeds, num_envs, verify_every, eval_every, eval_episodes,
               config_file, out, resume, shield_file) -> None:
     """Train SCPO or a baseline on SPEC's env (docs/training.md)."""
-    from scmgc.train.command import run_train
+    from scmgc.commands.train import run_train
 
     try:
         seed_list = None if seeds is None else [int(s) for s in seeds.split(",")]
@@ -350,7 +350,7 @@ def verify_policy_cmd(run: Path, updates: int | None, episodes: int, as_json: bo
     """Verify a trained policy (Algorithm 1, line 14): the induced chain on the model env, SMC on any env."""
     import json
 
-    from scmgc.train.command import verify_run
+    from scmgc.commands.train import verify_run
     from scmgc.train.verify_policy import format_checks, report_json
 
     note = (lambda line: None) if verbosity() == "quiet" else (lambda line: click.echo(line, err=True))

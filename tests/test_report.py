@@ -86,7 +86,7 @@ def test_report_md_links_tables_and_figures(report):
 
 def test_report_shows_policy_verification_results(runs, tmp_path):
     # the report reads what verify-policy writes: a real verification of the run's policy
-    from scmgc.train.command import verify_run
+    from scmgc.commands.train import verify_run
 
     run = runs / "seac" / "corridor-2ag-seac-s1"
     updates, checks, path = verify_run(run, episodes=64)

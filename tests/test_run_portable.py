@@ -185,7 +185,7 @@ def test_counts_that_are_not_whole_are_refused(args, message):
 @pytest.mark.parametrize("text, steps", [("steps: 4e1\n", 40), ("steps: 0.8e2\n", 80), ("steps: 1_20\n", 120),
                                          ("steps: 5.5e1\n", 55)])
 def test_counts_in_config_files(tmp_path, text, steps):
-    from scmgc.train.command import resolve_config
+    from scmgc.train.resolve import resolve_config
 
     (tmp_path / "c.yaml").write_text(text)
     cfg = resolve_config(ROOT / "examples" / "corridor-2ag.scmg", "iac", tmp_path / "c.yaml", {}, "model")

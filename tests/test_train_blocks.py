@@ -12,7 +12,7 @@ from click.testing import CliRunner
 from scmgc.cli import main
 from scmgc.diagnostics import SpecError
 from scmgc.models import load_spec
-from scmgc.train.command import resolve_config
+from scmgc.train.resolve import resolve_config
 from scmgc.train.registry import names as algorithm_names
 
 HEADER = "scmg s\nmodule m\n  x : [0..1] init 0;\n  [go] x = 0 -> (x' = 1);\nendmodule\nplayer p m endplayer\n"

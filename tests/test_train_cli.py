@@ -1,4 +1,4 @@
-"""`scmgc train` and its errors (scmgc/cli.py, scmgc/train/command.py)."""
+"""`scmgc train` and its errors (scmgc/cli.py, scmgc/commands/train.py)."""
 
 from __future__ import annotations
 

@@ -13,7 +13,7 @@ import torch
 
 from scmgc.train.config import resolve
 from scmgc.train.trainer import Trainer, set_threads
-from scmgc.train.command import verify_run
+from scmgc.commands.train import verify_run
 from scmgc.train.verify_policy import clopper_pearson
 
 ROOT = Path(__file__).resolve().parents[1]

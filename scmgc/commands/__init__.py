@@ -14,8 +14,8 @@ command                   entry point
 ``simulate``              :func:`scmgc.commands.simulate.run_simulate`
 ``sweep``                 :func:`scmgc.commands.sweep.run_sweep`
 ``report``                :func:`scmgc.commands.report.run_report`
-``train``                 :func:`scmgc.train.command.run_train` (moves here next, see docs/architecture.md)
-``verify-policy``         :func:`scmgc.train.command.verify_run` (likewise)
+``train``                 :func:`scmgc.commands.train.run_train`
+``verify-policy``         :func:`scmgc.commands.train.verify_run`
 ``fmt``, ``lsp``,         one call each into their own module: :func:`scmgc.syntax.format_files.format_paths`,
 ``schema``                :func:`scmgc.lsp.server.serve`, :func:`scmgc.syntax.yaml_schema.schema_text`
 ========================  ===================================================================

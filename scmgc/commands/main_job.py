@@ -49,7 +49,7 @@ def _short_training(spec: LoadedSpec, outdir: Path, steps: int, echo, shield_fil
     hard costs are 0 from the first episode."""
     import sys
 
-    from scmgc.train.command import default_env, resolve_config
+    from scmgc.train.resolve import default_env, resolve_config
     from scmgc.train.trainer import Trainer, set_threads
 
     set_threads()

@@ -49,7 +49,7 @@ def run_simulate(spec: Path, policy_run: Path | None, steps: int, seed: int, shi
         if shield:
             guard = run_shield.for_run(meta, source.path, training_game(source), shield_file, notes.append)
     else:
-        from scmgc.train.command import default_env
+        from scmgc.train.resolve import default_env
 
         env_kind = env_kind or default_env(source)
         actors, shield, who = RandomActors(), bool(shield) or shield_file is not None, "random policy"

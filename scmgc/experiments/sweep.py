@@ -119,7 +119,7 @@ def run_status(folder: Path, steps: int | None = None) -> str:
 def execute(run: RunSpec, log_every: int | None = None) -> dict[str, Any]:
     """Train (or resume, or skip) one run; returns its summary plus ``status`` (what was done)."""
     from scmgc.train import trainer as T
-    from scmgc.train.command import default_env, resolve_config
+    from scmgc.train.resolve import default_env, resolve_config
 
     T.set_threads(1)
     rows = {} if log_every is None else {"log_every": log_every}

@@ -27,7 +27,7 @@ def spec_algorithms(spec) -> list[str]:
 def write_config(spec, game: Game, outdir: Path) -> list[Path]:
     """``spec``: a path or a :class:`scmgc.models.LoadedSpec`."""
     from scmgc.models import loaded
-    from scmgc.train.command import default_env
+    from scmgc.train.resolve import default_env
 
     spec = loaded(spec)
     outdir.mkdir(parents=True, exist_ok=True)
