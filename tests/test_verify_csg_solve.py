@@ -17,7 +17,7 @@ from scmgc.ir.expr import LabelRef
 from scmgc.prism_import import parse_properties
 from scmgc.verify import csg_qualitative, explore, topological
 from scmgc.verify.check import check_explored
-from scmgc.verify.matrix_games import SupportCache, batch_values
+from scmgc.verify.matrix_games import SupportCache, batch_values, optimal_strategies
 from scmgc.verify.properties import Evaluator
 from scmgc.verify.solve_mdp import Convergence
 
@@ -48,6 +48,29 @@ def test_batch_values_match_the_reference_lp(shape):
     # the second call starts from the supports the first one found (the warm start)
     nudged = M + rng.random(M.shape) * 1e-4
     assert batch_values(nudged, cache) == pytest.approx([reference_value(A) for A in nudged], rel=1e-9, abs=1e-10)
+
+
+@pytest.mark.parametrize("shape", [(3, 3), (4, 5)])
+def test_optimal_strategies_remember_their_supports(shape, monkeypatch):
+    """``remember``: the first call fills the cache (3 x 3 by trying supports, 4 x 5 by LP), the
+    second, on nudged games, re-solves those supports and calls no LP; both give equilibria."""
+    import scmgc.verify.matrix_games as mg
+
+    rng = np.random.default_rng(7 + sum(shape))
+    M = rng.integers(-4, 5, size=(40, *shape)).astype(float) + rng.random((40, *shape)) * 0.1
+    cache = SupportCache.empty(len(M), *shape)
+    x, y = optimal_strategies(M, cache, remember=True)
+    mixed = M.max(axis=1).min(axis=1) > M.min(axis=2).max(axis=1)  # no pure saddle point
+    assert mixed.sum() > 10 and cache.known[mixed].all()  # their supports remembered
+    nudged = M + rng.random(M.shape) * 1e-6
+    lp_calls = []
+    monkeypatch.setattr(mg, "solve_matrix_games", lambda *a, **k: lp_calls.append(1) or pytest.fail("LP called"))
+    x, y = optimal_strategies(nudged, cache, remember=True)
+    earns = np.einsum("gi,gij->gj", x, nudged).min(axis=1)
+    concedes = np.einsum("gij,gj->gi", nudged, y).max(axis=1)
+    assert not lp_calls
+    assert concedes - earns == pytest.approx(np.zeros(len(M)), abs=1e-9)  # an equilibrium
+    assert earns == pytest.approx([reference_value(A) for A in nudged], rel=1e-9, abs=1e-10)
 
 
 @pytest.mark.parametrize("game, value", [

@@ -87,9 +87,14 @@ def batch_values(M: np.ndarray, cache: SupportCache | None = None) -> np.ndarray
     return values
 
 
-def optimal_strategies(M: np.ndarray, cache: SupportCache | None = None) -> tuple[np.ndarray, np.ndarray]:
+def optimal_strategies(M: np.ndarray, cache: SupportCache | None = None,
+                       remember: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Optimal mixed strategies (rows, columns) of the games ``M``: pure at saddle points, from
     the remembered supports where they certify, else from one LP (its duals for the columns).
+    ``remember`` (with a ``cache``): small games the cache does not decide try every square
+    support first (exact mixes, no LP), and the supports found either way go into the cache, so
+    the next call re-solves them instead of calling the LP again. Off by default: the plain
+    engine's strategies stay exactly what they were.
 
     >>> x, y = optimal_strategies(np.array([[[3., 0.], [0., 1.]], [[3., 1.], [4., 2.]]]))
     >>> x.round(6).tolist(), y.round(6).tolist()
@@ -109,11 +114,20 @@ def optimal_strategies(M: np.ndarray, cache: SupportCache | None = None) -> tupl
         done = np.isfinite(values)
         x[known[done]], y[known[done]] = X[done], Y[done]
         hard = np.setdiff1d(hard, known[done])
+    if remember and cache is not None and len(hard):
+        found, rows, cols = enumerate_supports(M[hard])
+        done = np.isfinite(found)
+        if done.any():
+            _, x[hard[done]], y[hard[done]] = _on_supports(M[hard[done]], rows[done], cols[done])
+            cache.rows[hard[done]], cache.cols[hard[done]], cache.known[hard[done]] = rows[done], cols[done], True
+        hard = hard[~done]
     if len(hard):
         _, xs, ys = solve_matrix_games(list(M[hard]), with_columns=True)
         x[hard] = np.clip(np.array(xs), 0.0, None)
         x[hard] /= x[hard].sum(axis=1, keepdims=True)
         y[hard] = np.array(ys)
+        if remember and cache is not None:
+            cache.rows[hard], cache.cols[hard], cache.known[hard] = x[hard] > SUPPORT_MIN, y[hard] > SUPPORT_MIN, True
     return x, y
 
 

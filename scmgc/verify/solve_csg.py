@@ -82,11 +82,12 @@ class Concurrent:
         return [(states, grid if rows_are_coalition else grid.transpose(0, 2, 1))
                 for states, grid, _, _ in self._layout]
 
-    def strategies(self, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    def strategies(self, q: np.ndarray, remember: bool = False) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
         """Per matrix shape: (states, grid, x, y), optimal mixed strategies of the rows (the
-        coalition) and columns of the matrix games of ``q``."""
+        coalition) and columns of the matrix games of ``q`` (``remember``: see
+        :func:`~scmgc.verify.matrix_games.optimal_strategies`)."""
         sign = 1.0 if self.maximise else -1.0
-        return [(states, grid, *optimal_strategies(sign * q[grid], cache))
+        return [(states, grid, *optimal_strategies(sign * q[grid], cache, remember))
                 for (states, grid, _, _), cache in zip(self._layout, self._caches)]
 
     def profile(self, q: np.ndarray, mixes=None) -> sp.csr_matrix:

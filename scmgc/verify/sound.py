@@ -282,7 +282,7 @@ def strategies(opt: Concurrent, q: np.ndarray):
     only, and a bound from a strategy is only as tight as the strategy."""
     sign = 1.0 if opt.maximise else -1.0
     out = []
-    for (states, grid, xr, yc), cache in zip(opt.strategies(q), opt._caches):
+    for (states, grid, xr, yc), cache in zip(opt.strategies(q, remember=True), opt._caches):
         x, y = sharpened(sign * q[grid], xr, yc)
         # remembered for the next call: Concurrent.strategies then re-solves these supports
         # (certified) instead of calling the LP, as value iteration's own warm start does
