@@ -13,11 +13,16 @@ A property's ``expect`` overrides the required value. Refinement removes every s
 state, which makes a query 0 (resp. 1); a bounded property ``P<=q`` with q > 0 is then met with
 room to spare (docs/refinement.md).
 
+A probability's safe value (0, resp. 1) is compared exactly, not within the expectations' tolerance:
+"no behaviour reaches a bad state" is a graph fact, and the engine's value is exactly 0 (resp. 1)
+precisely where its prob0 precomputation (a graph algorithm) says so, and positive wherever some
+path reaches a bad state. A probability of 1e-9 of a collision is a collision that can happen.
+
 >>> from scmgc.ir.expr import Ref
 >>> from scmgc.ir.props import Eventually, ProbOp, Property
 >>> g = SafetyGoal.of(Property(ProbOp(Eventually(Ref("crash")), optimum="max"), "S", "safety"), None)
->>> g.bad, g.required, g.violated(0.25), g.violated(0.0)
-(Ref(name='crash'), 0.0, True, False)
+>>> g.bad, g.required, g.violated(0.25), g.violated(0.0), g.violated(1e-12)
+(Ref(name='crash'), 0.0, True, False, True)
 """
 
 from __future__ import annotations
@@ -44,11 +49,13 @@ def property_name(prop: Property, index: int) -> str:
 @dataclass(frozen=True)
 class SafetyGoal:
     """A safety property as bad states plus the value the property must have (None: a bound,
-    whose boolean value is the verdict)."""
+    whose boolean value is the verdict) and, for a probability, the value that means "never
+    bad" (0 or 1), which is compared exactly."""
 
     property: Property
     bad: Expr
     required: float | bool | None
+    safe_value: float | None = None
 
     @staticmethod
     def of(prop: Property, game: Game | None) -> "SafetyGoal":
@@ -70,7 +77,9 @@ class SafetyGoal:
         else:
             raise _unsupported(prop, "a P or R operator")
         required = prop.expect if prop.expect is not None else (None if f.bound is not None else safe_value)
-        return SafetyGoal(prop, bad, required)
+        # a probability's 0 / 1 is exact (the graph precomputation); an expected cost's 0 may come
+        # from value iteration descending from above, so it keeps the tolerance
+        return SafetyGoal(prop, bad, required, safe_value if isinstance(f, ProbOp) else None)
 
     def violated(self, value) -> bool:
         """Whether ``value`` (in every initial state: a range must meet the goal at both ends)
@@ -81,6 +90,8 @@ class SafetyGoal:
             return self.violated(value.lo) or self.violated(value.hi)
         if self.required is None or isinstance(value, bool):
             return not bool(value) if self.required is None else bool(value) != bool(self.required)
+        if self.safe_value is not None and float(self.required) == self.safe_value:
+            return float(value) != self.safe_value  # qualitative: any positive probability is a violation
         return not math.isclose(float(value), float(self.required), rel_tol=EXPECT_TOLERANCE, abs_tol=EXPECT_TOLERANCE)
 
 
