@@ -75,6 +75,17 @@ CASES = [
     ("csg/grid_crossing.prism", {}, '<<a>> R{"timeA"}min=? [ F "goalB" ]', math.inf),  # b may steer for ever
     ("csg/hide_or_run.prism", {}, '<<p1>> R{"steps"}min=? [ F "home" ]', math.inf),  # home only limit-surely
     ("csg/hide_or_run.prism", {}, '<<p1>> R{"steps"}min=? [ C<=3 ]', 1.0),
+    # R[C], R[Fc]: bounded as the R[F T] of the same value (T: the target and where nothing more can be earned)
+    ("csg/grid_crossing.prism", {}, '<<a>> R{"timeA"}min=? [ C ]', 3 / 0.8),
+    ("csg/grid_crossing.prism", {}, '<<b>> R{"timeA"}max=? [ C ]', 3 / 0.8),
+    ("csg/grid_crossing.prism", {"N": "3", "slip": "0.1"}, '<<a>> R{"timeA"}min=? [ Fc "goalA" ]', 2 / 0.9),
+    ("csg/grid_crossing.prism", {}, '<<a>> R{"timeA"}min=? [ Fc "goalB" ]', 3 / 0.8),  # b keeps off its goal
+    ("csg/hide_or_run.prism", {}, '<<p1>> R{"steps"}max=? [ C ]', 1.0),  # p2 throws at once
+    ("csg/hide_or_run.prism", {}, '<<p1>> R{"steps"}min=? [ Fc "home" ]', 1.0),
+    ("mdp/total_reward.prism", {}, 'R{"cost"}min=? [ C ]', 12 / 5),
+    ("mdp/total_reward.prism", {}, 'R{"cost"}max=? [ C ]', 5.0),
+    ("mdp/total_reward.prism", {}, 'R{"cost"}min=? [ Fc "two" ]', 12 / 5),
+    ("mdp/total_reward.prism", {}, 'R{"cost"}max=? [ Fc "two" ]', 4.0),
     # csg case study with a finite horizon: PRISM-games' result is exact to its 12 digits
     ("prism_games_case_studies/jamming4.prism", {"slots": "5"}, '<<user>> Pmax=? [ F sent>=slots/2 ]', 0.632270470262),
     ("prism_games_case_studies/jamming4.prism", {"slots": "5"}, '<<user>> Pmin=? [ G sent<slots/2 ]',
@@ -103,6 +114,15 @@ REFERENCE_CASES = [
     ("smgs/rewards/mdp_rewards.nm", 'R{"a"}min=? [ F s>2 ]', 25.0),
     ("smgs/rewards/mdp_rewards.nm", 'R{"a"}max=? [ C<=3 ]', 28.0),
     ("smgs/rewards/mdp_rewards.nm", 'R{"a"}min=? [ I=2 ]', 5.75),
+    # R[C]: published in the props file (commented out there); R[Fc] of game.prism by hand: each
+    # step costs 1 until t>0; p1 (s=0,2,4) may go on, p2 (s=1,3,5) may end: 2 / 1 / 6 steps
+    ("smgs/rewards/mdp_rewards.nm", 'R{"a"}max=? [ C ]', 39.0),
+    ("smgs/rewards/mdp_rewards.nm", 'R{"a"}min=? [ C ]', 25.0),
+    ("smgs/rewards/mdp_rewards.nm", 'R{"b"}min=? [ C ]', math.inf),
+    ("smgs/rewards/game.prism", '<<p1>> Rmax=? [ Fc t>0 ]', 2.0),
+    ("smgs/rewards/game.prism", '<<p1>> Rmin=? [ Fc t>0 ]', 1.0),
+    ("smgs/rewards/game.prism", '<<p1,p2>> Rmax=? [ Fc t>0 ]', 6.0),
+    ("smgs/rewards/game.prism", '<<p1>> Rmax=? [ C ]', math.inf),  # t>0 costs 1 for ever
 ]
 #: A test that reads PRISM-games' suite fails, naming the path, where ../shared is missing (never skips).
 needs_reference = pytest.mark.usefixtures("shared_reference")
@@ -278,10 +298,29 @@ def test_cli_sound_json_has_value_and_interval():
 
 def test_cli_sound_table_and_unsupported_reward():
     out = _cli(FIXTURES / "csg" / "hide_or_run.prism", "--pf", '<<p1>> Pmax=? [ F<=4 "home" ]', "--pf",
-               '<<p1>> R{"steps"}min=? [ C ]', "--sound")
+               '<<p1>> R{"steps"}min=? [ F0 "home" ]', "--sound")
     assert out.exit_code == 0, out.output
     assert "[0.8, 0.8]" in out.output
     assert "unbounded reward" in out.output and "no sound upper bound" in out.output
+
+
+@pytest.mark.parametrize("model, constants, prop, states", [
+    ("mdp/total_reward.prism", {"can_wait": "true"}, 'R{"cost"}min=? [ C ]', 1),  # the free wait at 0
+    ("mdp/total_reward.prism", {"can_wait": "true"}, 'R{"cost"}max=? [ Fc "two" ]', 1),
+    ("csg/grid_crossing.prism", {}, '<<a>> R{"crashes"}max=? [ C ]', 105),  # driving apart earns nothing
+])
+def test_total_reward_with_an_idle_cycle_is_unsupported_with_the_reason(model, constants, prop, states):
+    """A zero-reward cycle among states that could still earn: R[F T] would count staying there
+    as infinite, R[C] as what was earned, so the reduction does not hold and --sound says why
+    (the plain engine answers)."""
+    game, _, _ = models.load_for_check(FIXTURES / model, None, constants)
+    explored = explore(game)
+    props = parse_properties(prop, game)
+    sound, = check_explored(explored, props, sound=Precision(1e-9))
+    assert sound.value is None
+    assert f"idle for ever in zero-reward states that could still earn ({states} such states)" in sound.unsupported
+    plain, = check_explored(explored, props)
+    assert plain.unsupported is None and plain.value is not None
 
 
 @pytest.mark.parametrize("args, message", [

@@ -33,7 +33,7 @@ from scmgc.verify.results import ValueRange
 from scmgc.verify.rewards_zero import zero_reach_reward
 from scmgc.verify.solve_csg import Concurrent
 from scmgc.verify.solve_smg import TurnBased, infinite_reward, prob_one, prob_positive
-from scmgc.verify.sound import Precision, certify_once, sound_reach_reward, sound_until
+from scmgc.verify.sound import Precision, certify_once, sound_reach_reward, sound_until, total_reward_target
 
 class Evaluator:
     """Evaluates state formulas of one explored game; results are cached per formula."""
@@ -256,15 +256,21 @@ class Evaluator:
         return float(lo[init].min()), float(hi[init].max())
 
     def _reward_bounds(self, opt, obj: Expr, per_choice: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``--sound`` bounds of ``R[F phi]`` (:func:`scmgc.verify.sound.sound_reach_reward`);
-        the other unbounded rewards are unsupported under ``--sound``."""
+        """``--sound`` bounds of ``R[F phi]`` (:func:`scmgc.verify.sound.sound_reach_reward`),
+        and of ``R[C]`` / ``R[Fc phi]`` as the ``R[F T]`` of the same value where there is one
+        (:func:`scmgc.verify.sound.total_reward_target`); ``R[F0]`` is unsupported."""
         g = self.game
-        if not (isinstance(obj, P.ReachReward) and obj.variant == "inf"):
-            raise Unsupported(f"--sound: `{_show(obj)}` is an unbounded reward for which the engine has no sound "
-                              "upper bound yet (R[F phi], C<=k and I=k are supported; the plain engine, without "
-                              "--sound, answers it)")
-        target = self.truth(obj.target)
         everywhere = np.ones(g.n_states, bool)
+        if isinstance(obj, P.ReachReward) and obj.variant == "inf":
+            target = self.truth(obj.target)
+        elif isinstance(obj, P.CumulativeReward):
+            target = total_reward_target(g, per_choice, ~everywhere)
+        elif isinstance(obj, P.ReachReward) and obj.variant == "cumul":
+            target = total_reward_target(g, per_choice, self.truth(obj.target))
+        else:
+            raise Unsupported(f"--sound: `{_show(obj)}` is an unbounded reward for which the engine has no sound "
+                              "upper bound yet (R[F phi], R[C], R[Fc phi], C<=k and I=k are supported; the plain "
+                              "engine, without --sound, answers it)")
         if isinstance(opt, TurnBased):
             infinite = ~prob_one(opt.flipped(), target, everywhere)
         else:

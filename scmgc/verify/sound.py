@@ -220,6 +220,51 @@ def sound_reach_reward(opt, choice_reward: np.ndarray, target: np.ndarray, infin
                   "; a side idling in zero-reward cycles keeps the lower bound low)")
 
 
+def total_reward_target(game, choice_reward: np.ndarray, stop: np.ndarray) -> np.ndarray:
+    """For ``R[C]`` (``stop`` empty) and ``R[Fc stop]`` with non-negative rewards: the states
+    ``T`` whose ``R[F T]`` is the same value, so that :func:`sound_reach_reward` bounds it.
+
+    ``T`` is ``stop`` and every state from which no positive reward can be reached before
+    ``stop`` (their remaining reward is 0 on every path: a graph fact). The two objectives differ
+    only on plays that never reach ``T``: ``R[F T]`` counts them as infinite, ``R[C]`` / ``R[Fc]``
+    as what they collect. Almost surely such a play ends up in an end component outside ``T``
+    (the joint actions it takes infinitely often); if every one of those has a positive reward
+    the play collects infinitely much, so both count it as infinite and the values agree, for
+    every strategy profile, hence for the game. Where some behaviour can idle for ever in zero-
+    reward states outside ``T`` (a side that could still earn but need not) the bound of that
+    cycle needs end-component collapsing: Unsupported, with that reason."""
+    if (choice_reward < 0).any():
+        raise Unsupported("--sound: R[C] / R[Fc] with negative rewards is not supported")
+    pattern = sp.csr_matrix((np.ones(game.n_transitions, np.int32), game.targets, game.trans_offsets),
+                            shape=(game.n_choices, game.n_states))
+    cs = game.choice_state
+    earns = np.zeros(game.n_states, bool)  # a positive reward is reachable before `stop`
+    earns[cs[choice_reward > 0]] = True
+    earns &= ~stop
+    while True:
+        new = earns | (~stop & _any_choice(game, pattern @ earns.astype(np.int32) > 0))
+        if np.array_equal(new, earns):
+            break
+        earns = new
+    idle = earns.copy()  # the greatest set where some zero-reward choice keeps every successor in it
+    while True:
+        keeps = (choice_reward == 0) & (pattern @ (~idle).astype(np.int32) == 0)
+        new = idle & _any_choice(game, keeps)
+        if np.array_equal(new, idle):
+            break
+        idle = new
+    if idle.any():
+        raise Unsupported(f"--sound: R[C] / R[Fc] where play can idle for ever in zero-reward states that could "
+                          f"still earn ({int(idle.sum())} such states) is not supported yet (its upper bound needs "
+                          f"end-component collapsing); R[F phi] is, and the plain engine answers it")
+    return ~earns
+
+
+def _any_choice(game, per_choice: np.ndarray) -> np.ndarray:
+    """Per state: some choice of it has ``per_choice``."""
+    return np.logical_or.reduceat(per_choice, game.choice_offsets[:-1])
+
+
 def _reward_upper(opt, x: np.ndarray, maybe: np.ndarray, target: np.ndarray, reward: np.ndarray):
     sigma = strategy(opt, x, "avoider", reward)  # the reward minimiser
     best = None
