@@ -142,7 +142,11 @@ def sharpened(M: np.ndarray, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, 
     ([[4.0, 3.0]], [[3.0, 4.0]])
     """
     rows, cols = x > SUPPORT_MIN, y > SUPPORT_MIN
-    values, X, Y = _on_supports(M, rows, cols)
+    values, X, Y = np.full(len(M), np.nan), np.zeros(rows.shape), np.zeros(cols.shape)
+    pure = (rows.sum(axis=1) == 1) & (cols.sum(axis=1) == 1)  # most games: no linear system to solve
+    for part, solve in ((np.flatnonzero(pure), _on_pure_supports), (np.flatnonzero(~pure), _on_supports)):
+        if len(part):
+            values[part], X[part], Y[part] = solve(M[part], rows[part], cols[part])
     ok = np.isfinite(values)
     rest = np.flatnonzero(~ok & (rows.sum(axis=1) + cols.sum(axis=1) > 2))  # not pure: try other supports
     if len(rest):
@@ -301,6 +305,17 @@ def _on_supports(M: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> tuple[np.
         out[at[ok]] = (earns[ok] + concedes[ok]) / 2
         X_all[at[ok]], Y_all[at[ok]] = X[ok], Y[ok]
     return out, X_all, Y_all
+
+
+def _on_pure_supports(M: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_on_supports` for one row and one column per game (a candidate saddle point),
+    without the equalising systems: the row's minimum and the column's maximum must meet."""
+    g = np.arange(len(M))
+    i, j = rows.argmax(axis=1), cols.argmax(axis=1)
+    earns, concedes = M[g, i, :].min(axis=1), M[g, :, j].max(axis=1)
+    ok = concedes - earns <= CERTIFY * np.maximum(1.0, np.abs(M).max(axis=(1, 2)))
+    X, Y = np.where(ok[:, None], rows, False).astype(float), np.where(ok[:, None], cols, False).astype(float)
+    return np.where(ok, (earns + concedes) / 2, np.nan), X, Y
 
 
 def _equalise(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
