@@ -92,9 +92,10 @@ def optimal_strategies(M: np.ndarray, cache: SupportCache | None = None,
     """Optimal mixed strategies (rows, columns) of the games ``M``: pure at saddle points, from
     the remembered supports where they certify, else from one LP (its duals for the columns).
     ``remember`` (with a ``cache``): small games the cache does not decide try every square
-    support first (exact mixes, no LP), and the supports found either way go into the cache, so
-    the next call re-solves them instead of calling the LP again. Off by default: the plain
-    engine's strategies stay exactly what they were.
+    support first (exact mixes, no LP), the LP's mixes are :func:`sharpened` to rounding accuracy
+    (so every mix returned is exact up to rounding where its game allows), and the supports found
+    go into the cache, so the next call re-solves them instead of calling the LP again. Off by
+    default: the plain engine's strategies stay exactly what they were.
 
     >>> x, y = optimal_strategies(np.array([[[3., 0.], [0., 1.]], [[3., 1.], [4., 2.]]]))
     >>> x.round(6).tolist(), y.round(6).tolist()
@@ -127,7 +128,11 @@ def optimal_strategies(M: np.ndarray, cache: SupportCache | None = None,
         x[hard] /= x[hard].sum(axis=1, keepdims=True)
         y[hard] = np.array(ys)
         if remember and cache is not None:
+            x[hard], y[hard] = sharpened(M[hard], x[hard], y[hard])
             cache.rows[hard], cache.cols[hard], cache.known[hard] = x[hard] > SUPPORT_MIN, y[hard] > SUPPORT_MIN, True
+    if remember:  # distributions, not just solutions of the equalising systems (a bound needs one)
+        x, y = np.clip(x, 0.0, None), np.clip(y, 0.0, None)
+        x, y = x / x.sum(axis=1, keepdims=True), y / y.sum(axis=1, keepdims=True)
     return x, y
 
 

@@ -36,7 +36,6 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from scmgc.verify.errors import Unsupported
-from scmgc.verify.matrix_games import SUPPORT_MIN, sharpened
 from scmgc.verify.solve_csg import Concurrent
 
 DEFAULT_PRECISION = 1e-6
@@ -322,18 +321,11 @@ def bellman(opt, q: np.ndarray, upper: bool) -> np.ndarray:
 
 
 def strategies(opt: Concurrent, q: np.ndarray):
-    """:meth:`Concurrent.strategies`, with the mixes re-solved on their supports to rounding
-    accuracy (:func:`~scmgc.verify.matrix_games.sharpened`): the LP's mixes are good to ~1e-9
-    only, and a bound from a strategy is only as tight as the strategy."""
-    sign = 1.0 if opt.maximise else -1.0
-    out = []
-    for (states, grid, xr, yc), cache in zip(opt.strategies(q, remember=True), opt._caches):
-        x, y = sharpened(sign * q[grid], xr, yc)
-        # remembered for the next call: Concurrent.strategies then re-solves these supports
-        # (certified) instead of calling the LP, as value iteration's own warm start does
-        cache.rows[:], cache.cols[:], cache.known[:] = x > SUPPORT_MIN, y > SUPPORT_MIN, True
-        out.append((states, grid, x, y))
-    return out
+    """:meth:`Concurrent.strategies` with ``remember``: the mixes exact to rounding where their
+    game allows (the LP's are good to ~1e-9 only, and a bound from a strategy is only as tight as
+    the strategy), and their supports remembered, so the next call re-solves them (certified)
+    instead of calling the LP, as value iteration's own warm start does."""
+    return opt.strategies(q, remember=True)
 
 
 def _ordered(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
