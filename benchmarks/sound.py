@@ -4,7 +4,8 @@ For each model (the paper's csg with split coalitions, the rware-tiny-2ag mdp, P
 case studies, the grid crossing of issue 20 at 256 and 104,976 states) and property: the time of
 the plain embedded engine (its default convergence criterion), the time of ``--sound`` at the
 default precision (1e-6 absolute) and at 1e-9, the ratio sound/plain, the plain value and the
-sound interval; for the mdp also Storm's sound mode (stormpy, ``set_force_sound``, precision
+sound interval (plain: the faster of two runs, one before and one after the sound ones); for the
+mdp also Storm's sound mode (stormpy, ``set_force_sound``, precision
 1e-6) where stormpy is installed. Exploration is measured once per model and not included.
 """
 
@@ -92,6 +93,9 @@ def run(models=MODELS, echo=print) -> list[dict]:
             plain_s, plain = timed(explored, prop)
             sound_s, sound = timed(explored, prop, Precision(1e-6))
             tight_s, tight = timed(explored, prop, Precision(1e-9))
+            # plain again, the faster of the two: the first check of a run also pays lazy imports
+            # (scipy.optimize, ~0.7 s), which would flatter the ratio
+            plain_s = min(plain_s, timed(explored, prop)[0])
             row = {"model": name, "states": explored.n_states, "explore_s": explore_s, "property": text,
                    "plain_s": plain_s, "plain_value": plain.value, "sound_s": sound_s, "sound_1e9_s": tight_s,
                    "interval": tight.interval, "unsupported": sound.unsupported or tight.unsupported,
