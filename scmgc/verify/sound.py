@@ -145,11 +145,14 @@ def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
     def certify(lo, hi):
         if concurrent:
             hi = np.minimum(hi, step(upper_opt, hi, True))
+        # upper certificates at both bounds; the lower one at the lower bound only, improving the
+        # reacher's strategy kept in `memo`: a fresh greedy reacher at the upper bound rarely does
+        # better and cost most of a round (grid crossing 4 x 4: 4.0 s -> 1.0 s, same interval)
         for x in (lo, hi):
             u = upper_certificate(opt, x, maybe, yes)
             if u is not None:
                 hi = np.minimum(hi, u)
-            w = lower_certificate(opt, x, maybe, yes, memo if x is lo else None)
+            w = lower_certificate(opt, x, maybe, yes, memo) if x is lo else None
             if w is not None:
                 lo = np.maximum(lo, w)
             if precision.met(lo[maybe], hi[maybe]):
