@@ -305,9 +305,9 @@ def test_cli_sound_table_and_unsupported_reward():
 
 
 @pytest.mark.parametrize("model, constants, prop, states", [
-    ("mdp/total_reward.prism", {"can_wait": "true"}, 'R{"cost"}min=? [ C ]', 1),  # the free wait at 0
-    ("mdp/total_reward.prism", {"can_wait": "true"}, 'R{"cost"}max=? [ Fc "two" ]', 1),
-    ("csg/grid_crossing.prism", {}, '<<a>> R{"crashes"}max=? [ C ]', 105),  # driving apart earns nothing
+    ("mdp/total_reward.prism", {"can_wait": "true"}, 'R{"cost"}min=? [ C ]', "1 such state"),  # the free wait at 0
+    ("mdp/total_reward.prism", {"can_wait": "true"}, 'R{"cost"}max=? [ Fc "two" ]', "1 such state"),
+    ("csg/grid_crossing.prism", {}, '<<a>> R{"crashes"}max=? [ C ]', "105 such states"),  # driving apart earns nothing
 ])
 def test_total_reward_with_an_idle_cycle_is_unsupported_with_the_reason(model, constants, prop, states):
     """A zero-reward cycle among states that could still earn: R[F T] would count staying there
@@ -318,7 +318,7 @@ def test_total_reward_with_an_idle_cycle_is_unsupported_with_the_reason(model, c
     props = parse_properties(prop, game)
     sound, = check_explored(explored, props, sound=Precision(1e-9))
     assert sound.value is None
-    assert f"idle for ever in zero-reward states that could still earn ({states} such states)" in sound.unsupported
+    assert f"idle for ever in zero-reward states that could still earn ({states})" in sound.unsupported
     plain, = check_explored(explored, props)
     assert plain.unsupported is None and plain.value is not None
 

@@ -257,9 +257,13 @@ def total_reward_target(game, choice_reward: np.ndarray, stop: np.ndarray) -> np
         idle = new
     if idle.any():
         raise Unsupported(f"--sound: R[C] / R[Fc] where play can idle for ever in zero-reward states that could "
-                          f"still earn ({int(idle.sum())} such states) is not supported yet (its upper bound needs "
+                          f"still earn ({_states(int(idle.sum()))}) is not supported yet (its upper bound needs "
                           f"end-component collapsing); R[F phi] is, and the plain engine answers it")
     return ~earns
+
+
+def _states(n: int) -> str:
+    return f"{n} such state" if n == 1 else f"{n} such states"
 
 
 def _any_choice(game, per_choice: np.ndarray) -> np.ndarray:
