@@ -87,9 +87,15 @@ def batch_values(M: np.ndarray, cache: SupportCache | None = None) -> np.ndarray
     return values
 
 
-def optimal_strategies(M: np.ndarray, cache: SupportCache | None = None) -> tuple[np.ndarray, np.ndarray]:
+def optimal_strategies(M: np.ndarray, cache: SupportCache | None = None,
+                       remember: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Optimal mixed strategies (rows, columns) of the games ``M``: pure at saddle points, from
     the remembered supports where they certify, else from one LP (its duals for the columns).
+    ``remember`` (with a ``cache``): small games the cache does not decide try every square
+    support first (exact mixes, no LP), the LP's mixes are :func:`sharpened` to rounding accuracy
+    (so every mix returned is exact up to rounding where its game allows), and the supports found
+    go into the cache, so the next call re-solves them instead of calling the LP again. Off by
+    default: the plain engine's strategies stay exactly what they were.
 
     >>> x, y = optimal_strategies(np.array([[[3., 0.], [0., 1.]], [[3., 1.], [4., 2.]]]))
     >>> x.round(6).tolist(), y.round(6).tolist()
@@ -109,11 +115,24 @@ def optimal_strategies(M: np.ndarray, cache: SupportCache | None = None) -> tupl
         done = np.isfinite(values)
         x[known[done]], y[known[done]] = X[done], Y[done]
         hard = np.setdiff1d(hard, known[done])
+    if remember and cache is not None and len(hard):
+        found, rows, cols = enumerate_supports(M[hard])
+        done = np.isfinite(found)
+        if done.any():
+            _, x[hard[done]], y[hard[done]] = _on_supports(M[hard[done]], rows[done], cols[done])
+            cache.rows[hard[done]], cache.cols[hard[done]], cache.known[hard[done]] = rows[done], cols[done], True
+        hard = hard[~done]
     if len(hard):
         _, xs, ys = solve_matrix_games(list(M[hard]), with_columns=True)
         x[hard] = np.clip(np.array(xs), 0.0, None)
         x[hard] /= x[hard].sum(axis=1, keepdims=True)
         y[hard] = np.array(ys)
+        if remember and cache is not None:
+            x[hard], y[hard] = sharpened(M[hard], x[hard], y[hard])
+            cache.rows[hard], cache.cols[hard], cache.known[hard] = x[hard] > SUPPORT_MIN, y[hard] > SUPPORT_MIN, True
+    if remember:  # distributions, not just solutions of the equalising systems (a bound needs one)
+        x, y = np.clip(x, 0.0, None), np.clip(y, 0.0, None)
+        x, y = x / x.sum(axis=1, keepdims=True), y / y.sum(axis=1, keepdims=True)
     return x, y
 
 
@@ -128,7 +147,11 @@ def sharpened(M: np.ndarray, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, 
     ([[4.0, 3.0]], [[3.0, 4.0]])
     """
     rows, cols = x > SUPPORT_MIN, y > SUPPORT_MIN
-    values, X, Y = _on_supports(M, rows, cols)
+    values, X, Y = np.full(len(M), np.nan), np.zeros(rows.shape), np.zeros(cols.shape)
+    pure = (rows.sum(axis=1) == 1) & (cols.sum(axis=1) == 1)  # most games: no linear system to solve
+    for part, solve in ((np.flatnonzero(pure), _on_pure_supports), (np.flatnonzero(~pure), _on_supports)):
+        if len(part):
+            values[part], X[part], Y[part] = solve(M[part], rows[part], cols[part])
     ok = np.isfinite(values)
     rest = np.flatnonzero(~ok & (rows.sum(axis=1) + cols.sum(axis=1) > 2))  # not pure: try other supports
     if len(rest):
@@ -287,6 +310,17 @@ def _on_supports(M: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> tuple[np.
         out[at[ok]] = (earns[ok] + concedes[ok]) / 2
         X_all[at[ok]], Y_all[at[ok]] = X[ok], Y[ok]
     return out, X_all, Y_all
+
+
+def _on_pure_supports(M: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_on_supports` for one row and one column per game (a candidate saddle point),
+    without the equalising systems: the row's minimum and the column's maximum must meet."""
+    g = np.arange(len(M))
+    i, j = rows.argmax(axis=1), cols.argmax(axis=1)
+    earns, concedes = M[g, i, :].min(axis=1), M[g, :, j].max(axis=1)
+    ok = concedes - earns <= CERTIFY * np.maximum(1.0, np.abs(M).max(axis=(1, 2)))
+    X, Y = np.where(ok[:, None], rows, False).astype(float), np.where(ok[:, None], cols, False).astype(float)
+    return np.where(ok, (earns + concedes) / 2, np.nan), X, Y
 
 
 def _equalise(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -35,7 +35,6 @@ import numpy as np
 import scipy.sparse as sp
 
 from scmgc.verify.errors import Unsupported
-from scmgc.verify.matrix_games import SUPPORT_MIN, sharpened
 from scmgc.verify.solve_csg import Concurrent
 
 DEFAULT_PRECISION = 1e-6
@@ -145,11 +144,14 @@ def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
     def certify(lo, hi):
         if concurrent:
             hi = np.minimum(hi, step(upper_opt, hi, True))
+        # upper certificates at both bounds; the lower one at the lower bound only, improving the
+        # reacher's strategy kept in `memo`: a fresh greedy reacher at the upper bound rarely does
+        # better and cost most of a round (grid crossing 4 x 4: 4.0 s -> 1.0 s, same interval)
         for x in (lo, hi):
             u = upper_certificate(opt, x, maybe, yes)
             if u is not None:
                 hi = np.minimum(hi, u)
-            w = lower_certificate(opt, x, maybe, yes, memo if x is lo else None)
+            w = lower_certificate(opt, x, maybe, yes, memo) if x is lo else None
             if w is not None:
                 lo = np.maximum(lo, w)
             if precision.met(lo[maybe], hi[maybe]):
@@ -219,6 +221,55 @@ def sound_reach_reward(opt, choice_reward: np.ndarray, target: np.ndarray, infin
                   "; a side idling in zero-reward cycles keeps the lower bound low)")
 
 
+def total_reward_target(game, choice_reward: np.ndarray, stop: np.ndarray) -> np.ndarray:
+    """For ``R[C]`` (``stop`` empty) and ``R[Fc stop]`` with non-negative rewards: the states
+    ``T`` whose ``R[F T]`` is the same value, so that :func:`sound_reach_reward` bounds it.
+
+    ``T`` is ``stop`` and every state from which no positive reward can be reached before
+    ``stop`` (their remaining reward is 0 on every path: a graph fact). The two objectives differ
+    only on plays that never reach ``T``: ``R[F T]`` counts them as infinite, ``R[C]`` / ``R[Fc]``
+    as what they collect. Almost surely such a play ends up in an end component outside ``T``
+    (the joint actions it takes infinitely often); if every one of those has a positive reward
+    the play collects infinitely much, so both count it as infinite and the values agree, for
+    every strategy profile, hence for the game. Where some behaviour can idle for ever in zero-
+    reward states outside ``T`` (a side that could still earn but need not) the bound of that
+    cycle needs end-component collapsing: Unsupported, with that reason."""
+    if (choice_reward < 0).any():
+        raise Unsupported("--sound: R[C] / R[Fc] with negative rewards is not supported")
+    pattern = sp.csr_matrix((np.ones(game.n_transitions, np.int32), game.targets, game.trans_offsets),
+                            shape=(game.n_choices, game.n_states))
+    cs = game.choice_state
+    earns = np.zeros(game.n_states, bool)  # a positive reward is reachable before `stop`
+    earns[cs[choice_reward > 0]] = True
+    earns &= ~stop
+    while True:
+        new = earns | (~stop & _any_choice(game, pattern @ earns.astype(np.int32) > 0))
+        if np.array_equal(new, earns):
+            break
+        earns = new
+    idle = earns.copy()  # the greatest set where some zero-reward choice keeps every successor in it
+    while True:
+        keeps = (choice_reward == 0) & (pattern @ (~idle).astype(np.int32) == 0)
+        new = idle & _any_choice(game, keeps)
+        if np.array_equal(new, idle):
+            break
+        idle = new
+    if idle.any():
+        raise Unsupported(f"--sound: R[C] / R[Fc] where play can idle for ever in zero-reward states that could "
+                          f"still earn ({_states(int(idle.sum()))}) is not supported yet (its upper bound needs "
+                          f"end-component collapsing); R[F phi] is, and the plain engine answers it")
+    return ~earns
+
+
+def _states(n: int) -> str:
+    return f"{n} such state" if n == 1 else f"{n} such states"
+
+
+def _any_choice(game, per_choice: np.ndarray) -> np.ndarray:
+    """Per state: some choice of it has ``per_choice``."""
+    return np.logical_or.reduceat(per_choice, game.choice_offsets[:-1])
+
+
 def _reward_upper(opt, x: np.ndarray, maybe: np.ndarray, target: np.ndarray, reward: np.ndarray):
     sigma = strategy(opt, x, "avoider", reward)  # the reward minimiser
     best = None
@@ -276,18 +327,11 @@ def bellman(opt, q: np.ndarray, upper: bool) -> np.ndarray:
 
 
 def strategies(opt: Concurrent, q: np.ndarray):
-    """:meth:`Concurrent.strategies`, with the mixes re-solved on their supports to rounding
-    accuracy (:func:`~scmgc.verify.matrix_games.sharpened`): the LP's mixes are good to ~1e-9
-    only, and a bound from a strategy is only as tight as the strategy."""
-    sign = 1.0 if opt.maximise else -1.0
-    out = []
-    for (states, grid, xr, yc), cache in zip(opt.strategies(q), opt._caches):
-        x, y = sharpened(sign * q[grid], xr, yc)
-        # remembered for the next call: Concurrent.strategies then re-solves these supports
-        # (certified) instead of calling the LP, as value iteration's own warm start does
-        cache.rows[:], cache.cols[:], cache.known[:] = x > SUPPORT_MIN, y > SUPPORT_MIN, True
-        out.append((states, grid, x, y))
-    return out
+    """:meth:`Concurrent.strategies` with ``remember``: the mixes exact to rounding where their
+    game allows (the LP's are good to ~1e-9 only, and a bound from a strategy is only as tight as
+    the strategy), and their supports remembered, so the next call re-solves them (certified)
+    instead of calling the LP, as value iteration's own warm start does."""
+    return opt.strategies(q, remember=True)
 
 
 def _ordered(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
