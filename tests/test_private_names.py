@@ -16,7 +16,6 @@ PACKAGE = Path(__file__).resolve().parent.parent / "scmgc"
 #: (module file, private name, why it is allowed for now)
 ALLOWED = {
     ("experiments/sweep.py", "_processes"): "the standard library's ProcessPoolExecutor has no public handle",
-    ("verify/sound.py", "_caches"): "Concurrent._caches; the soundspeed branch edits this line: public after it merges",
 }
 
 
