@@ -11,6 +11,7 @@ reaches a collision state, which the env's collision cost reports.
 
 from __future__ import annotations
 
+from itertools import product
 from pathlib import Path
 
 import numpy as np
@@ -82,6 +83,10 @@ class Model:
     def holds_collision(self, row: tuple) -> bool:
         return bool(self.collision[self.index[row]])
 
+    def robots_collided(self, row: tuple, robots) -> tuple[float, ...]:
+        """Which robots collided (the model's ``<robot>_collided``), as the env's per-robot cost reports it."""
+        return tuple(float(self.explored.evaluate(Ref(f"{r}_collided"))[self.index[row]]) for r in robots)
+
 
 def swaps_of(before: dict, after: dict) -> dict[str, bool]:
     """The model's swap monitors after an absolute-kinematics step (the env resolves nothing)."""
@@ -92,9 +97,11 @@ def swaps_of(before: dict, after: dict) -> dict[str, bool]:
 
 
 # absolute-kinematics specs: the paper's case study, and refined specs whose forbid rules the env
-# applies as the model does (the refined one was made collision-free by `scmgc refine`)
+# applies as the model does (the refined ones were made collision-free by `scmgc refine`: per-state
+# rules for two robots, quantified `forbid all r:` rules for three, which random play collides without)
 ABSOLUTE = [("specs/paper-warehouse.scmg", "some"), ("examples/refinement/small_warehouse.refined.scmg", "none"),
-            ("examples/forbid-zones.scmg", "any")]
+            ("examples/forbid-zones.scmg", "any"), ("examples/refinement/three_robots.scmg", "some"),
+            ("examples/refinement/three_robots.refined.scmg", "none")]
 
 
 @pytest.mark.parametrize("path, collisions_expected", ABSOLUTE, ids=[Path(p).stem for p, _ in ABSOLUTE])
@@ -113,14 +120,14 @@ def test_absolute_rollouts_are_model_runs(path, collisions_expected):
         for _ in range(60):
             # the env offers exactly the model's enabled joint actions (a robot without any idles)
             offered = [np.flatnonzero(m).tolist() or [-1] for m in mask]
-            assert model.enabled(state) == {(a, b) for a in offered[0] for b in offered[1]}
+            assert model.enabled(state) == set(product(*offered))
             joint = tuple(int(rng.choice(o)) for o in offered)
             _, _, _, _, info = env.step(tuple(max(a, 0) for a in joint))
             after = env.snapshot()
             next_state = model_state(model.game, after, swaps_of(snap, after))
             assert model.successors(state, joint) == {model.row(next_state): 1.0}
             collided = model.holds_collision(model.row(next_state))
-            assert info["cost"]["collision"] == ((1.0, 1.0) if collided else (0.0, 0.0))
+            assert info["cost"]["collision"] == model.robots_collided(model.row(next_state), after["robots"])
             collisions += collided
             transitions += 1
             snap, state, mask = after, next_state, info["action_mask"]
