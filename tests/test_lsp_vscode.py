@@ -1,5 +1,6 @@
 """The VS Code extension (editors/vscode): its manifest names files that exist and the settings
-the server reads; its TextMate grammar knows every built-in predicate; the grammar passes
+the server reads; its TextMate grammar knows every built-in predicate and the quantifiers over
+related robots (`forbid all r: ... when any s != r: ...`); the grammar passes
 `vscode-tmgrammar-test` on the annotated samples (only where npx and the extension's
 node_modules are installed: `cd editors/vscode && npm install`)."""
 
@@ -39,6 +40,25 @@ def test_grammar_knows_every_builtin_predicate() -> None:
     pattern = next(p["match"] for p in GRAMMAR["repository"]["expression"]["patterns"]
                    if p.get("name") == "support.function.predicate.scmg")
     assert set(re.search(r"\(([^()]*)\)", pattern).group(1).split("|")) == set(BUILTIN_PREDICATES)  # type: ignore[union-attr]
+
+
+QUANTIFIERS = [  # (line, the words the grammar marks as quantifiers)
+    ("label reach = any r: at(r, goal)", ["any"]),
+    ("forbid all r: r.up when any s != r: s.x = r.x & s.y = r.y - 1", ["all", "any"]),
+    ("forbid all r: r.left when any s < r: s.x = r.x - 2", ["all", "any"]),
+    ("forbid all r: r.right when any s > r: s.x = r.x + 2", ["all", "any"]),
+    ("label crowded = all r: any s != r: adjacent(r, s)", ["all", "any"]),
+    ("formula any_left = all + any", []),  # no variable and colon follow: not quantifiers
+    ("forbid all r: r.up when any s <= r: s.x = r.x", ["all"]),  # `<=` relates no robots
+]
+
+
+@pytest.mark.parametrize("line, quantifiers", QUANTIFIERS)
+def test_grammar_marks_quantifiers_over_related_robots(line, quantifiers) -> None:
+    # the pattern is Oniguruma's, read here by Python's re (the constructs it uses mean the same in both)
+    pattern = next(p["match"] for p in GRAMMAR["repository"]["expression"]["patterns"]
+                   if p.get("name") == "keyword.operator.quantifier.scmg")
+    assert re.findall(pattern, line) == quantifiers
 
 
 @pytest.mark.skipif(shutil.which("npx") is None or not (EXTENSION / "node_modules/.bin/vscode-tmgrammar-test").exists(),
