@@ -176,6 +176,19 @@ def test_references_of_a_cost_and_rename_of_a_player(lsp):
         lsp.request("textDocument/rename", {**at(uri, 26, 8), "newName": "player2"})
 
 
+def semantic_tokens(lsp, uri: str) -> list[tuple[int, int, int, str]]:
+    """The document's semantic tokens decoded: (0-based line, column, length, type)."""
+    data = lsp.request("textDocument/semanticTokens/full", {"textDocument": {"uri": uri}})["data"]
+    legend = lsp.capabilities["semanticTokensProvider"]["legend"]["tokenTypes"]
+    line = col = 0
+    decoded = []
+    for i in range(0, len(data), 5):
+        line += data[i]
+        col = data[i + 1] if data[i] else col + data[i + 1]
+        decoded.append((line, col, data[i + 2], legend[data[i + 3]]))
+    return decoded
+
+
 def test_document_symbols_formatting_and_semantic_tokens(lsp):
     messy = WAREHOUSE.replace("robot r2 at (9, 0)", "   robot r2 at (9, 0)  ").replace("kinematics absolute", "\n\n\nkinematics absolute")
     uri, _ = open_doc(lsp, "outline.scmg", messy)
@@ -186,14 +199,7 @@ def test_document_symbols_formatting_and_semantic_tokens(lsp):
         ("P1", "property"), ("P2", "property"), ("P3", "property"), ("S1", "property")]
     edits = lsp.request("textDocument/formatting", {"textDocument": {"uri": uri}, "options": {"tabSize": 2, "insertSpaces": True}})
     assert len(edits) == 1 and edits[0]["newText"] == format_text(messy) == WAREHOUSE
-    data = lsp.request("textDocument/semanticTokens/full", {"textDocument": {"uri": uri}})["data"]
-    legend = lsp.capabilities["semanticTokensProvider"]["legend"]["tokenTypes"]
-    line = col = 0
-    decoded = []
-    for i in range(0, len(data), 5):
-        line += data[i]
-        col = data[i + 1] if data[i] else col + data[i + 1]
-        decoded.append((line, col, data[i + 2], legend[data[i + 3]]))
+    decoded = semantic_tokens(lsp, uri)
     assert (0, 0, len(messy.splitlines()[0]), "comment") in decoded
     lines = messy.splitlines()
     n = next(i for i, text in enumerate(lines) if text.startswith("label safe"))
@@ -284,3 +290,27 @@ def test_spec_warnings_are_published_as_the_cli_prints_them(lsp):
     assert diags[0]["range"]["start"]["line"] == 1
     # with a shelf, the warning goes
     assert change(lsp, uri, text.replace("  ...\n", "  .x.\n")) == []
+
+
+def test_quantified_forbid_rules(lsp):
+    """`forbid all r: ... when any s != r: ...` as refinement writes it: no diagnostics, hover on
+    the quantifiers, keywords and variables as semantic tokens, the bound robots completed."""
+    text = (ROOT / "examples/refinement/three_robots.refined.scmg").read_text(encoding="utf-8")
+    uri, diagnostics = open_doc(lsp, "quantified.scmg", text)
+    assert diagnostics == []
+    lines = text.splitlines()
+    n = next(i for i, line in enumerate(lines) if line.startswith("forbid all r: r.left when any s < r:"))
+    rule = lines[n]
+    hover_all = lsp.request("textDocument/hover", at(uri, n + 1, rule.index("all") + 1))["contents"]["value"]
+    assert "`forbid all r: r.ACTION when ...`: one rule per robot" in hover_all
+    hover_any = lsp.request("textDocument/hover", at(uri, n + 1, rule.index("any") + 1))["contents"]["value"]
+    assert "`any s < r:`" in hover_any and "declared before r" in hover_any
+    on_rule = [(rule[col:col + length], kind) for line, col, length, kind in semantic_tokens(lsp, uri) if line == n]
+    assert on_rule[:9] == [("forbid", "keyword"), ("all", "keyword"), ("r", "variable"), ("r", "variable"),
+                           ("left", "variable"), ("when", "keyword"), ("any", "keyword"), ("s", "variable"),
+                           ("r", "variable")]
+    assert on_rule[-1] == (rule[rule.index("//"):], "comment")
+    typing = text + "forbid all r: r.up when any s != r: same_cell(\n"
+    change(lsp, uri, typing)
+    bound = lsp.request("textDocument/completion", at(uri, len(lines) + 1, len("forbid all r: r.up when any s != r: same_cell(")))
+    assert labels(bound) == ["r", "s", "r1", "r2", "r3"]

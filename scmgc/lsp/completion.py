@@ -25,8 +25,10 @@ from scmgc.syntax.tokens import KEYWORDS, significant, tokenize
 from scmgc.warehouse.model import BUILTIN_PREDICATES
 
 
-#: Robot variables bound on the line: `any r:`, `all r:`, `cost c(r)`, `reward d(r)`.
-_BOUND = re.compile(r"\b(?:any|all)\s+([A-Za-z_]\w*)\s*:|\b(?:cost|reward)\s+\w+\s*\(\s*([A-Za-z_]\w*)\s*\)")
+#: Robot variables bound on the line: `any r:`, `all r:`, `any s != r:` (`<`, `>`), `forbid all r:`,
+#: `cost c(r)`, `reward d(r)`.
+_BOUND = re.compile(r"\b(?:any|all)\s+([A-Za-z_]\w*)\s*(?:(?:!=|<|>)\s*[A-Za-z_]\w*\s*)?:"
+                    r"|\b(?:cost|reward)\s+\w+\s*\(\s*([A-Za-z_]\w*)\s*\)")
 
 
 @dataclass(frozen=True)

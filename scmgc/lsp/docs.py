@@ -40,8 +40,11 @@ KEYWORD_DOCS: dict[str, str] = {
     "global": "`global NAME : [lo..hi] init v;`: a global variable.",
     "init": "`init condition endinit`: the initial states (instead of per-variable `init`).",
     "rewards": '`rewards "NAME" [action] guard : value; ... endrewards`: a reward structure (PRISM).',
-    "any": "`any r: condition`: true if the condition holds for some robot r.",
-    "all": "`all r: condition`: true if the condition holds for every robot r; in a predicate, every robot.",
+    "any": "`any r: condition`: true if the condition holds for some robot r; `any s != r:`, `any s < r:`, "
+           "`any s > r:`: for some robot other than r, declared before r, declared after r.",
+    "all": "`all r: condition`: true if the condition holds for every robot r (`all s != r:`, `<`, `>`: "
+           "every other robot, every one declared before or after r); in a predicate, every robot; "
+           "`forbid all r: r.ACTION when ...`: one rule per robot.",
     "others": "the robots other than the one in question (in `same_cell(r, others)` etc.).",
 }
 
