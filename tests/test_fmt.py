@@ -46,6 +46,10 @@ CASES = {
     "CRLF kept": ('scmg m\r\nconst n = 1 ;\r\nlayout g = """\r\n  .g\r\n"""\r\n',
                   'scmg m\r\nconst n = 1;\r\nlayout g = """\r\n  .g\r\n"""\r\n'),
     "strings untouched": ('label "a ,b" = true ;\n', 'label "a ,b" = true;\n'),
+    "quantified forbid rule": ("   forbid all r: r.up when any s != r: at(s , goal)  // c  \n",
+                               "forbid all r: r.up when any s != r: at(s, goal)  // c\n"),
+    "quantified rule continued": ("forbid all r: r.left\n   when any s < r: s.x = r.x - 2\n        | any s > r: s.x = r.x - 1\n",
+                                  "forbid all r: r.left\n   when any s < r: s.x = r.x - 2\n        | any s > r: s.x = r.x - 1\n"),
     "default train block": ("scmg m\n  train {max_steps = 100 ,steps=5}\n   train scpo {\n  lr = 1\n}\n",
                             "scmg m\ntrain {max_steps = 100, steps=5}\ntrain scpo {\n  lr = 1\n}\n"),
 }
