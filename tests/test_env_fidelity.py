@@ -136,9 +136,17 @@ def test_absolute_rollouts_are_model_runs(path, collisions_expected):
     assert {"some": collisions > 0, "none": collisions == 0, "any": True}[collisions_expected]
 
 
-def test_heading_rollouts_are_model_runs(tmp_path):
-    spec = tmp_path / "fidelity.scmg"
-    spec.write_text(HEADING_SPEC)
+# heading-kinematics specs: random starts and requests, and one refined with rules quantified over
+# robots per heading, under which rware's resolver never has to cancel a move
+HEADING = [(None, "some"), ("examples/refinement/heading_robots.scmg", "some"),
+           ("examples/refinement/heading_robots.refined.scmg", "none")]
+
+
+@pytest.mark.parametrize("path, conflicts_expected", HEADING, ids=["random-starts", "heading_robots", "heading_robots.refined"])
+def test_heading_rollouts_are_model_runs(path, conflicts_expected, tmp_path):
+    spec = tmp_path / "fidelity.scmg" if path is None else ROOT / path
+    if path is None:
+        spec.write_text(HEADING_SPEC)
     env = make_warehouse_env(spec)
     model = Model(spec, env)
     rng = np.random.default_rng(1)
@@ -147,7 +155,7 @@ def test_heading_rollouts_are_model_runs(tmp_path):
         env.reset(seed=episode)
         state = model_state(model.game, env.snapshot())
         for _ in range(60):
-            actions = tuple(int(a) for a in rng.integers(0, 5, 2))
+            actions = tuple(int(a) for a in rng.integers(0, 5, len(env.action_labels)))  # forbidden ones read as noop
             _, _, _, _, info = env.step(actions)
             read_as = info["model_actions"]
             relabelled += read_as != actions
@@ -160,4 +168,5 @@ def test_heading_rollouts_are_model_runs(tmp_path):
                 assert model.holds_collision(target)
                 conflicts += 1
             state = next_state
-    assert clean + conflicts == 1800 and conflicts > 0 and relabelled > 0
+    assert clean + conflicts == 1800 and relabelled > 0
+    assert {"some": conflicts > 0, "none": conflicts == 0}[conflicts_expected]

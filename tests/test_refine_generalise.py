@@ -99,6 +99,34 @@ def test_rule_shapes(make, direction: str, text: str) -> None:
     assert make(direction, "S1").condition == text
 
 
+@pytest.mark.parametrize("make, direction, text", [
+    (occupied, "up", "r.heading = 0 & (any s != r: s.x = r.x & s.y = r.y - 1)"),
+    # only a robot facing the contested cell can enter it: beyond it facing back, beside it facing across
+    (lambda d, g, h: contested(d, "<", g, h), "right",
+     "r.heading = 3 & (any s < r: s.x = r.x + 1 & s.y = r.y - 1 & s.heading = 1 | s.x = r.x + 1 & s.y = r.y + 1 "
+     "& s.heading = 0 | s.x = r.x + 2 & s.y = r.y & s.heading = 2)"),
+])
+def test_rule_shapes_under_heading_kinematics(make, direction: str, text: str) -> None:
+    rule = make(direction, "S1", True)
+    assert (rule.action, rule.condition) == ("forward", text)
+    assert rule.note.endswith(f"(heading {direction})")
+
+
+@pytest.mark.slow  # refines: seconds
+def test_heading_kinematics_get_one_rule_per_heading_and_shape(tmp_path: Path) -> None:
+    """rware's kinematics: robots change cells only by `forward` along their heading, so the
+    rules are the absolute ones per heading; safe, functional values kept, and the example."""
+    spec = tmp_path / "heading_robots.scmg"
+    spec.write_text((EXAMPLES / "heading_robots.scmg").read_text(encoding="utf-8"), encoding="utf-8")
+    unrefined = {r.property.name: r.value for r in check(load_game(spec)).results}
+    result = refine(spec, generalise=True)
+    assert result.ok, result.message
+    assert [(r.kind, r.action) for r in result.rules] == [("generalisation", "forward")] * 8
+    assert unrefined == {"P1": 1.0, "S1": 1.0}
+    assert {r.property.name: r.value for r in result.results} == {"P1": 1.0, "S1": 0.0}
+    assert result.refined_text == (EXAMPLES / "heading_robots.refined.scmg").read_text(encoding="utf-8")
+
+
 def test_candidates_cover_the_directions_used_later_robot_yielding_first() -> None:
     first, second = candidates(["up", "left"], "S1")
     assert [(r.shape, r.action) for r in first] == [("occupied", "up"), ("occupied", "left"),

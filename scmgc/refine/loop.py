@@ -25,7 +25,7 @@ from scmgc.ir.game import Game
 from scmgc.passes import REFINEMENT_PASSES
 from scmgc.models import LoadedSpec
 from scmgc.refine.spec_text import SpecNames, load_spec_text, profile_text, refinable
-from scmgc.refine.generalise import candidates as quantified_candidates, collision_shaped, moving_directions
+from scmgc.refine.generalise import candidates as quantified_candidates, collision_shaped, forward_headings, moving_directions
 from scmgc.refine.writeback import append_rules, forbid_line
 from scmgc.verify import check_explored, explore
 from scmgc.verify.explore import ExploredGame
@@ -286,10 +286,10 @@ class _Refinement:
         return bad_groups(explored, semantics, explored.evaluate(goal.bad), goal.bad, goal.property.name or "safety")
 
     def _may_generalise(self, explored: ExploredGame, violated: Sequence[SafetyGoal]) -> bool:
-        """Quantified rules are proposed once a run, for collisions of robots under absolute
-        kinematics (the shape they are written for)."""
+        """Quantified rules are proposed once a run, for collisions of robots (the shape they are
+        written for)."""
         wanted = len(self.names.robots) >= 3 if self.generalise is None else self.generalise
-        if not wanted or self.names.kinematics != "absolute" or len(self.names.robots) < 2:
+        if not wanted or self.names.kinematics not in ("absolute", "heading") or len(self.names.robots) < 2:
             return False
         self.generalise = False
         return collision_shaped(explored, self.names.robots, [g.bad for g in violated])
@@ -302,7 +302,10 @@ class _Refinement:
             bad |= explored.evaluate(g.bad)
         goal = _names([g.property.name or "safety" for g in violated])
         rejected: list[Rejection] = []
-        for rules in quantified_candidates(moving_directions(explored, bad_choices(explored, bad)), goal):
+        steps = bad_choices(explored, bad)
+        heading = self.names.kinematics == "heading"
+        moves = forward_headings(explored, steps, self.names.robots) if heading else moving_directions(explored, steps)
+        for rules in quantified_candidates(moves, goal, heading):
             new = load_spec_text(self.path, append_rules(loaded.text, rules, self.names), self.defines)
             new_explored = explore(new.base_game)
             new_results = check_explored(new_explored)
