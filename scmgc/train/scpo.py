@@ -78,13 +78,15 @@ class AgentBatch:
     def fvp(self, damping: float, every: int = 1):
         """v -> (H + damping I) v, H the Hessian of the mean KL on every ``every``-th sample
         (OpenAI Baselines' TRPO uses every 5th: H is a curvature estimate, the KL bound itself is
-        checked on the whole batch by the line search)."""
+        checked on the whole batch by the line search). The KL's gradient graph is built once and
+        differentiated again per product: the parameters do not move while H is in use (conjugate
+        gradient, the step's scale), so each product is the one a fresh graph would give."""
         obs, mask, old = self.obs[::every], self.mask[::every], self.old[::every]
+        lp = masked_log_probs(self.actors.agent_logits(self.i, obs), mask)
+        grad = self.flat_grad((old.exp() * (old - lp)).sum(-1).mean(), create_graph=True)
 
         def hvp(v: torch.Tensor) -> torch.Tensor:
-            lp = masked_log_probs(self.actors.agent_logits(self.i, obs), mask)
-            grad = self.flat_grad((old.exp() * (old - lp)).sum(-1).mean(), create_graph=True)
-            return self.flat_grad(grad @ v) + damping * v
+            return self.flat_grad(grad @ v, retain_graph=True) + damping * v
         return hvp
 
 
