@@ -1,14 +1,21 @@
 """Training throughput: env steps per second of every algorithm (docs/benchmarks.md, "Training").
 
     python benchmarks/train.py [--spec specs/rware-tiny-2ag.scmg] [--env warehouse|model] [--envs 64]
-                               [--quick] [--json out.json]
+                               [--algos iac,scpo] [--quick] [--json out.json]
+                               [--baseline DIR [--repeats 3]]
 
 For each algorithm, a run of a fixed budget of env steps on the spec's env (``--env``, default
 the warehouse env, rware's dynamics) with B copies;
 the figure is env steps / wall time of the training loop (rollouts, updates, logging; the
-env's and shield's construction excluded). The first row is the ceiling: the bare vector env
+env's and shield's construction excluded), and the CPU time (``time.process_time``) per env step,
+which a loaded machine distorts less. The first row is the ceiling: the bare vector env
 stepped with uniformly random actions. ``--shield`` adds shielded runs (building the shield of
 a large model takes minutes: rware-tiny-2ag's has 767k states).
+
+``--baseline DIR`` compares with another checkout of scmgc (``git worktree add DIR main``): each
+run is a subprocess importing scmgc from this tree or from DIR, the two alternating ``--repeats``
+times with the same settings, so that both see the same load; each row prints both trees' best
+figures, the ratio new/old, and the figure recorded in docs/benchmarks.md ("today").
 """
 
 from __future__ import annotations
@@ -16,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -23,38 +31,107 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from scmgc.train import registry  # noqa: E402
-from scmgc.train.config import resolve  # noqa: E402
-from scmgc.train.trainer import Trainer, set_threads  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 #: Env steps per algorithm (every registered one is measured; the A2C family's updates are cheaper).
 BUDGET = {"iac": 40960, "snac": 40960, "seac": 40960, "mappo-lag": 32768, "scpo": 32768}
 DEFAULT_BUDGET = 32768
 
+#: Steps/s recorded in docs/benchmarks.md before issue 18's throughput work (warehouse env, B = 64, load 3).
+TODAY = {"env (random actions)": 271_686, "iac": 33_994, "snac": 29_786, "seac": 27_221, "mappo-lag": 21_187,
+         "scpo": 10_803}
 
-def env_ceiling(spec: Path, kind: str, envs: int, steps: int) -> float:
+ENV_ROW = "env (random actions)"
+
+
+def env_ceiling(spec: Path, kind: str, envs: int, steps: int) -> dict:
     from scmgc.envs import make_env
 
     env = make_env(spec, kind, envs)
     env.reset(seed=0)
     nvec = np.asarray(env.action_space.nvec)
     rng = np.random.default_rng(0)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for _ in range(steps // envs):
         env.step(rng.integers(0, nvec))
-    return steps / (time.perf_counter() - start)
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    return {"algo": ENV_ROW, "shield": False, "envs": envs, "env_steps": steps, "wall_s": round(wall, 2),
+            "steps_per_s": round(steps / wall), "cpu_us_per_step": round(cpu / steps * 1e6, 2)}
 
 
-def measure(spec: Path, kind: str, algo: str, envs: int, steps: int, shield: bool, out: Path) -> dict:
-    cfg = resolve(algo, {"steps": steps, "num_envs": envs, "shield": shield, "checkpoint_every": 10_000})
-    trainer = Trainer.create(spec, algo, cfg, 0, out, kind)
-    start = time.perf_counter()
-    result = trainer.train()
-    wall = time.perf_counter() - start
+def measure(spec: Path, kind: str, algo: str, envs: int, steps: int, shield: bool) -> dict:
+    from scmgc.train.config import resolve
+    from scmgc.train.trainer import Trainer
+
+    out = Path(tempfile.mkdtemp(prefix="scmgc-bench-train-"))
+    try:
+        cfg = resolve(algo, {"steps": steps, "num_envs": envs, "shield": shield, "checkpoint_every": 10_000})
+        trainer = Trainer.create(spec, algo, cfg, 0, out, kind)
+        start, cpu = time.perf_counter(), time.process_time()
+        result = trainer.train()
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
     return {"algo": algo, "shield": shield, "envs": envs, "env_steps": result.env_steps, "wall_s": round(wall, 2),
-            "steps_per_s": round(result.env_steps / wall), "updates": result.updates}
+            "steps_per_s": round(result.env_steps / wall), "cpu_us_per_step": round(cpu / result.env_steps * 1e6, 2),
+            "updates": result.updates}
+
+
+def plan(args) -> list[tuple[str, bool, int]]:
+    """(row, shielded, env steps) of every measurement, the env ceiling first."""
+    from scmgc.train import registry
+
+    scale = 0.1 if args.quick else 1.0
+    algos = args.algos.split(",") if args.algos else list(registry.names())
+    rows = [(ENV_ROW, False, int(20480 * scale))]
+    for shield in ([False, True] if args.shield else [False]):
+        for algo in algos:
+            rows.append((algo, shield, max(args.envs * 64, int(BUDGET.get(algo, DEFAULT_BUDGET) * scale))))
+    return rows
+
+
+def run_one(args, row: str, shield: bool, steps: int) -> dict:
+    """One measurement in this process (scmgc imported from ``sys.path``)."""
+    from scmgc.train.trainer import set_threads
+
+    set_threads(1)
+    if row == ENV_ROW:
+        return env_ceiling(args.spec, args.env, args.envs, steps)
+    return measure(args.spec, args.env, row, args.envs, steps, shield)
+
+
+def run_in(tree: Path, args, row: str, shield: bool, steps: int) -> dict:
+    """One measurement in a subprocess importing scmgc from ``tree``."""
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", str(tree), "--spec", str(args.spec.resolve()),
+           "--env", args.env, "--envs", str(args.envs), "--child-row", row, "--child-steps", str(steps)]
+    if shield:
+        cmd.append("--child-shield")
+    done = subprocess.run(cmd, capture_output=True, text=True, cwd=tree)
+    if done.returncode != 0:
+        sys.exit(f"error: the run of `{row}` in {tree} failed:\n{done.stderr.strip()[-2000:]}")
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    if Path(result["scmgc"]) != (tree / "scmgc").resolve():  # an installed scmgc shadowing the tree
+        sys.exit(f"error: the run in {tree} imported scmgc from {result['scmgc']}, not from {tree}")
+    return result
+
+
+def compare(args) -> list[dict]:
+    """Both trees, alternating per repeat; per row the best run of each (the least disturbed)."""
+    rows = []
+    for row, shield, steps in plan(args):
+        runs: dict[str, list[dict]] = {"new": [], "old": []}
+        for _ in range(args.repeats):
+            runs["old"].append(run_in(args.baseline, args, row, shield, steps))
+            runs["new"].append(run_in(ROOT, args, row, shield, steps))
+        best = {k: max(v, key=lambda r: r["steps_per_s"]) for k, v in runs.items()}
+        cpu = {k: min(r["cpu_us_per_step"] for r in v) for k, v in runs.items()}
+        rows.append({"algo": row, "shield": shield, "env_steps": steps,
+                     "old_steps_per_s": best["old"]["steps_per_s"], "new_steps_per_s": best["new"]["steps_per_s"],
+                     "ratio": round(best["new"]["steps_per_s"] / best["old"]["steps_per_s"], 2),
+                     "old_cpu_us_per_step": cpu["old"], "new_cpu_us_per_step": cpu["new"],
+                     "cpu_ratio": round(cpu["old"] / cpu["new"], 2), "today": TODAY.get(row),
+                     "runs": runs})
+    return rows
 
 
 def main() -> int:
@@ -62,27 +139,48 @@ def main() -> int:
     ap.add_argument("--spec", type=Path, default=Path("specs/rware-tiny-2ag.scmg"))
     ap.add_argument("--env", choices=("warehouse", "model"), default="warehouse")
     ap.add_argument("--envs", type=int, default=64)
+    ap.add_argument("--algos", default=None, help="comma-separated algorithms (default: every registered one)")
     ap.add_argument("--shield", action="store_true", help="also measure shielded runs")
     ap.add_argument("--quick", action="store_true", help="a tenth of the budget (a smoke run)")
+    ap.add_argument("--baseline", type=Path, default=None, help="another scmgc checkout to compare with")
+    ap.add_argument("--repeats", type=int, default=3, help="runs per tree and row with --baseline")
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--child", type=Path, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--child-row", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--child-steps", type=int, default=0, help=argparse.SUPPRESS)
+    ap.add_argument("--child-shield", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
-    threads = set_threads(1)
-    scale = 0.1 if args.quick else 1.0
-    out = Path(tempfile.mkdtemp(prefix="scmgc-bench-train-"))
-    rows = [{"algo": "env (random actions)", "shield": False, "envs": args.envs,
-             "env_steps": int(20480 * scale), "steps_per_s": round(env_ceiling(args.spec, args.env, args.envs, int(20480 * scale)))}]
-    try:
-        for shield in ([False, True] if args.shield else [False]):
-            for algo in registry.names():
-                budget = BUDGET.get(algo, DEFAULT_BUDGET)
-                rows.append(measure(args.spec, args.env, algo, args.envs, max(args.envs * 64, int(budget * scale)),
-                                    shield, out))
-    finally:
-        shutil.rmtree(out, ignore_errors=True)
-    print(f"spec {args.spec}, {args.env} env, B = {args.envs}, torch threads {threads}")
-    print(f"{'algo':<22}{'shield':<8}{'env_steps':>10}{'steps/s':>10}")
-    for r in rows:
-        print(f"{r['algo']:<22}{'on' if r['shield'] else 'off':<8}{r['env_steps']:>10}{r['steps_per_s']:>10}")
+    if args.child is not None:  # one measurement, scmgc imported from the tree named
+        sys.path.insert(0, str(args.child.resolve()))
+        import scmgc
+
+        row = run_one(args, args.child_row, args.child_shield, args.child_steps)
+        print(json.dumps({**row, "scmgc": str(Path(scmgc.__file__).parent)}))
+        return 0
+    sys.path.insert(0, str(ROOT))
+    if args.baseline is not None:
+        if not (args.baseline / "scmgc" / "__init__.py").is_file():
+            print(f"error: --baseline {args.baseline}: not a checkout of scmgc (no scmgc/__init__.py); "
+                  "make one with `git worktree add DIR main`", file=sys.stderr)
+            return 2
+        rows = compare(args)
+        print(f"spec {args.spec}, {args.env} env, B = {args.envs}, torch threads 1, best of {args.repeats} "
+              f"alternating runs per tree; old = {args.baseline}")
+        print(f"{'algo':<22}{'shield':<8}{'env_steps':>10}{'today':>9}{'old/s':>9}{'new/s':>9}{'ratio':>7}"
+              f"{'old us/step':>13}{'new us/step':>13}{'cpu ratio':>11}")
+        for r in rows:
+            today = f"{r['today']:,}" if r["today"] else "-"
+            print(f"{r['algo']:<22}{'on' if r['shield'] else 'off':<8}{r['env_steps']:>10}{today:>9}"
+                  f"{r['old_steps_per_s']:>9}{r['new_steps_per_s']:>9}{r['ratio']:>7}"
+                  f"{r['old_cpu_us_per_step']:>13}{r['new_cpu_us_per_step']:>13}{r['cpu_ratio']:>11}")
+    else:
+        rows = [run_one(args, row, shield, steps) for row, shield, steps in plan(args)]
+        print(f"spec {args.spec}, {args.env} env, B = {args.envs}, torch threads 1")
+        print(f"{'algo':<22}{'shield':<8}{'env_steps':>10}{'today':>9}{'steps/s':>10}{'us/step cpu':>13}")
+        for r in rows:
+            today = f"{TODAY[r['algo']]:,}" if r["algo"] in TODAY else "-"
+            print(f"{r['algo']:<22}{'on' if r['shield'] else 'off':<8}{r['env_steps']:>10}{today:>9}"
+                  f"{r['steps_per_s']:>10}{r['cpu_us_per_step']:>13}")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=2) + "\n")
     return 0
