@@ -64,6 +64,13 @@ def mlp(n_in: int, n_out: int, hidden: int, out_gain: float = 1.0) -> nn.Sequent
     return nn.Sequential(*layers)
 
 
+def adam(params, lr: float, eps: float = 1e-8) -> torch.optim.Adam:
+    """Adam with its multi-tensor (foreach) kernels: one op per step for all of a network's
+    parameters instead of a few per parameter. On CPU torch picks the per-parameter loop by
+    default; the math is the same, to the bit (tests/test_train_golden.py)."""
+    return torch.optim.Adam(params, lr=lr, eps=eps, foreach=True)
+
+
 def masked_log_probs(logits: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """Log-probabilities of a categorical over the allowed actions (a row with none allowed is uniform)."""
     mask = mask | ~mask.any(dim=-1, keepdim=True)
@@ -91,7 +98,31 @@ class Actors(nn.Module):
 
     def log_probs(self, obs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """(agents, N, actions) log-probabilities from per-agent ``obs`` (agents, N, d), ``mask`` (agents, N, actions)."""
-        return torch.stack([masked_log_probs(self.agent_logits(i, obs[i]), mask[i]) for i in range(self.n_agents)])
+        return masked_log_probs(self.logits(obs), mask)
+
+    def logits(self, obs: torch.Tensor) -> torch.Tensor:
+        """(agents, N, actions) every agent's logits in one pass: the shared network on all agents'
+        rows at once, per-agent networks as batched matmuls over their stacked weights (a torch op
+        per layer, not per agent and layer: the rollout's cost is per op at these sizes). Each
+        agent's row is computed as :meth:`agent_logits` computes it, to the bit."""
+        A, N = self.n_agents, obs.shape[1]
+        if self.shared:
+            onehot = torch.eye(A).unsqueeze(1).expand(A, N, A)
+            x = torch.cat([obs, onehot], dim=2).reshape(A * N, -1)
+            return self.nets[0](x).reshape(A, N, -1)
+        x = obs
+        for j, layer in enumerate(self.nets[0]):
+            if isinstance(layer, nn.Linear) and layer.out_features == 1:
+                # one output (a critic's value) is a matrix-vector product, which torch's batched
+                # kernel sums in another order than ``linear``'s: per agent, to keep the bits
+                x = torch.stack([net[j](x[i]) for i, net in enumerate(self.nets)])
+            elif isinstance(layer, nn.Linear):
+                weight = torch.stack([net[j].weight for net in self.nets]).transpose(1, 2)
+                bias = torch.stack([net[j].bias for net in self.nets]).unsqueeze(1)
+                x = torch.baddbmm(bias, x, weight)
+            else:
+                x = layer(x)
+        return x
 
     def agent_parameters(self, i: int) -> list[nn.Parameter]:
         return list(self.nets[0 if self.shared else i].parameters())
