@@ -20,7 +20,7 @@ from torch import nn
 
 from scmgc.train.collector import Collector, CostInfo, gae
 from scmgc.train.config import A2CConfig
-from scmgc.train.policy import Actors, agent_critics, masked_log_probs
+from scmgc.train.policy import Actors, adam, agent_critics, masked_log_probs
 from scmgc.train.state_codec import check_optimizer
 
 
@@ -36,19 +36,19 @@ class A2C:
         self.actors = Actors(c.n_agents, c.encoder.obs_dim, c.n_actions, cfg.hidden, self.shared)
         self.critics = agent_critics(c.n_agents, c.encoder.obs_dim, cfg.hidden, self.shared)
         self.lam = cfg.seac_lambda if self.share_experience else 0.0
-        self.optimizer = torch.optim.Adam([*self.actors.parameters(), *self.critics.parameters()],
-                                          lr=cfg.lr, eps=cfg.adam_eps)
+        self.optimizer = adam([*self.actors.parameters(), *self.critics.parameters()], lr=cfg.lr, eps=cfg.adam_eps)
 
     def iteration(self) -> dict[str, float]:
         cfg, A = self.cfg, self.collector.n_agents
         r = self.collector.rollout(self.actors, cfg.n_steps, self.costs.names)
         T, B = r.valid.shape
-        with torch.no_grad():  # R_k from agent k's own critic
-            own = torch.stack([self.critics.agent_logits(k, r.obs[:, k].reshape(T * B, -1)).reshape(T, B)
-                               for k in range(A)], -1)
-            nxt = torch.stack([self.critics.agent_logits(k, r.next_obs[k])[:, 0] for k in range(A)], -1)
+        with torch.no_grad():  # R_k from agent k's own critic, every agent's in one batched pass
+            own = self.critics.logits(r.obs.transpose(0, 1).reshape(A, T * B, -1))[..., 0]
+            own = own.reshape(A, T, B).permute(1, 2, 0)
+            nxt = self.critics.logits(r.next_obs)[..., 0].T
             _, returns = gae(r.rewards, own, nxt, r, cfg.gamma, 1.0)
         valid = r.valid
+        outputs = self._own_outputs(r.obs.transpose(0, 1)[:, valid])
         total, stats = 0.0, {"losses/policy": 0.0, "losses/value": 0.0, "losses/entropy": 0.0}
         for i in range(A):
             for k in range(A):
@@ -56,9 +56,11 @@ class A2C:
                     continue
                 obs, mask = r.obs[:, k][valid], r.masks[:, k][valid]
                 act = r.actions[:, k][valid].unsqueeze(-1)
-                lp_all = masked_log_probs(self.actors.agent_logits(i, obs), mask)
+                logits, values = outputs[i] if k == i and outputs else \
+                    (self.actors.agent_logits(i, obs), self.critics.agent_logits(i, obs)[:, 0])
+                lp_all = masked_log_probs(logits, mask)
                 lp = lp_all.gather(-1, act).squeeze(-1)
-                adv = returns[..., k][valid] - self.critics.agent_logits(i, obs)[:, 0]
+                adv = returns[..., k][valid] - values
                 weight = torch.ones_like(lp) if k == i else (lp - r.logp[:, k][valid]).exp().detach()
                 coef = 1.0 if k == i else self.lam
                 policy = -(weight * lp * adv.detach()).mean()
@@ -77,6 +79,18 @@ class A2C:
                                      cfg.max_grad_norm)
         self.optimizer.step()
         return stats
+
+    def _own_outputs(self, obs: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """Per agent, its actor's logits and its critic's values on its own samples ``obs``
+        (agents, N, d), in one batched pass of all agents' networks, where that keeps the gradients
+        bit-identical to a pass per agent: each network used once in the loss (IAC). A network
+        applied to several agents' samples (SNAC's shared one, SEAC's on the others'
+        experience) sums its gradient over those passes, an order a batched pass would change:
+        those stay per pass (an empty list)."""
+        if self.shared or self.lam != 0.0:
+            return []
+        logits, values = self.actors.logits(obs), self.critics.logits(obs)[..., 0]
+        return list(zip(logits, values))
 
     def state_dict(self) -> dict:
         return {"actors": self.actors.state_dict(), "critics": self.critics.state_dict(),

@@ -18,7 +18,7 @@ import torch
 
 from scmgc.train.collector import Collector, CostInfo, Rollout, gae
 from scmgc.train.config_classes import ConstrainedConfig
-from scmgc.train.policy import Actors, Critic
+from scmgc.train.policy import Actors, Critic, adam
 from scmgc.train.state_codec import StateError, check_optimizer
 
 
@@ -39,7 +39,7 @@ class ConstrainedCritics:
         self.K, self.A, self.state_dim = n_costs, n_agents, state_dim
         self.reward = Critic(state_dim, 1, hidden)
         self.cost = Critic(state_dim, max(1, n_costs * n_agents), hidden)
-        self.optimizer = torch.optim.Adam([*self.reward.parameters(), *self.cost.parameters()], lr=lr)
+        self.optimizer = adam([*self.reward.parameters(), *self.cost.parameters()], lr=lr)
         self.replay: deque = deque(maxlen=max(1, replay))
 
     @torch.no_grad()

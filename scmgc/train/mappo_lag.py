@@ -20,7 +20,7 @@ from torch import nn
 from scmgc.train.collector import Collector, CostInfo, Rollout
 from scmgc.train.config import MAPPOLagConfig
 from scmgc.train.constrained import Advantages, ConstrainedAlgorithm, happo_factor, lagrangian
-from scmgc.train.policy import masked_log_probs
+from scmgc.train.policy import adam, masked_log_probs
 from scmgc.train.state_codec import check_optimizer
 
 
@@ -29,7 +29,7 @@ class MAPPOLag(ConstrainedAlgorithm):
 
     def __init__(self, cfg: MAPPOLagConfig, collector: Collector, costs: CostInfo):
         super().__init__(cfg, collector, costs)
-        self.optimizers = [torch.optim.Adam(self.actors.agent_parameters(i), lr=cfg.lr)
+        self.optimizers = [adam(self.actors.agent_parameters(i), lr=cfg.lr)
                            for i in range(collector.n_agents)]
 
     def iteration(self) -> dict[str, float]:

@@ -25,7 +25,7 @@ from torch import nn
 
 from scmgc.train.collector import Collector, CostInfo, Rollout, gae
 from scmgc.train.config_classes import PPOConfig
-from scmgc.train.policy import Actors, agent_critics, masked_log_probs
+from scmgc.train.policy import Actors, adam, agent_critics, masked_log_probs
 from scmgc.train.state_codec import StateError, check_optimizer
 
 
@@ -85,8 +85,8 @@ class PPO:
         self.actors = Actors(c.n_agents, c.encoder.obs_dim, c.n_actions, cfg.hidden, shared=True)
         critic_in = c.encoder.state_dim if self.centralised else c.encoder.obs_dim
         self.critics = agent_critics(c.n_agents, critic_in, cfg.hidden, shared=True)
-        self.actor_optimizer = torch.optim.Adam(self.actors.parameters(), lr=cfg.lr)
-        self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=cfg.lr)
+        self.actor_optimizer = adam(self.actors.parameters(), lr=cfg.lr)
+        self.critic_optimizer = adam(self.critics.parameters(), lr=cfg.lr)
         self.returns = RunningMeanStd()
         self.rewards = RunningMeanStd()
 

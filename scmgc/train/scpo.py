@@ -128,8 +128,8 @@ class SCPO(ConstrainedAlgorithm):
         """One agent's trust-region step; returns (its KL, whether it was a recovery step)."""
         cfg, lam = self.cfg, self.lagrange.values
 
-        def surrogates() -> tuple[torch.Tensor, torch.Tensor]:
-            ratio = batch.ratio(batch.log_probs()) * factor
+        def surrogates(lp: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+            ratio = batch.ratio(lp) * factor
             reward = (ratio * A_r).mean()
             cost = (ratio.unsqueeze(-1) * A_c).mean(0) if A_c.shape[-1] else torch.zeros(0)
             return reward, cost
@@ -137,7 +137,7 @@ class SCPO(ConstrainedAlgorithm):
         def objective(reward: torch.Tensor, cost: torch.Tensor) -> torch.Tensor:
             return lagrangian(reward, cost, lam)
 
-        reward, cost = surrogates()
+        reward, cost = surrogates(batch.log_probs())
         g = batch.flat_grad(objective(reward, cost), retain_graph=True)
         b = [batch.flat_grad(cost[k], retain_graph=True) for k in range(len(cost))]
         hvp = batch.fvp(cfg.cg_damping, cfg.fvp_subsample)
@@ -155,9 +155,10 @@ class SCPO(ConstrainedAlgorithm):
         theta = parameters_to_vector(batch.params).detach()
         for j in range(cfg.line_search_steps):
             vector_to_parameters(theta + cfg.line_search_coef ** j * step, batch.params)
-            with torch.no_grad():
-                new_reward, new_cost = surrogates()
-                kl = float(batch.kl(batch.log_probs()))
+            with torch.no_grad():  # one forward pass for the surrogates and the KL
+                lp = batch.log_probs()
+                new_reward, new_cost = surrogates(lp)
+                kl = float(batch.kl(lp))
                 after = float(new_cost[infeasible].sum()) if infeasible else float(objective(new_reward, new_cost))
             improved = after < before if infeasible else after >= before
             if kl <= cfg.kl_bound and improved:
