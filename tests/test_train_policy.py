@@ -38,6 +38,7 @@ def test_batched_pass_equals_a_pass_per_agent(shared, n_out, n, d, agents):
     want = per_agent(actors, obs)
     assert torch.equal(actors.logits(obs), want)
     assert torch.equal(actors.log_probs(obs, mask), masked_log_probs(want, mask))
+    assert torch.equal(actors.frozen().log_probs(obs, mask), masked_log_probs(want, mask))  # a rollout's view
     # the agents' networks differ: a pass that mixed them up would not match
     assert not torch.equal(want[0], want[1]) or shared
 

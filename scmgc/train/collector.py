@@ -133,12 +133,14 @@ class Collector:
         A, B, K = self.n_agents, self.B, len(cost_names)
         buf: dict[str, list] = {k: [] for k in ("obs", "state", "masks", "actions", "logp", "rewards", "costs",
                                                  "ended", "terminated", "valid")}
+        frozen = getattr(actors, "frozen", None)  # the parameters stay fixed for the whole rollout
+        policy = frozen() if frozen is not None else actors
         for _ in range(T):
             obs, state, mask = self.observe()
             if getattr(self.env, "in_turn", False):
-                actions, logp, mask = self._sample_in_turn(actors, obs, mask)
+                actions, logp, mask = self._sample_in_turn(policy, obs, mask)
             else:
-                logps = actors.log_probs(obs, mask)
+                logps = policy.log_probs(obs, mask)
                 actions = sample(logps, self.generator)
                 logp = logps.gather(-1, actions.unsqueeze(-1)).squeeze(-1)
             nxt, rewards, terminated, truncated, info = self.env.step(actions.T.numpy())

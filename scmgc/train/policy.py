@@ -87,6 +87,9 @@ class Actors(nn.Module):
         n_in = obs_dim + (n_agents if shared else 0)
         # a small last layer starts every policy near uniform over its allowed actions
         self.nets = nn.ModuleList(mlp(n_in, n_actions, hidden, out_gain) for _ in range(1 if shared else n_agents))
+        # the same Parameter objects for the life of the module (loading and line searches write
+        # into them): listed once, not walked at every gradient clip
+        self._agent_parameters = [list(net.parameters()) for net in self.nets]
 
     def agent_logits(self, i: int, obs: torch.Tensor) -> torch.Tensor:
         """Agent ``i``'s logits on observations ``obs`` (N, obs_dim)."""
@@ -105,27 +108,63 @@ class Actors(nn.Module):
         rows at once, per-agent networks as batched matmuls over their stacked weights (a torch op
         per layer, not per agent and layer: the rollout's cost is per op at these sizes). Each
         agent's row is computed as :meth:`agent_logits` computes it, to the bit."""
+        return self._logits(obs, None if self.shared else self._stacked_layers())
+
+    def frozen(self) -> FrozenActors:
+        """This joint policy with the per-agent weights stacked once, for the no-grad steps of one
+        rollout, during which the parameters do not change (stale after any update)."""
+        with torch.no_grad():
+            return FrozenActors(self, None if self.shared else self._stacked_layers())
+
+    def _stacked_layers(self) -> list:
+        """The per-agent networks layer by layer: a linear layer as its agents' transposed weights
+        (agents, in, out) and biases (agents, 1, out), a one-output linear layer as its index (a
+        matrix-vector product, which torch's batched kernel sums in another order than
+        ``linear``'s: it runs per agent, to keep the bits), an activation as itself."""
+        layers: list = []
+        for j, layer in enumerate(self.nets[0]):
+            if isinstance(layer, nn.Linear) and layer.out_features == 1:
+                layers.append(j)
+            elif isinstance(layer, nn.Linear):
+                layers.append((torch.stack([net[j].weight for net in self.nets]).transpose(1, 2),
+                               torch.stack([net[j].bias for net in self.nets]).unsqueeze(1)))
+            else:
+                layers.append(layer)
+        return layers
+
+    def _logits(self, obs: torch.Tensor, layers: list | None) -> torch.Tensor:
         A, N = self.n_agents, obs.shape[1]
         if self.shared:
             onehot = torch.eye(A).unsqueeze(1).expand(A, N, A)
             x = torch.cat([obs, onehot], dim=2).reshape(A * N, -1)
             return self.nets[0](x).reshape(A, N, -1)
         x = obs
-        for j, layer in enumerate(self.nets[0]):
-            if isinstance(layer, nn.Linear) and layer.out_features == 1:
-                # one output (a critic's value) is a matrix-vector product, which torch's batched
-                # kernel sums in another order than ``linear``'s: per agent, to keep the bits
-                x = torch.stack([net[j](x[i]) for i, net in enumerate(self.nets)])
-            elif isinstance(layer, nn.Linear):
-                weight = torch.stack([net[j].weight for net in self.nets]).transpose(1, 2)
-                bias = torch.stack([net[j].bias for net in self.nets]).unsqueeze(1)
-                x = torch.baddbmm(bias, x, weight)
+        for layer in layers:
+            if isinstance(layer, int):
+                x = torch.stack([net[layer](x[i]) for i, net in enumerate(self.nets)])
+            elif isinstance(layer, tuple):
+                x = torch.baddbmm(layer[1], x, layer[0])
             else:
                 x = layer(x)
         return x
 
     def agent_parameters(self, i: int) -> list[nn.Parameter]:
-        return list(self.nets[0 if self.shared else i].parameters())
+        return list(self._agent_parameters[0 if self.shared else i])
+
+
+class FrozenActors:
+    """:meth:`Actors.frozen`: the same joint policy (a :class:`~scmgc.train.protocol.JointPolicy`)
+    with its stacked weights made once, not at every step of a rollout."""
+
+    def __init__(self, actors: Actors, layers: list | None):
+        self.actors, self.layers = actors, layers
+        self.n_agents, self.n_actions = actors.n_agents, actors.n_actions
+
+    def log_probs(self, obs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        return masked_log_probs(self.actors._logits(obs, self.layers), mask)
+
+    def agent_logits(self, i: int, obs: torch.Tensor) -> torch.Tensor:
+        return self.actors.agent_logits(i, obs)
 
 
 def agent_critics(n_agents: int, obs_dim: int, hidden: int, shared: bool = False) -> Actors:
