@@ -19,6 +19,8 @@ CASES = [  # (shared network, outputs, samples per agent, observation width, age
     (False, 5, 20, 71, 2),   # a tiny run's batch
     (False, 1, 320, 71, 2),  # A2C critics: one output, a matrix-vector product
     (False, 3, 7, 9, 3),     # three agents, odd sizes
+    (False, 5, 1, 71, 2),    # one env copy: linear's matrix-vector kernel
+    (False, 5, 2, 142, 2),
     (True, 5, 64, 71, 2),    # SNAC / MAPPO: one network, the agent's index in its input
     (True, 1, 20, 9, 3),
 ]

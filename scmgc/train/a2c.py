@@ -20,7 +20,7 @@ from torch import nn
 
 from scmgc.train.collector import Collector, CostInfo, gae
 from scmgc.train.config import A2CConfig
-from scmgc.train.policy import Actors, adam, agent_critics, masked_log_probs
+from scmgc.train.policy import Actors, adam, agent_critics, batched_values, masked_log_probs
 from scmgc.train.state_codec import check_optimizer
 
 
@@ -43,9 +43,7 @@ class A2C:
         r = self.collector.rollout(self.actors, cfg.n_steps, self.costs.names)
         T, B = r.valid.shape
         with torch.no_grad():  # R_k from agent k's own critic, every agent's in one batched pass
-            own = self.critics.logits(r.obs.transpose(0, 1).reshape(A, T * B, -1))[..., 0]
-            own = own.reshape(A, T, B).permute(1, 2, 0)
-            nxt = self.critics.logits(r.next_obs)[..., 0].T
+            own, nxt = batched_values(self.critics, r.obs.transpose(0, 1), r.next_obs)
             _, returns = gae(r.rewards, own, nxt, r, cfg.gamma, 1.0)
         valid = r.valid
         outputs = self._own_outputs(r.obs.transpose(0, 1)[:, valid])

@@ -104,10 +104,10 @@ class Actors(nn.Module):
         return masked_log_probs(self.logits(obs), mask)
 
     def logits(self, obs: torch.Tensor) -> torch.Tensor:
-        """(agents, N, actions) every agent's logits in one pass: the shared network on all agents'
-        rows at once, per-agent networks as batched matmuls over their stacked weights (a torch op
-        per layer, not per agent and layer: the rollout's cost is per op at these sizes). Each
-        agent's row is computed as :meth:`agent_logits` computes it, to the bit."""
+        """(agents, N, actions) every agent's logits; per-agent networks in one pass, as batched
+        matmuls over their stacked weights (a torch op per layer, not per agent and layer: the
+        rollout's cost is per op at these sizes). Each agent's rows are computed as
+        :meth:`agent_logits` computes them, to the bit."""
         return self._logits(obs, None if self.shared else self._stacked_layers())
 
     def frozen(self) -> FrozenActors:
@@ -133,11 +133,11 @@ class Actors(nn.Module):
         return layers
 
     def _logits(self, obs: torch.Tensor, layers: list | None) -> torch.Tensor:
-        A, N = self.n_agents, obs.shape[1]
-        if self.shared:
-            onehot = torch.eye(A).unsqueeze(1).expand(A, N, A)
-            x = torch.cat([obs, onehot], dim=2).reshape(A * N, -1)
-            return self.nets[0](x).reshape(A, N, -1)
+        # a pass per agent for a shared network (one pass over all agents' rows would change the
+        # rows' count, and a matmul's rows can change with it: MKL's small cases) and for one row
+        # per agent (``linear`` takes a matrix-vector kernel there, a batched matmul does not)
+        if self.shared or obs.shape[1] == 1:
+            return torch.stack([self.agent_logits(i, obs[i]) for i in range(self.n_agents)])
         x = obs
         for layer in layers:
             if isinstance(layer, int):
@@ -171,6 +171,16 @@ def agent_critics(n_agents: int, obs_dim: int, hidden: int, shared: bool = False
     """Per-agent value networks over the agent's own observation (the A2C family's critics):
     :class:`Actors` with one output; ``agent_logits(i, obs)[:, 0]`` is agent i's value."""
     return Actors(n_agents, obs_dim, 1, hidden, shared, out_gain=1.0)
+
+
+def batched_values(critics: Actors, x: torch.Tensor, x_next: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per-agent critics' values of a rollout's inputs ``x`` (agents, T, B, D) and of the inputs
+    after its last step ``x_next`` (agents, B, D): (T, B, agents) and (B, agents), laid out as
+    stacking a pass per agent would. Two passes, not one over both: a matmul's rows can change
+    with their count (MKL's small cases)."""
+    A, T, B = x.shape[:3]
+    values = critics.logits(x.reshape(A, T * B, -1))[..., 0]
+    return values.reshape(A, T, B).permute(1, 2, 0).contiguous(), critics.logits(x_next)[..., 0].T.contiguous()
 
 
 class Critic(nn.Module):

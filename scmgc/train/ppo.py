@@ -25,7 +25,7 @@ from torch import nn
 
 from scmgc.train.collector import Collector, CostInfo, Rollout, gae
 from scmgc.train.config_classes import PPOConfig
-from scmgc.train.policy import Actors, adam, agent_critics, masked_log_probs
+from scmgc.train.policy import Actors, adam, agent_critics, batched_values, masked_log_probs
 from scmgc.train.state_codec import StateError, check_optimizer
 
 
@@ -97,10 +97,6 @@ class PPO:
             return [r.state] * A, [r.next_state] * A
         return [r.obs[:, i] for i in range(A)], [r.next_obs[i] for i in range(A)]
 
-    def values(self, i: int, x: torch.Tensor) -> torch.Tensor:
-        """Agent i's (normalised) values of critic inputs ``x`` (..., D)."""
-        return self.critics.agent_logits(i, x.reshape(-1, x.shape[-1]))[:, 0].reshape(x.shape[:-1])
-
     @torch.no_grad()
     def targets(self, r: Rollout) -> tuple[torch.Tensor, torch.Tensor]:
         """Advantages and value targets (T, B, agents), the targets normalised as the critic's outputs."""
@@ -111,9 +107,9 @@ class PPO:
             self.rewards.update(team[r.valid])
             team = self.rewards.normalise(team)
         xs, nxt = self.critic_inputs(r)
-        scale = self.returns.denormalise if cfg.value_norm else (lambda v: v)
-        values = torch.stack([scale(self.values(i, xs[i])) for i in range(A)], -1)
-        next_values = torch.stack([scale(self.values(i, nxt[i])) for i in range(A)], -1)
+        values, next_values = batched_values(self.critics, torch.stack(xs), torch.stack(nxt))
+        if cfg.value_norm:
+            values, next_values = self.returns.denormalise(values), self.returns.denormalise(next_values)
         adv, ret = gae(team.expand(T, B, A), values, next_values, r, cfg.gamma, cfg.gae_lambda)
         if cfg.value_norm:
             self.returns.update(ret[r.valid])
