@@ -46,7 +46,6 @@ class A2C:
             own, nxt = batched_values(self.critics, r.obs.transpose(0, 1), r.next_obs)
             _, returns = gae(r.rewards, own, nxt, r, cfg.gamma, 1.0)
         valid = r.valid
-        outputs = self._own_outputs(r.obs.transpose(0, 1)[:, valid])
         total, stats = 0.0, {"losses/policy": 0.0, "losses/value": 0.0, "losses/entropy": 0.0}
         for i in range(A):
             for k in range(A):
@@ -54,11 +53,9 @@ class A2C:
                     continue
                 obs, mask = r.obs[:, k][valid], r.masks[:, k][valid]
                 act = r.actions[:, k][valid].unsqueeze(-1)
-                logits, values = outputs[i] if k == i and outputs else \
-                    (self.actors.agent_logits(i, obs), self.critics.agent_logits(i, obs)[:, 0])
-                lp_all = masked_log_probs(logits, mask)
+                lp_all = masked_log_probs(self.actors.agent_logits(i, obs), mask)
                 lp = lp_all.gather(-1, act).squeeze(-1)
-                adv = returns[..., k][valid] - values
+                adv = returns[..., k][valid] - self.critics.agent_logits(i, obs)[:, 0]
                 weight = torch.ones_like(lp) if k == i else (lp - r.logp[:, k][valid]).exp().detach()
                 coef = 1.0 if k == i else self.lam
                 policy = -(weight * lp * adv.detach()).mean()
@@ -77,18 +74,6 @@ class A2C:
                                      cfg.max_grad_norm)
         self.optimizer.step()
         return stats
-
-    def _own_outputs(self, obs: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor]]:
-        """Per agent, its actor's logits and its critic's values on its own samples ``obs``
-        (agents, N, d), in one batched pass of all agents' networks, where that keeps the gradients
-        bit-identical to a pass per agent: each network used once in the loss (IAC). A network
-        applied to several agents' samples (SNAC's shared one, SEAC's on the others'
-        experience) sums its gradient over those passes, an order a batched pass would change:
-        those stay per pass (an empty list)."""
-        if self.shared or self.lam != 0.0:
-            return []
-        logits, values = self.actors.logits(obs), self.critics.logits(obs)[..., 0]
-        return list(zip(logits, values))
 
     def state_dict(self) -> dict:
         return {"actors": self.actors.state_dict(), "critics": self.critics.state_dict(),
