@@ -1,0 +1,41 @@
+"""benchmarks/train.py's comparison with a baseline checkout (issue 18, throughput): a directory
+that is no scmgc checkout is a one-line error (exit 2); a comparison runs both trees, each in its
+own subprocess importing its own scmgc, and prints both columns and their ratio."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "benchmarks" / "train.py"
+
+
+@pytest.mark.parametrize("baseline", ["missing-dir", "docs"])  # absent; present but no scmgc/ in it
+def test_a_baseline_that_is_no_checkout_is_a_one_line_error(baseline):
+    done = subprocess.run([sys.executable, str(SCRIPT), "--baseline", str(ROOT / baseline)],
+                          capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 2
+    assert done.stderr.count("\n") == 1 and "not a checkout of scmgc" in done.stderr
+    assert "git worktree add" in done.stderr and "Traceback" not in done.stderr
+
+
+@pytest.mark.benchmark
+def test_compare_runs_each_tree_with_its_own_scmgc(tmp_path):
+    out = tmp_path / "rows.json"
+    done = subprocess.run([sys.executable, str(SCRIPT), "--baseline", str(ROOT), "--algos", "iac", "--quick",
+                           "--repeats", "1", "--json", str(out)], capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    rows = json.loads(out.read_text())
+    assert [r["algo"] for r in rows] == ["env (random actions)", "iac"]
+    iac = rows[1]
+    assert iac["today"] == 33_994 and iac["env_steps"] == 4096
+    assert iac["ratio"] == round(iac["new_steps_per_s"] / iac["old_steps_per_s"], 2)
+    for tree in ("old", "new"):
+        assert iac["runs"][tree][0]["scmgc"] == str(ROOT / "scmgc")
+        assert iac["runs"][tree][0]["env_steps"] == 4096
+    assert "ratio" in done.stdout and "today" in done.stdout
