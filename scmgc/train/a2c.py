@@ -46,17 +46,20 @@ class A2C:
             own, nxt = batched_values(self.critics, r.obs.transpose(0, 1), r.next_obs)
             _, returns = gae(r.rewards, own, nxt, r, cfg.gamma, 1.0)
         valid = r.valid
+        # every agent's valid samples, selected once, agent-major: row k of each is agent k's
+        obs_v, mask_v, act_v, logp_v = (x.transpose(0, 1)[:, valid] for x in (r.obs, r.masks, r.actions, r.logp))
+        ret_v = returns[valid].T
         total, stats = 0.0, {"losses/policy": 0.0, "losses/value": 0.0, "losses/entropy": 0.0}
         for i in range(A):
             for k in range(A):
                 if k != i and self.lam == 0.0:
                     continue
-                obs, mask = r.obs[:, k][valid], r.masks[:, k][valid]
-                act = r.actions[:, k][valid].unsqueeze(-1)
+                obs, mask = obs_v[k], mask_v[k]
+                act = act_v[k].unsqueeze(-1)
                 lp_all = masked_log_probs(self.actors.agent_logits(i, obs), mask)
                 lp = lp_all.gather(-1, act).squeeze(-1)
-                adv = returns[..., k][valid] - self.critics.agent_logits(i, obs)[:, 0]
-                weight = torch.ones_like(lp) if k == i else (lp - r.logp[:, k][valid]).exp().detach()
+                adv = ret_v[k] - self.critics.agent_logits(i, obs)[:, 0]
+                weight = torch.ones_like(lp) if k == i else (lp - logp_v[k]).exp().detach()
                 coef = 1.0 if k == i else self.lam
                 policy = -(weight * lp * adv.detach()).mean()
                 value = (weight * adv.pow(2)).mean()

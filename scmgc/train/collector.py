@@ -186,6 +186,8 @@ class Collector:
         self.ep_cost += np.where(valid[:, None], costs.sum(axis=2), 0.0)
         self.ep_len += valid
         self.ep_agent_return += np.where(valid[:, None], rewards, 0.0)
+        if not ended.any():  # most steps: nothing to record or reset
+            return
         for b in np.flatnonzero(ended):
             self.episodes.returns.append(float(self.ep_return[b]))
             self.episodes.costs.append([float(c) for c in self.ep_cost[b]])
