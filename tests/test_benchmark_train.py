@@ -35,7 +35,8 @@ def test_compare_runs_each_tree_with_its_own_scmgc(tmp_path):
     iac = rows[1]
     assert iac["today"] == 33_994 and iac["env_steps"] == 4096
     assert iac["ratio"] == round(iac["new_steps_per_s"] / iac["old_steps_per_s"], 2)
-    for tree in ("old", "new"):
-        assert iac["runs"][tree][0]["scmgc"] == str(ROOT / "scmgc")
-        assert iac["runs"][tree][0]["env_steps"] == 4096
+    old, new = iac["runs"]["old"][0], iac["runs"]["new"][0]
+    assert old["scmgc"] == new["scmgc"] == str(ROOT / "scmgc")
+    # the budget rounded up to whole updates (IAC: 5 steps of 64 copies), the same in both runs
+    assert old["env_steps"] == new["env_steps"] == 4160
     assert "ratio" in done.stdout and "today" in done.stdout
