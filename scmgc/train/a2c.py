@@ -42,7 +42,7 @@ class A2C:
         cfg, A = self.cfg, self.collector.n_agents
         r = self.collector.rollout(self.actors, cfg.n_steps, self.costs.names)
         T, B = r.valid.shape
-        with torch.no_grad():  # R_k from agent k's own critic, every agent's in one batched pass
+        with torch.no_grad():  # R_k from agent k's own critic, all agents' critics batched
             own, nxt = batched_values(self.critics, r.obs.transpose(0, 1), r.next_obs)
             _, returns = gae(r.rewards, own, nxt, r, cfg.gamma, 1.0)
         valid = r.valid
