@@ -20,7 +20,7 @@ from torch import nn
 
 from scmgc.train.collector import Collector, CostInfo, gae
 from scmgc.train.config import A2CConfig
-from scmgc.train.policy import Actors, agent_critics, masked_log_probs
+from scmgc.train.policy import Actors, adam, agent_critics, batched_values, masked_log_probs
 from scmgc.train.state_codec import check_optimizer
 
 
@@ -36,30 +36,30 @@ class A2C:
         self.actors = Actors(c.n_agents, c.encoder.obs_dim, c.n_actions, cfg.hidden, self.shared)
         self.critics = agent_critics(c.n_agents, c.encoder.obs_dim, cfg.hidden, self.shared)
         self.lam = cfg.seac_lambda if self.share_experience else 0.0
-        self.optimizer = torch.optim.Adam([*self.actors.parameters(), *self.critics.parameters()],
-                                          lr=cfg.lr, eps=cfg.adam_eps)
+        self.optimizer = adam([*self.actors.parameters(), *self.critics.parameters()], lr=cfg.lr, eps=cfg.adam_eps)
 
     def iteration(self) -> dict[str, float]:
         cfg, A = self.cfg, self.collector.n_agents
         r = self.collector.rollout(self.actors, cfg.n_steps, self.costs.names)
         T, B = r.valid.shape
-        with torch.no_grad():  # R_k from agent k's own critic
-            own = torch.stack([self.critics.agent_logits(k, r.obs[:, k].reshape(T * B, -1)).reshape(T, B)
-                               for k in range(A)], -1)
-            nxt = torch.stack([self.critics.agent_logits(k, r.next_obs[k])[:, 0] for k in range(A)], -1)
+        with torch.no_grad():  # R_k from agent k's own critic, all agents' critics batched
+            own, nxt = batched_values(self.critics, r.obs.transpose(0, 1), r.next_obs)
             _, returns = gae(r.rewards, own, nxt, r, cfg.gamma, 1.0)
         valid = r.valid
+        # every agent's valid samples, selected once, agent-major: row k of each is agent k's
+        obs_v, mask_v, act_v, logp_v = (x.transpose(0, 1)[:, valid] for x in (r.obs, r.masks, r.actions, r.logp))
+        ret_v = returns[valid].T
         total, stats = 0.0, {"losses/policy": 0.0, "losses/value": 0.0, "losses/entropy": 0.0}
         for i in range(A):
             for k in range(A):
                 if k != i and self.lam == 0.0:
                     continue
-                obs, mask = r.obs[:, k][valid], r.masks[:, k][valid]
-                act = r.actions[:, k][valid].unsqueeze(-1)
+                obs, mask = obs_v[k], mask_v[k]
+                act = act_v[k].unsqueeze(-1)
                 lp_all = masked_log_probs(self.actors.agent_logits(i, obs), mask)
                 lp = lp_all.gather(-1, act).squeeze(-1)
-                adv = returns[..., k][valid] - self.critics.agent_logits(i, obs)[:, 0]
-                weight = torch.ones_like(lp) if k == i else (lp - r.logp[:, k][valid]).exp().detach()
+                adv = ret_v[k] - self.critics.agent_logits(i, obs)[:, 0]
+                weight = torch.ones_like(lp) if k == i else (lp - logp_v[k]).exp().detach()
                 coef = 1.0 if k == i else self.lam
                 policy = -(weight * lp * adv.detach()).mean()
                 value = (weight * adv.pow(2)).mean()

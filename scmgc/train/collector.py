@@ -144,12 +144,14 @@ class Collector:
         A, B, K = self.n_agents, self.B, len(cost_names)
         buf: dict[str, list] = {k: [] for k in ("obs", "state", "masks", "actions", "logp", "rewards", "costs",
                                                  "ended", "terminated", "valid")}
+        frozen = getattr(actors, "frozen", None)  # the parameters stay fixed for the whole rollout
+        policy = frozen() if frozen is not None else actors
         for _ in range(T):
             obs, state, mask = self.observe()
             if getattr(self.env, "in_turn", False):
-                actions, logp, mask = self._sample_in_turn(actors, obs, mask)
+                actions, logp, mask = self._sample_in_turn(policy, obs, mask)
             else:
-                logps = actors.log_probs(obs, mask)
+                logps = policy.log_probs(obs, mask)
                 actions = sample(logps, self.generator)
                 logp = logps.gather(-1, actions.unsqueeze(-1)).squeeze(-1)
             nxt, rewards, terminated, truncated, info = self.env.step(actions.T.numpy())
@@ -195,6 +197,8 @@ class Collector:
         self.ep_cost += np.where(valid[:, None], costs.sum(axis=2), 0.0)
         self.ep_len += valid
         self.ep_agent_return += np.where(valid[:, None], rewards, 0.0)
+        if not ended.any():  # most steps: nothing to record or reset
+            return
         for b in np.flatnonzero(ended):
             self.episodes.returns.append(float(self.ep_return[b]))
             self.episodes.costs.append([float(c) for c in self.ep_cost[b]])

@@ -64,6 +64,13 @@ def mlp(n_in: int, n_out: int, hidden: int, out_gain: float = 1.0) -> nn.Sequent
     return nn.Sequential(*layers)
 
 
+def adam(params, lr: float, eps: float = 1e-8) -> torch.optim.Adam:
+    """Adam with its multi-tensor (foreach) kernels: one op per step for all of a network's
+    parameters instead of a few per parameter. On CPU torch picks the per-parameter loop by
+    default; the math is the same, to the bit (tests/test_train_golden.py)."""
+    return torch.optim.Adam(params, lr=lr, eps=eps, foreach=True)
+
+
 def masked_log_probs(logits: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """Log-probabilities of a categorical over the allowed actions (a row with none allowed is uniform)."""
     mask = mask | ~mask.any(dim=-1, keepdim=True)
@@ -80,6 +87,9 @@ class Actors(nn.Module):
         n_in = obs_dim + (n_agents if shared else 0)
         # a small last layer starts every policy near uniform over its allowed actions
         self.nets = nn.ModuleList(mlp(n_in, n_actions, hidden, out_gain) for _ in range(1 if shared else n_agents))
+        # the same Parameter objects for the life of the module (loading and line searches write
+        # into them): listed once, not walked at every gradient clip
+        self._agent_parameters = [list(net.parameters()) for net in self.nets]
 
     def agent_logits(self, i: int, obs: torch.Tensor) -> torch.Tensor:
         """Agent ``i``'s logits on observations ``obs`` (N, obs_dim)."""
@@ -91,16 +101,86 @@ class Actors(nn.Module):
 
     def log_probs(self, obs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """(agents, N, actions) log-probabilities from per-agent ``obs`` (agents, N, d), ``mask`` (agents, N, actions)."""
-        return torch.stack([masked_log_probs(self.agent_logits(i, obs[i]), mask[i]) for i in range(self.n_agents)])
+        return masked_log_probs(self.logits(obs), mask)
+
+    def logits(self, obs: torch.Tensor) -> torch.Tensor:
+        """(agents, N, actions) every agent's logits; per-agent networks in one pass, as batched
+        matmuls over their stacked weights (a torch op per layer, not per agent and layer: the
+        rollout's cost is per op at these sizes). Each agent's rows are computed as
+        :meth:`agent_logits` computes them, to the bit."""
+        return self._logits(obs, None if self.shared else self._stacked_layers())
+
+    def frozen(self) -> FrozenActors:
+        """This joint policy with the per-agent weights stacked once, for the no-grad steps of one
+        rollout, during which the parameters do not change (stale after any update)."""
+        with torch.no_grad():
+            return FrozenActors(self, None if self.shared else self._stacked_layers())
+
+    def _stacked_layers(self) -> list:
+        """The per-agent networks layer by layer: a linear layer as its agents' transposed weights
+        (agents, in, out) and biases (agents, 1, out), a one-output linear layer as its index (a
+        matrix-vector product, which torch's batched kernel sums in another order than
+        ``linear``'s: it runs per agent, to keep the bits), an activation as itself."""
+        layers: list = []
+        for j, layer in enumerate(self.nets[0]):
+            if isinstance(layer, nn.Linear) and layer.out_features == 1:
+                layers.append(j)
+            elif isinstance(layer, nn.Linear):
+                layers.append((torch.stack([net[j].weight for net in self.nets]).transpose(1, 2),
+                               torch.stack([net[j].bias for net in self.nets]).unsqueeze(1)))
+            else:
+                layers.append(layer)
+        return layers
+
+    def _logits(self, obs: torch.Tensor, layers: list | None) -> torch.Tensor:
+        # a pass per agent for a shared network (one pass over all agents' rows would change the
+        # rows' count, and a matmul's rows can change with it: MKL's small cases) and for one row
+        # per agent (``linear`` takes a matrix-vector kernel there, a batched matmul does not)
+        if self.shared or obs.shape[1] == 1:
+            return torch.stack([self.agent_logits(i, obs[i]) for i in range(self.n_agents)])
+        x = obs
+        for layer in layers:
+            if isinstance(layer, int):
+                x = torch.stack([net[layer](x[i]) for i, net in enumerate(self.nets)])
+            elif isinstance(layer, tuple):
+                x = torch.baddbmm(layer[1], x, layer[0])
+            else:
+                x = layer(x)
+        return x
 
     def agent_parameters(self, i: int) -> list[nn.Parameter]:
-        return list(self.nets[0 if self.shared else i].parameters())
+        return list(self._agent_parameters[0 if self.shared else i])
+
+
+class FrozenActors:
+    """:meth:`Actors.frozen`: the same joint policy (a :class:`~scmgc.train.protocol.JointPolicy`)
+    with its stacked weights made once, not at every step of a rollout."""
+
+    def __init__(self, actors: Actors, layers: list | None):
+        self.actors, self.layers = actors, layers
+        self.n_agents, self.n_actions = actors.n_agents, actors.n_actions
+
+    def log_probs(self, obs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        return masked_log_probs(self.actors._logits(obs, self.layers), mask)
+
+    def agent_logits(self, i: int, obs: torch.Tensor) -> torch.Tensor:
+        return self.actors.agent_logits(i, obs)
 
 
 def agent_critics(n_agents: int, obs_dim: int, hidden: int, shared: bool = False) -> Actors:
     """Per-agent value networks over the agent's own observation (the A2C family's critics):
     :class:`Actors` with one output; ``agent_logits(i, obs)[:, 0]`` is agent i's value."""
     return Actors(n_agents, obs_dim, 1, hidden, shared, out_gain=1.0)
+
+
+def batched_values(critics: Actors, x: torch.Tensor, x_next: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per-agent critics' values of a rollout's inputs ``x`` (agents, T, B, D) and of the inputs
+    after its last step ``x_next`` (agents, B, D): (T, B, agents) and (B, agents), laid out as
+    stacking a pass per agent would. Two passes, not one over both: a matmul's rows can change
+    with their count (MKL's small cases)."""
+    A, T, B = x.shape[:3]
+    values = critics.logits(x.reshape(A, T * B, -1))[..., 0]
+    return values.reshape(A, T, B).permute(1, 2, 0).contiguous(), critics.logits(x_next)[..., 0].T.contiguous()
 
 
 class Critic(nn.Module):

@@ -78,13 +78,15 @@ class AgentBatch:
     def fvp(self, damping: float, every: int = 1):
         """v -> (H + damping I) v, H the Hessian of the mean KL on every ``every``-th sample
         (OpenAI Baselines' TRPO uses every 5th: H is a curvature estimate, the KL bound itself is
-        checked on the whole batch by the line search)."""
+        checked on the whole batch by the line search). The KL's gradient graph is built once and
+        differentiated again per product: the parameters do not move while H is in use (conjugate
+        gradient, the step's scale), so each product is the one a fresh graph would give."""
         obs, mask, old = self.obs[::every], self.mask[::every], self.old[::every]
+        lp = masked_log_probs(self.actors.agent_logits(self.i, obs), mask)
+        grad = self.flat_grad((old.exp() * (old - lp)).sum(-1).mean(), create_graph=True)
 
         def hvp(v: torch.Tensor) -> torch.Tensor:
-            lp = masked_log_probs(self.actors.agent_logits(self.i, obs), mask)
-            grad = self.flat_grad((old.exp() * (old - lp)).sum(-1).mean(), create_graph=True)
-            return self.flat_grad(grad @ v) + damping * v
+            return self.flat_grad(grad @ v, retain_graph=True) + damping * v
         return hvp
 
 
@@ -126,8 +128,8 @@ class SCPO(ConstrainedAlgorithm):
         """One agent's trust-region step; returns (its KL, whether it was a recovery step)."""
         cfg, lam = self.cfg, self.lagrange.values
 
-        def surrogates() -> tuple[torch.Tensor, torch.Tensor]:
-            ratio = batch.ratio(batch.log_probs()) * factor
+        def surrogates(lp: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+            ratio = batch.ratio(lp) * factor
             reward = (ratio * A_r).mean()
             cost = (ratio.unsqueeze(-1) * A_c).mean(0) if A_c.shape[-1] else torch.zeros(0)
             return reward, cost
@@ -135,7 +137,7 @@ class SCPO(ConstrainedAlgorithm):
         def objective(reward: torch.Tensor, cost: torch.Tensor) -> torch.Tensor:
             return lagrangian(reward, cost, lam)
 
-        reward, cost = surrogates()
+        reward, cost = surrogates(batch.log_probs())
         g = batch.flat_grad(objective(reward, cost), retain_graph=True)
         b = [batch.flat_grad(cost[k], retain_graph=True) for k in range(len(cost))]
         hvp = batch.fvp(cfg.cg_damping, cfg.fvp_subsample)
@@ -153,9 +155,10 @@ class SCPO(ConstrainedAlgorithm):
         theta = parameters_to_vector(batch.params).detach()
         for j in range(cfg.line_search_steps):
             vector_to_parameters(theta + cfg.line_search_coef ** j * step, batch.params)
-            with torch.no_grad():
-                new_reward, new_cost = surrogates()
-                kl = float(batch.kl(batch.log_probs()))
+            with torch.no_grad():  # one forward pass for the surrogates and the KL
+                lp = batch.log_probs()
+                new_reward, new_cost = surrogates(lp)
+                kl = float(batch.kl(lp))
                 after = float(new_cost[infeasible].sum()) if infeasible else float(objective(new_reward, new_cost))
             improved = after < before if infeasible else after >= before
             if kl <= cfg.kl_bound and improved:
