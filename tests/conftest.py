@@ -7,6 +7,43 @@ from pathlib import Path
 
 import pytest
 
+#: Cases of the fast lane's own modules that cost seconds each (measured with --durations on the
+#: fast lane), moved to the slow lane here rather than in each module's parametrisation: every
+#: case on the 19-robot spec (its lowering alone takes seconds), and the tests below. The full
+#: suite (README's command) still runs them all.
+SLOW_CASES = ("rware-large-19ag",)
+SLOW_TESTS = frozenset({
+    "tests/test_loaded_spec.py::test_a_run_read_back_parses_its_spec_once",
+    "tests/test_refine.py::test_refined_prism_file_gives_the_same_values",
+    "tests/test_refine.py::test_refinement_table[warehouse-4x3]",
+    "tests/test_refine_generalise.py::test_three_robots_get_eight_quantified_rules",
+    "tests/test_shield_online.py::test_online_shield_is_the_full_shield_in_every_reachable_state",
+    "tests/test_cli_verbosity.py::test_quiet_and_verbose_are_taken_and_quiet_leaves_stderr_empty[report]",
+    "tests/test_cli_verbosity.py::test_train_verbose_prints_each_row_and_quiet_nothing",
+    "tests/test_env_model.py::test_model_env_passes_the_gymnasium_and_pettingzoo_checkers[rware-large-8ag.scmg]",
+    "tests/test_env_model.py::test_rollouts_of_the_model_env_are_transitions_of_the_explored_game",
+    "tests/test_report_settings.py::test_report_warns_of_settings_the_runs_differ_in",
+    "tests/test_golden.py::test_golden[rware-small-4ag.mdp]",
+    "tests/test_golden.py::test_storm_builds_the_derived_model[paper-warehouse.mdp]",
+    "tests/test_fmt.py::test_prism_output_is_identical_after_formatting[specs/rware-large-8ag.scmg]",
+    "tests/test_runtime_check.py::test_the_step_counter_model_is_the_k_step_model[robots2-2]",
+    "tests/test_env_model_kernel.py::test_kernel_agrees_with_the_explorer[aloha_backoff2 (csg, unlabelled commands)]",
+})
+
+
+@pytest.fixture(scope="session")
+def fast_lane_exceptions() -> frozenset[str]:
+    """SLOW_TESTS, for tests/test_lanes.py (the suite imports test modules by path: no import of conftest)."""
+    return SLOW_TESTS
+
+
+@pytest.hookimpl(tryfirst=True)  # before -m deselects: the marker must be there when it looks
+def pytest_collection_modifyitems(items):
+    for item in items:
+        nodeid = item.nodeid
+        if nodeid in SLOW_TESTS or nodeid.split("[")[0] in SLOW_TESTS or any(c in nodeid for c in SLOW_CASES):
+            item.add_marker(pytest.mark.slow)
+
 ROOT = Path(__file__).resolve().parents[1]
 SMALL_GRID = '''scmg t
 layout small = """
