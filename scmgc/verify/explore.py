@@ -3,8 +3,8 @@
 Exploration is a BFS in batches: every guard, probability and assignment is a compiled numpy
 function applied to the whole frontier at once (:class:`~scmgc.verify.semantics.CommandTable`,
 which the kernel steps too); states are packed into sortable codes
-(:class:`~scmgc.verify.semantics.StateCodes`) and new ones found with ``np.unique`` /
-``np.isin``; :func:`scmgc.verify.assemble.assemble` builds the arrays.
+(:class:`~scmgc.verify.semantics.StateCodes`) and new ones found with ``np.unique`` and
+binary searches in the sorted visited codes; :func:`scmgc.verify.assemble.assemble` builds the arrays.
 
 Semantics per model type are those of :mod:`scmgc.ir.game` (PRISM-games'), their rules in
 :mod:`scmgc.verify.semantics`. Deadlock states get a self-loop, as PRISM does by default; they are
@@ -19,7 +19,7 @@ from typing import Mapping
 import numpy as np
 
 from scmgc.diagnostics import Diagnostic, SpecError
-from scmgc.ir.game import Game
+from scmgc.ir.game import PROBABILITY_TOLERANCE, Game
 from scmgc.progress import report
 from scmgc.verify.assemble import Batch, assemble, return_freed_memory
 from scmgc.verify.compile import Scalar, constant_values
@@ -72,6 +72,84 @@ def _merge_targets(codes: np.ndarray, probs: np.ndarray) -> np.ndarray:
     return merged
 
 
+def _add_new(visited: np.ndarray, found: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The codes of sorted unique ``found`` not in sorted ``visited``, and ``visited`` with them
+    merged in: binary searches and one insertion, rather than hashing or sorting every state
+    seen so far once per BFS round (mdsm3: 100 rounds).
+
+    >>> [a.tolist() for a in _add_new(np.array([2, 5, 9]), np.array([1, 5, 7, 9, 11]))]
+    [[1, 7, 11], [1, 2, 5, 7, 9, 11]]
+    """
+    at = np.searchsorted(visited, found)
+    seen = np.zeros(len(found), dtype=bool)
+    inside = at < len(visited)
+    seen[inside] = visited[at[inside]] == found[inside]
+    new = found[~seen]
+    return new, np.insert(visited, at[~seen], new)
+
+
+class _BatchUpdates:
+    """The probabilities and (integer) assigned values of each command's updates, evaluated once
+    per batch over every state where its guard holds and then gathered for each set of states it
+    fires in: a command fires in many choices of one batch (a csg's joint moves, a product's
+    synchronisations), and each evaluation is a pass of numpy calls whatever the states' number.
+
+    Exactly what per-choice evaluation gives: the compiled functions are elementwise; where a
+    command's values are invalid in some state (a bad distribution, a fraction assigned to an
+    integer, or an evaluation error anywhere in its guard's states), :meth:`at` declines, and the
+    caller's own per-choice evaluation raises its error (or not) as before."""
+
+    def __init__(self, table, S: np.ndarray, guard_values: list[np.ndarray]):
+        self.table, self.S, self.guard_values = table, S, guard_values
+        self._of: dict[int, tuple | None] = {}
+
+    def at(self, ci: int, idx: np.ndarray) -> list | None:
+        """Command ``ci``'s updates in states ``S[idx]`` (where its guard holds), as
+        ``[(probability, [(column, int64 values, None) or (column, function, primed deps)])]``."""
+        if ci not in self._of:
+            self._of[ci] = self._evaluate(ci)
+        entry = self._of[ci]
+        if entry is None:
+            return None
+        row_of, invalid, updates = entry
+        rows = row_of[idx]
+        if invalid is not None and invalid[rows].any():
+            return None
+        return [(p[rows], [(col, v[rows], None) if deps is None else (col, v, deps) for col, v, deps in assigns])
+                for p, assigns in updates]
+
+    def _evaluate(self, ci: int) -> tuple | None:
+        table = self.table
+        on = np.asarray(self.guard_values[ci])
+        X = self.S[on]
+        k = len(X)
+        try:
+            probs = [np.broadcast_to(np.asarray(prob(X), dtype=float), (k,)) for prob, _ in table.updates[ci]]
+            invalid = np.zeros(k, dtype=bool)
+            total = np.zeros(k)
+            for p in probs:
+                invalid |= (p < 0) | ~np.isfinite(p)
+                total = total + p
+            invalid |= ~(np.abs(total - 1.0) <= PROBABILITY_TOLERANCE)
+            updates = []
+            for ui, (p, (_, assigns)) in enumerate(zip(probs, table.updates[ci])):
+                values = []
+                for col, f in assigns:
+                    deps = table.primed_deps.get((ci, ui, col))
+                    if deps:
+                        values.append((col, f, deps))
+                        continue
+                    value = np.broadcast_to(np.asarray(f(X)), (k,))
+                    if value.dtype.kind == "f":
+                        invalid |= value != np.floor(value)
+                    values.append((col, value.astype(np.int64), None))
+                updates.append((p, values))
+        except SpecError:  # e.g. mod by 0 in a state where the command never fires: per choice
+            return None
+        row_of = np.cumsum(on) - 1
+        return row_of, invalid if invalid.any() else None, updates
+
+
 class _Explorer:
     """The BFS over one game's command table: every choice of every reachable state."""
 
@@ -105,9 +183,7 @@ class _Explorer:
                     found.append(np.unique(np.concatenate(batch.t_code)))
             if not found:
                 break
-            new = np.unique(np.concatenate(found))
-            new = new[~np.isin(new, visited, assume_unique=True)]
-            visited = np.union1d(visited, new)
+            new, visited = _add_new(visited, np.unique(np.concatenate(found)))
             frontier = new
             report("exploring", states=len(visited), frontier=len(frontier), depth=rounds)
         return assemble(self.table, visited, initial, batches)
@@ -125,6 +201,7 @@ class _Explorer:
     def successors(self, S: np.ndarray) -> Batch:
         batch = Batch()
         guard_values = [np.broadcast_to(np.asarray(g(S), dtype=bool), (len(S),)) for g in self.table.guards]
+        self._updates = _BatchUpdates(self.table, S, guard_values)
         if self.game.model_type == "csg":
             self._csg_choices(S, guard_values, batch)
             if batch.dropped_moves:
@@ -251,6 +328,10 @@ class _Explorer:
         k = len(idx)
         per_cmd = []
         for ci in cmds:
+            cached = self._updates.at(ci, idx)
+            if cached is not None:
+                per_cmd.append(cached)
+                continue
             probs = [np.broadcast_to(np.asarray(prob(X), dtype=float), (k,)) for prob, _ in self.table.updates[ci]]
             self.table.check_distribution(ci, probs, X)
             per_cmd.append([(p, [(col, f, deps) if (deps := self.table.primed_deps.get((ci, ui, col))) else
@@ -276,7 +357,7 @@ class _Explorer:
                     if deps:
                         deferred.append((col, value, deps, ci, at))
                     else:
-                        column = self.table.as_integers(value, col, ci, X)
+                        column = value if value.dtype == np.int64 else self.table.as_integers(value, col, ci, X)
                         Y[at, col] = np.tile(column, len(combos)) if m > 1 else column
         if deferred:
             self._assign_primed(XX, Y, deferred)
