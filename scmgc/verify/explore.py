@@ -344,21 +344,22 @@ class _Explorer:
         rows = np.arange(m * k).reshape(m, k)
         XX = np.tile(X, (m, 1)) if m > 1 else X
         Y, p = XX.copy(), np.ones(m * k)
+        # the same arrays by combination and state: a combination's values broadcast, not tiled
+        by_combo, p_by_combo = Y.reshape(m, k, -1), p.reshape(m, k)
         deferred = []
         stride = m
         for options, ci in zip(per_cmd, cmds):
             stride //= len(options)
             which = (np.arange(m) // stride) % len(options)
             for o, (q, assigns) in enumerate(options):
-                combos = np.flatnonzero(which == o)
-                at = rows[combos].ravel() if m > 1 else slice(None)  # (a slice is cheaper)
-                p[at] *= np.tile(q, len(combos)) if m > 1 else q
+                combos = np.flatnonzero(which == o) if m > 1 else slice(None)  # (a slice is cheaper)
+                p_by_combo[combos] *= q
                 for col, value, deps in assigns:
                     if deps:
-                        deferred.append((col, value, deps, ci, at))
+                        deferred.append((col, value, deps, ci, rows[combos].ravel() if m > 1 else slice(None)))
                     else:
                         column = value if value.dtype == np.int64 else self.table.as_integers(value, col, ci, X)
-                        Y[at, col] = np.tile(column, len(combos)) if m > 1 else column
+                        by_combo[combos, :, col] = column
         if deferred:
             self._assign_primed(XX, Y, deferred)
         self.table.check_range(Y, XX, cmds)
