@@ -26,6 +26,8 @@ CASES = [
     (Call("ceil", (Binary("/", x, Lit(2)),)), [0, 2, -1, 4]),
     (Call("round", (Binary("/", x, Lit(2)),)), [0, 2, -1, 4]),
     (Call("mod", (x, Lit(3))), [0, 0, 1, 1]),  # non-negative, as PRISM
+    (Call("mod", (x, Binary("+", y, Lit(3)))), [0, 0, 6, 2]),  # a divisor per state
+    (Call("mod", (Lit(-7), Ref("k"))), [1] * 4),  # constants
     (Call("pow", (y, Lit(2))), [1, 0, 25, 4]),
     (Call("log", (Lit(8), Lit(2))), [3.0] * 4),
     (Binary("*", Ref("k"), x), [0, 6, -4, 14]),  # a constant, folded
@@ -45,6 +47,12 @@ def test_integer_functions_return_integers():
     compiler = ExprCompiler({"x": 0})
     assert compiler.compile(Call("floor", (Binary("/", x, Lit(2)),)))(STATES).dtype.kind == "i"
     assert compiler.compile(Call("pow", (x, Lit(2))))(STATES).dtype.kind == "i"
+
+
+@pytest.mark.parametrize("divisor", [Lit(0), Lit(-3), Binary("-", y, Lit(1))], ids=["zero", "negative", "per-state"])
+def test_mod_by_a_non_positive_divisor_is_an_error(divisor):
+    with pytest.raises(SpecError, match="modulo with a non-positive divisor"):
+        ExprCompiler({"x": 0, "y": 1}).compile(Call("mod", (x, divisor)))(STATES)
 
 
 def test_constants_defined_from_each_other_and_given():

@@ -74,6 +74,11 @@ def pow_(a, b):
 
 
 def mod(a, b):
+    if isinstance(b, (int, np.integer)) and isinstance(a, np.ndarray) and a.ndim and a.dtype == np.int64:
+        # the common case (a variable's column mod a constant), without the conversions below
+        if b <= 0:
+            raise OperatorError(f"modulo with a non-positive divisor ({b})")
+        return np.mod(a, int(b))
     if np.any(np.asarray(b) <= 0):
         divisor = np.asarray(b).min()
         raise OperatorError(f"modulo with a non-positive divisor ({divisor})")

@@ -77,8 +77,8 @@ class ExprCompiler:
             c, t, f = self.compile(e.cond), self.compile(e.then), self.compile(e.else_)
 
             def ite(S):
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    return np.where(c(S), t(S), f(S))
+                # no errstate here: np.where computes nothing, and the arithmetic below it sets its own
+                return np.where(c(S), t(S), f(S))
             return ite
         if isinstance(e, Call) and e.func in CALLS:
             fs, fn = [self.compile(a) for a in e.args], CALLS[e.func]
