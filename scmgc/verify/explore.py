@@ -25,6 +25,7 @@ from scmgc.verify.assemble import Batch, assemble, return_freed_memory
 from scmgc.verify.compile import Scalar, constant_values
 from scmgc.verify.explored import ExploredGame
 from scmgc.verify.semantics import DEADLOCK_ACTION, UNLABELLED, CommandTable
+from scmgc.verify.semantics.tabulated import tabulated
 
 BATCH = 1 << 15
 #: Up to this many combinations of the players' actions, joint moves are enumerated directly.
@@ -88,6 +89,34 @@ def _add_new(visited: np.ndarray, found: np.ndarray) -> tuple[np.ndarray, np.nda
     return new, np.insert(visited, at[~seen], new)
 
 
+class _Functions:
+    """The command table's compiled guards, probabilities and assigned values, each tabulated
+    where it reads few narrow variables (:func:`~scmgc.verify.semantics.tabulated.tabulated`),
+    for the whole exploration."""
+
+    def __init__(self, table: CommandTable):
+        self.table = table
+        self._columns = {n: i for i, n in enumerate(table.names)}
+        self._made: dict[tuple, object] = {}
+
+    def guard(self, ci: int):
+        return self._function(("guard", ci), self.table.guards[ci], self.table.commands[ci][1].guard)
+
+    def probability(self, ci: int, ui: int):
+        return self._function(("probability", ci, ui), self.table.updates[ci][ui][0],
+                              self.table.commands[ci][1].updates[ui].probability)
+
+    def assignment(self, ci: int, ui: int, ai: int):
+        return self._function(("assignment", ci, ui, ai), self.table.updates[ci][ui][1][ai][1],
+                              self.table.commands[ci][1].updates[ui].assignments[ai].value)
+
+    def _function(self, key: tuple, f, expr):
+        if key not in self._made:
+            columns = [self._columns[n] for n in self.table.reads(expr)]
+            self._made[key] = tabulated(f, columns, self.table.lows, self.table.highs) or f
+        return self._made[key]
+
+
 class _BatchUpdates:
     """The probabilities and (integer) assigned values of each command's updates, evaluated once
     per batch over every state where its guard holds and then gathered for each set of states it
@@ -99,8 +128,8 @@ class _BatchUpdates:
     integer, or an evaluation error anywhere in its guard's states), :meth:`at` declines, and the
     caller's own per-choice evaluation raises its error (or not) as before."""
 
-    def __init__(self, table, S: np.ndarray, guard_values: list[np.ndarray]):
-        self.table, self.S, self.guard_values = table, S, guard_values
+    def __init__(self, table, functions: "_Functions", S: np.ndarray, guard_values: list[np.ndarray]):
+        self.table, self.functions, self.S, self.guard_values = table, functions, S, guard_values
         self._of: dict[int, tuple | None] = {}
 
     def at(self, ci: int, idx: np.ndarray) -> list | None:
@@ -124,7 +153,8 @@ class _BatchUpdates:
         X = self.S[on]
         k = len(X)
         try:
-            probs = [np.broadcast_to(np.asarray(prob(X), dtype=float), (k,)) for prob, _ in table.updates[ci]]
+            probs = [np.broadcast_to(np.asarray(self.functions.probability(ci, ui)(X), dtype=float), (k,))
+                     for ui in range(len(table.updates[ci]))]
             invalid = np.zeros(k, dtype=bool)
             total = np.zeros(k)
             for p in probs:
@@ -134,12 +164,12 @@ class _BatchUpdates:
             updates = []
             for ui, (p, (_, assigns)) in enumerate(zip(probs, table.updates[ci])):
                 values = []
-                for col, f in assigns:
+                for ai, (col, f) in enumerate(assigns):
                     deps = table.primed_deps.get((ci, ui, col))
                     if deps:
                         values.append((col, f, deps))
                         continue
-                    value = np.broadcast_to(np.asarray(f(X)), (k,))
+                    value = np.broadcast_to(np.asarray(self.functions.assignment(ci, ui, ai)(X)), (k,))
                     if value.dtype.kind == "f":
                         invalid |= value != np.floor(value)
                     values.append((col, value.astype(np.int64), None))
@@ -156,6 +186,7 @@ class _Explorer:
     def __init__(self, table: CommandTable):
         self.table = table
         self.game = table.game
+        self.functions = _Functions(table)
 
     def encode(self, S: np.ndarray) -> np.ndarray:
         return self.table.codes.encode(S)
@@ -200,8 +231,9 @@ class _Explorer:
 
     def successors(self, S: np.ndarray) -> Batch:
         batch = Batch()
-        guard_values = [np.broadcast_to(np.asarray(g(S), dtype=bool), (len(S),)) for g in self.table.guards]
-        self._updates = _BatchUpdates(self.table, S, guard_values)
+        guard_values = [np.broadcast_to(np.asarray(self.functions.guard(ci)(S), dtype=bool), (len(S),))
+                        for ci in range(len(self.table.guards))]
+        self._updates = _BatchUpdates(self.table, self.functions, S, guard_values)
         if self.game.model_type == "csg":
             self._csg_choices(S, guard_values, batch)
             if batch.dropped_moves:
