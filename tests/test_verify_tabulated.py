@@ -57,3 +57,6 @@ def test_a_table_past_the_limit_is_declined():
     f = ExprCompiler(COLUMNS).compile(t)
     assert tabulated(f, [0], LOWS, highs) is None
     assert tabulated(f, [0], LOWS, np.array([TABLE_LIMIT - 1, 4, 6])) is not None
+    # three variables of PRISM's int range: their product would wrap around in int64
+    wide = np.array([2**31 - 1] * 3)
+    assert tabulated(ExprCompiler(COLUMNS).compile(Binary("+", t, Binary("+", x, y))), [0, 1, 2], -wide - 1, wide) is None

@@ -8,6 +8,7 @@ state reaches), the function is left as it is and raises, or not, exactly as bef
 
 from __future__ import annotations
 
+import math
 from typing import Callable
 
 import numpy as np
@@ -31,10 +32,10 @@ def tabulated(f: Compiled, columns: list[int], lows: np.ndarray, highs: np.ndarr
     if not columns:
         return None
     columns = sorted(columns)
-    sizes = (highs[columns] - lows[columns] + 1).astype(np.int64)
-    size = int(np.prod(sizes))
-    if size > TABLE_LIMIT:
+    sizes = [int(highs[c]) - int(lows[c]) + 1 for c in columns]
+    if math.prod(sizes) > TABLE_LIMIT:  # (Python ints: wide ranges' product would wrap in int64)
         return None
+    size = math.prod(sizes)
     strides = np.ones(len(columns), dtype=np.int64)  # the last column varies fastest
     for i in range(len(columns) - 2, -1, -1):
         strides[i] = strides[i + 1] * sizes[i + 1]
