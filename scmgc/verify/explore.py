@@ -382,9 +382,10 @@ class _Explorer:
         stride = m
         for options, ci in zip(per_cmd, cmds):
             stride //= len(options)
-            which = (np.arange(m) // stride) % len(options)
+            which = (np.arange(m) // stride) % len(options) if len(options) > 1 else None
             for o, (q, assigns) in enumerate(options):
-                combos = np.flatnonzero(which == o) if m > 1 else slice(None)  # (a slice is cheaper)
+                # every combination (one update, or one combination): a slice is cheaper
+                combos = np.flatnonzero(which == o) if which is not None else slice(None)
                 p_by_combo[combos] *= q
                 for col, value, deps in assigns:
                     if deps:
