@@ -142,9 +142,8 @@ class _ShieldLogic:
             safe, inside = self.shield.repair(None, wanted, self._step)
         else:
             safe, inside = self.shield.closest(self._tr.states(S), wanted)
-        changed = inside & (safe != wanted).any(axis=1)
-        # an idle player's choice never counts as a change
-        changed &= ((safe != wanted) & (safe >= 0)).any(axis=1)
+        # an idle player's choice (-1) never counts as a change
+        changed = inside & ((safe != wanted) & (safe >= 0)).any(axis=1)
         self.interventions += int(changed.sum())
         return self._tr.joint_to_env(safe, requested), changed, ~inside
 

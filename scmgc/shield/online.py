@@ -114,25 +114,17 @@ class OnlineShield:
         raw = np.where(((own >= flat.lows) & (own <= flat.highs)).all(axis=2),
                        ((own - flat.lows) * flat.strides).sum(axis=2) + flat.offsets, -1)
         codes = np.maximum(raw, 0)
-        cur, looked = flat.cell[codes], flat.lookup[codes]  # (B, n, 2, A): cells as taken, as cancelled
-        taken, cancelled = looked[:, :, 0], looked[:, :, 1]
-        enabled = cancelled >= 0  # not enabled, or cancelled into an action that is not: never allowed
-        B, A = len(S), enabled.shape[2]
+        cur, motion = flat.cell[codes], flat.motion[codes]  # (B, n)
+        enabled = flat.enabled[codes]  # (B, n, A)
         upper = flat.upper
-        same = ((cur[:, :, None] == cur[:, None, :]) & upper).any(axis=(1, 2))
-        swapped = S[:, self.tables.swap_columns].any(axis=1) if len(self.tables.swap_columns) else np.zeros(B, bool)
+        rel = flat.rel[cur[:, :, None], cur[:, None, :]]  # (B, n, n): where b stands from a (-1: too far to meet)
+        same = ((rel == flat.here) & upper).any(axis=(1, 2))
+        swapped = S[:, self.tables.swap_columns].any(axis=1) if len(self.tables.swap_columns) else np.zeros(len(S), bool)
         outside = same | swapped | (raw < 0).any(axis=1)  # out of the model's ranges: nothing is known safe
-        near = flat.near[cur[:, :, None], cur[:, None, :]] & upper
+        near = (rel >= 0) & upper
         near[outside] = False
         pb, pa, pc = np.nonzero(near)
-        conflict = np.zeros((len(pb), A, A), bool)
-        at_a, at_b = cur[pb, pa][:, None, None], cur[pb, pc][:, None, None]
-        # every realisation of the pair: each action as taken, or as cancelled where it may be
-        real_a = [taken[pb, pa]] + ([cancelled[pb, pa]] if (cancelled[pb, pa] != taken[pb, pa]).any() else [])
-        real_b = [taken[pb, pc]] + ([cancelled[pb, pc]] if (cancelled[pb, pc] != taken[pb, pc]).any() else [])
-        for ra, rb in itertools.product(real_a, real_b):
-            ca, cb = ra[:, :, None], rb[:, None, :]
-            conflict |= ((ca == cb) & (ca >= 0)) | ((ca == at_b) & (cb == at_a))
+        conflict = flat.conflicts[motion[pb, pa], motion[pb, pc], rel[pb, pa, pc]]
         return Step(outside, enabled, pb, pa, pc, conflict)
 
     @property
@@ -148,16 +140,17 @@ class OnlineShield:
         agents before ``k``) and every later agent's stay action. Empty only outside."""
         mask = step.enabled[:, k].copy()
         stay = self.stay
-        for mine, other, first in ((step.pair_a == k, step.pair_b, True), (step.pair_b == k, step.pair_a, False)):
+        # pairs have a < b: k's partner as b is later (it stays), as a earlier (its choice counts)
+        for mine, first in ((step.pair_a == k, True), (step.pair_b == k, False)):
             p = np.flatnonzero(mine)
             if not len(p):
                 continue
-            o, b = other[p], step.pair_copy[p]
-            theirs = np.where(o < k, chosen[b, o], stay[o])
-            bad = step.conflict[p, :, theirs] if first else step.conflict[p, theirs, :]
-            # pairs come copy by copy (np.nonzero's order): OR each copy's rows together
-            starts = np.flatnonzero(np.r_[True, b[1:] != b[:-1]])
-            mask[b[starts]] &= ~np.logical_or.reduceat(bad, starts, axis=0)
+            b = step.pair_copy[p]
+            bad = step.conflict[p, :, stay[step.pair_b[p]]] if first else step.conflict[p, chosen[b, step.pair_a[p]], :]
+            if len(b) > 1 and (b[1:] == b[:-1]).any():  # a copy with several such pairs: OR their rows together
+                starts = np.flatnonzero(np.concatenate(([True], b[1:] != b[:-1])))  # np.nonzero's order: copy by copy
+                b, bad = b[starts], np.logical_or.reduceat(bad, starts, axis=0)
+            mask[b] &= ~bad
         mask[step.outside] = False
         return mask
 
@@ -178,7 +171,7 @@ class OnlineShield:
         step = self.step(states) if step is None else step
         joint = np.asarray(joint, np.int64)
         B, n, _ = step.enabled.shape
-        ok = np.take_along_axis(step.enabled, joint[:, :, None], axis=2)[:, :, 0].all(axis=1) & ~step.outside
+        ok = step.enabled[np.arange(B)[:, None], np.arange(n), joint].all(axis=1) & ~step.outside
         bad = step.conflict[np.arange(len(step.pair_copy)), joint[step.pair_copy, step.pair_a],
                             joint[step.pair_copy, step.pair_b]]
         ok[step.pair_copy[bad]] = False
@@ -217,19 +210,26 @@ class OnlineShield:
 @dataclass(frozen=True, eq=False)
 class _Flat:
     """Every robot's tables in one array (robot i's local states from ``offsets[i]``), so a batch
-    is looked up in a few numpy calls whatever the number of robots. ``taken``/``cancelled``:
-    the cell after each action (-1: not enabled)."""
+    is looked up in a few numpy calls whatever the number of robots.
 
-    columns: np.ndarray   # (n, v)
+    A pair's conflicts depend only on where b stands from a and on how each robot's actions move
+    it (as taken, as cancelled; its *motion*, one of a few kinds: rware has 9): ``conflicts``
+    holds them for every pair of motions and every place near enough, so a batch's pairs take
+    one gather instead of comparing cells per realisation."""
+
+    columns: np.ndarray    # (n, v)
     lows: np.ndarray
     highs: np.ndarray
     strides: np.ndarray
-    offsets: np.ndarray   # (n,)
-    cell: np.ndarray
-    lookup: np.ndarray    # (total local states, 2, A): cell as taken, as cancelled (-1: not allowed)
-    upper: np.ndarray     # (n, n): robot pairs a < b
-    stay: np.ndarray      # (n,)
-    near: np.ndarray      # (cells, cells): within 2 * reach (Manhattan), close enough to meet in one step
+    offsets: np.ndarray    # (n,)
+    cell: np.ndarray       # (local states,)
+    enabled: np.ndarray    # (local states, A): enabled, and so is what it may be cancelled into
+    motion: np.ndarray     # (local states,): its motion's index in ``conflicts``
+    upper: np.ndarray      # (n, n): robot pairs a < b
+    stay: np.ndarray       # (n,)
+    rel: np.ndarray        # (cells, cells): b's cell from a's as an index of the window of side 4 * reach + 1; -1 farther
+    here: int              # the window's centre: the same cell
+    conflicts: np.ndarray  # (motions, motions, window, A, A): a's action x beside b's y may collide
 
     @staticmethod
     def of(tables: StepTables) -> "_Flat":
@@ -243,15 +243,51 @@ class _Flat:
             return out
 
         taken = np.concatenate([np.where(cells(t, t.real) >= 0, cells(t, t.succ), -1) for t in robots])
-        lookup = np.stack([taken, np.concatenate([cells(t, t.real) for t in robots])], axis=1)
+        cancelled = np.concatenate([cells(t, t.real) for t in robots])
+        cell = np.concatenate([t.cell for t in robots])
+        motions, motion = _motions(np.stack([taken, cancelled], axis=1), cell, tables.width)
+        rel, here, window = _window(tables)
         return _Flat(np.stack([t.columns for t in robots]), np.stack([t.lows for t in robots]),
                      np.stack([t.highs for t in robots]), np.stack([t.strides for t in robots]), offsets,
-                     np.concatenate([t.cell for t in robots]), lookup,
+                     cell, cancelled >= 0, motion,
                      np.triu(np.ones((len(robots), len(robots)), bool), 1), np.array([t.stay for t in robots], np.int64),
-                     _near(tables))
+                     rel, here, _conflicts(motions, window))
 
 
-def _near(tables: StepTables) -> np.ndarray:
+def _motions(looked: np.ndarray, cell: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct motions ((k, 2, A, 3): per realisation (taken, cancelled) and action, its
+    (dx, dy, enabled)) and each local state's index among them, from ``looked`` (L, 2, A) cells
+    after each action (-1: not enabled)."""
+    on = looked >= 0
+    dx = np.where(on, looked % width - (cell % width)[:, None, None], 0)
+    dy = np.where(on, looked // width - (cell // width)[:, None, None], 0)
+    moves = np.stack([dx, dy, on.astype(np.int64)], axis=3)
+    motions, motion = np.unique(moves.reshape(len(cell), -1), axis=0, return_inverse=True)
+    return motions.reshape((-1,) + moves.shape[1:]), motion.reshape(-1)
+
+
+def _window(tables: StepTables) -> tuple[np.ndarray, int, np.ndarray]:
+    """(rel, here, window): ``rel[c, d]`` the index of (dx, dy) = d - c in ``window`` ((w, 2)
+    offsets within Manhattan distance 2 * reach, close enough to meet in one step), -1 farther."""
     cells = int(max(t.cell.max() for t in tables.robots)) + 1
+    reach, side = 2 * tables.reach, 4 * tables.reach + 1
     y, x = np.divmod(np.arange(cells), tables.width)
-    return np.abs(x[:, None] - x[None, :]) + np.abs(y[:, None] - y[None, :]) <= 2 * tables.reach
+    dx, dy = x[None, :] - x[:, None], y[None, :] - y[:, None]
+    index = np.where(np.abs(dx) + np.abs(dy) <= reach, (dy + reach) * side + dx + reach, -1)
+    oy, ox = np.divmod(np.arange(side * side), side)
+    return index.astype(np.int16 if side * side > 127 else np.int8), reach * side + reach, np.stack([ox - reach, oy - reach], 1)
+
+
+def _conflicts(motions: np.ndarray, window: np.ndarray) -> np.ndarray:
+    """(k, k, w, A, A): robot a (motion i) doing x and robot b (motion j, at window offset o from
+    a) doing y may collide: some realisation of the two puts them in one cell or swaps their
+    cells. Cells are a's position plus its move; b's are a's plus o plus b's."""
+    d, on = motions[..., :2], motions[..., 2].astype(bool)  # (k, 2, A, 2), (k, 2, A)
+    da = d[:, None, :, None, :, None, None, :]           # (k, 1, 2, 1, A, 1, 1, 2): i, -, real a, -, x, -, -, xy
+    db = d[None, :, None, :, None, :, None, :]           # (1, k, 1, 2, 1, A, 1, 2): -, j, -, real b, -, y, -, xy
+    o = window.reshape(1, 1, 1, 1, 1, 1, -1, 2)
+    both = on[:, None, :, None, :, None, None] & on[None, :, None, :, None, :, None]
+    meet = (da == o + db).all(axis=-1)
+    swap = (da == o).all(axis=-1) & (o + db == 0).all(axis=-1)
+    hit = both & (meet | swap)                            # (k, k, 2, 2, A, A, w)
+    return np.ascontiguousarray(hit.any(axis=(2, 3)).transpose(0, 1, 4, 2, 3))
