@@ -110,21 +110,23 @@ class OnlineShield:
             raise ShieldError(f"states are an (N, {len(self.variables)}) array ({', '.join(self.variables)}), "
                               f"not of shape {S.shape}")
         flat = self._flat
-        own = S[:, flat.columns]  # (B, n, v)
-        raw = np.where(((own >= flat.lows) & (own <= flat.highs)).all(axis=2),
-                       ((own - flat.lows) * flat.strides).sum(axis=2) + flat.offsets, -1)
-        codes = np.maximum(raw, 0)
+        B, n = len(S), len(flat.offsets)
+        own = S[:, flat.columns] - flat.lows  # (B, n * v), from each variable's low
+        # in range: 0 <= own <= high - low, one comparison (a negative value is a huge unsigned one)
+        inside = (own.view(np.uint64) <= flat.spans).reshape(B, n, -1).all(axis=2)  # (B, n)
+        codes = np.where(inside, (own * flat.strides).reshape(B, n, -1).sum(axis=2) + flat.offsets, 0)
         cur, motion = flat.cell[codes], flat.motion[codes]  # (B, n)
-        enabled = flat.enabled[codes]  # (B, n, A)
-        upper = flat.upper
-        rel = flat.rel[cur[:, :, None], cur[:, None, :]]  # (B, n, n): where b stands from a (-1: too far to meet)
-        same = ((rel == flat.here) & upper).any(axis=(1, 2))
-        swapped = S[:, self.tables.swap_columns].any(axis=1) if len(self.tables.swap_columns) else np.zeros(len(S), bool)
-        outside = same | swapped | (raw < 0).any(axis=1)  # out of the model's ranges: nothing is known safe
-        near = (rel >= 0) & upper
+        enabled = flat.enabled.take(codes, axis=0)  # (B, n, A)
+        # the robot pairs a < b, in np.nonzero's order of an (n, n) upper triangle
+        rel = flat.rel[cur[:, flat.pair_a], cur[:, flat.pair_b]]  # (B, pairs): where b stands from a (-1: too far to meet)
+        same = (rel == flat.here).any(axis=1)
+        swapped = S[:, self.tables.swap_columns].any(axis=1) if len(self.tables.swap_columns) else np.zeros(B, bool)
+        outside = same | swapped | ~inside.all(axis=1)  # out of the model's ranges: nothing is known safe
+        near = rel >= 0
         near[outside] = False
-        pb, pa, pc = np.nonzero(near)
-        conflict = flat.conflicts[motion[pb, pa], motion[pb, pc], rel[pb, pa, pc]]
+        pb, q = np.nonzero(near)
+        pa, pc = flat.pair_a[q], flat.pair_b[q]
+        conflict = flat.conflicts[motion[pb, pa], motion[pb, pc], rel[pb, q]]
         return Step(outside, enabled, pb, pa, pc, conflict)
 
     @property
@@ -217,15 +219,16 @@ class _Flat:
     holds them for every pair of motions and every place near enough, so a batch's pairs take
     one gather instead of comparing cells per realisation."""
 
-    columns: np.ndarray    # (n, v)
-    lows: np.ndarray
-    highs: np.ndarray
-    strides: np.ndarray
+    columns: np.ndarray    # (n * v,): robot by robot, its variables' columns
+    lows: np.ndarray       # (n * v,)
+    spans: np.ndarray      # (n * v,) high - low, unsigned
+    strides: np.ndarray    # (n * v,)
     offsets: np.ndarray    # (n,)
     cell: np.ndarray       # (local states,)
     enabled: np.ndarray    # (local states, A): enabled, and so is what it may be cancelled into
     motion: np.ndarray     # (local states,): its motion's index in ``conflicts``
-    upper: np.ndarray      # (n, n): robot pairs a < b
+    pair_a: np.ndarray     # (pairs,): the robot pairs a < b, lexicographic
+    pair_b: np.ndarray
     stay: np.ndarray       # (n,)
     rel: np.ndarray        # (cells, cells): b's cell from a's as an index of the window of side 4 * reach + 1; -1 farther
     here: int              # the window's centre: the same cell
@@ -247,10 +250,12 @@ class _Flat:
         cell = np.concatenate([t.cell for t in robots])
         motions, motion = _motions(np.stack([taken, cancelled], axis=1), cell, tables.width)
         rel, here, window = _window(tables)
-        return _Flat(np.stack([t.columns for t in robots]), np.stack([t.lows for t in robots]),
-                     np.stack([t.highs for t in robots]), np.stack([t.strides for t in robots]), offsets,
-                     cell, cancelled >= 0, motion,
-                     np.triu(np.ones((len(robots), len(robots)), bool), 1), np.array([t.stay for t in robots], np.int64),
+        lows = np.concatenate([t.lows for t in robots]).astype(np.int64)
+        spans = (np.concatenate([t.highs for t in robots]) - lows).astype(np.uint64)
+        pair_a, pair_b = np.triu_indices(len(robots), 1)
+        return _Flat(np.concatenate([t.columns for t in robots]), lows, spans,
+                     np.concatenate([t.strides for t in robots]).astype(np.int64), offsets,
+                     cell, cancelled >= 0, motion, pair_a, pair_b, np.array([t.stay for t in robots], np.int64),
                      rel, here, _conflicts(motions, window))
 
 
