@@ -71,8 +71,9 @@ def test_table_conflicts_equal_the_cells_compared_pair_by_pair(spec, box):
 
 
 def test_rware_robots_move_in_nine_ways():
-    """The table is small because a robot's moves take few shapes (heading x forward blocked or
-    not x cancellable): its size does not grow with the map or the robot count."""
+    """The table is small because a robot's moves take few shapes (forward one cell in each
+    heading, cancellable or not, or nowhere at the edge): its size does not grow with the map or
+    the robot count."""
     sizes = {spec: OnlineShield.of(load_game(ROOT / "specs" / f"{spec}.scmg"))._flat.conflicts.shape
              for spec in ("rware-tiny-2ag", "rware-large-19ag")}
     assert sizes == {"rware-tiny-2ag": (9, 9, 25, 5, 5), "rware-large-19ag": (9, 9, 25, 5, 5)}
