@@ -111,17 +111,18 @@ class OnlineShield:
                               f"not of shape {S.shape}")
         flat = self._flat
         B, n = len(S), len(flat.offsets)
+        v = len(flat.columns) // n  # every robot has as many variables (step_tables checks)
         own = S[:, flat.columns] - flat.lows  # (B, n * v), from each variable's low
         # in range: 0 <= own <= high - low, one comparison (a negative value is a huge unsigned one)
-        inside = (own.view(np.uint64) <= flat.spans).reshape(B, n, -1).all(axis=2)  # (B, n)
-        codes = np.where(inside, (own * flat.strides).reshape(B, n, -1).sum(axis=2) + flat.offsets, 0)
+        in_range = (own.view(np.uint64) <= flat.spans).reshape(B, n, v).all(axis=2)  # (B, n)
+        codes = np.where(in_range, (own * flat.strides).reshape(B, n, v).sum(axis=2) + flat.offsets, 0)
         cur, motion = flat.cell[codes], flat.motion[codes]  # (B, n)
         enabled = flat.enabled.take(codes, axis=0)  # (B, n, A)
         # the robot pairs a < b, in np.nonzero's order of an (n, n) upper triangle
         rel = flat.rel[cur[:, flat.pair_a], cur[:, flat.pair_b]]  # (B, pairs): where b stands from a (-1: too far to meet)
         same = (rel == flat.here).any(axis=1)
         swapped = S[:, self.tables.swap_columns].any(axis=1) if len(self.tables.swap_columns) else np.zeros(B, bool)
-        outside = same | swapped | ~inside.all(axis=1)  # out of the model's ranges: nothing is known safe
+        outside = same | swapped | ~in_range.all(axis=1)  # out of the model's ranges: nothing is known safe
         near = rel >= 0
         near[outside] = False
         pb, q = np.nonzero(near)
