@@ -41,7 +41,7 @@ PIPELINE_STEPS = 32768
 NOT_RUN = {
     "python3 -m venv .venv": "the install: this test runs in it",
     '.venv/bin/pip install -e ".[dev,storm,rware,ray]"': "the install: this test runs in it",
-    ".venv/bin/python -m pytest": "the test suite itself",
+    ".venv/bin/python -m pytest -n auto --dist worksteal": "the test suite itself",
     "scmgc sweep SPEC ... --backend ray": "a template (SPEC ... stands for the sweep above)",
     "scmgc sweep SPEC ... --backend ray --address HOST:6379": "a template, and a Ray cluster at HOST",
     "python benchmarks/paper.py": "the paper's experiment: 36 runs of millions of steps, written into the "

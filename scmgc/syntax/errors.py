@@ -227,7 +227,8 @@ def syntax_diagnostic(err: UnexpectedInput, text: str, span_of: Callable[..., Sp
     if previous is not None and previous[0] in ("any", "all"):
         return Diagnostic(QUANTIFIER_MESSAGE, span, hint=QUANTIFIER_HINT, code="syntax")
     history = getattr(err, "token_history", None) or ()
-    read_as_keyword = bool(history) and previous is not None and history[-1].type == previous[0].upper()
+    last = history[-1] if history else None  # lark's history may end in None (nothing read yet)
+    read_as_keyword = last is not None and previous is not None and last.type == previous[0].upper()
     if previous is not None and previous[0] in DECLARATION_KEYWORDS and isinstance(err, UnexpectedToken) \
             and not read_as_keyword:
         # The contextual lexer read the next declaration's keyword as a name ending the
