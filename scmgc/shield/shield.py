@@ -109,11 +109,13 @@ class Shield:
         except SpecError as err:
             raise ShieldError(err.diagnostics) from None
         names = [str(a) for a in data["action_names"]]
-        o = data["action_offsets"].astype(np.int64)
+        # copy=False: the arrays were just read (and checked) from the file, so nothing else holds
+        # them; an 800k-state shield's copies cost a second
+        o = data["action_offsets"].astype(np.int64, copy=False)
         horizon = int(data["horizon"])
-        shield = Shield(tuple(str(v) for v in data["variables"]), data["lows"].astype(np.int64),
-                        data["highs"].astype(np.int64), data["states"].astype(np.int64),
-                        data["offsets"].astype(np.int64), data["joint"].astype(np.int64),
+        shield = Shield(tuple(str(v) for v in data["variables"]), data["lows"].astype(np.int64, copy=False),
+                        data["highs"].astype(np.int64, copy=False), data["states"].astype(np.int64, copy=False),
+                        data["offsets"].astype(np.int64, copy=False), data["joint"].astype(np.int64, copy=False),
                         tuple(str(p) for p in data["players"]),
                         tuple(tuple(names[o[i]:o[i + 1]]) for i in range(len(o) - 1)),
                         None if horizon < 0 else horizon, tuple(str(p) for p in data["properties"]), provenance)
