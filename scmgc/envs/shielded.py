@@ -231,6 +231,10 @@ class ShieldedVector(_ShieldLogic, VectorWrapper):
         self.interventions = int(state["interventions"])
         self._states = np.array(state["states"])
         self._env_mask = np.array(state["env_mask"]) if "env_mask" in state else None
+        # The online shield's check of the current states (its masks, its repair) belongs to the
+        # restored states, not to those of this env's last reset: a function of the states, so
+        # computed again rather than saved.
+        self.safe_masks(self._states)
 
 
 def _stack_masks(masks) -> np.ndarray:
