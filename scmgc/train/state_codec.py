@@ -136,6 +136,11 @@ def check_like(saved: Any, current: Any, field: str) -> None:
         raise StateError(field, f"replaces a {type(current).__name__}, which no checkpoint sets")
 
 
+#: torch optimiser options that are true, false or None (torch's own choice): a checkpoint from
+#: before the optimisers set them explicitly (foreach Adam) saved None, and resumes as it was saved.
+OPTIONAL_FLAGS = frozenset({"foreach", "fused"})
+
+
 def check_structure(saved: Any, current: Any, field: str) -> None:
     """``saved`` has the structure of ``current`` (a fresh object's ``state_dict()``): tensors of
     the same dtype and shape, numbers for numbers, strings for strings, no keys the fresh state
@@ -163,6 +168,9 @@ def check_structure(saved: Any, current: Any, field: str) -> None:
                 raise StateError(field, f"has {len(saved)} entries, not {len(current)}")
             for i, (s, c) in enumerate(zip(saved, current)):
                 check_structure(s, c, f"{field}[{i}]")
+    elif field.rsplit(".", 1)[-1] in OPTIONAL_FLAGS and (current is None or isinstance(current, bool)):
+        if not (saved is None or isinstance(saved, bool)):
+            raise StateError(field, f"is {type(saved).__name__}, not true, false or None")
     elif current is None or isinstance(current, (bool, int, float, str)):
         kinds = {bool: (bool,), int: (int,), float: (int, float), str: (str,)}
         ok = saved is None if current is None else (
