@@ -130,6 +130,11 @@ def loaded(spec: str | Path | LoadedSpec, defines: Mapping[str, str] | None = No
     return spec if isinstance(spec, LoadedSpec) else load_spec(spec, defines)
 
 
+def spec_path(spec: str | Path | LoadedSpec) -> Path:
+    """The file of ``spec`` (a path or a :class:`LoadedSpec`), without loading a path."""
+    return spec.path if isinstance(spec, LoadedSpec) else Path(spec)
+
+
 def load(spec: Path | LoadedSpec, defines: dict[str, str] | None = None) -> Game:
     """The game as written of a spec (its csg) or of a PRISM-games model file."""
     return loaded(spec, defines).base_game

@@ -23,7 +23,7 @@ from scmgc.analysis.semantics import CsgSemantics
 from scmgc.diagnostics import SpecError
 from scmgc.ir.game import Game
 from scmgc.passes import REFINEMENT_PASSES
-from scmgc.models import LoadedSpec
+from scmgc.models import LoadedSpec, spec_path
 from scmgc.refine.spec_text import SpecNames, load_spec_text, profile_text, refinable
 from scmgc.refine.generalise import candidates as quantified_candidates, collision_shaped, forward_headings, moving_directions
 from scmgc.refine.writeback import append_rules, forbid_line
@@ -181,7 +181,7 @@ def refine(spec_path: str | Path | LoadedSpec, defines: dict[str, str] | None = 
 class _Refinement:
     def __init__(self, spec: Path | LoadedSpec, defines: dict[str, str] | None, max_iters: int, passes: tuple[str, ...]):
         self.spec = spec
-        self.path = spec.path if isinstance(spec, LoadedSpec) else Path(spec)
+        self.path = spec_path(spec)
         self.defines, self.max_iters, self.passes = defines, max_iters, passes
         self.iterations: list[Iteration] = []
         self.counterexamples = 0

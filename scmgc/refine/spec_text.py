@@ -13,7 +13,7 @@ from pathlib import Path
 from scmgc.diagnostics import SpecError
 from scmgc.ir.expr import Expr, Ref, transform
 from scmgc.ir.printer import print_expr
-from scmgc.models import LoadedSpec, loaded
+from scmgc.models import LoadedSpec, loaded, spec_path
 from scmgc.models import load_spec as load_model_file
 from scmgc.sema.check import CheckedSpec
 from scmgc.syntax.source import YAML_SUFFIXES
@@ -24,7 +24,7 @@ def refinable(spec: Path | LoadedSpec, defines: dict[str, str] | None = None, te
     """The spec refinement works on: ``spec`` loaded (a ``.scmg`` spec: refinement writes rules
     into its text; ``text``: that text as if it were the file at ``spec``), checked and lowered
     now, so a rule the front end does not accept is an error here."""
-    path = spec.path if isinstance(spec, LoadedSpec) else Path(spec)
+    path = spec_path(spec)
     if path.suffix in YAML_SUFFIXES:
         raise SpecError(f"refinement writes forbid rules back into `.scmg` specs; `{path}` is YAML",
                         hint=f"convert it first: `scmgc convert {path} -o {path.with_suffix('.scmg')}`, then refine that")

@@ -18,15 +18,11 @@ from pathlib import Path
 from typing import Callable
 
 from scmgc.diagnostics import SpecError
+from scmgc.models import spec_path
 from scmgc.train.run_folder import RunMeta, ShieldUsed
 
 log = logging.getLogger("scmgc.shield")
 Note = Callable[[str], None]
-
-
-def _path(spec) -> Path:
-    """The file of ``spec`` (a path or a :class:`scmgc.models.LoadedSpec`)."""
-    return Path(getattr(spec, "path", spec))
 
 
 def kind_of(guard) -> str:
@@ -42,7 +38,7 @@ def load_file(path: Path, spec, game):
     from scmgc.train.run_spec import spec_sources
 
     shield = Shield.load(path, game)
-    check_fits(shield, Path(path), _path(spec), sources_sha256(spec_sources(spec)), game)
+    check_fits(shield, Path(path), spec_path(spec), sources_sha256(spec_sources(spec)), game)
     return shield
 
 
@@ -59,8 +55,8 @@ def build(spec, game, kind: str):
             full = True
     if not full:
         return shield_of_kind(game, kind)
-    log.info(f"building the full shield of {_path(spec)} (explores the whole model; to build it once: "
-             f"scmgc shield {_path(spec)} -o shield.npz, then --shield-file shield.npz)")
+    log.info(f"building the full shield of {spec_path(spec)} (explores the whole model; to build it once: "
+             f"scmgc shield {spec_path(spec)} -o shield.npz, then --shield-file shield.npz)")
     start = time.monotonic()
     shield = shield_of_kind(game, "full")
     log.info(f"built the shield in {time.monotonic() - start:.1f} s: {shield.summary()}")

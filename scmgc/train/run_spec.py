@@ -29,9 +29,9 @@ def sha256(data: bytes) -> str:
 def spec_sources(spec) -> list[Path]:
     """The spec (a path or a :class:`scmgc.models.LoadedSpec`) and the files it includes
     (resolved paths, the spec first, each once)."""
-    from scmgc.models import LoadedSpec, load_spec
+    from scmgc.models import LoadedSpec, load_spec, spec_path
 
-    path = Path(spec.path if isinstance(spec, LoadedSpec) else spec).resolve()
+    path = spec_path(spec).resolve()
     if path.suffix not in DSL_SUFFIXES:
         return [path]
     ast = (spec if isinstance(spec, LoadedSpec) else load_spec(path)).ast
@@ -92,9 +92,9 @@ def _original_if_unchanged(meta: run_folder.RunMeta):
 def same_spec(meta: run_folder.RunMeta, spec) -> bool:
     """``spec`` (a path or a :class:`scmgc.models.LoadedSpec`) is the run's spec: the same file,
     or files that hash as the run's recorded ones."""
-    from scmgc.models import LoadedSpec
+    from scmgc.models import spec_path
 
-    if Path(meta.spec).resolve() == Path(spec.path if isinstance(spec, LoadedSpec) else spec).resolve():
+    if Path(meta.spec).resolve() == spec_path(spec).resolve():
         return True
     try:
         sources = spec_sources(spec)
