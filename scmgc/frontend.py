@@ -9,7 +9,6 @@ a validated :class:`scmgc.ir.Game`. Bad input only ever raises :class:`SpecError
 
 from __future__ import annotations
 
-from functools import lru_cache
 from pathlib import Path
 
 from scmgc.diagnostics import DiagnosticBag
@@ -20,13 +19,6 @@ from scmgc.syntax.parser import parse_text
 from scmgc.syntax.source import YAML_SUFFIXES, read_source
 
 
-#: Texts whose AST is remembered: one command reads a spec several times (``compile`` loads it,
-#: reads its ``targets`` and, for the gym target, its warehouse), and a refined spec's forbid rules
-#: make parsing its costliest step. The AST is frozen, so callers can share it.
-PARSED_TEXTS = 4
-
-
-@lru_cache(maxsize=PARSED_TEXTS)
 def parse_source(text: str, path: str | Path) -> A.Spec:
     """The AST of one file's ``text`` (syntax only, includes not resolved), DSL or YAML by suffix."""
     if Path(path).suffix in YAML_SUFFIXES:
