@@ -159,17 +159,14 @@ def test_a_stopped_sweep_checkpoints_its_running_run_and_starts_no_other(tmp_pat
     assert run_status(first, 400000) == "partial"
 
 
-def test_progress_line_shows_the_last_return_seen_when_no_episode_ended(tmp_path):
+@pytest.mark.parametrize("rows, line", [
+    # the last return seen, where the latest row's window has no ended episode
+    ("1,40,2,2.5,1,900\n2,80,2,nan,nan,950\n", "iac s0: 80 steps  return 2.5  cost/collision 1  950 steps/s"),
+    # no episode has ended at all
+    ("1,40,0,nan,nan,900\n", "iac s0: 40 steps  no episode finished yet  900 steps/s"),
+], ids=["last-return-seen", "no-episode-yet"])
+def test_progress_line(tmp_path, rows, line):
     run = plan(CORRIDOR, "iac", "0", tmp_path, {"steps": 100})[0]
     run.folder.mkdir(parents=True)
-    (run.folder / "progress.csv").write_text(
-        "updates,env_steps,episodes,mean_return,cost/collision,sps\n1,40,2,2.5,1,900\n2,80,2,nan,nan,950\n")
-    assert progress_line(run) == "iac s0: 80 steps  return 2.5  cost/collision 1  950 steps/s"
-
-
-def test_progress_line_says_when_no_episode_has_ended(tmp_path):
-    run = plan(CORRIDOR, "iac", "0", tmp_path, {"steps": 100})[0]
-    run.folder.mkdir(parents=True)
-    (run.folder / "progress.csv").write_text(
-        "updates,env_steps,episodes,mean_return,cost/collision,sps\n1,40,0,nan,nan,900\n")
-    assert progress_line(run) == "iac s0: 40 steps  no episode finished yet  900 steps/s"
+    (run.folder / "progress.csv").write_text("updates,env_steps,episodes,mean_return,cost/collision,sps\n" + rows)
+    assert progress_line(run) == line
