@@ -27,7 +27,7 @@ from scmgc.shield.provenance import check_fits, sources_sha256
 
 ROOT = Path(__file__).resolve().parents[1]
 CORRIDOR = ROOT / "examples" / "corridor-2ag.scmg"
-PAPER = ROOT / "specs" / "paper-warehouse.scmg"
+TINY = ROOT / "specs" / "rware-tiny-2ag.scmg"
 SCMGC = [sys.executable, "-m", "scmgc"]
 
 
@@ -170,10 +170,14 @@ def test_a_run_without_a_file_records_the_shield_built_at_its_start(tmp_path):
 
 @pytest.mark.slow
 def test_ctrl_c_while_the_shield_is_built_leaves_no_run_folder(tmp_path):
-    """SIGINT to `scmgc train` while it builds the paper warehouse's full shield (54,450 states:
-    seconds): exit 130, and nothing under --out."""
+    """SIGINT to `scmgc train` while it builds rware-tiny-2ag's full shield: exit 130, and nothing
+    under --out. That build takes minutes (767,360 safe states), so the signal sent at its first
+    progress line lands inside it however loaded the machine is; with the paper warehouse's
+    build (seconds) a loaded machine let the build finish before the signal came, and the run
+    trained."""
     out = tmp_path / "runs"
-    proc = subprocess.Popen([*SCMGC, "train", str(PAPER), "--steps", "1000", "--out", str(out), "-v"],
+    proc = subprocess.Popen([*SCMGC, "train", str(TINY), "--shield-kind", "full", "--steps", "1000",
+                             "--out", str(out), "-v"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
     seen = []
