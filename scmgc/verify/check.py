@@ -58,8 +58,6 @@ def check_explored(explored: ExploredGame, properties: Iterable[Property | Expr]
         t = time.perf_counter()
         interval, undecided = None, False
         try:
-            if sound is not None and isinstance(prop.formula, Filter):
-                raise Unsupported("--sound does not evaluate filters yet; check the operator itself")
             value = evaluator.value(prop.formula)
             per_initial = None
             if len(explored.initial) > 1 and not isinstance(prop.formula, Filter):

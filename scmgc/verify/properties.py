@@ -35,6 +35,7 @@ from scmgc.verify.semantics import reward_label
 from scmgc.verify.solve_csg import Concurrent
 from scmgc.verify.solve_smg import TurnBased, infinite_reward, prob_one, prob_positive
 from scmgc.verify.sound import Precision, certify_once, sound_reach_reward, sound_until, total_reward_target
+from scmgc.verify.sound_filters import SoundFiltered, sound_filter
 
 class Evaluator:
     """Evaluates state formulas of one explored game; results are cached per formula."""
@@ -53,6 +54,7 @@ class Evaluator:
                                      self._operator, base.undefined, base.booleans)
         self._base_extra = base.extra
         self._cache: dict[Expr, np.ndarray | float | bool] = {}
+        self._filtered: dict[Expr, SoundFiltered] = {}
 
     # --- entry points ---
 
@@ -60,7 +62,10 @@ class Evaluator:
         """A property's value as PRISM-games reports it: a filter's result, else over the
         initial states a boolean's conjunction (``filter(forall, .., "init")``) and a number's
         value, or its range when there are several (``filter(range, .., "init")``)."""
-        if isinstance(formula, P.Filter) and (scalar := self._filter(formula).scalar) is not None:
+        if isinstance(formula, P.Filter) and self.sound is not None:
+            if (bounded := self.sound_filtered(formula)).lo is not None:
+                return bounded.value()
+        elif isinstance(formula, P.Filter) and (scalar := self._filter(formula).scalar) is not None:
             return scalar
         v = self.initial_values(formula)
         if v.dtype == bool:
@@ -95,6 +100,9 @@ class Evaluator:
             v = self._prob(e)
         elif isinstance(e, P.RewardOp):
             v = self._reward(e)
+        elif isinstance(e, P.Filter) and self.sound is not None:
+            v = self._nested_sound_filter(e)
+            return lambda S: v
         elif isinstance(e, P.Filter):
             v = self._filter(e).vector
             return lambda S: v
@@ -118,6 +126,72 @@ class Evaluator:
             return apply_filter(f.op, self.states(f.operand), where)
         except SpecError as error:
             raise SpecError([replace(d, message=f"{d.message} (in `{_show(f)}`)") for d in error.diagnostics]) from None
+
+    # --- filters under --sound (scmgc.verify.sound_filters) ---
+
+    def sound_filtered(self, f: P.Filter) -> SoundFiltered:
+        """The bounds of a filter's value from its operand's bounds in every state. A ``sum``
+        adds up to one precision per state: where its interval comes out wider than asked, the
+        operand is bounded again to the precision divided by the number of states summed."""
+        if f in self._filtered:
+            return self._filtered[f]
+        where = self.truth(f.states) if f.states is not None else np.ones(self.game.n_states, bool)
+        try:
+            out = sound_filter(f.op, *self._operand_bounds(f.operand), where)
+            n = int(where.sum())
+            if f.op == "sum" and n > 1 and np.isfinite(out.hi - out.lo) and \
+                    not self.sound.met(np.array([out.lo]), np.array([out.hi])):
+                finer = Evaluator(self.game, self.convergence, replace(self.sound, precision=self.sound.precision / n))
+                out = sound_filter(f.op, *finer._operand_bounds(f.operand), where)
+        except Unsupported:
+            raise
+        except SpecError as error:
+            raise SpecError([replace(d, message=f"{d.message} (in `{_show(f)}`)") for d in error.diagnostics]) from None
+        self._filtered[f] = out
+        return out
+
+    def _operand_bounds(self, operand: Expr) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds of a filter's operand in every state (conditions: surely /
+        possibly true): a P or R operator's interval, a bounded one's decided states, or the
+        values of a formula whose operators all came out exact (none, bounded ones decided in
+        every state, a determined argmin); operators with a width inside arithmetic or logic have
+        no bounds the engine derives."""
+        v = self.states(operand)
+        if operand in self._intervals:
+            if v.dtype != bool:
+                return self._intervals[operand]
+            undecided = self._undecided.get(operand, np.zeros(len(v), bool))
+            return v & ~undecided, v | undecided
+        inexact = self._inexact(operand)
+        if inexact is None:
+            return v, v
+        raise Unsupported(f"--sound: `{_show(inexact)}` inside `{_show(operand)}` is undecided or inexact in some "
+                          f"states; a filter's operand may be one P or R operator, or a formula whose operators "
+                          f"are exact (bounded ones decided in every state)")
+
+    def _inexact(self, e: Expr) -> Expr | None:
+        """The first operator or filter in ``e`` (not looking inside them) that is evaluated
+        with a width: undecided in some state (a condition) or with bounds apart (a number)."""
+        if isinstance(e, (P.ProbOp, P.RewardOp, P.Filter)):
+            if e in self._undecided and self._undecided[e].any():
+                return e
+            if getattr(e, "bound", None) is None and e in self._intervals:
+                lo, hi = self._intervals[e]
+                return None if np.array_equal(lo, hi) else e
+            return None
+        return next((x for c in e.children() if (x := self._inexact(c)) is not None), None)
+
+    def _nested_sound_filter(self, f: P.Filter) -> np.ndarray:
+        """A filter inside another formula, under ``--sound``: its bounds are recorded as an
+        operator's are (an interval, or the states where a condition is undecided)."""
+        bounded = self.sound_filtered(f)
+        lo, hi = bounded.vector_lo, bounded.vector_hi
+        if lo.dtype == bool:
+            if (lo != hi).any():
+                self._undecided[f] = lo != hi
+            return lo
+        self._intervals[f] = (lo, hi)
+        return np.where(lo == hi, lo, (lo + hi) / 2)
 
     def _optimiser(self, op: P.ProbOp | P.RewardOp):
         g = self.game
@@ -284,12 +358,16 @@ class Evaluator:
         for a formula without one) and whether its bound is undecided in an initial state.
         A nested bounded operator undecided in some state makes the outer value unknown:
         unsupported, with the advice to tighten the precision."""
+        own = formula.operand if isinstance(formula, P.Filter) else None  # its undecided states are the filter's
         for e, where in self._undecided.items():
-            if e is not formula and where.any():
+            if e is not formula and e != own and where.any():
                 raise Unsupported(f"--sound: the nested `{_show(e)}` is undecided in {int(where.sum())} states "
                                   f"(their interval straddles its bound); a smaller --precision may decide it")
-        if formula not in self._intervals:
-            return None, False
+        if isinstance(formula, P.Filter) and (bounded := self.sound_filtered(formula)).lo is not None:
+            return (bounded.lo, bounded.hi), not bounded.decided and not isinstance(bounded.lo, float)
+        if formula not in self._intervals:  # a condition (print of P>=q): undecided where its bound is
+            where = self._undecided.get(formula)
+            return None, where is not None and bool(where[self.game.initial].any())
         lo, hi = (b[self.game.initial] for b in self._intervals[formula])
         undecided = formula in self._undecided and bool(self._undecided[formula][self.game.initial].any())
         return (float(lo.min()), float(hi.max())), undecided
