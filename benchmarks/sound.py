@@ -5,8 +5,9 @@ case studies, the grid crossing of issue 20 at 256 and 104,976 states) and prope
 the plain embedded engine (its default convergence criterion), the time of ``--sound`` at the
 default precision (1e-6 absolute) and at 1e-9, the ratio sound/plain, the plain value and the
 sound interval (plain: the faster of two runs, one before and one after the sound ones); for the
-mdp also Storm's sound mode (stormpy, ``set_force_sound``, precision
-1e-6) where stormpy is installed. Exploration is measured once per model and not included.
+mdp also Storm's sound mode (stormpy, soundness forced, precision 1e-6 absolute) on the explored
+model written as DRN, where stormpy is installed. Exploration is measured once per model and not
+included.
 """
 
 from __future__ import annotations
@@ -38,6 +39,12 @@ MODELS = [
 QUICK = MODELS[:3]
 
 
+def selected(models: list, names: str | None) -> list:
+    """The models whose name contains one of the comma-separated ``names`` (all without)."""
+    wanted = [n.strip() for n in names.split(",")] if names else []
+    return [m for m in models if not wanted or any(w in m[0] for w in wanted)]
+
+
 def load(model: Path, constants: dict, model_type: str | None):
     from scmgc import models
     from scmgc.pipeline import derive
@@ -54,27 +61,40 @@ def timed(explored, prop, sound=None):
     return time.perf_counter() - start, result
 
 
-def storm_sound_s(game, text: str) -> str:
-    """Storm's sound value iteration on the emitted mdp (build not counted), or why not."""
+def storm_sound_s(explored, text: str, drn_cache: dict) -> str:
+    """Storm's sound check (``set_force_sound`` in stormpy 2.0's words: ``force_soundness``,
+    precision 1e-6 absolute, as ours) of the explored mdp, read from the DRN that scmgc writes
+    (``scmgc compile --target drn``): "check_s (value) [read_s]", only the check timed; or why not.
+    Building the model from the emitted PRISM text instead had not finished after 27 minutes on
+    rware-tiny-2ag's mdp. ``drn_cache`` keeps the model read for the next property of the model."""
     try:
         import stormpy
     except ImportError:
         return "no stormpy"
-    from scmgc.backends.prism import write_prism
+    from scmgc.engines.drn import write_drn
+    from scmgc.engines.storm import sound_environment
 
-    with tempfile.TemporaryDirectory(prefix="scmgc-sound-") as tmp:
-        path, _ = write_prism(game, Path(tmp))
-        program = stormpy.parse_prism_program(str(path), prism_compatibility=True)
-        formula = text.split(">>", 1)[1].strip() if text.startswith("<<") else text
-        props = stormpy.parse_properties(formula, program)
-        model = stormpy.build_model(program, props)
-        env = stormpy.Environment()
-        env.solver_environment.set_force_sound()
-        env.solver_environment.minmax_solver_environment.precision = stormpy.Rational(1e-6)
-        start = time.perf_counter()
-        result = stormpy.model_checking(model, props[0], only_initial_states=True, environment=env)
-        elapsed = time.perf_counter() - start
-        return f"{elapsed:.3f} ({result.at(model.initial_states[0]):.9g})"
+    if drn_cache.get("explored") is not explored:
+        with tempfile.TemporaryDirectory(prefix="scmgc-sound-") as tmp:
+            path = Path(tmp) / "model.drn"
+            start = time.perf_counter()
+            with path.open("w", encoding="utf-8") as out:
+                write_drn(explored, out)
+            write_s = time.perf_counter() - start
+            start = time.perf_counter()
+            model = stormpy.build_model_from_drn(str(path))
+            drn_cache.update(explored=explored, model=model, read_s=time.perf_counter() - start, write_s=write_s)
+    model = drn_cache["model"]
+    formula = text.split(">>", 1)[1].strip() if text.startswith("<<") else text
+    try:
+        prop = stormpy.parse_properties(formula)[0]
+    except RuntimeError as error:  # a label no reachable state has is not in the DRN
+        return f"storm: {str(error).splitlines()[0]}"
+    start = time.perf_counter()
+    result = stormpy.model_checking(model, prop, only_initial_states=True, environment=sound_environment(1e-6))
+    elapsed = time.perf_counter() - start
+    return (f"{elapsed:.3f} ({result.get_value(model.initial_states[0]):.9g}) "
+            f"[DRN written in {drn_cache['write_s']:.1f} s, read by Storm in {drn_cache['read_s']:.1f} s]")
 
 
 def run(models=MODELS, echo=print) -> list[dict]:
@@ -83,6 +103,7 @@ def run(models=MODELS, echo=print) -> list[dict]:
     from scmgc.verify.sound import Precision
 
     rows = []
+    drn_cache: dict = {}
     for name, path, constants, model_type, texts in models:
         game = load(path, constants, model_type)
         start = time.perf_counter()
@@ -99,7 +120,7 @@ def run(models=MODELS, echo=print) -> list[dict]:
             row = {"model": name, "states": explored.n_states, "explore_s": explore_s, "property": text,
                    "plain_s": plain_s, "plain_value": plain.value, "sound_s": sound_s, "sound_1e9_s": tight_s,
                    "interval": tight.interval, "unsupported": sound.unsupported or tight.unsupported,
-                   "storm_sound_s": storm_sound_s(game, text) if explored.model_type == "mdp" else "-"}
+                   "storm_sound_s": storm_sound_s(explored, text, drn_cache) if explored.model_type == "mdp" else "-"}
             rows.append(row)
             if echo is not None:
                 echo(format_row(row))

@@ -743,8 +743,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--examples", type=Path,
                         help="with --case-studies: PRISM-games' prism-examples folder (default: beside prism-games)")
     parser.add_argument("--cases", metavar="NAMES",
-                        help="with --case-studies: only the cases whose name contains one of these (comma-separated), "
-                             "e.g. mdsm,aloha")
+                        help="with --case-studies or --sound: only the cases (models) whose name contains one of "
+                             "these (comma-separated), e.g. mdsm,aloha or 'rware-tiny-2ag mdp'")
     parser.add_argument("--case-timeout-s", type=float, default=600.0,
                         help="with --case-studies: the most one tool may take on one case (default 600)")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
@@ -771,7 +771,8 @@ def main(argv: list[str] | None = None) -> int:
         import sound
 
         print(sound.header(), flush=True)
-        rows = sound.run(sound.QUICK if args.quick else sound.MODELS, lambda line: print(line, flush=True))
+        rows = sound.run(sound.selected(sound.QUICK if args.quick else sound.MODELS, args.cases),
+                         lambda line: print(line, flush=True))
         if args.json:
             args.json.write_text(json.dumps(rows, indent=2, default=str) + "\n", encoding="utf-8")
         return 0

@@ -23,7 +23,7 @@ from scmgc.progress import log_reporter, reporting, verbosity, verbosity_set
 from scmgc.train.registry import names as algorithm_names
 
 EXIT_SPEC_ERROR = 2
-TARGETS = ("prism", "gym", "config", "all")
+TARGETS = ("prism", "gym", "config", "drn", "all")
 def parse_defines(values: tuple[str, ...]) -> dict[str, str]:
     """``-D a=1 -D b=2,c=3`` → ``{"a": "1", "b": "2", "c": "3"}`` (PRISM's ``-const`` style too).
 
@@ -164,7 +164,8 @@ def main() -> None:
 def compile_cmd(spec: Path, outdir: Path, target: str, model_type: str | None, emit: str | None,
                 defines: tuple[str, ...]) -> None:
     """Compile SPEC (.scmg or .yaml) to a PRISM-games model and properties, or (--target gym) to
-    OUTDIR/<name>_env.py, its Gymnasium / PettingZoo environment."""
+    OUTDIR/<name>_env.py, its Gymnasium / PettingZoo environment, or (--target drn) its mdp,
+    explored, to OUTDIR/<name>.drn in Storm's explicit format."""
     from scmgc.commands.compile import run_compile
 
     run_compile(spec, outdir, target, model_type, emit, parse_defines(defines), click.echo)

@@ -37,6 +37,8 @@ def compile_targets(spec: Path | LoadedSpec, defines: dict[str, str] | None, mod
     spec = loaded(spec, defines)
     written: list[Path] = []
     types = (model_type,) if model_type is not None else spec.model_types
+    if target == "drn":  # Storm's explicit format holds no games: the declared mdp, else the first type (an error)
+        types = (model_type,) if model_type is not None else ("mdp",) if "mdp" in types else types[:1]
     for i, mt in enumerate(types[:1] if target in ("gym", "config") else types):
         written += write_target(spec.game(mt), target, outdir if i == 0 else outdir / mt, spec)
     return written
@@ -57,6 +59,10 @@ def write_target(game: Game, target: str, outdir: Path, spec: Path | LoadedSpec 
 
         outdir.mkdir(parents=True, exist_ok=True)
         return list(write_prism(game, outdir))
+    if target == "drn":
+        from scmgc.engines.drn import write_drn_file
+
+        return [write_drn_file(game, outdir)]
     if target == "gym":
         from scmgc.backends.gym import write_gym
 

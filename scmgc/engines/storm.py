@@ -111,6 +111,20 @@ def check_with_storm(
     return EngineResult(ENGINE, _stats(model), results, build_time)
 
 
+def sound_environment(precision: float = 1e-6, relative: bool = False) -> Any:
+    """Storm's solver settings for a sound answer, as ``scmgc check --sound`` asks for one:
+    soundness forced (Storm picks its sound min-max method), ``precision`` absolute unless
+    ``relative`` (Storm's default criterion is relative)."""
+    stormpy = _import_stormpy()
+    env = stormpy.Environment()
+    solver = env.solver()
+    solver.force_soundness = True
+    minmax = solver.min_max()
+    minmax.precision = stormpy.Rational(precision)
+    minmax.relative_termination_criterion = relative
+    return env
+
+
 def _import_stormpy() -> Any:
     try:
         import stormpy
