@@ -93,7 +93,9 @@ def storm_sound_s(explored, text: str, drn_cache: dict) -> str:
     start = time.perf_counter()
     result = stormpy.model_checking(model, prop, only_initial_states=True, environment=sound_environment(1e-6))
     elapsed = time.perf_counter() - start
-    return (f"{elapsed:.3f} ({result.get_value(model.initial_states[0]):.9g}) "
+    values = [result.get_value(s) for s in model.initial_states]
+    shown = f"{values[0]:.9g}" if min(values) == max(values) else f"[{min(values):.9g}, {max(values):.9g}]"
+    return (f"{elapsed:.3f} ({shown} over {len(values)} initial states) "
             f"[DRN written in {drn_cache['write_s']:.1f} s, read by Storm in {drn_cache['read_s']:.1f} s]")
 
 
@@ -135,6 +137,7 @@ def header() -> str:
 def format_row(r: dict) -> str:
     ratio = f"{r['sound_s'] / r['plain_s']:.1f}" if r["plain_s"] > 0 else "-"
     interval = r["unsupported"] if r["interval"] is None else f"[{r['interval'][0]:.12g}, {r['interval'][1]:.12g}]"
-    value = "-" if r["plain_value"] is None else f"{r['plain_value']:.10g}"
+    value = r["plain_value"]
+    value = "-" if value is None else f"{value:.10g}" if isinstance(value, float) else str(value)  # a range: [lo, hi]
     return (f"{r['model']:<26} {r['states']:>7} {r['property']:<42} {r['plain_s']:>8.3f} {r['sound_s']:>8.3f} "
             f"{ratio:>5} {r['sound_1e9_s']:>7.3f}  {value:<14} {interval}   {r['storm_sound_s']}")

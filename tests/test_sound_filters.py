@@ -77,7 +77,8 @@ def test_range_filter_bounds_both_ends():
     lo, hi = result.interval
     assert isinstance(result.value, ValueRange)
     assert lo <= 1.0 and 14 / 5 <= hi and (1.0 - lo) + (hi - 14 / 5) <= PRECISION
-    assert result.value.lo == pytest.approx(1.0, abs=PRECISION) and result.value.hi == pytest.approx(14 / 5, abs=PRECISION)
+    assert result.value.lo == pytest.approx(1.0, abs=PRECISION)
+    assert result.value.hi == pytest.approx(14 / 5, abs=PRECISION)
 
 
 # (model, filter property, value: a bool, a count, or None where undecided, interval of an undecided one)
