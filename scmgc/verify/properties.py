@@ -143,6 +143,7 @@ class Evaluator:
                     not self.sound.met(np.array([out.lo]), np.array([out.hi])):
                 finer = Evaluator(self.game, self.convergence, replace(self.sound, precision=self.sound.precision / n))
                 out = sound_filter(f.op, *finer._operand_bounds(f.operand), where)
+                finer._refuse_undecided_nested(f.operand)
         except Unsupported:
             raise
         except SpecError as error:
@@ -358,11 +359,7 @@ class Evaluator:
         for a formula without one) and whether its bound is undecided in an initial state.
         A nested bounded operator undecided in some state makes the outer value unknown:
         unsupported, with the advice to tighten the precision."""
-        own = formula.operand if isinstance(formula, P.Filter) else None  # its undecided states are the filter's
-        for e, where in self._undecided.items():
-            if e is not formula and e != own and where.any():
-                raise Unsupported(f"--sound: the nested `{_show(e)}` is undecided in {int(where.sum())} states "
-                                  f"(their interval straddles its bound); a smaller --precision may decide it")
+        self._refuse_undecided_nested(formula, formula.operand if isinstance(formula, P.Filter) else None)
         if isinstance(formula, P.Filter) and (bounded := self.sound_filtered(formula)).lo is not None:
             return (bounded.lo, bounded.hi), not bounded.decided and not isinstance(bounded.lo, float)
         if formula not in self._intervals:  # a condition (print of P>=q): undecided where its bound is
@@ -371,6 +368,14 @@ class Evaluator:
         lo, hi = (b[self.game.initial] for b in self._intervals[formula])
         undecided = formula in self._undecided and bool(self._undecided[formula][self.game.initial].any())
         return (float(lo.min()), float(hi.max())), undecided
+
+    def _refuse_undecided_nested(self, formula: Expr, own: Expr | None = None) -> None:
+        """Unsupported if a bounded operator evaluated for ``formula`` other than itself (and
+        ``own``: a filter's operand, whose undecided states the filter reads) is undecided somewhere."""
+        for e, where in self._undecided.items():
+            if e != formula and e != own and where.any():
+                raise Unsupported(f"--sound: the nested `{_show(e)}` is undecided in {int(where.sum())} states "
+                                  f"(their interval straddles its bound); a smaller --precision may decide it")
 
     # --- rewards ---
 
