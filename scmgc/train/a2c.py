@@ -20,6 +20,7 @@ from torch import nn
 
 from scmgc.train.collector import Collector, CostInfo, gae
 from scmgc.train.config import A2CConfig
+from scmgc.train.diagnostics import advantage_stats
 from scmgc.train.policy import Actors, adam, agent_critics, batched_values, masked_log_probs
 from scmgc.train.state_codec import check_optimizer
 
@@ -37,6 +38,7 @@ class A2C:
         self.critics = agent_critics(c.n_agents, c.encoder.obs_dim, cfg.hidden, self.shared)
         self.lam = cfg.seac_lambda if self.share_experience else 0.0
         self.optimizer = adam([*self.actors.parameters(), *self.critics.parameters()], lr=cfg.lr, eps=cfg.adam_eps)
+        self.diagnostics: dict[str, float] = {}  # the last iteration's, for diagnostics.csv
 
     def iteration(self) -> dict[str, float]:
         cfg, A = self.cfg, self.collector.n_agents
@@ -45,6 +47,7 @@ class A2C:
         with torch.no_grad():  # R_k from agent k's own critic, all agents' critics batched
             own, nxt = batched_values(self.critics, r.obs.transpose(0, 1), r.next_obs)
             _, returns = gae(r.rewards, own, nxt, r, cfg.gamma, 1.0)
+            self.diagnostics = advantage_stats(returns[r.valid] - own[r.valid], own[r.valid], returns[r.valid])
         valid = r.valid
         # every agent's valid samples, selected once, agent-major: row k of each is agent k's
         obs_v, mask_v, act_v, logp_v = (x.transpose(0, 1)[:, valid] for x in (r.obs, r.masks, r.actions, r.logp))

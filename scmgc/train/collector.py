@@ -95,6 +95,11 @@ class Rollout:
     valid: torch.Tensor
     next_state: torch.Tensor
     next_obs: torch.Tensor
+    dist: torch.Tensor | None = None
+    """(T, agents, B, actions): the rollout policy's log-probabilities at every step, kept only
+    while the collector ``traces`` (docs/learning-diagnosis.md); None otherwise."""
+    intervened: torch.Tensor | None = None
+    """(T, B): whether the shield replaced the sampled joint action, kept only while tracing."""
 
 
 @dataclass
@@ -128,6 +133,8 @@ class Collector:
         self.ep_agent_return = np.zeros((self.B, self.n_agents))
         self.episodes = Episodes()
         self.env_steps = 0
+        self.traces = False  # keep each step's distribution and interventions (Rollout.dist)
+        self.last: Rollout | None = None  # the latest rollout, while tracing
 
     def _set(self, obs, info) -> None:
         self.obs = obs
@@ -144,17 +151,21 @@ class Collector:
         A, B, K = self.n_agents, self.B, len(cost_names)
         buf: dict[str, list] = {k: [] for k in ("obs", "state", "masks", "actions", "logp", "rewards", "costs",
                                                  "ended", "terminated", "valid")}
+        dists, intervened = [], []
         frozen = getattr(actors, "frozen", None)  # the parameters stay fixed for the whole rollout
         policy = frozen() if frozen is not None else actors
         for _ in range(T):
             obs, state, mask = self.observe()
             if getattr(self.env, "in_turn", False):
-                actions, logp, mask = self._sample_in_turn(policy, obs, mask)
+                actions, logp, mask, logps = self._sample_in_turn(policy, obs, mask)
             else:
                 logps = policy.log_probs(obs, mask)
                 actions = sample(logps, self.generator)
                 logp = logps.gather(-1, actions.unsqueeze(-1)).squeeze(-1)
             nxt, rewards, terminated, truncated, info = self.env.step(actions.T.numpy())
+            if self.traces:
+                dists.append(logps)
+                intervened.append(torch.as_tensor(np.asarray(info.get("intervened", np.zeros(B, bool)), bool)))
             rewards = np.asarray(rewards, np.float64).reshape(B, A)
             costs = np.zeros((B, K, A))
             for k, name in enumerate(cost_names):
@@ -173,24 +184,31 @@ class Collector:
         out = {k: torch.stack(v) for k, v in buf.items()}
         for k in ("rewards", "costs"):
             out[k] = out[k].float()
-        return Rollout(**out, next_state=next_state, next_obs=next_obs)
+        if self.traces:
+            out["dist"], out["intervened"] = torch.stack(dists), torch.stack(intervened)
+        rollout = Rollout(**out, next_state=next_state, next_obs=next_obs)
+        self.last = rollout if self.traces else None
+        return rollout
 
     def _sample_in_turn(self, actors: JointPolicy, obs: torch.Tensor, mask: torch.Tensor):
         """Agents choose in turn under an online shield: agent k samples from its policy masked to
         the actions that stay safe beside agents 0..k-1's choices (and the rest staying), so the
         joint action is drawn from a proper distribution over safe joint actions. The masks kept
-        are these conditional ones: the policy update reads each action's probability as drawn."""
+        are these conditional ones: the policy update reads each action's probability as drawn.
+        Returns (actions, their log-probabilities, the masks, the distributions drawn from)."""
         A, B = self.n_agents, self.B
         actions = torch.zeros((A, B), dtype=torch.int64)
         logp = torch.zeros((A, B))
         masks = mask.clone()
+        logps = torch.zeros((A, B, self.n_actions))
         for k in range(A):
             m = torch.as_tensor(self.env.conditional_mask(k, actions.T.numpy())[:, :self.n_actions])
             masks[k] = m
             lp = masked_log_probs(actors.agent_logits(k, obs[k]), m)
+            logps[k] = lp
             actions[k] = sample(lp, self.generator)
             logp[k] = lp.gather(-1, actions[k].unsqueeze(-1)).squeeze(-1)
-        return actions, logp, masks
+        return actions, logp, masks, logps
 
     def _record(self, rewards: np.ndarray, costs: np.ndarray, ended: np.ndarray, valid: np.ndarray) -> None:
         self.ep_return += np.where(valid, rewards.sum(axis=1), 0.0)

@@ -43,6 +43,8 @@ class CommonConfig:
     """Episodes of each evaluation, greedy and sampled each."""
     cost_limit: Mapping[str, float] = field(default_factory=dict)
     """Per cost name, its limit c_j (per agent, per episode); defaults to the spec's ``limit``."""
+    diagnostics: bool = False
+    """Write RUN/diagnostics.csv, one row per update: entropy, KL and action probabilities per agent, shield interventions, advantage scales, explained variance (docs/learning-diagnosis.md)."""
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import torch
 
 from scmgc.train.collector import Collector, CostInfo, Rollout, gae
+from scmgc.train.diagnostics import advantage_stats
 from scmgc.train.config_classes import ConstrainedConfig
 from scmgc.train.policy import Actors, Critic, adam
 from scmgc.train.state_codec import StateError, check_optimizer
@@ -41,18 +42,24 @@ class ConstrainedCritics:
         self.cost = Critic(state_dim, max(1, n_costs * n_agents), hidden)
         self.optimizer = adam([*self.reward.parameters(), *self.cost.parameters()], lr=lr)
         self.replay: deque = deque(maxlen=max(1, replay))
+        self.diagnostics: dict[str, float] = {}
 
     @torch.no_grad()
     def advantages(self, r: Rollout, gamma: float, lam: float, max_steps: int) -> Advantages:
         """GAE advantages of the rollout; stores its states and return targets in the replay."""
         T, B = r.valid.shape
         team = r.rewards.sum(dim=2, keepdim=True)
-        adv_r, ret_r = gae(team, self.reward(r.state), self.reward(r.next_state), r, gamma, lam)
+        values = self.reward(r.state)
+        adv_r, ret_r = gae(team, values, self.reward(r.next_state), r, gamma, lam)
+        # before normalisation, and the critic's fit before this rollout's (diagnostics.csv)
+        self.diagnostics = advantage_stats(adv_r[r.valid], values[r.valid], ret_r[r.valid])
         costs = r.costs.reshape(T, B, -1)
         if self.K:
             adv_c, ret_c = gae(costs, self.cost(r.state), self.cost(r.next_state), r, gamma, lam)
         else:
             adv_c, ret_c = torch.zeros(T, B, 0), torch.zeros(T, B, 0)
+        if self.K:
+            self.diagnostics["cost_adv_std"] = float(adv_c[r.valid].std())
         self.replay.append((r.state.reshape(T * B, -1), ret_r.reshape(T * B, 1), ret_c.reshape(T * B, -1),
                             r.valid.reshape(T * B)))
         valid = r.valid.float().unsqueeze(-1)
@@ -170,6 +177,7 @@ class ConstrainedAlgorithm:
         self.critics = ConstrainedCritics(c.encoder.state_dim, len(costs.names), c.n_agents, cfg.hidden,
                                           cfg.critic_lr, cfg.replay_rollouts)
         self.lagrange = Lagrange(costs.limits, cfg.lagrange_lr, cfg.lagrange_init)
+        self.diagnostics: dict[str, float] = {}  # the last iteration's, for diagnostics.csv
 
     def collect(self) -> tuple[Rollout, Advantages, float]:
         """A rollout of the joint policy, its advantages, and the critics fitted on the replay
@@ -177,6 +185,7 @@ class ConstrainedAlgorithm:
         cfg = self.cfg
         r = self.collector.rollout(self.actors, cfg.rollout_length, self.costs.names)
         adv = self.critics.advantages(r, cfg.gamma, cfg.gae_lambda, cfg.max_steps)
+        self.diagnostics = dict(self.critics.diagnostics)
         return r, adv, self.critics.fit(cfg.critic_epochs, cfg.critic_minibatches, self.collector.generator)
 
     def agent_order(self) -> list[int]:

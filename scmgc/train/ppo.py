@@ -25,6 +25,7 @@ from torch import nn
 
 from scmgc.train.collector import Collector, CostInfo, Rollout, gae
 from scmgc.train.config_classes import PPOConfig
+from scmgc.train.diagnostics import advantage_stats
 from scmgc.train.policy import Actors, adam, agent_critics, batched_values, masked_log_probs
 from scmgc.train.state_codec import StateError, check_optimizer
 
@@ -89,6 +90,7 @@ class PPO:
         self.critic_optimizer = adam(self.critics.parameters(), lr=cfg.lr)
         self.returns = RunningMeanStd()
         self.rewards = RunningMeanStd()
+        self.diagnostics: dict[str, float] = {}  # the last iteration's, for diagnostics.csv
 
     def critic_inputs(self, r: Rollout) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
         """Per agent, the critic's input at every step (T, B, D) and after the last (B, D)."""
@@ -111,6 +113,7 @@ class PPO:
         if cfg.value_norm:
             values, next_values = self.returns.denormalise(values), self.returns.denormalise(next_values)
         adv, ret = gae(team.expand(T, B, A), values, next_values, r, cfg.gamma, cfg.gae_lambda)
+        self.diagnostics = advantage_stats(adv[r.valid], values[r.valid], ret[r.valid])
         if cfg.value_norm:
             self.returns.update(ret[r.valid])
             ret = self.returns.normalise(ret)
@@ -128,7 +131,7 @@ class PPO:
                     r.logp[:, i][valid], xs[i][valid]) for i in range(A)]
         ret_v = ret[valid]
         sums = {"losses/policy": 0.0, "losses/value": 0.0, "losses/entropy": 0.0}
-        n = 0
+        n, clipped = 0, 0.0
         for _ in range(cfg.ppo_epochs):
             order = torch.randperm(len(ret_v), generator=self.collector.generator)
             for idx in order.chunk(max(1, cfg.minibatches)):
@@ -136,6 +139,7 @@ class PPO:
                 for i, (obs, mask, act, old, x) in enumerate(samples):
                     lp_all = masked_log_probs(self.actors.agent_logits(i, obs[idx]), mask[idx])
                     ratio = (lp_all.gather(-1, act[idx]).squeeze(-1) - old[idx]).exp()
+                    clipped += float(((ratio - 1).abs() > cfg.clip).float().mean()) / A
                     a = adv_v[idx, i]
                     policy = policy - torch.min(ratio * a, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * a).mean() / A
                     entropy = entropy - (lp_all.exp() * lp_all).sum(-1).mean() / A
@@ -145,6 +149,7 @@ class PPO:
                 for key, v in zip(sums, (policy, value, entropy)):
                     sums[key] += float(v.detach())
                 n += 1
+        self.diagnostics["clip_fraction"] = clipped / max(1, n)
         return {k: v / max(1, n) for k, v in sums.items()}
 
     def _step(self, optimizer: torch.optim.Optimizer, net: nn.Module, loss: torch.Tensor) -> None:

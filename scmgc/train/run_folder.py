@@ -295,7 +295,11 @@ def _shown(v: Any, limit: int = 60) -> str:
 # -- progress.csv ------------------------------------------------------------------------------
 def append_progress(folder: Path, row: Mapping[str, Any]) -> None:
     """One row appended (the header first, for a new file)."""
-    path = Path(folder) / PROGRESS_CSV
+    append_row(Path(folder) / PROGRESS_CSV, row)
+
+
+def append_row(path: Path, row: Mapping[str, Any]) -> None:
+    """One row appended to the CSV file ``path`` (the header first, for a new file)."""
     new = not path.exists()
     with path.open("a", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(row))

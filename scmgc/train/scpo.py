@@ -109,17 +109,19 @@ class SCPO(ConstrainedAlgorithm):
         """The sequential trust-region updates of every agent (steps 3-6 of the module docstring)."""
         A_r = self.team_advantage(r, adv)
         factor = torch.ones(int(r.valid.sum()))
-        kls, recovered = [], 0
+        kls, recovered, accepted = [], 0, 0
         for i in self.agent_order():
             samples = self.agent_samples(r, adv, i)
             batch = AgentBatch(self.actors, samples)
             c = (adv.cost_rate[:, i] - self.lagrange.limits) * (1 - self.cfg.gamma)
             kl, was_recovery = self.agent_step(batch, factor, A_r, samples.cost_adv, c)
             kls.append(kl)
+            accepted += kl > 0.0  # a failed line search leaves the agent where it was, KL 0
             recovered += was_recovery
             with torch.no_grad():
                 factor = happo_factor(factor, batch.chosen_log_probs(), batch.old_logp)
         self.recoveries += recovered
+        self.diagnostics["accepted_steps"] = float(accepted)
         # the multipliers this iteration's steps used (MAPPO-L logs them after their ascent)
         return {"losses/kl": max(kls), "losses/recovery_steps": float(recovered), **self.lagrange_stats()}
 

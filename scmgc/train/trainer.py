@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from scmgc.diagnostics import SpecError
-from scmgc.train import evaluation, registry, run_folder, run_spec
+from scmgc.train import diagnostics, evaluation, registry, run_folder, run_spec
 from scmgc.train.collector import Collector, CostInfo, build_env, check_episodes, cost_info, training_game
 from scmgc.train.episode_window import EpisodeWindow
 from scmgc.train.config import CommonConfig, render_yaml, to_plain
@@ -109,6 +109,7 @@ class Trainer:
         torch.manual_seed(self.seed)
         env = build_env(source, env_kind, cfg.num_envs, cfg.shield, cfg.max_steps, game, cfg.shield_kind, guard)
         self.collector = Collector(env, len(self.costs.names), self.seed)
+        self.collector.traces = cfg.diagnostics
         self.algorithm: TrainingAlgorithm = registry.lookup(algo).algorithm_class()(cfg, self.collector, self.costs)
         self.updates = 0
         self.agent_names = tuple(p.name for p in game.players) or ("agent",)
@@ -236,6 +237,8 @@ class Trainer:
                 before = self.collector.env_steps
                 stats = self.algorithm.iteration()
                 self.updates += 1
+                if cfg.diagnostics:
+                    self._trace()
                 eps = self.collector.drain()
                 self._episodes += len(eps.returns)
                 self.window.add(eps.returns, eps.costs, eps.lengths, eps.agent_returns)
@@ -263,6 +266,15 @@ class Trainer:
         if self._tb is not None:
             self._tb.close()
         return result
+
+    def _trace(self) -> None:
+        """This update's row of RUN/diagnostics.csv (scmgc/train/diagnostics.py)."""
+        sim = getattr(self.collector.env.unwrapped, "sim", None)
+        actions = tuple(getattr(sim, "actions", ())) or tuple(str(a) for a in range(self.collector.n_actions))
+        row = {"updates": self.updates, "env_steps": self.collector.env_steps,
+               **diagnostics.rollout_stats(self.collector.last, self.algorithm.actors, self._agent_columns(), actions),
+               **getattr(self.algorithm, "diagnostics", {})}
+        diagnostics.append(self.run, row)
 
     def _verify(self) -> None:
         """Algorithm 1, line 14: the current policy verified; report in RUN/verify/ and verify.log."""
