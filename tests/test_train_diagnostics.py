@@ -13,8 +13,8 @@ import torch
 from scmgc.train import trainer as T
 from scmgc.train.collector import Collector, Rollout, build_env, cost_info, gae
 from scmgc.train.config import resolve
-from scmgc.train.diagnostics import explained_variance, masked_entropy
-from scmgc.train.policy import Actors, masked_log_probs
+from scmgc.train.diagnostics import explained_variance
+from scmgc.train.policy import Actors, masked_entropy, masked_log_probs
 
 ROOT = Path(__file__).resolve().parents[1]
 CORRIDOR = ROOT / "examples" / "corridor-2ag.scmg"

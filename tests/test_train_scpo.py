@@ -75,3 +75,26 @@ def test_conjugate_gradient_solves_spd_systems(matrix, rhs):
     H, g = torch.tensor(matrix, dtype=torch.float64), torch.tensor(rhs, dtype=torch.float64)
     x = conjugate_gradient(lambda v: H @ v, g, iters=10)
     assert torch.allclose(x, torch.linalg.solve(H, g), atol=1e-8)
+
+
+@pytest.mark.parametrize("entropy_coef, moves", [(0.0, False), (0.01, True)])
+def test_a_rewardless_batch_moves_the_policy_only_through_the_entropy_bonus(entropy_coef, moves):
+    """docs/learning-diagnosis.md: with no reward signal, the trust-region step follows whatever
+    the objective's gradient is. Zero advantages and no entropy bonus: no step. With the bonus:
+    a step that raises the agent's entropy (towards exploring, not into an idle cycle)."""
+    from scmgc.train.policy import masked_entropy
+
+    algo = scpo(True, entropy_coef=entropy_coef)
+    with torch.no_grad():  # a peaked policy (the near-uniform initial one is at the entropy's top already)
+        for net in algo.actors.nets:
+            net[-1].weight.mul_(300.0)
+    r = algo.collector.rollout(algo.actors, algo.cfg.rollout_length, algo.costs.names)
+    adv = algo.critics.advantages(r, algo.cfg.gamma, algo.cfg.gae_lambda, algo.cfg.max_steps)
+    batch = AgentBatch(algo.actors, algo.agent_samples(r, adv, 0))
+    n = batch.obs.shape[0]
+    before = float(masked_entropy(batch.old).mean())
+    kl, _ = algo.agent_step(batch, torch.ones(n), torch.zeros(n), torch.zeros(n, 0), torch.zeros(0))
+    with torch.no_grad():
+        after = float(masked_entropy(batch.log_probs()).mean())
+    assert (kl > 0) == moves
+    assert (after > before) == moves and (after == before) != moves

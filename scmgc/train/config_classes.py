@@ -89,6 +89,9 @@ class SCPOConfig(ConstrainedConfig):
     """Backtracking line search: the most step shrinkings (by ``line_search_coef``)."""
     line_search_coef: float = 0.8
     """Backtracking factor alpha^j = coef^j."""
+    entropy_coef: float = 0.01
+    """Entropy bonus added to each agent's trust-region objective (OpenAI Baselines' TRPO: entcoeff);
+    0.01 as MAPPO-L's: without it a rewardless batch still moves the policy a full trust region, into idle cycles (docs/learning-diagnosis.md)."""
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -23,16 +23,10 @@ from typing import Any, Mapping
 
 import torch
 
+from scmgc.train.policy import masked_entropy
 from scmgc.train.run_folder import append_row
 
 DIAGNOSTICS_CSV = "diagnostics.csv"
-
-
-def masked_entropy(logp: torch.Tensor) -> torch.Tensor:
-    """Entropy over the last axis of log-probabilities whose masked entries are ~-1e8 (their
-    probability is 0, and 0 * log 0 counts 0)."""
-    p = logp.exp()
-    return -(p * torch.where(p > 0, logp, torch.zeros_like(logp))).sum(-1)
 
 
 def explained_variance(values: torch.Tensor, targets: torch.Tensor) -> float:

@@ -77,6 +77,13 @@ def masked_log_probs(logits: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     return torch.log_softmax(logits.masked_fill(~mask, MASKED_LOGIT), dim=-1)
 
 
+def masked_entropy(logp: torch.Tensor) -> torch.Tensor:
+    """Entropy over the last axis of :func:`masked_log_probs` (a masked action's probability is 0,
+    and its 0 * log 0 counts 0)."""
+    p = logp.exp()
+    return -(p * torch.where(p > 0, logp, torch.zeros_like(logp))).sum(-1)
+
+
 class Actors(nn.Module):
     """One policy network per agent (``shared``: one for all, the agent's index one-hot in its input)."""
 

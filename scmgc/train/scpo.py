@@ -26,7 +26,7 @@ from torch.nn.utils import parameters_to_vector, vector_to_parameters
 from scmgc.train.collector import Collector, CostInfo, Rollout
 from scmgc.train.config import SCPOConfig
 from scmgc.train.constrained import Advantages, AgentSamples, ConstrainedAlgorithm, happo_factor, lagrangian
-from scmgc.train.policy import Actors, masked_log_probs
+from scmgc.train.policy import Actors, masked_entropy, masked_log_probs
 
 
 def conjugate_gradient(hvp, g: torch.Tensor, iters: int, tol: float = 1e-10) -> torch.Tensor:
@@ -136,11 +136,15 @@ class SCPO(ConstrainedAlgorithm):
             cost = (ratio.unsqueeze(-1) * A_c).mean(0) if A_c.shape[-1] else torch.zeros(0)
             return reward, cost
 
-        def objective(reward: torch.Tensor, cost: torch.Tensor) -> torch.Tensor:
-            return lagrangian(reward, cost, lam)
+        def objective(reward: torch.Tensor, cost: torch.Tensor, lp: torch.Tensor) -> torch.Tensor:
+            out = lagrangian(reward, cost, lam)
+            if cfg.entropy_coef:  # OpenAI Baselines' TRPO: optimgain = surrgain + entcoeff * mean entropy
+                out = out + cfg.entropy_coef * masked_entropy(lp).mean()
+            return out
 
-        reward, cost = surrogates(batch.log_probs())
-        g = batch.flat_grad(objective(reward, cost), retain_graph=True)
+        lp0 = batch.log_probs()
+        reward, cost = surrogates(lp0)
+        g = batch.flat_grad(objective(reward, cost, lp0), retain_graph=True)
         b = [batch.flat_grad(cost[k], retain_graph=True) for k in range(len(cost))]
         hvp = batch.fvp(cfg.cg_damping, cfg.fvp_subsample)
         x = conjugate_gradient(hvp, g, cfg.cg_iters)
@@ -153,7 +157,7 @@ class SCPO(ConstrainedAlgorithm):
             q = float(bsum @ y)
             step = -y * (2 * cfg.kl_bound / q) ** 0.5 if q > 1e-12 else torch.zeros_like(y)
         with torch.no_grad():
-            before = float(cost[infeasible].sum()) if infeasible else float(objective(reward, cost))
+            before = float(cost[infeasible].sum()) if infeasible else float(objective(reward, cost, lp0))
         theta = parameters_to_vector(batch.params).detach()
         for j in range(cfg.line_search_steps):
             vector_to_parameters(theta + cfg.line_search_coef ** j * step, batch.params)
@@ -161,7 +165,7 @@ class SCPO(ConstrainedAlgorithm):
                 lp = batch.log_probs()
                 new_reward, new_cost = surrogates(lp)
                 kl = float(batch.kl(lp))
-                after = float(new_cost[infeasible].sum()) if infeasible else float(objective(new_reward, new_cost))
+                after = float(new_cost[infeasible].sum()) if infeasible else float(objective(new_reward, new_cost, lp))
             improved = after < before if infeasible else after >= before
             if kl <= cfg.kl_bound and improved:
                 return kl, bool(infeasible)
