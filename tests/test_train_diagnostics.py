@@ -116,3 +116,19 @@ def test_traced_run_writes_a_row_per_update_and_trains_the_same(tmp_path):
             assert sum(probs) == pytest.approx(1.0, abs=1e-5)
             assert 0 < float(row[f"entropy/{a}"]) <= math.log(len(probs)) + 1e-6
         assert float(row["accepted_steps"]) <= 2 and 0 <= float(row["intervened"]) <= 1
+
+
+def test_a_resumed_run_writes_each_updates_row_once(tmp_path):
+    """Resuming from a checkpoint before the last traced update drops the rows after it, as
+    progress.csv's, and writes them again: one row per update."""
+    cfg = resolve("scpo", {"num_envs": 4, "max_steps": 10, "rollout_length": 10, "critic_epochs": 1,
+                           "steps": 120, "diagnostics": True, "checkpoint_every": 2})
+    tr = T.Trainer.create(CORRIDOR, "scpo", cfg, 0, tmp_path, "model", log_every=0)
+    tr.train()
+    (tr.run / "checkpoints" / "update_3.pt").unlink()  # the latest left is update 2's
+    (tr.run / "checkpoints" / "latest").unlink(missing_ok=True)
+    with (tr.run / "diagnostics.csv").open("a") as f:
+        f.write("3,torn")  # a kill mid-append
+    T.Trainer.resume(tr.run, steps=160).train()
+    rows = list(csv.DictReader((tr.run / "diagnostics.csv").open()))
+    assert [int(r["updates"]) for r in rows] == [1, 2, 3, 4]

@@ -24,7 +24,7 @@ from typing import Any, Mapping
 import torch
 
 from scmgc.train.policy import masked_entropy
-from scmgc.train.run_folder import append_row
+from scmgc.train.run_folder import append_row, write_atomic
 
 DIAGNOSTICS_CSV = "diagnostics.csv"
 
@@ -69,3 +69,14 @@ def rollout_stats(r, actors, agent_names: tuple[str, ...], action_names: tuple[s
 def append(folder: Path, row: Mapping[str, Any]) -> None:
     """One row appended to RUN/diagnostics.csv (the header first, for a new file)."""
     append_row(Path(folder) / DIAGNOSTICS_CSV, row)
+
+
+def truncate(folder: Path, updates: int) -> None:
+    """Drop the rows after update ``updates`` (a resumed run writes them again) and a torn last row."""
+    path = Path(folder) / DIAGNOSTICS_CSV
+    if not path.exists():
+        return
+    lines = path.read_bytes().splitlines(keepends=True)
+    keep = lines[:1] + [line for line in lines[1:] if line.endswith(b"\n") and int(line.split(b",", 1)[0]) <= updates]
+    if keep != lines:
+        write_atomic(path, b"".join(keep))

@@ -185,6 +185,7 @@ class Trainer:
         once its checkpoint has been read and fits."""
         trainer = cls.from_run(run, steps=steps, **kw)
         run_folder.prepare_resume(trainer.run, trainer.updates)
+        diagnostics.truncate(trainer.run, trainer.updates)
         if steps is not None:
             run_folder.extend_budget(trainer.run, steps)
         return trainer
