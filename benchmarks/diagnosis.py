@@ -69,10 +69,10 @@ def figure(variants: dict[str, str], out: Path) -> None:
                 axes[row][0].plot(x, [float(t[f"entropy/{a}"]) for t in traces], style, lw=1, label=f"{seed} {a}")
                 axes[row][2].plot(px, [float(r[f"mean_return/{a}"]) for r in progress], style, lw=1, label=f"{seed} {a}")
             axes[row][1].plot(x, [float(t["adv_std"]) for t in traces], lw=1, label=seed)
-        axes[row][0].set_title(f"{label}: policy entropy per agent")
-        axes[row][1].set_title(f"{label}: team advantage std (raw)")
+        axes[row][0].set_title(f"{label}\npolicy entropy per agent", fontsize=9)
+        axes[row][1].set_title(f"{label}\nteam advantage std (raw)", fontsize=9)
         axes[row][1].set_yscale("log")
-        axes[row][2].set_title(f"{label}: deliveries per episode per agent")
+        axes[row][2].set_title(f"{label}\ndeliveries per episode per agent", fontsize=9)
         for ax in axes[row]:
             ax.set_xlabel("env steps (k)")
             ax.legend(fontsize=6)
