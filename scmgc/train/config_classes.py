@@ -43,6 +43,8 @@ class CommonConfig:
     """Episodes of each evaluation, greedy and sampled each."""
     cost_limit: Mapping[str, float] = field(default_factory=dict)
     """Per cost name, its limit c_j (per agent, per episode); defaults to the spec's ``limit``."""
+    diagnostics: bool = False
+    """Write RUN/diagnostics.csv, one row per update: entropy, KL and action probabilities per agent, shield interventions, advantage scales, explained variance (docs/learning-diagnosis.md)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -87,6 +89,9 @@ class SCPOConfig(ConstrainedConfig):
     """Backtracking line search: the most step shrinkings (by ``line_search_coef``)."""
     line_search_coef: float = 0.8
     """Backtracking factor alpha^j = coef^j."""
+    entropy_coef: float = 0.01
+    """Entropy bonus added to each agent's trust-region objective (OpenAI Baselines' TRPO: entcoeff);
+    0.01 as MAPPO-L's: without it a rewardless batch still moves the policy a full trust region, into idle cycles (docs/learning-diagnosis.md)."""
 
 
 @dataclass(frozen=True, kw_only=True)

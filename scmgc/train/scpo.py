@@ -26,7 +26,7 @@ from torch.nn.utils import parameters_to_vector, vector_to_parameters
 from scmgc.train.collector import Collector, CostInfo, Rollout
 from scmgc.train.config import SCPOConfig
 from scmgc.train.constrained import Advantages, AgentSamples, ConstrainedAlgorithm, happo_factor, lagrangian
-from scmgc.train.policy import Actors, masked_log_probs
+from scmgc.train.policy import Actors, masked_entropy, masked_log_probs
 
 
 def conjugate_gradient(hvp, g: torch.Tensor, iters: int, tol: float = 1e-10) -> torch.Tensor:
@@ -109,17 +109,19 @@ class SCPO(ConstrainedAlgorithm):
         """The sequential trust-region updates of every agent (steps 3-6 of the module docstring)."""
         A_r = self.team_advantage(r, adv)
         factor = torch.ones(int(r.valid.sum()))
-        kls, recovered = [], 0
+        kls, recovered, accepted = [], 0, 0
         for i in self.agent_order():
             samples = self.agent_samples(r, adv, i)
             batch = AgentBatch(self.actors, samples)
             c = (adv.cost_rate[:, i] - self.lagrange.limits) * (1 - self.cfg.gamma)
             kl, was_recovery = self.agent_step(batch, factor, A_r, samples.cost_adv, c)
             kls.append(kl)
+            accepted += kl > 0.0  # a failed line search leaves the agent where it was, KL 0
             recovered += was_recovery
             with torch.no_grad():
                 factor = happo_factor(factor, batch.chosen_log_probs(), batch.old_logp)
         self.recoveries += recovered
+        self.diagnostics["accepted_steps"] = float(accepted)
         # the multipliers this iteration's steps used (MAPPO-L logs them after their ascent)
         return {"losses/kl": max(kls), "losses/recovery_steps": float(recovered), **self.lagrange_stats()}
 
@@ -134,11 +136,15 @@ class SCPO(ConstrainedAlgorithm):
             cost = (ratio.unsqueeze(-1) * A_c).mean(0) if A_c.shape[-1] else torch.zeros(0)
             return reward, cost
 
-        def objective(reward: torch.Tensor, cost: torch.Tensor) -> torch.Tensor:
-            return lagrangian(reward, cost, lam)
+        def objective(reward: torch.Tensor, cost: torch.Tensor, lp: torch.Tensor) -> torch.Tensor:
+            out = lagrangian(reward, cost, lam)
+            if cfg.entropy_coef:  # OpenAI Baselines' TRPO: optimgain = surrgain + entcoeff * mean entropy
+                out = out + cfg.entropy_coef * masked_entropy(lp).mean()
+            return out
 
-        reward, cost = surrogates(batch.log_probs())
-        g = batch.flat_grad(objective(reward, cost), retain_graph=True)
+        lp0 = batch.log_probs()
+        reward, cost = surrogates(lp0)
+        g = batch.flat_grad(objective(reward, cost, lp0), retain_graph=True)
         b = [batch.flat_grad(cost[k], retain_graph=True) for k in range(len(cost))]
         hvp = batch.fvp(cfg.cg_damping, cfg.fvp_subsample)
         x = conjugate_gradient(hvp, g, cfg.cg_iters)
@@ -151,7 +157,7 @@ class SCPO(ConstrainedAlgorithm):
             q = float(bsum @ y)
             step = -y * (2 * cfg.kl_bound / q) ** 0.5 if q > 1e-12 else torch.zeros_like(y)
         with torch.no_grad():
-            before = float(cost[infeasible].sum()) if infeasible else float(objective(reward, cost))
+            before = float(cost[infeasible].sum()) if infeasible else float(objective(reward, cost, lp0))
         theta = parameters_to_vector(batch.params).detach()
         for j in range(cfg.line_search_steps):
             vector_to_parameters(theta + cfg.line_search_coef ** j * step, batch.params)
@@ -159,7 +165,7 @@ class SCPO(ConstrainedAlgorithm):
                 lp = batch.log_probs()
                 new_reward, new_cost = surrogates(lp)
                 kl = float(batch.kl(lp))
-                after = float(new_cost[infeasible].sum()) if infeasible else float(objective(new_reward, new_cost))
+                after = float(new_cost[infeasible].sum()) if infeasible else float(objective(new_reward, new_cost, lp))
             improved = after < before if infeasible else after >= before
             if kl <= cfg.kl_bound and improved:
                 return kl, bool(infeasible)
