@@ -33,8 +33,7 @@ GOLDEN = Path(__file__).parent / "golden" / "train-runs.json"
 UPDATE = os.environ.get("SCMGC_UPDATE_GOLDEN") == "1"
 SMALL = {"num_envs": 4, "max_steps": 10, "shield": True}
 PER_ALGO = {  # three updates each
-    # SCPO's entropy bonus (0.01 by default since issue 18's diagnosis) off: the golden algorithm
-    "scpo": {"rollout_length": 10, "critic_epochs": 1, "steps": 120, "entropy_coef": 0.0},
+    "scpo": {"rollout_length": 10, "critic_epochs": 1, "steps": 120},
     "mappo-lag": {"rollout_length": 10, "critic_epochs": 1, "ppo_epochs": 2, "steps": 120},
     "seac": {"steps": 60}, "snac": {"steps": 60}, "iac": {"steps": 60},
     "mappo": {"rollout_length": 10, "ppo_epochs": 2, "steps": 120},

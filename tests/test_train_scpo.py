@@ -98,23 +98,3 @@ def test_a_rewardless_batch_moves_the_policy_only_through_the_entropy_bonus(entr
         after = float(masked_entropy(batch.log_probs()).mean())
     assert (kl > 0) == moves
     assert (after > before) == moves and (after == before) != moves
-
-
-@pytest.mark.parametrize("recorded, trains_with", [(True, 0.01), (False, 0.0)])
-def test_a_run_recorded_before_the_entropy_bonus_resumes_without_it(tmp_path, recorded, trains_with):
-    """A run whose run.json has no ``entropy_coef`` trained without the bonus; resuming it must not
-    switch the bonus on (scmgc.train.run_folder.RECORDED_BEFORE)."""
-    import json
-
-    from scmgc.train.run_folder import read_run
-    from scmgc.train.trainer import Trainer
-
-    cfg = resolve("scpo", {"num_envs": 4, "max_steps": 10, "rollout_length": 10, "critic_epochs": 1, "steps": 40})
-    tr = Trainer.create(CORRIDOR, "scpo", cfg, 0, tmp_path, "model")
-    tr.train()
-    if not recorded:
-        data = json.loads(tr.run.joinpath("run.json").read_text())
-        del data["config"]["entropy_coef"]
-        tr.run.joinpath("run.json").write_text(json.dumps(data))
-    assert read_run(tr.run).resolved().entropy_coef == trains_with
-    assert Trainer.resume(tr.run, steps=80).cfg.entropy_coef == trains_with

@@ -89,9 +89,10 @@ class SCPOConfig(ConstrainedConfig):
     """Backtracking line search: the most step shrinkings (by ``line_search_coef``)."""
     line_search_coef: float = 0.8
     """Backtracking factor alpha^j = coef^j."""
-    entropy_coef: float = 0.01
-    """Entropy bonus added to each agent's trust-region objective (OpenAI Baselines' TRPO: entcoeff);
-    0.01 as MAPPO-L's: without it a rewardless batch still moves the policy a full trust region, into idle cycles (docs/learning-diagnosis.md)."""
+    entropy_coef: float = 0.0
+    """Entropy bonus added to each agent's trust-region objective (OpenAI Baselines' TRPO: entcoeff,
+    0 there too); 0 keeps Algorithm 1 as the paper states it. 0.01 (MAPPO-L's) keeps a rewardless
+    batch from moving the policy a full trust region into idle cycles (docs/learning-diagnosis.md)."""
 
 
 @dataclass(frozen=True, kw_only=True)

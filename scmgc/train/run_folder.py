@@ -32,10 +32,6 @@ from scmgc.diagnostics import SpecError
 from scmgc.train import registry
 
 RUN_JSON, CONFIG_YAML, PROGRESS_CSV, SUMMARY_JSON = "run.json", "config.yaml", "progress.csv", "summary.json"
-#: Settings added with a default other than the behaviour before them, per algorithm: the value
-#: a run recorded without the setting trained with (so that resuming it does not change its
-#: algorithm). Issue 18 gave SCPO an entropy bonus, 0.01 by default.
-RECORDED_BEFORE: dict[str, dict[str, Any]] = {"scpo": {"entropy_coef": 0.0}}
 CHECKPOINTS, LATEST, VERIFY = "checkpoints", "latest", "verify"
 ENVS = ("model", "warehouse")
 
@@ -105,8 +101,8 @@ class RunMeta:
         """The run's config (a ``CommonConfig``), or an error naming run.json."""
         from scmgc.train.config import resolve
 
-        try:  # a setting the run's scmgc did not have yet: the value it trained with
-            return resolve(self.algo, RECORDED_BEFORE.get(self.algo, {}), self.config)
+        try:
+            return resolve(self.algo, self.config)
         except SpecError as err:
             raise _bad(self.path, f"field `config`: {err.diagnostics[0].message}") from None
 
