@@ -17,19 +17,28 @@ Rows, all in one run:
 A step of B copies counts B env-steps; agent-steps multiply by the agents. Each row runs for
 ``--seconds`` (default 3) after a warm-up.
 
+``--baseline DIR`` compares with another checkout of scmgc (``git worktree add --detach DIR COMMIT``):
+the whole run is a subprocess importing scmgc from this tree or from DIR (the measuring code is
+this script's, for both), the two alternating ``--repeats`` times; per row both trees' best
+rates, the ratio new/old and its spread (benchmarks/baseline.py), and whether seeded random
+trajectories of every env (observations, rewards, terminations) are the same in both trees.
+
 Usage::
 
     python benchmarks/env.py                 # every row, ~1-2 minutes
     python benchmarks/env.py --seconds 1 --json out.json
+    python benchmarks/env.py --seconds 1 --baseline ../before --repeats 3
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import importlib.util
 import json
 import platform
 import random
+import subprocess
 import sys
 import tempfile
 import time
@@ -39,9 +48,8 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
 SPECS = REPO / "specs"
-sys.path.insert(0, str(REPO))
-
-from scmgc.envs import make_env  # noqa: E402
+#: Steps of each seeded trajectory whose digest is compared across trees.
+TRAJECTORY_STEPS = 300
 
 
 def _timed(step, seconds: float, per_call: int) -> float:
@@ -56,6 +64,8 @@ def _timed(step, seconds: float, per_call: int) -> float:
 
 
 def model_rows(spec: Path, model_type: str | None, seconds: float) -> list[dict]:
+    from scmgc.envs import make_env
+
     rows = []
     env = make_env(spec, kind="model", model_type=model_type)
     env.reset(seed=0)
@@ -165,17 +175,137 @@ def _print(rows: list[dict]) -> None:
               f"{fmt(r['agent_steps_s']):>14}  {r['note']}")
 
 
+#: (row, spec, env kind, model type) of every seeded trajectory compared across trees.
+TRAJECTORIES = [(f"{spec} ({model_type or 'csg'})", spec, "model", model_type)
+                for spec, model_type in (("paper-warehouse", "mdp"), ("paper-warehouse", None),
+                                         ("rware-tiny-2ag", None), ("rware-small-4ag", None))]
+TRAJECTORIES += [(f"{spec} (warehouse env)", spec, "warehouse", None) for spec in ("rware-tiny-2ag", "rware-small-4ag")]
+
+
+def _feed(digest, value) -> None:
+    """Hash a step's output: arrays, numbers and their nestings (dicts by key)."""
+    if isinstance(value, dict):
+        for key in sorted(value):
+            digest.update(str(key).encode())
+            _feed(digest, value[key])
+    elif isinstance(value, (tuple, list)):
+        for item in value:
+            _feed(digest, item)
+    else:
+        array = np.asarray(value)
+        digest.update(str(array.dtype).encode() + str(array.shape).encode() + array.tobytes())
+
+
+def trajectory_digests(steps: int = TRAJECTORY_STEPS) -> dict[str, str]:
+    """A digest of each env's seeded random trajectory (observations, rewards, terminations),
+    single and B = 8: equal digests in two trees mean the same trajectories step for step."""
+    from scmgc.envs import make_env
+
+    out = {}
+    for row, spec, kind, model_type in TRAJECTORIES:
+        for copies in (None, 8):
+            env = make_env(SPECS / f"{spec}.scmg", kind, copies, model_type=model_type)
+            env.action_space.seed(0)
+            digest = hashlib.sha256()
+            _feed(digest, env.reset(seed=0)[0])
+            for _ in range(steps):
+                obs, reward, terminated, truncated, _ = env.step(env.action_space.sample())
+                _feed(digest, (obs, reward, terminated, truncated))
+                if copies is None and (np.all(terminated) or np.all(truncated)):
+                    _feed(digest, env.reset()[0])
+            out[f"{row}, B = {copies or 1}"] = digest.hexdigest()[:16]
+    return out
+
+
+def measure_rows(seconds: float) -> list[dict]:
+    """Every row of the benchmark, with scmgc imported from ``sys.path``."""
+    paper = SPECS / "paper-warehouse.scmg"
+    rows = model_rows(paper, "mdp", seconds) + storm_rows(paper, seconds)
+    for spec in (paper, SPECS / "rware-tiny-2ag.scmg", SPECS / "rware-small-4ag.scmg"):
+        rows += model_rows(spec, None, seconds)
+    return rows + rware_rows(seconds) + warehouse_rows(seconds)
+
+
+def run_in(tree: Path, seconds: float) -> dict:
+    """The whole benchmark in a subprocess importing scmgc from ``tree``: rows and trajectory digests."""
+    from baseline import tree_env
+
+    done = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child", "--seconds", str(seconds)],
+                          capture_output=True, text=True, cwd=tree, env=tree_env(tree))
+    if done.returncode != 0:
+        sys.exit(f"error: benchmarks/env.py with scmgc from {tree} failed:\n{done.stderr.strip()[-2000:]}")
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    if Path(result["scmgc"]) != (tree / "scmgc").resolve():
+        sys.exit(f"error: the run in {tree} imported scmgc from {result['scmgc']}, not from {tree}")
+    return result
+
+
+def compare(baseline_tree: Path, seconds: float, repeats: int) -> dict:
+    """Both trees, alternating; per row the best rate of each and the ratio's spread."""
+    from baseline import speed_ratio
+
+    runs: dict[str, list[dict]] = {"old": [], "new": []}
+    for _ in range(repeats):
+        runs["old"].append(run_in(baseline_tree, seconds))
+        runs["new"].append(run_in(REPO, seconds))
+    rows = []
+    for i, row in enumerate(runs["new"][0]["rows"]):
+        rates = {k: [run["rows"][i]["steps_s"] for run in v] for k, v in runs.items()}
+        both = None not in rates["old"] + rates["new"]
+        rows.append({**{k: row[k] for k in ("model", "env", "copies", "agents")},
+                     "old_steps_s": max(rates["old"]) if both else None,
+                     "new_steps_s": max(rates["new"]) if both else None,
+                     **(speed_ratio(rates["old"], rates["new"], times=False) if both else {})})
+    digests = {k: [run["trajectories"] for run in v] for k, v in runs.items()}
+    same = {name: all(d[name] == digests["old"][0][name] for d in digests["old"] + digests["new"])
+            for name in digests["new"][0]}
+    return {"rows": rows, "trajectories_equal": same, "runs": runs}
+
+
+def print_comparison(result: dict, baseline_tree: Path, repeats: int) -> None:
+    from baseline import spread
+
+    print(f"# best of {repeats} alternating runs per tree; old = {baseline_tree}; ratio = new/old steps/s "
+          "(range over the side-by-side pairs)")
+    print(f"{'model':32} {'env':26} {'B':>5} {'old steps/s':>13} {'new steps/s':>13}  ratio")
+    fmt = (lambda v: f"{v:,.0f}" if v is not None else "-")
+    for r in result["rows"]:
+        print(f"{r['model']:32} {r['env']:26} {r['copies']:>5} {fmt(r['old_steps_s']):>13} "
+              f"{fmt(r['new_steps_s']):>13}  {spread(r) if 'ratio' in r else '-'}")
+    print(f"# seeded trajectories ({TRAJECTORY_STEPS} steps each), old vs new:")
+    for name, same in result["trajectories_equal"].items():
+        print(f"{name:48} {'same' if same else 'DIFFER'}")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=3.0, help="measuring time per row")
     parser.add_argument("--json", type=Path, default=None, help="also write the rows as JSON")
+    parser.add_argument("--baseline", type=Path, default=None, help="another scmgc checkout to compare with")
+    parser.add_argument("--repeats", type=int, default=3, help="runs per tree with --baseline")
+    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.child:  # one run of everything, scmgc from PYTHONPATH (the tree the parent named)
+        import scmgc
+
+        print(json.dumps({"rows": measure_rows(args.seconds), "trajectories": trajectory_digests(),
+                          "scmgc": str(Path(scmgc.__file__).parent)}))
+        return 0
     print(f"# {platform.processor() or platform.machine()}, python {platform.python_version()}, numpy {np.__version__}")
-    paper = SPECS / "paper-warehouse.scmg"
-    rows = model_rows(paper, "mdp", args.seconds) + storm_rows(paper, args.seconds)
-    for spec in (paper, SPECS / "rware-tiny-2ag.scmg", SPECS / "rware-small-4ag.scmg"):
-        rows += model_rows(spec, None, args.seconds)
-    rows += rware_rows(args.seconds) + warehouse_rows(args.seconds)
+    if args.baseline is not None:
+        from baseline import checkout_error, shadowing_error
+
+        for tree, option in ((args.baseline, "--baseline"), (REPO, "this tree")):
+            if error := checkout_error(option, tree) or shadowing_error(tree):
+                print(error, file=sys.stderr)
+                return 2
+        result = compare(args.baseline, args.seconds, args.repeats)
+        print_comparison(result, args.baseline, args.repeats)
+        if args.json is not None:
+            args.json.write_text(json.dumps(result, indent=2))
+        return 0
+    sys.path.insert(0, str(REPO))
+    rows = measure_rows(args.seconds)
     _print(rows)
     if args.json is not None:
         args.json.write_text(json.dumps(rows, indent=2))

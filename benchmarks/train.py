@@ -15,7 +15,9 @@ a large model takes minutes: rware-tiny-2ag's has 767k states).
 ``--baseline DIR`` compares with another checkout of scmgc (``git worktree add DIR main``): each
 run is a subprocess importing scmgc from this tree or from DIR, the two alternating ``--repeats``
 times with the same settings, so that both see the same load; each row prints both trees' best
-figures, the ratio new/old, and the figure recorded in docs/benchmarks.md ("today").
+figures, the ratio new/old with its range over the side-by-side pairs (benchmarks/baseline.py),
+the figure recorded in docs/benchmarks.md ("today"), and whether every run of both trees ended
+with the same mean return and costs (seed 0: the same training, step for step).
 """
 
 from __future__ import annotations
@@ -74,7 +76,7 @@ def measure(spec: Path, kind: str, algo: str, envs: int, steps: int, shield: boo
         shutil.rmtree(out, ignore_errors=True)
     return {"algo": algo, "shield": shield, "envs": envs, "env_steps": result.env_steps, "wall_s": round(wall, 2),
             "steps_per_s": round(result.env_steps / wall), "cpu_us_per_step": round(cpu / result.env_steps * 1e6, 2),
-            "updates": result.updates}
+            "updates": result.updates, "mean_return": result.mean_return, "mean_costs": result.mean_costs}
 
 
 def plan(args) -> list[tuple[str, bool, int]]:
@@ -115,8 +117,15 @@ def run_in(tree: Path, args, row: str, shield: bool, steps: int) -> dict:
     return result
 
 
+def outcome(run: dict) -> tuple:
+    """What a run computed (not how fast): equal in two runs of the same training at the same seed."""
+    return run["env_steps"], run.get("updates"), run.get("mean_return"), sorted(run.get("mean_costs", {}).items())
+
+
 def compare(args) -> list[dict]:
     """Both trees, alternating per repeat; per row the best run of each (the least disturbed)."""
+    from baseline import speed_ratio
+
     rows = []
     for row, shield, steps in plan(args):
         runs: dict[str, list[dict]] = {"new": [], "old": []}
@@ -130,6 +139,9 @@ def compare(args) -> list[dict]:
                      "ratio": round(best["new"]["steps_per_s"] / best["old"]["steps_per_s"], 2),
                      "old_cpu_us_per_step": cpu["old"], "new_cpu_us_per_step": cpu["new"],
                      "cpu_ratio": round(cpu["old"] / cpu["new"], 2), "today": TODAY.get(row),
+                     "spread": speed_ratio([r["steps_per_s"] for r in runs["old"]],
+                                           [r["steps_per_s"] for r in runs["new"]], times=False),
+                     "same_outcome": len({repr(outcome(r)) for r in runs["old"] + runs["new"]}) == 1,
                      "runs": runs})
     return rows
 
@@ -159,20 +171,25 @@ def main() -> int:
         return 0
     sys.path.insert(0, str(ROOT))
     if args.baseline is not None:
-        if not (args.baseline / "scmgc" / "__init__.py").is_file():
-            print(f"error: --baseline {args.baseline}: not a checkout of scmgc (no scmgc/__init__.py); "
-                  "make one with `git worktree add DIR main`", file=sys.stderr)
+        from baseline import checkout_error, spread
+
+        if error := checkout_error("--baseline", args.baseline):
+            print(error, file=sys.stderr)
             return 2
         rows = compare(args)
         print(f"spec {args.spec}, {args.env} env, B = {args.envs}, torch threads 1, best of {args.repeats} "
               f"alternating runs per tree; old = {args.baseline}")
-        print(f"{'algo':<22}{'shield':<8}{'env_steps':>10}{'today':>9}{'old/s':>9}{'new/s':>9}{'ratio':>7}"
-              f"{'old us/step':>13}{'new us/step':>13}{'cpu ratio':>11}")
+        print(f"{'algo':<22}{'shield':<8}{'env_steps':>10}{'today':>9}{'old/s':>9}{'new/s':>9}  {'ratio (range)':<18}"
+              f"{'old us/step':>11}{'new us/step':>13}{'cpu ratio':>11}  return, costs")
         for r in rows:
             today = f"{r['today']:,}" if r["today"] else "-"
+            new = r["runs"]["new"][0]
+            result = "-" if new.get("mean_return") is None else \
+                f"{'same' if r['same_outcome'] else 'DIFFER'} ({new['mean_return']:.4g}, " \
+                + ", ".join(f"{k} {v:.4g}" for k, v in sorted(new["mean_costs"].items())) + ")"
             print(f"{r['algo']:<22}{'on' if r['shield'] else 'off':<8}{r['env_steps']:>10}{today:>9}"
-                  f"{r['old_steps_per_s']:>9}{r['new_steps_per_s']:>9}{r['ratio']:>7}"
-                  f"{r['old_cpu_us_per_step']:>13}{r['new_cpu_us_per_step']:>13}{r['cpu_ratio']:>11}")
+                  f"{r['old_steps_per_s']:>9}{r['new_steps_per_s']:>9}  {spread(r['spread']):<18}"
+                  f"{r['old_cpu_us_per_step']:>11}{r['new_cpu_us_per_step']:>13}{r['cpu_ratio']:>11}  {result}")
     else:
         rows = [run_one(args, row, shield, steps) for row, shield, steps in plan(args)]
         print(f"spec {args.spec}, {args.env} env, B = {args.envs}, torch threads 1")

@@ -399,15 +399,17 @@ def kill_tree(proc: subprocess.Popen) -> None:
 
 
 def run_worker(spec: Path, engine: str, model_type: str, repeats: int, timeout_s: float, timeout_reason: str,
-               max_rss_mb: float) -> Measurement:
-    """One measurement in a subprocess; killed (with its children) past ``timeout_s`` (set by
-    ``timeout_reason``) or ``max_rss_mb``."""
+               max_rss_mb: float, tree: Path = REPO) -> Measurement:
+    """One measurement in a subprocess importing scmgc from ``tree``; killed (with its children)
+    past ``timeout_s`` (set by ``timeout_reason``) or ``max_rss_mb``."""
+    from baseline import tree_env
+
     job = json.dumps({"spec": str(spec), "engine": engine, "model_type": model_type, "repeats": repeats,
                       "timeout_s": timeout_s})
     # Files, not pipes: a chatty worker must not block on a full pipe while we only poll it.
     with tempfile.TemporaryFile("w+") as stdout, tempfile.TemporaryFile("w+") as stderr:
-        proc = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--worker", job], cwd=REPO,
-                                stdout=stdout, stderr=stderr, text=True, start_new_session=True)
+        proc = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--worker", job], cwd=tree,
+                                env=tree_env(tree), stdout=stdout, stderr=stderr, text=True, start_new_session=True)
         start, peak, problem = time.monotonic(), 0.0, None
         try:
             while proc.poll() is None:
@@ -553,6 +555,89 @@ def run_plan(models: list[BenchModel], scaled: list[BenchModel], args: argparse.
     families = dict.fromkeys(m.family for m in scaled)
     notes = [f"{family}: {stopped.get(family, 'every size measured')}" for family in families]
     return rows, notes
+
+
+# ---------------------------------------------------------------------------------------------
+# Before/after: the same models measured with another checkout's scmgc (--baseline)
+
+
+def baseline_models(quick: bool) -> list[BenchModel]:
+    """The paper's two specs and a member of every scaled family that checks in seconds (the
+    4-robot grid's mdp takes 30 s a run: its csg only); ``quick``: the smoke subset."""
+    if quick:
+        return quick_models()
+    return paper_models() + [grid_model(2, 8, 7, 2), grid_model(3, 4, 4, 1), grid_model(4, 3, 2, 1, ("csg",)),
+                             warehouse_model(2, 5, 4)]
+
+
+def _differences(old: Measurement, new: Measurement) -> list[str]:
+    """What differs between two measurements' models and values (empty: the same)."""
+    out = [f"{key} {getattr(old, key)} -> {getattr(new, key)}" for key in ("states", "transitions", "choices")
+           if getattr(old, key) != getattr(new, key)]
+    keys = sorted(set(old.values) | set(new.values))
+    out += [f"{k} {old.values.get(k)} -> {new.values.get(k)}" for k in keys
+            if k not in old.values or k not in new.values or old.values[k] is None or new.values[k] is None
+            or not _close(old.values[k], new.values[k])]
+    return out + [f"{m.engine} {m.problem}" for m in (old, new) if m.problem]
+
+
+def compare_trees(args: argparse.Namespace, workdir: Path) -> list[dict]:
+    """Every baseline model and type, the embedded engine measured in the old and the new tree
+    alternately ``args.repeats`` times (one run each, so the pairs are side by side), and Storm
+    once per tree on the mdp rows (the emitted PRISM file: same model, same values)."""
+    from baseline import speed_ratio
+
+    rows = []
+    for model in baseline_models(args.quick):
+        spec = model.spec_path(workdir)
+        for model_type in model.model_types:
+            def run(engine: str, tree: Path) -> Measurement:
+                return run_worker(spec, engine, model_type, 1, args.model_timeout_s, "per-measurement limit",
+                                  args.max_rss_mb, tree)
+
+            runs: dict[str, list[Measurement]] = {"old": [], "new": []}
+            for _ in range(args.repeats):
+                runs["old"].append(run("embedded", args.baseline))
+                runs["new"].append(run("embedded", REPO))
+            row = {"model": model.name, "model_type": model_type, "states": runs["new"][0].states,
+                   "transitions": runs["new"][0].transitions,
+                   "differences": sorted({d for o, n in zip(runs["old"], runs["new"]) for d in _differences(o, n)})}
+            for key in ("time_s", "explore_s"):
+                old, new = [m.__dict__[key] for m in runs["old"]], [m.__dict__[key] for m in runs["new"]]
+                if None not in old + new:
+                    row.update({f"old_{key}": min(old), f"new_{key}": min(new)})
+                    row[f"{key}_ratio"] = speed_ratio(old, new, times=True)
+            if model_type == "mdp":
+                storm = {k: run("storm", tree) for k, tree in (("old", args.baseline), ("new", REPO))}
+                row["storm_differences"] = _differences(storm["old"], storm["new"])
+                row["storm_states"] = storm["new"].states
+            row["runs"] = {k: [asdict(m) for m in v] for k, v in runs.items()}
+            rows.append(row)
+            print_tree_row(row)
+    return rows
+
+
+def print_tree_header(args: argparse.Namespace) -> None:
+    print(f"# old = {args.baseline}, new = {REPO}; {args.repeats} alternating runs per tree and row; times are "
+          "the best run; ratio = old time / new time, new speed / old speed (range over the side-by-side pairs)")
+    print(f"{'model':28}  {'type':4}  {'states':>8}  {'transitions':>11}  {'old_s':>6}  {'new_s':>6}  "
+          f"{'ratio':17}  {'old_explore':>11}  {'new_explore':>11}  {'ratio':17}  same", flush=True)
+
+
+def print_tree_row(row: dict) -> None:
+    from baseline import spread
+
+    def cells(key: str) -> list[str]:
+        if f"old_{key}" not in row:
+            return ["-", "-", "-"]
+        return [f"{row[f'old_{key}']:.2f}", f"{row[f'new_{key}']:.2f}", spread(row[f"{key}_ratio"])]
+
+    (old_s, new_s, ratio_s), (old_x, new_x, ratio_x) = cells("time_s"), cells("explore_s")
+    problems = row["differences"] + [f"storm: {d}" for d in row.get("storm_differences", [])]
+    same = ("yes" + (" (Storm too)" if "storm_differences" in row else "")) if not problems \
+        else "NO: " + "; ".join(problems)
+    print(f"{row['model']:28}  {row['model_type']:4}  {row['states'] or '-':>8}  {row['transitions'] or '-':>11}  "
+          f"{old_s:>6}  {new_s:>6}  {ratio_s:17}  {old_x:>11}  {new_x:>11}  {ratio_x:17}  {same}", flush=True)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -747,6 +832,10 @@ def main(argv: list[str] | None = None) -> int:
                              "e.g. mdsm,aloha")
     parser.add_argument("--case-timeout-s", type=float, default=600.0,
                         help="with --case-studies: the most one tool may take on one case (default 600)")
+    parser.add_argument("--baseline", type=Path, metavar="DIR",
+                        help="before/after: measure the paper's and a few scaled models with this tree's scmgc and "
+                             "DIR's, alternately (--repeats runs each, default 3), and compare states, transitions, "
+                             "values and times (with --quick the smoke subset)")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
@@ -784,6 +873,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.json:
             args.json.write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")
         return 0
+    if args.baseline is not None:
+        return baseline_main(args)
     if args.repeats is None:
         args.repeats = 1 if args.quick else 3
     info = machine()
@@ -811,6 +902,27 @@ def main(argv: list[str] | None = None) -> int:
                       "embedded": _jsonable(r.embedded), "external": _jsonable(r.external)} for r in rows],
         }
         args.json.write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+def baseline_main(args: argparse.Namespace) -> int:
+    """``--baseline DIR``: the before/after table (and ``--json``), exit 2 for a DIR that is no checkout."""
+    from baseline import checkout_error, shadowing_error
+
+    for tree, option in ((args.baseline, "--baseline"), (REPO, "this tree")):
+        if error := checkout_error(option, tree) or shadowing_error(tree):
+            print(error, file=sys.stderr)
+            return 2
+    args.repeats = args.repeats or 3
+    info = machine()
+    print(f"# scmgc verification before/after, {info['date']}, {info['nproc']} CPUs ({info['cpu']}), "
+          f"load average {os.getloadavg()[0]:.1f}", flush=True)
+    print_tree_header(args)
+    with tempfile.TemporaryDirectory(prefix="scmgc-bench-specs-") as tmp:
+        rows = compare_trees(args, Path(tmp))
+    if args.json:
+        args.json.write_text(json.dumps({"machine": info, "baseline": str(args.baseline), "rows": rows},
+                                        indent=2, default=str) + "\n", encoding="utf-8")
     return 0
 
 
