@@ -52,15 +52,17 @@ SPECS = REPO / "specs"
 TRAJECTORY_STEPS = 300
 
 
-def _timed(step, seconds: float, per_call: int) -> float:
-    """Env-steps per second of ``step`` (``per_call`` env-steps a call), after a warm-up."""
+def _timed(step, seconds: float, per_call: int) -> tuple[float, float]:
+    """Env-steps per second of ``step`` (``per_call`` env-steps a call), after a warm-up, and the
+    CPU time per env-step in microseconds (``time.process_time``: a loaded machine distorts it less)."""
     for _ in range(3):
         step()
-    calls, start = 0, time.perf_counter()
+    calls, start, cpu = 0, time.perf_counter(), time.process_time()
     while time.perf_counter() - start < seconds:
         step()
         calls += 1
-    return calls * per_call / (time.perf_counter() - start)
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    return calls * per_call / wall, cpu / (calls * per_call) * 1e6
 
 
 def model_rows(spec: Path, model_type: str | None, seconds: float) -> list[dict]:
@@ -78,14 +80,14 @@ def model_rows(spec: Path, model_type: str | None, seconds: float) -> list[dict]
         if truncated:
             env.reset()
     label = f"{spec.stem} ({model_type or 'csg'})"
-    rows.append(_row(label, "model env", 1, agents, _timed(single, seconds, 1)))
+    rows.append(_row(label, "model env", 1, agents, *_timed(single, seconds, 1)))
     for B in (256, 1024):
         vec = make_env(spec, kind="model", num_envs=B, model_type=model_type)
         vec.reset(seed=0)
         actions = [np.stack([rng.integers(0, n, size=B) for n in sizes], axis=1) for _ in range(16)]
         it = iter(range(1 << 60))
         rows.append(_row(label, "model vector env", B, agents,
-                         _timed(lambda: vec.step(actions[next(it) % 16]), seconds, B)))
+                         *_timed(lambda: vec.step(actions[next(it) % 16]), seconds, B)))
     return rows
 
 
@@ -115,7 +117,7 @@ def storm_rows(spec: Path, seconds: float) -> list[dict]:
             acts = list(sim.available_actions())
             sim.step(rng.choice(acts))
         note = f"after a {build_s:.1f} s build of {model.nr_states} states" if target is model else ""
-        rows.append(_row(f"{spec.stem} (mdp)", name, 1, 1, _timed(step, seconds, 1), note=note))
+        rows.append(_row(f"{spec.stem} (mdp)", name, 1, 1, *_timed(step, seconds, 1), note=note))
     return rows
 
 
@@ -135,7 +137,7 @@ def rware_rows(seconds: float) -> list[dict]:
             _, _, done, truncated, _ = env.step(space.sample())
             if all(done) if isinstance(done, (list, tuple)) else done or truncated:
                 env.reset()
-        rows.append(_row(env_id, "rware", 1, agents, _timed(step, seconds, 1)))
+        rows.append(_row(env_id, "rware", 1, agents, *_timed(step, seconds, 1)))
     return rows
 
 
@@ -162,8 +164,9 @@ def warehouse_rows(seconds: float) -> list[dict]:
     return rows
 
 
-def _row(model: str, env: str, copies: int, agents: int, steps_s: float | None, note: str = "") -> dict:
-    return {"model": model, "env": env, "copies": copies, "agents": agents, "steps_s": steps_s,
+def _row(model: str, env: str, copies: int, agents: int, steps_s: float | None, cpu_us: float | None = None,
+         note: str = "") -> dict:
+    return {"model": model, "env": env, "copies": copies, "agents": agents, "steps_s": steps_s, "cpu_us": cpu_us,
             "agent_steps_s": None if steps_s is None else steps_s * agents, "note": note}
 
 
@@ -251,11 +254,15 @@ def compare(baseline_tree: Path, seconds: float, repeats: int) -> dict:
     rows = []
     for i, row in enumerate(runs["new"][0]["rows"]):
         rates = {k: [run["rows"][i]["steps_s"] for run in v] for k, v in runs.items()}
+        cpu = {k: [run["rows"][i].get("cpu_us") for run in v] for k, v in runs.items()}
         both = None not in rates["old"] + rates["new"]
-        rows.append({**{k: row[k] for k in ("model", "env", "copies", "agents")},
-                     "old_steps_s": max(rates["old"]) if both else None,
-                     "new_steps_s": max(rates["new"]) if both else None,
-                     **(speed_ratio(rates["old"], rates["new"], times=False) if both else {})})
+        out = {**{k: row[k] for k in ("model", "env", "copies", "agents")},
+               "old_steps_s": max(rates["old"]) if both else None, "new_steps_s": max(rates["new"]) if both else None,
+               **(speed_ratio(rates["old"], rates["new"], times=False) if both else {})}
+        if None not in cpu["old"] + cpu["new"]:  # CPU us per env-step: less, faster
+            out.update(old_cpu_us=min(cpu["old"]), new_cpu_us=min(cpu["new"]),
+                       cpu=speed_ratio(cpu["old"], cpu["new"], times=True))
+        rows.append(out)
     digests = {k: [run["trajectories"] for run in v] for k, v in runs.items()}
     same = {name: all(d[name] == digests["old"][0][name] for d in digests["old"] + digests["new"])
             for name in digests["new"][0]}
@@ -267,11 +274,14 @@ def print_comparison(result: dict, baseline_tree: Path, repeats: int) -> None:
 
     print(f"# best of {repeats} alternating runs per tree; old = {baseline_tree}; ratio = new/old steps/s "
           "(range over the side-by-side pairs)")
-    print(f"{'model':32} {'env':26} {'B':>5} {'old steps/s':>13} {'new steps/s':>13}  ratio")
+    print(f"{'model':32} {'env':26} {'B':>5} {'old steps/s':>13} {'new steps/s':>13}  {'ratio':17}  "
+          f"{'old cpu us':>10} {'new cpu us':>10}  cpu ratio")
     fmt = (lambda v: f"{v:,.0f}" if v is not None else "-")
     for r in result["rows"]:
+        cpu = (f"{r['old_cpu_us']:>10.2f} {r['new_cpu_us']:>10.2f}  {spread(r['cpu'])}" if "cpu" in r
+               else f"{'-':>10} {'-':>10}  -")
         print(f"{r['model']:32} {r['env']:26} {r['copies']:>5} {fmt(r['old_steps_s']):>13} "
-              f"{fmt(r['new_steps_s']):>13}  {spread(r) if 'ratio' in r else '-'}")
+              f"{fmt(r['new_steps_s']):>13}  {spread(r) if 'ratio' in r else '-':17}  {cpu}")
     print(f"# seeded trajectories ({TRAJECTORY_STEPS} steps each), old vs new:")
     for name, same in result["trajectories_equal"].items():
         print(f"{name:48} {'same' if same else 'DIFFER'}")

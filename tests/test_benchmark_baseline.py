@@ -89,4 +89,7 @@ def test_env_against_the_same_tree_finds_the_same_trajectories(tmp_path):
         {(r["model"], r["env"], r["copies"]) for r in measured}
     for row in measured:
         assert row["ratio"] == round(row["new_steps_s"] / row["old_steps_s"], 2)
+    # CPU time per env-step where this script times the loop itself (not env_warehouse's rows)
+    timed = [r for r in measured if r["env"].startswith("model")]
+    assert len(timed) == 12 and all(r["cpu"]["ratio"] == round(r["old_cpu_us"] / r["new_cpu_us"], 2) for r in timed)
     assert "same" in done.stdout and "DIFFER" not in done.stdout

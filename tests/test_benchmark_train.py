@@ -39,7 +39,9 @@ def test_compare_runs_each_tree_with_its_own_scmgc(tmp_path):
     assert old["scmgc"] == new["scmgc"] == str(ROOT / "scmgc")
     # the budget rounded up to whole updates (IAC: 5 steps of 64 copies), the same in both runs
     assert old["env_steps"] == new["env_steps"] == 4160
-    # the same training at the same seed: the same outcome, in every run of both trees
-    assert iac["same_outcome"] and old["mean_return"] == new["mean_return"] and "collision" in new["mean_costs"]
+    # the same training at the same seed: the same outcome, in every run of both trees (65 steps of
+    # a copy end no episode here, so the mean return is NaN in both; the outcome compares reprs)
+    assert iac["same_outcome"] and repr(old["mean_return"]) == repr(new["mean_return"])
+    assert set(new["mean_costs"]) == {"collision"} and "same (" in done.stdout
     assert iac["spread"]["ratio"] == iac["ratio"]
     assert "ratio" in done.stdout and "today" in done.stdout
