@@ -49,10 +49,14 @@ def blocks(P: sp.csr_matrix, choice_state: np.ndarray, free: np.ndarray) -> list
     cross = cu != cv
     if (cu[cross] < cv[cross]).any():  # not a reverse topological order: no decomposition
         return [np.flatnonzero(free)]
-    pairs = np.unique(np.stack([cu[cross], cv[cross]]), axis=1)
-    level = _levels(comp.max() + 1, pairs[0], pairs[1])
+    n_comp = int(comp.max()) + 1
+    # The condensation, one entry per distinct (up, down) pair: building the CSR buckets by row,
+    # cheaper than sorting the pairs (np.unique over them was most of this function's time).
+    condensation = sp.csr_matrix((np.ones(int(cross.sum()), np.int32), (cu[cross], cv[cross])),
+                                 shape=(n_comp, n_comp))
+    level = _levels(condensation)
     if level is None:  # consecutive components in topological order: the labels themselves
-        level = np.arange(comp.max() + 1)
+        level = np.arange(n_comp)
     order = np.flatnonzero(free)
     order = order[np.argsort(level[comp[order]], kind="stable")]
     ends = np.append(np.flatnonzero(np.diff(level[comp[order]])) + 1, len(order))  # where each level ends
@@ -76,15 +80,29 @@ def _cuts(ends: np.ndarray, least: int) -> np.ndarray:
         cuts.append(start)
 
 
-def _levels(n_comp: int, up: np.ndarray, down: np.ndarray) -> np.ndarray | None:
-    """Longest path from each component down to a sink (0), or None past MAX_LEVEL_ROUNDS."""
+def _levels(condensation: sp.csr_matrix) -> np.ndarray | None:
+    """Longest path from each component down to a sink (0) of the acyclic ``condensation``
+    (component -> components below it), or None where it is MAX_LEVEL_ROUNDS or more.
+    Peeled from the sinks up (Kahn's order by layers): a component's level is the round in which
+    its last edge down is removed, so each edge is touched once.
+
+    >>> up, down = np.array([1, 2, 2, 3]), np.array([0, 0, 1, 2])
+    >>> _levels(sp.csr_matrix((np.ones(4), (up, down)), shape=(4, 4))).tolist()
+    [0, 1, 2, 3]
+    """
+    n_comp = condensation.shape[0]
+    above = condensation.T.tocsr()  # component -> components with an edge down to it
+    left = np.diff(condensation.indptr)  # edges down not yet removed
     level = np.zeros(n_comp, np.int64)
-    for _ in range(MAX_LEVEL_ROUNDS):
-        new = level.copy()
-        np.maximum.at(new, up, level[down] + 1)
-        if np.array_equal(new, level):
+    frontier = np.flatnonzero(left == 0)
+    for depth in range(MAX_LEVEL_ROUNDS):
+        level[frontier] = depth
+        ups = above.indices[choices_of(above.indptr, frontier)]
+        heads, counts = np.unique(ups, return_counts=True)
+        left[heads] -= counts
+        frontier = heads[left[heads] == 0]
+        if not len(frontier):
             return level
-        level = new
     return None
 
 
