@@ -16,6 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from scmgc.verify.explore import ExploredGame
+from scmgc.verify.topological import choices_of
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,6 +76,20 @@ class TurnBased:
                              shape=(g.n_choices, g.n_states))
 
     @cached_property
+    def into(self) -> sp.csr_matrix:
+        """States x choices, nonzero where the choice can move to the state (``pattern``
+        transposed): the choices a newly reached state can make "hit"."""
+        return self.pattern.T.tocsr()
+
+    @cached_property
+    def _into_counts(self) -> np.ndarray:
+        return np.diff(self.into.indptr)
+
+    @cached_property
+    def _choice_counts(self) -> np.ndarray:
+        return np.diff(self.game.choice_offsets)
+
+    @cached_property
     def _minimiser(self) -> tuple[np.ndarray, np.ndarray]:
         """Whether a choice's, and a state's, owner minimises."""
         return ~self.maximise[self.game.choice_state], ~self.maximise
@@ -109,16 +124,44 @@ def prob_one(tb: TurnBased, target: np.ndarray, allowed: np.ndarray, eligible: n
     Z = target | allowed
     while True:
         inside = tb.pattern @ (~Z).astype(np.int32) == 0  # choice cannot leave Z
-        Y = target.copy()
-        while True:
-            hits = tb.pattern @ Y.astype(np.int32) > 0
-            new = Y | (allowed & Z & tb._quantify(inside & hits, eligible))
-            if (new == Y).all():
-                break
-            Y = new
+        Y = _attractor(tb, target, allowed & Z, inside, eligible)
         if (Y == Z).all():
             return Z
         Z = Y
+
+
+def _attractor(tb: TurnBased, target: np.ndarray, candidates: np.ndarray, inside: np.ndarray,
+               eligible: np.ndarray | None) -> np.ndarray:
+    """The least Y containing ``target`` with every ``candidates`` state whose owner can (a
+    maximiser) or must (a minimiser) take an ``inside`` choice with a successor in Y, only
+    ``eligible`` choices counting. One full round, then rounds over the states with a choice
+    into the states just added: the others' verdicts cannot change (the quantifier is monotone
+    in the hits), so each round costs what the new states touch, not the whole game (deep
+    time-counting games take a hundred rounds)."""
+    g = tb.game
+    cs = g.choice_state
+    choice_min, state_min = tb._minimiser
+    hits = tb.pattern @ target.astype(np.int32) > 0
+    Y = target | (candidates & tb._quantify(inside & hits, eligible))
+    added = np.flatnonzero(Y & ~target)
+    into, into_counts, choice_counts = tb.into, tb._into_counts, tb._choice_counts
+    while len(added):
+        newly = into.indices[choices_of(into.indptr, added, into_counts)]
+        newly = newly[~hits[newly]]
+        hits[newly] = True
+        states = np.unique(cs[newly])
+        states = states[candidates[states] & ~Y[states]]
+        if not len(states):
+            break
+        choices = choices_of(g.choice_offsets, states, choice_counts)
+        flipped = (inside[choices] & hits[choices]) ^ choice_min[choices]
+        if eligible is not None:
+            flipped &= eligible[choices]
+        counts = choice_counts[states]
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        added = states[np.logical_or.reduceat(flipped, starts) ^ state_min[states]]
+        Y[added] = True
+    return Y
 
 
 def progress_choices(tb: TurnBased, target: np.ndarray, region: np.ndarray) -> np.ndarray:

@@ -106,12 +106,13 @@ def _levels(condensation: sp.csr_matrix) -> np.ndarray | None:
     return None
 
 
-def choices_of(choice_offsets: np.ndarray, states: np.ndarray) -> np.ndarray:
-    """The choice indices of ``states`` (sorted), in order.
+def choices_of(choice_offsets: np.ndarray, states: np.ndarray, counts: np.ndarray | None = None) -> np.ndarray:
+    """The choice indices of ``states`` (sorted), in order. ``counts``: ``np.diff(choice_offsets)``, where a caller asks often (it is a pass over all).
 
     >>> choices_of(np.array([0, 2, 3, 6]), np.array([0, 2])).tolist()
     [0, 1, 3, 4, 5]
     """
-    starts, counts = choice_offsets[states], np.diff(choice_offsets)[states]
+    starts = choice_offsets[states]
+    counts = (np.diff(choice_offsets) if counts is None else counts)[states]
     first = np.repeat(starts - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
     return first + np.arange(counts.sum())
