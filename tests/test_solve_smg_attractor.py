@@ -1,5 +1,5 @@
-""":func:`scmgc.verify.solve_smg.prob_one`'s incremental attractor gives the states of the plain
-nested fixed point (every round over the whole game), exactly, on random turn-based games with
+""":func:`scmgc.verify.solve_smg.prob_one`'s and ``prob_positive``'s incremental attractor gives
+the states of the plain (nested) fixed point (every round over the whole game), exactly, on random turn-based games with
 maximiser and minimiser states, restricted ``allowed`` regions and ``eligible`` choices."""
 
 from dataclasses import dataclass
@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from scmgc.verify.solve_smg import TurnBased, prob_one
+from scmgc.verify.solve_smg import TurnBased, prob_one, prob_positive
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,6 +52,16 @@ def plain_prob_one(tb: TurnBased, target, allowed, eligible=None):
         Z = Y
 
 
+def plain_prob_positive(tb: TurnBased, target, allowed):
+    reached = target.copy()
+    while True:
+        hits = tb.pattern @ reached.astype(np.int32) > 0
+        new = reached | (allowed & tb._quantify(hits))
+        if (new == reached).all():
+            return reached
+        reached = new
+
+
 def random_game(seed: int, n: int, forward: float):
     """n states with 1-3 choices of 1-3 successors each; ``forward``: the share of successors
     picked near the state's own number (long chains, many rounds) rather than anywhere."""
@@ -85,3 +95,16 @@ def test_prob_one_equals_the_plain_fixed_point(seed, n, forward, restricted):
     # the minimiser's side too (every choice must make progress)
     assert np.array_equal(prob_one(tb.flipped(), target, allowed, eligible),
                           plain_prob_one(tb.flipped(), target, allowed, eligible))
+
+
+@pytest.mark.parametrize("seed, n, forward", [(6, 80, 0.0), (7, 300, 0.9), (8, 500, 1.0), (9, 200, 0.6)])
+@pytest.mark.parametrize("minimiser_side", [False, True])
+def test_prob_positive_equals_the_plain_fixed_point(seed, n, forward, minimiser_side):
+    rng, tb = random_game(seed, n, forward)
+    tb = tb.flipped() if minimiser_side else tb
+    target = rng.random(n) < 0.02
+    target[n - 1] = True
+    allowed = rng.random(n) < 0.85
+    plain = plain_prob_positive(tb, target, allowed)
+    assert np.array_equal(prob_positive(tb, target, allowed), plain)
+    assert plain.sum() > target.sum()  # some rounds were needed

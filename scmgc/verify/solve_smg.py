@@ -108,13 +108,7 @@ class TurnBased:
 def prob_positive(tb: TurnBased, target: np.ndarray, allowed: np.ndarray) -> np.ndarray:
     """States where the maximiser ensures ``allowed U target`` with positive probability
     (the complement is PRISM's prob0)."""
-    reached = target.copy()
-    while True:
-        hits = tb.pattern @ reached.astype(np.int32) > 0
-        new = reached | (allowed & tb._quantify(hits))
-        if (new == reached).all():
-            return reached
-        reached = new
+    return _attractor(tb, target, allowed, np.ones(tb.game.n_choices, bool), None)
 
 
 def prob_one(tb: TurnBased, target: np.ndarray, allowed: np.ndarray, eligible: np.ndarray | None = None) -> np.ndarray:
