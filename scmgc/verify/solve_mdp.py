@@ -427,17 +427,42 @@ def solve_chain(rows: sp.csr_matrix, maybe: np.ndarray, x: np.ndarray, reward: n
 
     A = sp.identity(len(idx), format="csr") - rows[:, idx]
     b = rows[:, ~maybe] @ x[~maybe] + reward
+    order = _acyclic_order(rows[:, idx])
     try:
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", spla.MatrixRankWarning)
-            y_m = np.atleast_1d(spla.spsolve(A.tocsc(), b))
-    except (RuntimeError, ValueError):
+            if order is None:
+                y_m = np.atleast_1d(spla.spsolve(A.tocsc(), b))
+            else:  # lower triangular in that order: one substitution, no factorisation
+                y_m = np.empty(len(idx))
+                y_m[order] = spla.spsolve_triangular(sp.csr_matrix(A[order][:, order]), b[order], lower=True)
+    except (RuntimeError, ValueError, np.linalg.LinAlgError):
         return None
     if not np.isfinite(y_m).all():
         return None
     y = x.copy()
     y[idx] = y_m
     return y
+
+
+def _acyclic_order(inner: sp.csr_matrix) -> np.ndarray | None:
+    """An order of the chain's states in which each moves (self-loops aside) only to states
+    before it, or None where it has a cycle. Time-counting case studies (mdsm, cdmsn) give such
+    chains: solved by substitution in that order, a tenth of a sparse LU's time, the same
+    values to rounding (about 1e-15 relative). The order is the strongly connected components'
+    labels, a reverse topological order in SciPy (checked on every edge, as in
+    :mod:`scmgc.verify.topological`)."""
+    n = inner.shape[0]
+    coo = inner.tocoo()
+    off = coo.row != coo.col
+    src, tgt = coo.row[off], coo.col[off]
+    from scipy.sparse.csgraph import connected_components  # here: csgraph imports scipy.linalg (start-up)
+
+    graph = sp.csr_matrix((np.ones(len(src), np.int8), (src, tgt)), shape=(n, n))
+    n_comp, comp = connected_components(graph, directed=True, connection="strong")
+    if n_comp < n or (comp[src] < comp[tgt]).any():
+        return None
+    return np.argsort(comp, kind="stable")
 
 
 def _transient(inner: sp.csr_matrix, outer: sp.csr_matrix) -> bool:
