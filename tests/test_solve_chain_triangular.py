@@ -55,3 +55,28 @@ def test_the_order_puts_successors_first():
     coo = P[:, :200].tocoo()
     off = coo.row != coo.col
     assert (position[coo.col[off]] < position[coo.row[off]]).all()
+
+
+def plain_transient(inner, outer) -> bool:
+    leaves = np.asarray(outer.sum(axis=1)).ravel() > 0
+    pattern = (inner > 0).astype(np.int32)
+    while True:
+        new = leaves | (pattern @ leaves.astype(np.int32) > 0)
+        if (new == leaves).all():
+            return bool(leaves.all())
+        leaves = new
+
+
+@pytest.mark.parametrize("seed, n, cyclic, trapped", [(5, 300, False, 0), (6, 300, True, 0), (7, 300, False, 3),
+                                                      (8, 300, True, 3), (9, 50, True, 1)])
+def test_transient_equals_the_plain_closure(seed, n, cyclic, trapped):
+    """``trapped`` states lose their exits and keep only moves among themselves: not transient."""
+    from scmgc.verify.solve_mdp import _transient
+
+    P, _, _, _ = random_chain(seed, n, cyclic)
+    P = P.tolil()
+    for s in range(trapped):  # s <-> s+1 ... and no exit
+        P.rows[s], P.data[s] = [(s + 1) % trapped], [1.0]
+    P = P.tocsr()
+    inner, outer = P[:, :n], P[:, n:]
+    assert _transient(inner, outer) == plain_transient(inner, outer) == (trapped == 0)

@@ -468,9 +468,11 @@ def _acyclic_order(inner: sp.csr_matrix) -> np.ndarray | None:
 def _transient(inner: sp.csr_matrix, outer: sp.csr_matrix) -> bool:
     """Whether every state of the chain ``inner`` (among themselves) / ``outer`` (leaving) can leave."""
     leaves = np.asarray(outer.sum(axis=1)).ravel() > 0
-    pattern = (inner > 0).astype(np.int32)
-    while True:
-        new = leaves | (pattern @ leaves.astype(np.int32) > 0)
-        if (new == leaves).all():
-            return bool(leaves.all())
-        leaves = new
+    into = (inner > 0).T.tocsr()  # state -> the states that can move to it
+    counts = np.diff(into.indptr)
+    frontier = np.flatnonzero(leaves)
+    while len(frontier):  # backwards from the exits, each state's edges once (not a pass per step)
+        before = into.indices[topological.choices_of(into.indptr, frontier, counts)]
+        frontier = np.unique(before[~leaves[before]])
+        leaves[frontier] = True
+    return bool(leaves.all())
