@@ -16,6 +16,7 @@ operator, so polishing can make a result exact but never wrong.
 from __future__ import annotations
 
 import warnings
+import weakref
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -147,6 +148,11 @@ def _distance(change: float, change_before: float | None, x: np.ndarray) -> floa
     return change * rate / (1 - rate) / scale
 
 
+#: Per explored game, the blocks of each region asked for (keyed by its mask's bytes), for as
+#: long as the game lives: the blocks depend on the graph and the region only, not on who optimises.
+_BLOCKS: weakref.WeakKeyDictionary[ExploredGame, dict[bytes, list[np.ndarray]]] = weakref.WeakKeyDictionary()
+
+
 def topological_blocks(opt, free: np.ndarray) -> list[np.ndarray] | None:
     """The blocks :func:`by_blocks` solves ``free`` in, or None to iterate all at once: always
     blocks for a concurrent game (its iterations are dear); for a turn-based one only where
@@ -158,7 +164,11 @@ def topological_blocks(opt, free: np.ndarray) -> list[np.ndarray] | None:
     turn_based = hasattr(opt, "best_choices")
     if turn_based and g.n_states < TOPOLOGICAL_MIN_STATES:
         return None
-    parts = topological.blocks(g.matrix, g.choice_state, free)
+    known = _BLOCKS.setdefault(g, {})
+    key = free.tobytes()
+    if key not in known:  # the properties of a file mostly share their region (mdsm's 4: one)
+        known[key] = topological.blocks(g.matrix, g.choice_state, free)
+    parts = known[key]
     return parts if len(parts) > 1 or not turn_based else None
 
 
