@@ -39,11 +39,13 @@ def test_values_together_equal_each_alone():
 
 
 def test_the_memo_goes_with_the_game():
+    """The memo holds its games weakly: a game no one uses is freed, its blocks with it."""
     import gc
+    import weakref
 
     explored, _ = checked(PROPS[:1])
     assert explored in _BLOCKS
-    before = len(_BLOCKS)
+    alive = weakref.ref(explored)
     del explored
     gc.collect()
-    assert len(_BLOCKS) == before - 1
+    assert alive() is None
