@@ -16,6 +16,7 @@ operator, so polishing can make a result exact but never wrong.
 from __future__ import annotations
 
 import warnings
+import weakref
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -147,6 +148,11 @@ def _distance(change: float, change_before: float | None, x: np.ndarray) -> floa
     return change * rate / (1 - rate) / scale
 
 
+#: Per explored game, the blocks of each region asked for (keyed by its mask's bytes), for as
+#: long as the game lives: the blocks depend on the graph and the region only, not on who optimises.
+_BLOCKS: weakref.WeakKeyDictionary[ExploredGame, dict[bytes, list[np.ndarray]]] = weakref.WeakKeyDictionary()
+
+
 def topological_blocks(opt, free: np.ndarray) -> list[np.ndarray] | None:
     """The blocks :func:`by_blocks` solves ``free`` in, or None to iterate all at once: always
     blocks for a concurrent game (its iterations are dear); for a turn-based one only where
@@ -158,7 +164,11 @@ def topological_blocks(opt, free: np.ndarray) -> list[np.ndarray] | None:
     turn_based = hasattr(opt, "best_choices")
     if turn_based and g.n_states < TOPOLOGICAL_MIN_STATES:
         return None
-    parts = topological.blocks(g.matrix, g.choice_state, free)
+    known = _BLOCKS.setdefault(g, {})
+    key = free.tobytes()
+    if key not in known:  # the properties of a file mostly share their region (mdsm's 4: one)
+        known[key] = topological.blocks(g.matrix, g.choice_state, free)
+    parts = known[key]
     return parts if len(parts) > 1 or not turn_based else None
 
 
@@ -427,11 +437,16 @@ def solve_chain(rows: sp.csr_matrix, maybe: np.ndarray, x: np.ndarray, reward: n
 
     A = sp.identity(len(idx), format="csr") - rows[:, idx]
     b = rows[:, ~maybe] @ x[~maybe] + reward
+    order = _acyclic_order(rows[:, idx])
     try:
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", spla.MatrixRankWarning)
-            y_m = np.atleast_1d(spla.spsolve(A.tocsc(), b))
-    except (RuntimeError, ValueError):
+            if order is None:
+                y_m = np.atleast_1d(spla.spsolve(A.tocsc(), b))
+            else:  # lower triangular in that order: one substitution, no factorisation
+                y_m = np.empty(len(idx))
+                y_m[order] = spla.spsolve_triangular(sp.csr_matrix(A[order][:, order]), b[order], lower=True)
+    except (RuntimeError, ValueError, np.linalg.LinAlgError):
         return None
     if not np.isfinite(y_m).all():
         return None
@@ -440,12 +455,34 @@ def solve_chain(rows: sp.csr_matrix, maybe: np.ndarray, x: np.ndarray, reward: n
     return y
 
 
+def _acyclic_order(inner: sp.csr_matrix) -> np.ndarray | None:
+    """An order of the chain's states in which each moves (self-loops aside) only to states
+    before it, or None where it has a cycle. Time-counting case studies (mdsm, cdmsn) give such
+    chains: solved by substitution in that order, a tenth of a sparse LU's time, the same
+    values to rounding (about 1e-15 relative). The order is the strongly connected components'
+    labels, a reverse topological order in SciPy (checked on every edge, as in
+    :mod:`scmgc.verify.topological`)."""
+    n = inner.shape[0]
+    coo = inner.tocoo()
+    off = coo.row != coo.col
+    src, tgt = coo.row[off], coo.col[off]
+    from scipy.sparse.csgraph import connected_components  # here: csgraph imports scipy.linalg (start-up)
+
+    graph = sp.csr_matrix((np.ones(len(src), np.int8), (src, tgt)), shape=(n, n))
+    n_comp, comp = connected_components(graph, directed=True, connection="strong")
+    if n_comp < n or (comp[src] < comp[tgt]).any():
+        return None
+    return np.argsort(comp, kind="stable")
+
+
 def _transient(inner: sp.csr_matrix, outer: sp.csr_matrix) -> bool:
     """Whether every state of the chain ``inner`` (among themselves) / ``outer`` (leaving) can leave."""
     leaves = np.asarray(outer.sum(axis=1)).ravel() > 0
-    pattern = (inner > 0).astype(np.int32)
-    while True:
-        new = leaves | (pattern @ leaves.astype(np.int32) > 0)
-        if (new == leaves).all():
-            return bool(leaves.all())
-        leaves = new
+    into = (inner > 0).T.tocsr()  # state -> the states that can move to it
+    counts = np.diff(into.indptr)
+    frontier = np.flatnonzero(leaves)
+    while len(frontier):  # backwards from the exits, each state's edges once (not a pass per step)
+        before = into.indices[topological.choices_of(into.indptr, frontier, counts)]
+        frontier = np.unique(before[~leaves[before]])
+        leaves[frontier] = True
+    return bool(leaves.all())
