@@ -122,3 +122,95 @@ class CaseStudies:
 @pytest.fixture(scope="session")
 def case_studies() -> CaseStudies:
     return CaseStudies()
+
+
+#: The suite's long poles and their cost in seconds (`--durations=80` of the full suite,
+#: 2026-12-20, under a load of about 10: only the ratios matter). A key is a file (its tests stay
+#: together, because they share a module fixture), a test function (all its cases) or one case.
+#: Under pytest-xdist these start first, spread over the workers (:func:`long_first`), instead of
+#: leaving one worker alone with a minute-long test at the end. A renamed test only loses its
+#: place here (tests/test_lanes.py checks every key still names a test).
+LONG_TESTS = {
+    "tests/test_docs_commands.py::test_every_documented_command_runs_as_written[README.md]": 214,
+    "tests/test_docs_commands.py::test_every_documented_command_runs_as_written[docs/experiments.md]": 172,
+    "tests/test_docs_commands.py::test_every_documented_command_runs_as_written[docs/training.md]": 75,
+    "tests/test_sweep.py::test_ray_backend_runs_the_sweep": 114,
+    "tests/test_sweep.py::test_killed_sweep_resumes_and_skips_finished_runs": 25,
+    "tests/test_sweep.py::test_a_stopped_sweep_checkpoints_its_running_run_and_starts_no_other": 29,
+    "tests/test_train_verify.py": 148,
+    "tests/test_shielded.py": 64,
+    "tests/test_train_learning.py::test_learns_the_corridor_delivery[seac]": 62,
+    "tests/test_train_learning.py::test_learns_the_corridor_delivery[mappo]": 50,
+    "tests/test_train_learning.py::test_learns_the_corridor_delivery[ippo]": 44,
+    "tests/test_train_learning.py::test_learns_the_corridor_delivery[scpo]": 35,
+    "tests/test_refine_scale.py": 76,
+    "tests/test_rware_parity.py::test_random_joint_actions_match_rware[rware-small-4ag-2-3-4-1000]": 53,
+    "tests/test_rware_parity.py::test_random_joint_actions_match_rware[rware-large-19ag-3-5-19-100]": 33,
+    "tests/test_rware_parity.py::test_random_joint_actions_match_rware[rware-tiny-4ag-1-3-4-1000]": 29,
+    "tests/test_rware_parity.py::test_random_joint_actions_match_rware[rware-tiny-2ag-1-3-2-1000]": 29,
+    "tests/test_shield_online.py::test_shielded_random_steps_on_the_real_env_cost_nothing": 52,
+    "tests/test_shield_online.py::test_sampling_in_turn_draws_only_allowed_joint_actions_and_never_an_empty_mask": 19,
+    "tests/test_shield_reuse.py": 58,
+    "tests/test_shield_conflict_table.py::test_the_policy_benchmark_trains_then_drives_the_policy_under_the_shield": 36,
+    "tests/test_shield_conflict_table.py::test_rware_robots_move_in_nine_ways": 18,
+    "tests/test_shield_cancellation.py": 56,
+    "tests/test_env_model_benchmark.py": 34,
+    "tests/test_benchmark_train.py": 31,
+    "tests/test_benchmarks_smoke.py": 40,
+    "tests/test_fuzz_frontend.py": 31,
+    "tests/test_env_model_kernel.py": 30,
+    "tests/test_env_model.py::test_initial_states_of_an_init_predicate_are_drawn_uniformly_from_it": 28,
+    "tests/test_run_crash_safety.py::test_killed_runs_resume_every_time": 23,
+    "tests/test_gym_backend.py": 70,
+    "tests/test_env_fidelity.py": 80,
+    "tests/test_loaded_spec.py::test_a_run_read_back_parses_its_spec_once": 20,
+    "tests/test_lsp_responsive.py": 56,
+    "tests/test_case_studies_bench.py": 19,
+    "tests/test_table1.py": 36,
+    "tests/test_train_trainer.py": 90,
+    "tests/test_report.py": 25,
+    "tests/test_lsp_benchmark.py": 16,
+}
+
+
+def long_first(items: list, cost: dict[str, float], workers: int) -> list:
+    """``items`` reordered so that each of ``workers`` equal shares (xdist's worksteal hands the
+    first ``len // workers`` items to one worker, the next to the other, ...) starts with its part
+    of the long tests, the parts balanced by cost (longest first, each to the lightest share).
+    A test matches the longest key it starts with; the rest keep their order after them."""
+    def key_of(nodeid: str) -> str | None:
+        keys = [k for k in cost if nodeid == k or nodeid.startswith((k + "::", k + "["))]
+        return max(keys, key=len, default=None)
+
+    groups: dict[str, list] = {}
+    rest = []
+    for item in items:
+        key = key_of(item.nodeid)
+        (groups.setdefault(key, []) if key else rest).append(item)
+    shares: list[list] = [[] for _ in range(workers)]
+    loads = [0.0] * workers
+    for key in sorted(groups, key=lambda k: -cost[k]):
+        lightest = loads.index(min(loads))
+        shares[lightest] += groups[key]
+        loads[lightest] += cost[key]
+    ordered, remaining = [], len(items)
+    for i, share in enumerate(shares):
+        size = remaining // (workers - i)  # the share worksteal's first distribution gives worker i
+        fill = max(0, size - len(share))
+        ordered += share + rest[:fill]
+        rest = rest[fill:]
+        remaining -= len(share) + fill
+    return ordered + rest
+
+
+@pytest.fixture(scope="session")
+def long_tests() -> tuple[dict[str, float], object]:
+    """LONG_TESTS and :func:`long_first`, for tests/test_lanes.py."""
+    return LONG_TESTS, long_first
+
+
+@pytest.hookimpl(specname="pytest_collection_modifyitems", trylast=True)  # after -m and -k deselect
+def pytest_collection_modifyitems_long_first(config, items):  # a second impl of the hook
+    workers = getattr(config, "workerinput", {}).get("workercount", 1)
+    if workers > 1:
+        items[:] = long_first(items, LONG_TESTS, workers)
