@@ -52,10 +52,23 @@ def _emitted(spec: Path, tmp_path: Path):
     return _import(path)
 
 
+class Emitted(dict):
+    """Each spec's emitted module, emitted on first use: the fast lane deselects the 19-robot spec's
+    cases (tests/conftest.py), so it need not pay for that spec's lowering."""
+
+    def __init__(self, out: Path):
+        super().__init__()
+        self.out = out
+
+    def __missing__(self, name: str):
+        (spec,) = [s for s in SPECS if s.name == name]
+        module = self[name] = _emitted(spec, self.out / spec.stem)
+        return module
+
+
 @pytest.fixture(scope="module")
 def emitted(tmp_path_factory):
-    out = tmp_path_factory.mktemp("gym")
-    return {spec.name: _emitted(spec, out / spec.stem) for spec in SPECS}
+    return Emitted(tmp_path_factory.mktemp("gym"))
 
 
 #: Specs whose model env cannot draw an initial state: 19 robots placed at random in distinct cells
