@@ -28,6 +28,7 @@ SLOW_TESTS = frozenset({
     "tests/test_fmt.py::test_prism_output_is_identical_after_formatting[specs/rware-large-8ag.scmg]",
     "tests/test_runtime_check.py::test_the_step_counter_model_is_the_k_step_model[robots2-2]",
     "tests/test_env_model_kernel.py::test_kernel_agrees_with_the_explorer[aloha_backoff2 (csg, unlabelled commands)]",
+    "tests/test_shield_conflict_table.py::test_rware_robots_move_in_nine_ways",  # the 19-robot spec, unparametrised
 })
 
 
