@@ -171,6 +171,15 @@ LONG_TESTS = {
     "tests/test_train_trainer.py": 90,
     "tests/test_report.py": 25,
     "tests/test_lsp_benchmark.py": 16,
+    # the fast lane's longest (its own --durations=60, the same day and load)
+    "tests/test_runtime_snapshot.py::test_horizon_explores_only_k_steps_and_keeps_every_value": 36,
+    "tests/test_verify_csg_solve.py": 27,
+    "tests/test_run_security.py::test_no_pickle_is_read_from_files_anywhere_in_the_package": 15,
+    "tests/test_shield_online.py::test_the_single_env_wrapper_takes_the_online_shield": 15,
+    "tests/test_refine_generalise.py": 13,
+    "tests/test_hostile_inputs.py::test_a_refined_spec_compiles_wherever_it_is_written": 11,
+    "tests/test_private_names.py": 10,
+    "tests/test_golden.py::test_state_counts_agree_with_the_explorer": 8,
 }
 
 
