@@ -76,3 +76,32 @@ def test_adam_equals_torchs_default_adam(eps):
             optimizer.step()
     assert all(torch.equal(a, b) for a, b in zip(nets[0].parameters(), nets[1].parameters()))
     assert not all(torch.equal(a, b) for a, b in zip(nets[0].parameters(), start))
+
+
+def test_the_optimiser_never_imports_torch_dynamo():
+    """scmgc.train.policy.adam's optimiser steps, zeroes, saves and loads without importing
+    torch._dynamo (1.1 s of CPU in every training process), and steps exactly as torch's Adam."""
+    import subprocess
+    import sys
+
+    code = """
+import sys, torch
+from scmgc.train.policy import adam
+def run(make):
+    torch.manual_seed(0)
+    net = torch.nn.Linear(3, 2)
+    opt = make(net.parameters())
+    for _ in range(3):
+        opt.zero_grad()
+        net(torch.randn(4, 3)).square().sum().backward()
+        opt.step()
+    opt.load_state_dict(opt.state_dict())
+    return [p.detach().clone() for p in net.parameters()], opt.state_dict()["state"][0]["exp_avg"]
+ours = run(lambda ps: adam(ps, 1e-2))
+assert "torch._dynamo" not in sys.modules, "imported"
+theirs = run(lambda ps: torch.optim.Adam(ps, lr=1e-2, eps=1e-8, foreach=True))
+assert all(torch.equal(a, b) for a, b in zip(ours[0], theirs[0])) and torch.equal(ours[1], theirs[1])
+print("ok")
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]
