@@ -171,15 +171,16 @@ def test_a_run_without_a_file_records_the_shield_built_at_its_start(tmp_path):
 @pytest.mark.slow
 def test_ctrl_c_while_the_shield_is_built_leaves_no_run_folder(tmp_path):
     """SIGINT to `scmgc train` while it builds rware-tiny-2ag's full shield: exit 130, and nothing
-    under --out. That build takes minutes (767,360 safe states), so the signal sent at its first
-    progress line lands inside it however loaded the machine is; with the paper warehouse's
-    build (seconds) a loaded machine let the build finish before the signal came, and the run
-    trained."""
+    under --out. That build takes minutes, so the signal sent at its first progress line lands
+    inside it however loaded the machine is. The child gets SIGINT's default disposition, as a
+    terminal's Ctrl-C finds it: a suite started in the background (`pytest ... &`) has SIGINT
+    ignored, every child inherits that, and Python then installs no KeyboardInterrupt handler."""
     out = tmp_path / "runs"
     proc = subprocess.Popen([*SCMGC, "train", str(TINY), "--shield-kind", "full", "--steps", "1000",
                              "--out", str(out), "-v"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     seen = []
     deadline = time.monotonic() + 120
     for line in proc.stderr:  # the first progress line of the build, then the signal
