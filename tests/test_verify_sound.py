@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from dataclasses import replace
 from fractions import Fraction
 from pathlib import Path
@@ -63,6 +64,11 @@ CASES = [
     ("csg/stay_or_gamble.prism", {"can_stay": "true"}, '<<p2>> Pmin=? [ F "won" ]', 2 - ROOT2),
     ("csg/stay_or_gamble.prism", {"can_stay": "true"}, '<<p2>> Pmax=? [ G !"won" ]', ROOT2 - 1),
     ("csg/stay_or_gamble.prism", {"can_stay": "true"}, '<<p1>> Pmax=? [ F<=1 "won" ]', 1 / 2),
+    # csg: the road (9/10) beats the icy hut (value 1/2, no optimal strategy, iteration closes
+    # like 1/(2k)): only the initial state's bounds must meet, the hut's never do
+    ("csg/icy_hide_or_run.prism", {}, '<<p1>> Pmax=? [ F "home" ]', 9 / 10),
+    ("csg/icy_hide_or_run.prism", {}, '<<p2>> Pmin=? [ F "home" ]', 9 / 10),
+    ("csg/icy_hide_or_run.prism", {}, '<<p2>> Pmax=? [ G !"home" ]', 1 / 10),
     # csg: hide-or-run, the value 1 is limit-sure only; F<=k is k/(k+1)
     ("csg/hide_or_run.prism", {}, '<<p1>> Pmax=? [ F "home" ]', 1.0),
     ("csg/hide_or_run.prism", {}, '<<p1>> Pmax=? [ F<=4 "home" ]', 4 / 5),
@@ -359,3 +365,32 @@ def test_plain_check_warns_when_its_digits_are_not_guaranteed():
     mdp = _cli(FIXTURES / "mdp" / "end_component.prism", "--pf", 'Pmax=? [ F "win" ]', "--json")
     assert mdp.exit_code == 0, mdp.output
     assert "warning" not in json.loads(mdp.output)["properties"][0]
+
+
+def test_bounds_hold_outside_the_initial_states_where_they_need_not_meet():
+    """The icy hut (value 1/2) is not read by the property asked at the start: its bounds stay
+    apart, and still contain its value."""
+    game, _, _ = models.load_for_check(FIXTURES / "csg" / "icy_hide_or_run.prism", None, {})
+    g = explore(game)
+    formula = parse_properties('<<p1>> Pmax=? [ F "home" ]', game)[0].formula
+    evaluator = Evaluator(g, sound=Precision(PRECISION))
+    assert evaluator.value(formula) == pytest.approx(0.9, abs=PRECISION)
+    lo, hi = evaluator._intervals[formula]
+    hut = int(np.flatnonzero(g.states[:, list(g.variables).index("s")] == 1)[0])
+    assert lo[hut] <= 0.5 <= hi[hut]
+    assert hi[hut] - lo[hut] > 1e-3
+
+
+def test_a_state_without_an_optimal_strategy_stays_unsupported_with_its_gap():
+    """From the hut itself the lower bound is value iteration's, 1/2 - 1/(2k) after k sweeps (the
+    fixture's double root), and the upper one is 1/2 (p2 throws at once): never closes to 1e-8,
+    and says so with the widest interval instead of a wrong answer."""
+    from scmgc.verify.solve_mdp import Convergence
+
+    game, _, _ = models.load_for_check(FIXTURES / "csg" / "icy_hide_or_run.prism", None, {"start": "1"})
+    prop = parse_properties('<<p1>> Pmax=? [ F "home" ]', game)
+    result, = check_explored(explore(game), prop, Convergence(max_iters=1000), sound=Precision(PRECISION))
+    found = re.search(r"in (\d+) sweeps \(widest interval ([0-9.e-]+)", result.unsupported)
+    assert result.value is None and found, result.unsupported
+    sweeps, widest = int(found[1]), float(found[2])
+    assert widest == pytest.approx(1 / (2 * sweeps), rel=0.05)

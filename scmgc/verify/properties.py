@@ -53,6 +53,9 @@ class Evaluator:
                                      self._operator, base.undefined, base.booleans)
         self._base_extra = base.extra
         self._cache: dict[Expr, np.ndarray | float | bool] = {}
+        #: The property being answered: under ``--sound`` its own operator needs the precision in
+        #: the initial states only (what the answer reads), a nested one in every state.
+        self._focus: Expr | None = None
 
     # --- entry points ---
 
@@ -71,7 +74,20 @@ class Evaluator:
 
     def initial_values(self, formula: Expr) -> np.ndarray:
         """``formula``'s value in each initial state (in ``game.initial``'s order)."""
-        return self.states(formula)[self.game.initial]
+        self._focus = formula
+        try:
+            return self.states(formula)[self.game.initial]
+        finally:
+            self._focus = None
+
+    def _relevant(self, op: Expr) -> np.ndarray | None:
+        """Where a sound operator's bounds must meet: the initial states if ``op`` is the property
+        answered (its bounds hold everywhere, but only the initial ones are read), else all (None)."""
+        if op != self._focus:
+            return None
+        mask = np.zeros(self.game.n_states, bool)
+        mask[self.game.initial] = True
+        return mask
 
     def states(self, e: Expr) -> np.ndarray:
         """``e`` in every state."""
@@ -209,25 +225,28 @@ class Evaluator:
         opt = self._optimiser(op)
         path = op.path
         everywhere = np.ones(self.game.n_states, bool)
+        relevant = self._relevant(op)
         if isinstance(path, P.Next):
             v = vi.next_step(opt, self.truth(path.operand))
             return v, v
         if isinstance(path, (P.Until, P.Eventually)):
             allowed = self.truth(path.left) if isinstance(path, P.Until) else everywhere
             right = path.right if isinstance(path, P.Until) else path.operand
-            return self._until_bounds(opt, allowed, self.truth(right), self._bound(path.bound))
+            return self._until_bounds(opt, allowed, self.truth(right), self._bound(path.bound), relevant)
         if isinstance(path, P.Globally):
-            lo, hi = self._until_bounds(opt.flipped(), everywhere, ~self.truth(path.operand), self._bound(path.bound))
+            lo, hi = self._until_bounds(opt.flipped(), everywhere, ~self.truth(path.operand), self._bound(path.bound),
+                                        relevant)
             return 1.0 - hi, 1.0 - lo
         raise Unsupported(f"path formula `{_show(path)}` is outside the supported fragment "
                           f"(X, U, U<=k, F, F<=k, G, G<=k over state formulas)")
 
-    def _until_bounds(self, opt, allowed: np.ndarray, target: np.ndarray, k: int | None):
+    def _until_bounds(self, opt, allowed: np.ndarray, target: np.ndarray, k: int | None,
+                      relevant: np.ndarray | None = None):
         if k is not None:
             v = vi.bounded_until(opt, target, allowed, k)
             return v, v
         yes, no = self._qualitative(opt, allowed, target)
-        return sound_until(opt, yes, no, self.sound, self.convergence.max_iters)
+        return sound_until(opt, yes, no, self.sound, self.convergence.max_iters, relevant)
 
     def plain_bounds(self, formula: Expr, max_states: int) -> tuple[float, float] | None:
         """For a plain (not ``--sound``) result of an unbounded ``P..=? [U|F|G]``: bounds of its
@@ -256,7 +275,8 @@ class Evaluator:
         init = self.game.initial
         return float(lo[init].min()), float(hi[init].max())
 
-    def _reward_bounds(self, opt, obj: Expr, per_choice: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _reward_bounds(self, opt, obj: Expr, per_choice: np.ndarray,
+                       relevant: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``--sound`` bounds of ``R[F phi]`` (:func:`scmgc.verify.sound.sound_reach_reward`),
         and of ``R[C]`` / ``R[Fc phi]`` as the ``R[F T]`` of the same value where there is one
         (:func:`scmgc.verify.sound.total_reward_target`); ``R[F0]`` is unsupported."""
@@ -277,7 +297,7 @@ class Evaluator:
         else:
             infinite = ~csg_qualitative.almost_sure(g, opt.groups(rows_are_coalition=not opt.maximise), target,
                                                     everywhere)
-        return sound_reach_reward(opt, per_choice, target, infinite, self.sound, self.convergence.max_iters)
+        return sound_reach_reward(opt, per_choice, target, infinite, self.sound, self.convergence.max_iters, relevant)
 
     def sound_result(self, formula: Expr) -> tuple[tuple[float, float] | None, bool]:
         """Under ``--sound``: the interval of ``formula``'s value over the initial states (None
@@ -349,7 +369,7 @@ class Evaluator:
                 self._intervals[op] = (v, v)
             return v
         if self.sound is not None:
-            lo, hi = self._reward_bounds(opt, obj, per_choice)
+            lo, hi = self._reward_bounds(opt, obj, per_choice, self._relevant(op))
             self._intervals[op] = (lo, hi)
             return np.where(np.isinf(lo), lo, (lo + hi) / 2)
         if not isinstance(opt, TurnBased):

@@ -28,12 +28,12 @@ interval is guaranteed up to the rounding of the sums and of the sparse solves (
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 
+from scmgc.verify.block_solve import solve_transient
 from scmgc.verify.errors import Unsupported
 from scmgc.verify.solve_csg import Concurrent
 
@@ -116,14 +116,18 @@ class FreeSide:
 
 
 def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
-                max_iters: int = 100_000) -> tuple[np.ndarray, np.ndarray]:
+                max_iters: int = 100_000, relevant: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper bounds of the reachability probability (the side maximising it in ``opt``
-    reaches ``yes``, the value-1 states; ``no`` are the value-0 states), within ``precision``."""
+    reaches ``yes``, the value-1 states; ``no`` are the value-0 states), within ``precision`` on
+    the ``relevant`` states (None: all). The bounds hold in every state; only their width is
+    not asked for outside ``relevant`` (a top-level query reads its initial states only, and on
+    the grid crossing 8 x 8 states it never reads converge like 1/k, docs/verification.md)."""
     g = opt.game
     maybe = ~(yes | no)
+    focus = maybe if relevant is None else maybe & relevant
     lo = yes.astype(float)
     hi = np.where(no, 0.0, 1.0)
-    if not maybe.any():
+    if not focus.any():
         return lo, hi
     P = g.matrix
     concurrent = isinstance(opt, Concurrent)
@@ -154,37 +158,38 @@ def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
             w = lower_certificate(opt, x, maybe, yes, memo) if x is lo else None
             if w is not None:
                 lo = np.maximum(lo, w)
-            if precision.met(lo[maybe], hi[maybe]):
+            if precision.met(lo[focus], hi[focus]):
                 break
         return lo, hi
-    return _close(lo, hi, maybe, precision, max_iters, sweep, certify, "the bounds", "); try a larger --precision")
+    return _close(lo, hi, focus, precision, max_iters, sweep, certify, "the bounds", "); try a larger --precision")
 
 
-def _close(lo, hi, maybe: np.ndarray, precision: Precision, max_iters: int, sweep, certify, what: str,
+def _close(lo, hi, focus: np.ndarray, precision: Precision, max_iters: int, sweep, certify, what: str,
            advice: str) -> tuple[np.ndarray, np.ndarray]:
     """Rounds of interval-iteration ``sweep`` s (16, then doubling) each followed by ``certify``,
-    until the bounds meet: (lo, hi); Unsupported, naming ``what`` did not close (the widest interval,
+    until the bounds meet on the states ``focus``: (lo, hi); Unsupported, naming ``what`` did not close (the widest interval,
     then ``advice``), when ``max_iters`` or the rounds ran out."""
     sweeps, done = FIRST_SWEEPS, 0
     for _ in range(MAX_ROUNDS):
         for _ in range(sweeps):
             done += 1
             lo, hi = sweep(lo, hi)
-            if precision.met(lo[maybe], hi[maybe]):
+            if precision.met(lo[focus], hi[focus]):
                 return _ordered(lo, hi)
         lo, hi = certify(lo, hi)
-        if precision.met(lo[maybe], hi[maybe]):
+        if precision.met(lo[focus], hi[focus]):
             return _ordered(lo, hi)
         if done >= max_iters:
             break
         sweeps = min(2 * sweeps, max(1, max_iters - done))
-    worst = float((hi - lo)[maybe].max())
+    worst = float((hi - lo)[focus].max())
     raise Unsupported(f"--sound: {what} did not close to {precision.describe()} in {done} sweeps "
                       f"(widest interval {worst:.3g}{advice}")
 
 
 def sound_reach_reward(opt, choice_reward: np.ndarray, target: np.ndarray, infinite: np.ndarray,
-                       precision: Precision, max_iters: int = 100_000) -> tuple[np.ndarray, np.ndarray]:
+                       precision: Precision, max_iters: int = 100_000,
+                       relevant: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Bounds of ``R[F target]`` (non-negative rewards; ``infinite``: the states of infinite value,
     where the reward-minimising side cannot reach the target almost surely). Lower: interval
     iteration from 0 (below the least fixed point, which is below the value). Upper: the
@@ -192,7 +197,8 @@ def sound_reach_reward(opt, choice_reward: np.ndarray, target: np.ndarray, infin
     iteration where every answer reaches the target (the attractor of the fixed strategy's MDP: a
     unique fixed point there), certified a pre-fixed point; the minimiser's strategy is improved
     where the game's operator promises less. States the fixed strategy does not bring home stay
-    at +infinity in the upper bound until a better strategy does."""
+    at +infinity in the upper bound until a better strategy does. ``relevant``: as in
+    :func:`sound_until`."""
     g = opt.game
     P = g.matrix
     pattern = sp.csr_matrix((np.ones(g.n_transitions), g.targets, g.trans_offsets), shape=(g.n_choices, g.n_states))
@@ -217,7 +223,8 @@ def sound_reach_reward(opt, choice_reward: np.ndarray, target: np.ndarray, infin
     def certify(lo, hi):
         u = _reward_upper(opt, lo, maybe, target, choice_reward)
         return lo, hi if u is None else np.minimum(hi, u)
-    return _close(lo, hi, maybe, precision, max_iters, sweep, certify, "the bounds of the reward",
+    focus = maybe if relevant is None else maybe & relevant
+    return _close(lo, hi, focus, precision, max_iters, sweep, certify, "the bounds of the reward",
                   "; a side idling in zero-reward cycles keeps the lower bound low)")
 
 
@@ -515,8 +522,9 @@ def chain_values(rows: sp.csr_matrix, region: np.ndarray, boundary: np.ndarray,
     """Reachability values of a Markov chain: ``rows`` (one per ``region`` state, over all states)
     leading out of ``region`` to ``boundary`` values; region states that cannot leave get 0. With
     ``reward`` (one per region state) the expected total reward until leaving instead (None if
-    some state cannot leave). The sparse LU solution is refined twice (residuals to rounding:
-    the certificates check them)."""
+    some state cannot leave). Solved block by block in topological order
+    (:func:`~scmgc.verify.block_solve.solve_transient`), each block's LU solution refined twice
+    (residuals to rounding: the certificates check them)."""
     idx = np.flatnonzero(region)
     rows = sp.csr_matrix(rows)
     inner, outer = rows[:, idx], rows[:, ~region]
@@ -533,20 +541,9 @@ def chain_values(rows: sp.csr_matrix, region: np.ndarray, boundary: np.ndarray,
     live = np.flatnonzero(leaves)
     if not len(live):
         return y
-    import scipy.sparse.linalg as spla  # here: it imports scipy.linalg, a tenth of a second at start-up
-
-    A = (sp.identity(len(live), format="csc") - inner[live][:, live]).tocsc()
     b = outer[live] @ boundary[~region] + (0.0 if reward is None else reward[live])
-    try:
-        with np.errstate(all="ignore"), warnings.catch_warnings():
-            warnings.simplefilter("ignore", spla.MatrixRankWarning)
-            lu = spla.splu(A)
-            sol = lu.solve(b)
-            for _ in range(2):
-                sol = sol + lu.solve(b - A @ sol)
-    except (RuntimeError, ValueError):
-        return None
-    if not np.isfinite(sol).all():
+    sol = solve_transient(inner[live][:, live], b)
+    if sol is None:
         return None
     y[idx[live]] = np.clip(sol, 0.0, 1.0 if reward is None else np.inf)
     return y
