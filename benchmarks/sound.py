@@ -36,6 +36,9 @@ MODELS = [
      ['<<a>> Pmax=? [ !"crash" U "goalA" ]', '<<b>> Pmax=? [ F "crash" ]']),
 ]
 QUICK = MODELS[:3]
+#: The grid crossing of issue 20's target (slip 0.1, --sound --precision 1e-9): N x N, N^4 states.
+GRID_SIZES = (4, 6, 8, 10, 12, 18)
+GRID_PROPERTIES = MODELS[0][4]
 
 
 def load(model: Path, constants: dict, model_type: str | None):
@@ -117,3 +120,32 @@ def format_row(r: dict) -> str:
     value = "-" if r["plain_value"] is None else f"{r['plain_value']:.10g}"
     return (f"{r['model']:<26} {r['states']:>7} {r['property']:<42} {r['plain_s']:>8.3f} {r['sound_s']:>8.3f} "
             f"{ratio:>5} {r['sound_1e9_s']:>7.3f}  {value:<14} {interval}   {r['storm_sound_s']}")
+
+
+def grid_family(sizes=GRID_SIZES, precision: float = 1e-9, echo=print) -> list[dict]:
+    """Issue 20's target: ``--sound --precision 1e-9`` on the N x N grid crossing (slip 0.1), wall
+    and CPU seconds of each property (exploration timed apart), and the interval."""
+    from scmgc.prism_import import parse_properties
+    from scmgc.verify import explore
+    from scmgc.verify.sound import Precision
+
+    rows = []
+    for n in sizes:
+        game = load(GRID, {"N": str(n), "slip": "0.1"}, None)
+        start, cpu = time.perf_counter(), time.process_time()
+        explored = explore(game)
+        explore_s, explore_cpu = time.perf_counter() - start, time.process_time() - cpu
+        for text in GRID_PROPERTIES:
+            prop = parse_properties(text, game)[0]
+            cpu = time.process_time()
+            wall, result = timed(explored, prop, Precision(precision))
+            row = {"N": n, "states": explored.n_states, "explore_s": explore_s, "explore_cpu_s": explore_cpu,
+                   "property": text, "precision": precision, "wall_s": wall, "cpu_s": time.process_time() - cpu,
+                   "interval": result.interval, "unsupported": result.unsupported}
+            rows.append(row)
+            if echo is not None:
+                interval = row["unsupported"] if row["interval"] is None else \
+                    f"[{row['interval'][0]:.13g}, {row['interval'][1]:.13g}]"
+                echo(f"{n:>3} {row['states']:>7} {explore_s:>9.2f} {text:<38} {precision:g} {wall:>8.2f} "
+                     f"{row['cpu_s']:>8.2f}  {interval}")
+    return rows

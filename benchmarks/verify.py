@@ -736,6 +736,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="plain vs --sound checking time side by side (benchmarks/sound.py: the grid crossing, "
                              "case studies, the paper's csg, the rware-tiny-2ag mdp with Storm's sound mode; "
                              "with --quick the first three)")
+    parser.add_argument("--sound-grid", action="store_true",
+                        help="--sound --precision 1e-9 on the grid crossing, 256 to 104,976 states, wall and CPU "
+                             "seconds and the interval (benchmarks/sound.py; with --quick up to 4,096 states)")
     parser.add_argument("--case-studies", action="store_true",
                         help="PRISM-games' own smg and csg case studies (prism-examples' auto scripts), PRISM-games "
                              "and `scmgc check` each timed as a user runs it, with the ratio and both values "
@@ -772,6 +775,17 @@ def main(argv: list[str] | None = None) -> int:
 
         print(sound.header(), flush=True)
         rows = sound.run(sound.QUICK if args.quick else sound.MODELS, lambda line: print(line, flush=True))
+        if args.json:
+            args.json.write_text(json.dumps(rows, indent=2, default=str) + "\n", encoding="utf-8")
+        return 0
+    if args.sound_grid:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import sound
+
+        print("  N  states explore_s property                               precision   wall_s    cpu_s  interval",
+              flush=True)
+        rows = sound.grid_family(sound.GRID_SIZES[:3] if args.quick else sound.GRID_SIZES,
+                                 echo=lambda line: print(line, flush=True))
         if args.json:
             args.json.write_text(json.dumps(rows, indent=2, default=str) + "\n", encoding="utf-8")
         return 0

@@ -381,16 +381,33 @@ def test_bounds_hold_outside_the_initial_states_where_they_need_not_meet():
     assert hi[hut] - lo[hut] > 1e-3
 
 
-def test_a_state_without_an_optimal_strategy_stays_unsupported_with_its_gap():
-    """From the hut itself the lower bound is value iteration's, 1/2 - 1/(2k) after k sweeps (the
-    fixture's double root), and the upper one is 1/2 (p2 throws at once): never closes to 1e-8,
-    and says so with the widest interval instead of a wrong answer."""
+def _hut(precision: float):
+    """``<<p1>> Pmax [F "home"]`` from the icy hut, at most 1,000 sweeps (value iteration's own
+    lower bound is then 1/2 - 1/2000: what closes is the optimistic lower certificate)."""
     from scmgc.verify.solve_mdp import Convergence
 
     game, _, _ = models.load_for_check(FIXTURES / "csg" / "icy_hide_or_run.prism", None, {"start": "1"})
     prop = parse_properties('<<p1>> Pmax=? [ F "home" ]', game)
-    result, = check_explored(explore(game), prop, Convergence(max_iters=1000), sound=Precision(PRECISION))
-    found = re.search(r"in (\d+) sweeps \(widest interval ([0-9.e-]+)", result.unsupported)
+    return check_explored(explore(game), prop, Convergence(max_iters=1000), sound=Precision(precision))[0]
+
+
+@pytest.mark.parametrize("precision", [1e-4, 1e-6, 1e-7])
+def test_a_state_without_an_optimal_strategy_closes_by_the_optimistic_lower_bound(precision):
+    """The value 1/2 is a double root: value iteration gains like 1/(2k), the locally optimal
+    strategy at 1/2 hides for ever; the one at 1/2 - precision/2 runs with probability ~precision
+    and is verified to ensure that much (sound.optimistic_lower)."""
+    result = _hut(precision)
+    assert result.unsupported is None, result.unsupported
+    lo, hi = result.interval
+    assert lo <= 0.5 <= hi and hi - lo <= precision
+    assert lo == pytest.approx(0.5 - precision / 2, rel=1e-9)
+
+
+def test_the_optimistic_lower_bound_is_limited_by_rounding():
+    """Verifying 1/2 - d needs a margin of 2 d^2 per step against rounding amplified by the 1/d
+    steps spent hiding: below about 3e-8 the margin drowns and the property is unsupported,
+    with the interval it reached (not value iteration's 5e-4), never a wrong answer."""
+    result = _hut(1e-8)
+    found = re.search(r"widest interval ([0-9.e-]+)", result.unsupported or "")
     assert result.value is None and found, result.unsupported
-    sweeps, widest = int(found[1]), float(found[2])
-    assert widest == pytest.approx(1 / (2 * sweeps), rel=0.05)
+    assert 1e-8 < float(found[1]) < 1e-7

@@ -159,8 +159,9 @@ def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
             if w is not None:
                 lo = np.maximum(lo, w)
             if precision.met(lo[focus], hi[focus]):
-                break
-        return lo, hi
+                return lo, hi
+        w = optimistic_lower(opt, lo, hi, maybe, precision)
+        return (lo if w is None else np.maximum(lo, w)), hi
     return _close(lo, hi, focus, precision, max_iters, sweep, certify, "the bounds", "); try a larger --precision")
 
 
@@ -445,6 +446,40 @@ def lower_certificate(opt, x: np.ndarray, maybe: np.ndarray, yes: np.ndarray,
             return best
         tau = _switched(opt, tau, strategy(opt, w, "reacher"), better)
     return best
+
+
+def optimistic_lower(opt, lo: np.ndarray, hi: np.ndarray, maybe: np.ndarray, precision: Precision) -> np.ndarray | None:
+    """A lower bound guessed just under the upper one and verified inductive (optimistic value
+    iteration, Hartmanns & Kaminski 2020, turned to the lower side): ``w = hi - delta`` (half the
+    precision) on a region R of ``maybe`` states, ``lo`` elsewhere; the reacher plays its locally
+    optimal strategy tau at ``w``; R shrinks to the states where every option of the free MDP
+    satisfies ``q_o(w) >= w(s)`` and every answer leaves R with positive probability (then
+    surely, eventually), and the rest is the rounding shift of :func:`_certified`. Sound: under
+    tau, ``w(X_n)`` is a submartingale until the play leaves R, which it does almost surely,
+    where ``w <= lo <= value``; so tau, then an ε-optimal continuation, ensures ``w``.
+
+    Why: where the reacher has no optimal strategy (hide-or-run, whose value is a double root of
+    the Bellman equation), value iteration's lower bound closes only like 1/k and a strategy
+    locally optimal *at the value* hides for ever; at ``value - delta`` it runs with probability
+    of the order of delta, which is exactly an ε-optimal stationary strategy."""
+    delta = 0.5 * precision.precision * (hi if precision.relative else 1.0)
+    w = np.where(maybe, np.maximum(lo, hi - delta), lo)
+    region = maybe & (w > lo)
+    if not region.any():
+        return None
+    mdp = free_side(opt, strategy(opt, w, "reacher"))
+    while True:
+        short = mdp.matrix @ w < w[mdp.option_state] - INTERNAL_ROUNDING
+        falls = np.zeros(len(w), bool)
+        falls[mdp.option_state[short]] = True
+        keep = _attractor(mdp, ~region, region & ~falls)
+        if np.array_equal(keep, region):
+            break
+        region = keep
+        w = np.where(region, w, lo)
+        if not region.any():
+            return None
+    return _certified(mdp, w, region, above=False)
 
 
 def _certified(mdp: FreeSide, y: np.ndarray, region: np.ndarray, above: bool,
