@@ -148,20 +148,25 @@ def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
     def certify(lo, hi):
         if concurrent:
             hi = np.minimum(hi, step(upper_opt, hi, True))
-        # upper certificates at both bounds; the lower one at the lower bound only, improving the
+        # upper certificates at both bounds; the lower ones at the lower bound only, improving the
         # reacher's strategy kept in `memo`: a fresh greedy reacher at the upper bound rarely does
-        # better and cost most of a round (grid crossing 4 x 4: 4.0 s -> 1.0 s, same interval)
+        # better and cost most of a round (grid crossing 4 x 4: 4.0 s -> 1.0 s, same interval).
+        # The optimistic one first: a few sparse products where the policy iteration of
+        # lower_certificate solves a chain per round (10 x 10 grid: 27 of the 34 s)
         for x in (lo, hi):
             u = upper_certificate(opt, x, maybe, yes)
             if u is not None:
                 hi = np.minimum(hi, u)
-            w = lower_certificate(opt, x, maybe, yes, memo) if x is lo else None
+            if precision.met(lo[focus], hi[focus]):
+                return lo, hi
+        for lower in (lambda: optimistic_lower(opt, lo, hi, maybe, precision),
+                      lambda: lower_certificate(opt, lo, maybe, yes, memo)):
+            w = lower()
             if w is not None:
                 lo = np.maximum(lo, w)
             if precision.met(lo[focus], hi[focus]):
-                return lo, hi
-        w = optimistic_lower(opt, lo, hi, maybe, precision)
-        return (lo if w is None else np.maximum(lo, w)), hi
+                break
+        return lo, hi
     return _close(lo, hi, focus, precision, max_iters, sweep, certify, "the bounds", "); try a larger --precision")
 
 
