@@ -51,6 +51,9 @@ FIRST_SWEEPS = 16
 MAX_ROUNDS = 40
 #: Policy-iteration rounds per certificate (each one linear solve).
 PI_ROUNDS = 64
+#: Rounds in which the optimistic lower certificate may shrink its region (each an attractor):
+#: a region that peels layer by layer is given up, not followed across the whole game.
+SHRINK_ROUNDS = 16
 
 
 @dataclass(frozen=True)
@@ -476,18 +479,18 @@ def optimistic_lower(opt, lo: np.ndarray, hi: np.ndarray, maybe: np.ndarray, pre
     if not region.any():
         return None
     mdp = free_side(opt, strategy(opt, w, "reacher"))
-    while True:
+    for _ in range(SHRINK_ROUNDS):
         short = mdp.matrix @ w < w[mdp.option_state] - INTERNAL_ROUNDING
         falls = np.zeros(len(w), bool)
         falls[mdp.option_state[short]] = True
         keep = _attractor(mdp, ~region, region & ~falls)
         if np.array_equal(keep, region):
-            break
+            return _certified(mdp, w, region, above=False)
         region = keep
         w = np.where(region, w, lo)
         if not region.any():
             return None
-    return _certified(mdp, w, region, above=False)
+    return None
 
 
 def _certified(mdp: FreeSide, y: np.ndarray, region: np.ndarray, above: bool,
