@@ -405,9 +405,10 @@ def test_a_state_without_an_optimal_strategy_closes_by_the_optimistic_lower_boun
 
 def test_the_optimistic_lower_bound_is_limited_by_rounding():
     """Verifying 1/2 - d needs a margin of 2 d^2 per step against rounding amplified by the 1/d
-    steps spent hiding: below about 3e-8 the margin drowns and the property is unsupported,
-    with the interval it reached (not value iteration's 5e-4), never a wrong answer."""
+    steps spent hiding: below about 3e-8 the margin drowns, the optimistic bound does not close
+    (and is not kept), and the property is unsupported with value iteration's interval after its
+    1,000 sweeps (about 1/2000), never a wrong answer."""
     result = _hut(1e-8)
-    found = re.search(r"widest interval ([0-9.e-]+)", result.unsupported or "")
+    found = re.search(r"did not close .*widest interval ([0-9.e-]+)", result.unsupported or "")
     assert result.value is None and found, result.unsupported
-    assert 1e-8 < float(found[1]) < 1e-7
+    assert float(found[1]) > 1e-4

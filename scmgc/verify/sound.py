@@ -155,24 +155,21 @@ def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
         # reacher's strategy kept in `memo`: a fresh greedy reacher at the upper bound rarely does
         # better and cost most of a round (grid crossing 4 x 4: 4.0 s -> 1.0 s, same interval).
         # The optimistic one first: a few sparse products where the policy iteration of
-        # lower_certificate solves a chain per round (10 x 10 grid: 27 of the 34 s); that one
-        # still starts from the iterate, not from the optimistic guess: greedy strategies at
-        # values that close to the value hide for ever (12 x 12 grid: 12 -> 63 s CPU)
+        # lower_certificate solves a chain per round (10 x 10 grid: 27 of the 34 s). It is kept
+        # only when it closes the bounds: a lower bound raised to within precision/2 of the upper
+        # one makes the greedy strategies of lower_certificate (and those it carries over) hide
+        # for ever (12 x 12 grid: 12 -> 63 s CPU; 18 x 18: minutes instead of one)
         for x in (lo, hi):
             u = upper_certificate(opt, x, maybe, yes)
             if u is not None:
                 hi = np.minimum(hi, u)
             if precision.met(lo[focus], hi[focus]):
                 return lo, hi
-        iterate = lo
-        for lower in (lambda: optimistic_lower(opt, iterate, hi, maybe, precision),
-                      lambda: lower_certificate(opt, iterate, maybe, yes, memo)):
-            w = lower()
-            if w is not None:
-                lo = np.maximum(lo, w)
-            if precision.met(lo[focus], hi[focus]):
-                break
-        return lo, hi
+        w = optimistic_lower(opt, lo, hi, maybe, precision)
+        if w is not None and precision.met(np.maximum(lo, w)[focus], hi[focus]):
+            return np.maximum(lo, w), hi
+        w = lower_certificate(opt, lo, maybe, yes, memo)
+        return (lo if w is None else np.maximum(lo, w)), hi
     return _close(lo, hi, focus, precision, max_iters, sweep, certify, "the bounds", "); try a larger --precision")
 
 
