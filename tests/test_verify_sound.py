@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from dataclasses import replace
 from fractions import Fraction
 from pathlib import Path
@@ -63,6 +64,11 @@ CASES = [
     ("csg/stay_or_gamble.prism", {"can_stay": "true"}, '<<p2>> Pmin=? [ F "won" ]', 2 - ROOT2),
     ("csg/stay_or_gamble.prism", {"can_stay": "true"}, '<<p2>> Pmax=? [ G !"won" ]', ROOT2 - 1),
     ("csg/stay_or_gamble.prism", {"can_stay": "true"}, '<<p1>> Pmax=? [ F<=1 "won" ]', 1 / 2),
+    # csg: the road (9/10) beats the icy hut (value 1/2, no optimal strategy, iteration closes
+    # like 1/(2k)): only the initial state's bounds must meet, the hut's never do
+    ("csg/icy_hide_or_run.prism", {}, '<<p1>> Pmax=? [ F "home" ]', 9 / 10),
+    ("csg/icy_hide_or_run.prism", {}, '<<p2>> Pmin=? [ F "home" ]', 9 / 10),
+    ("csg/icy_hide_or_run.prism", {}, '<<p2>> Pmax=? [ G !"home" ]', 1 / 10),
     # csg: hide-or-run, the value 1 is limit-sure only; F<=k is k/(k+1)
     ("csg/hide_or_run.prism", {}, '<<p1>> Pmax=? [ F "home" ]', 1.0),
     ("csg/hide_or_run.prism", {}, '<<p1>> Pmax=? [ F<=4 "home" ]', 4 / 5),
@@ -359,3 +365,65 @@ def test_plain_check_warns_when_its_digits_are_not_guaranteed():
     mdp = _cli(FIXTURES / "mdp" / "end_component.prism", "--pf", 'Pmax=? [ F "win" ]', "--json")
     assert mdp.exit_code == 0, mdp.output
     assert "warning" not in json.loads(mdp.output)["properties"][0]
+
+
+def test_bounds_hold_outside_the_initial_states_where_they_need_not_meet():
+    """The icy hut (value 1/2) is not read by the property asked at the start: its bounds stay
+    apart, and still contain its value."""
+    game, _, _ = models.load_for_check(FIXTURES / "csg" / "icy_hide_or_run.prism", None, {})
+    g = explore(game)
+    formula = parse_properties('<<p1>> Pmax=? [ F "home" ]', game)[0].formula
+    evaluator = Evaluator(g, sound=Precision(PRECISION))
+    assert evaluator.value(formula) == pytest.approx(0.9, abs=PRECISION)
+    lo, hi = evaluator._intervals[formula]
+    hut = int(np.flatnonzero(g.states[:, list(g.variables).index("s")] == 1)[0])
+    assert lo[hut] <= 0.5 <= hi[hut]
+    assert hi[hut] - lo[hut] > 1e-3
+
+
+def _hut(precision: float):
+    """``<<p1>> Pmax [F "home"]`` from the icy hut, at most 1,000 sweeps (value iteration's own
+    lower bound is then 1/2 - 1/2000: what closes is the optimistic lower certificate)."""
+    from scmgc.verify.solve_mdp import Convergence
+
+    game, _, _ = models.load_for_check(FIXTURES / "csg" / "icy_hide_or_run.prism", None, {"start": "1"})
+    prop = parse_properties('<<p1>> Pmax=? [ F "home" ]', game)
+    return check_explored(explore(game), prop, Convergence(max_iters=1000), sound=Precision(precision))[0]
+
+
+@pytest.mark.parametrize("precision", [1e-4, 1e-6, 1e-7])
+def test_a_state_without_an_optimal_strategy_closes_by_the_optimistic_lower_bound(precision):
+    """The value 1/2 is a double root: value iteration gains like 1/(2k), the locally optimal
+    strategy at 1/2 hides for ever; the one at 1/2 - precision/2 runs with probability ~precision
+    and is verified to ensure that much (sound.optimistic_lower)."""
+    result = _hut(precision)
+    assert result.unsupported is None, result.unsupported
+    lo, hi = result.interval
+    assert lo <= 0.5 <= hi and hi - lo <= precision
+    assert lo == pytest.approx(0.5 - precision / 2, rel=1e-9)
+
+
+def test_the_optimistic_lower_bound_is_limited_by_rounding():
+    """Verifying 1/2 - d needs a margin of 2 d^2 per step against rounding amplified by the 1/d
+    steps spent hiding: below about 3e-8 the margin drowns, the optimistic bound does not close
+    (and is not kept), and the property is unsupported with value iteration's interval after its
+    1,000 sweeps (about 1/2000), never a wrong answer."""
+    result = _hut(1e-8)
+    found = re.search(r"did not close .*widest interval ([0-9.e-]+)", result.unsupported or "")
+    assert result.value is None and found, result.unsupported
+    assert float(found[1]) > 1e-4
+
+
+def test_an_operator_answered_at_the_start_is_bounded_everywhere_when_a_filter_reads_it_later():
+    """The first property needs the precision at the start only, so the icy hut's bounds stay
+    apart; the filter that reads the same operator in the hut afterwards must get bounds that meet
+    there too, not the first property's (value 1/2, within the precision, or unsupported)."""
+    from scmgc.verify.solve_mdp import Convergence
+
+    game, _, _ = models.load_for_check(FIXTURES / "csg" / "icy_hide_or_run.prism", None, {})
+    props = parse_properties('<<p1>> Pmax=? [ F "home" ]\nfilter(max, <<p1>> Pmax=? [ F "home" ], s=1)', game)
+    start, hut = check_explored(explore(game), props, Convergence(max_iters=1000), sound=Precision(1e-6))
+    assert start.interval[0] <= 0.9 <= start.interval[1]
+    assert hut.unsupported is None, hut.unsupported
+    lo, hi = hut.interval
+    assert lo <= 0.5 <= hi and hi - lo <= 1e-6, (lo, hi)

@@ -28,12 +28,12 @@ interval is guaranteed up to the rounding of the sums and of the sparse solves (
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 
+from scmgc.verify.block_solve import solve_transient
 from scmgc.verify.errors import Unsupported
 from scmgc.verify.solve_csg import Concurrent
 
@@ -51,6 +51,9 @@ FIRST_SWEEPS = 16
 MAX_ROUNDS = 40
 #: Policy-iteration rounds per certificate (each one linear solve).
 PI_ROUNDS = 64
+#: Rounds in which the optimistic lower certificate may shrink its region (each an attractor):
+#: a region that peels layer by layer is given up, not followed across the whole game.
+SHRINK_ROUNDS = 16
 
 
 @dataclass(frozen=True)
@@ -116,14 +119,18 @@ class FreeSide:
 
 
 def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
-                max_iters: int = 100_000) -> tuple[np.ndarray, np.ndarray]:
+                max_iters: int = 100_000, relevant: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper bounds of the reachability probability (the side maximising it in ``opt``
-    reaches ``yes``, the value-1 states; ``no`` are the value-0 states), within ``precision``."""
+    reaches ``yes``, the value-1 states; ``no`` are the value-0 states), within ``precision`` on
+    the ``relevant`` states (None: all). The bounds hold in every state; only their width is
+    not asked for outside ``relevant`` (a top-level query reads its initial states only, and on
+    the grid crossing 8 x 8 states it never reads converge like 1/k, docs/verification.md)."""
     g = opt.game
     maybe = ~(yes | no)
+    focus = maybe if relevant is None else maybe & relevant
     lo = yes.astype(float)
     hi = np.where(no, 0.0, 1.0)
-    if not maybe.any():
+    if not focus.any():
         return lo, hi
     P = g.matrix
     concurrent = isinstance(opt, Concurrent)
@@ -144,47 +151,54 @@ def sound_until(opt, yes: np.ndarray, no: np.ndarray, precision: Precision,
     def certify(lo, hi):
         if concurrent:
             hi = np.minimum(hi, step(upper_opt, hi, True))
-        # upper certificates at both bounds; the lower one at the lower bound only, improving the
+        # upper certificates at both bounds; the lower ones at the lower bound only, improving the
         # reacher's strategy kept in `memo`: a fresh greedy reacher at the upper bound rarely does
-        # better and cost most of a round (grid crossing 4 x 4: 4.0 s -> 1.0 s, same interval)
+        # better and cost most of a round (grid crossing 4 x 4: 4.0 s -> 1.0 s, same interval).
+        # The optimistic one first: a few sparse products where the policy iteration of
+        # lower_certificate solves a chain per round (10 x 10 grid: 27 of the 34 s). It is kept
+        # only when it closes the bounds: a lower bound raised to within precision/2 of the upper
+        # one makes the greedy strategies of lower_certificate (and those it carries over) hide
+        # for ever (12 x 12 grid: 12 -> 63 s CPU; 18 x 18: minutes instead of one)
         for x in (lo, hi):
             u = upper_certificate(opt, x, maybe, yes)
             if u is not None:
                 hi = np.minimum(hi, u)
-            w = lower_certificate(opt, x, maybe, yes, memo) if x is lo else None
-            if w is not None:
-                lo = np.maximum(lo, w)
-            if precision.met(lo[maybe], hi[maybe]):
-                break
-        return lo, hi
-    return _close(lo, hi, maybe, precision, max_iters, sweep, certify, "the bounds", "); try a larger --precision")
+            if precision.met(lo[focus], hi[focus]):
+                return lo, hi
+        w = optimistic_lower(opt, lo, hi, maybe, precision)
+        if w is not None and precision.met(np.maximum(lo, w)[focus], hi[focus]):
+            return np.maximum(lo, w), hi
+        w = lower_certificate(opt, lo, maybe, yes, memo)
+        return (lo if w is None else np.maximum(lo, w)), hi
+    return _close(lo, hi, focus, precision, max_iters, sweep, certify, "the bounds", "); try a larger --precision")
 
 
-def _close(lo, hi, maybe: np.ndarray, precision: Precision, max_iters: int, sweep, certify, what: str,
+def _close(lo, hi, focus: np.ndarray, precision: Precision, max_iters: int, sweep, certify, what: str,
            advice: str) -> tuple[np.ndarray, np.ndarray]:
     """Rounds of interval-iteration ``sweep`` s (16, then doubling) each followed by ``certify``,
-    until the bounds meet: (lo, hi); Unsupported, naming ``what`` did not close (the widest interval,
+    until the bounds meet on the states ``focus``: (lo, hi); Unsupported, naming ``what`` did not close (the widest interval,
     then ``advice``), when ``max_iters`` or the rounds ran out."""
     sweeps, done = FIRST_SWEEPS, 0
     for _ in range(MAX_ROUNDS):
         for _ in range(sweeps):
             done += 1
             lo, hi = sweep(lo, hi)
-            if precision.met(lo[maybe], hi[maybe]):
+            if precision.met(lo[focus], hi[focus]):
                 return _ordered(lo, hi)
         lo, hi = certify(lo, hi)
-        if precision.met(lo[maybe], hi[maybe]):
+        if precision.met(lo[focus], hi[focus]):
             return _ordered(lo, hi)
         if done >= max_iters:
             break
         sweeps = min(2 * sweeps, max(1, max_iters - done))
-    worst = float((hi - lo)[maybe].max())
+    worst = float((hi - lo)[focus].max())
     raise Unsupported(f"--sound: {what} did not close to {precision.describe()} in {done} sweeps "
                       f"(widest interval {worst:.3g}{advice}")
 
 
 def sound_reach_reward(opt, choice_reward: np.ndarray, target: np.ndarray, infinite: np.ndarray,
-                       precision: Precision, max_iters: int = 100_000) -> tuple[np.ndarray, np.ndarray]:
+                       precision: Precision, max_iters: int = 100_000,
+                       relevant: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Bounds of ``R[F target]`` (non-negative rewards; ``infinite``: the states of infinite value,
     where the reward-minimising side cannot reach the target almost surely). Lower: interval
     iteration from 0 (below the least fixed point, which is below the value). Upper: the
@@ -192,7 +206,8 @@ def sound_reach_reward(opt, choice_reward: np.ndarray, target: np.ndarray, infin
     iteration where every answer reaches the target (the attractor of the fixed strategy's MDP: a
     unique fixed point there), certified a pre-fixed point; the minimiser's strategy is improved
     where the game's operator promises less. States the fixed strategy does not bring home stay
-    at +infinity in the upper bound until a better strategy does."""
+    at +infinity in the upper bound until a better strategy does. ``relevant``: as in
+    :func:`sound_until`."""
     g = opt.game
     P = g.matrix
     pattern = sp.csr_matrix((np.ones(g.n_transitions), g.targets, g.trans_offsets), shape=(g.n_choices, g.n_states))
@@ -217,7 +232,8 @@ def sound_reach_reward(opt, choice_reward: np.ndarray, target: np.ndarray, infin
     def certify(lo, hi):
         u = _reward_upper(opt, lo, maybe, target, choice_reward)
         return lo, hi if u is None else np.minimum(hi, u)
-    return _close(lo, hi, maybe, precision, max_iters, sweep, certify, "the bounds of the reward",
+    focus = maybe if relevant is None else maybe & relevant
+    return _close(lo, hi, focus, precision, max_iters, sweep, certify, "the bounds of the reward",
                   "; a side idling in zero-reward cycles keeps the lower bound low)")
 
 
@@ -440,6 +456,40 @@ def lower_certificate(opt, x: np.ndarray, maybe: np.ndarray, yes: np.ndarray,
     return best
 
 
+def optimistic_lower(opt, lo: np.ndarray, hi: np.ndarray, maybe: np.ndarray, precision: Precision) -> np.ndarray | None:
+    """A lower bound guessed just under the upper one and verified inductive (optimistic value
+    iteration, Hartmanns & Kaminski 2020, turned to the lower side): ``w = hi - delta`` (half the
+    precision) on a region R of ``maybe`` states, ``lo`` elsewhere; the reacher plays its locally
+    optimal strategy tau at ``w``; R shrinks to the states where every option of the free MDP
+    satisfies ``q_o(w) >= w(s)`` and every answer leaves R with positive probability (then
+    surely, eventually), and the rest is the rounding shift of :func:`_certified`. Sound: under
+    tau, ``w(X_n)`` is a submartingale until the play leaves R, which it does almost surely,
+    where ``w <= lo <= value``; so tau, then an ε-optimal continuation, ensures ``w``.
+
+    Why: where the reacher has no optimal strategy (hide-or-run, whose value is a double root of
+    the Bellman equation), value iteration's lower bound closes only like 1/k and a strategy
+    locally optimal *at the value* hides for ever; at ``value - delta`` it runs with probability
+    of the order of delta, which is exactly an ε-optimal stationary strategy."""
+    delta = 0.5 * precision.precision * (hi if precision.relative else 1.0)
+    w = np.where(maybe, np.maximum(lo, hi - delta), lo)
+    region = maybe & (w > lo)
+    if not region.any():
+        return None
+    mdp = free_side(opt, strategy(opt, w, "reacher"))
+    for _ in range(SHRINK_ROUNDS):
+        short = mdp.matrix @ w < w[mdp.option_state] - INTERNAL_ROUNDING
+        falls = np.zeros(len(w), bool)
+        falls[mdp.option_state[short]] = True
+        keep = _attractor(mdp, ~region, region & ~falls)
+        if np.array_equal(keep, region):
+            return _certified(mdp, w, region, above=False)
+        region = keep
+        w = np.where(region, w, lo)
+        if not region.any():
+            return None
+    return None
+
+
 def _certified(mdp: FreeSide, y: np.ndarray, region: np.ndarray, above: bool,
                reward: np.ndarray | None = None) -> np.ndarray | None:
     """``y`` shifted by a constant on ``region`` until every option of the free MDP confirms it:
@@ -515,8 +565,9 @@ def chain_values(rows: sp.csr_matrix, region: np.ndarray, boundary: np.ndarray,
     """Reachability values of a Markov chain: ``rows`` (one per ``region`` state, over all states)
     leading out of ``region`` to ``boundary`` values; region states that cannot leave get 0. With
     ``reward`` (one per region state) the expected total reward until leaving instead (None if
-    some state cannot leave). The sparse LU solution is refined twice (residuals to rounding:
-    the certificates check them)."""
+    some state cannot leave). Solved block by block in topological order
+    (:func:`~scmgc.verify.block_solve.solve_transient`), each block's LU solution refined twice
+    (residuals to rounding: the certificates check them)."""
     idx = np.flatnonzero(region)
     rows = sp.csr_matrix(rows)
     inner, outer = rows[:, idx], rows[:, ~region]
@@ -533,20 +584,9 @@ def chain_values(rows: sp.csr_matrix, region: np.ndarray, boundary: np.ndarray,
     live = np.flatnonzero(leaves)
     if not len(live):
         return y
-    import scipy.sparse.linalg as spla  # here: it imports scipy.linalg, a tenth of a second at start-up
-
-    A = (sp.identity(len(live), format="csc") - inner[live][:, live]).tocsc()
     b = outer[live] @ boundary[~region] + (0.0 if reward is None else reward[live])
-    try:
-        with np.errstate(all="ignore"), warnings.catch_warnings():
-            warnings.simplefilter("ignore", spla.MatrixRankWarning)
-            lu = spla.splu(A)
-            sol = lu.solve(b)
-            for _ in range(2):
-                sol = sol + lu.solve(b - A @ sol)
-    except (RuntimeError, ValueError):
-        return None
-    if not np.isfinite(sol).all():
+    sol = solve_transient(inner[live][:, live], b)
+    if sol is None:
         return None
     y[idx[live]] = np.clip(sol, 0.0, 1.0 if reward is None else np.inf)
     return y
