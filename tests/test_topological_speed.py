@@ -5,20 +5,14 @@ exactly, on random graphs shallow and deep, with and without cycles."""
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from scmgc.verify import topological
 
 
 def plain_blocks(P: sp.csr_matrix, choice_state: np.ndarray, free: np.ndarray) -> list[np.ndarray]:
-    """The blocks as computed before the condensation matrix and the peeled levels."""
-    n = len(free)
-    src = np.repeat(choice_state, np.diff(P.indptr))
-    tgt = P.indices
-    keep = free[src] & free[tgt] & (src != tgt)
-    src, tgt = src[keep], tgt[keep]
-    graph = sp.csr_matrix((np.ones(len(src), np.int8), (src, tgt)), shape=(n, n))
-    _, comp = connected_components(graph, directed=True, connection="strong")
+    """The blocks as computed before the condensation matrix and the peeled levels (from the
+    same components: what changed is how pairs and levels are found)."""
+    src, tgt, comp = topological.strong_components(P, choice_state, free)
     cu, cv = comp[src], comp[tgt]
     cross = cu != cv
     if (cu[cross] < cv[cross]).any():

@@ -36,15 +36,7 @@ def blocks(P: sp.csr_matrix, choice_state: np.ndarray, free: np.ndarray) -> list
     >>> [b.tolist() for b in blocks(P, np.arange(3), np.ones(3, bool))]
     [[0, 1], [2]]
     """
-    n = len(free)
-    src = np.repeat(choice_state, np.diff(P.indptr))
-    tgt = P.indices
-    keep = free[src] & free[tgt] & (src != tgt)
-    src, tgt = src[keep], tgt[keep]
-    graph = sp.csr_matrix((np.ones(len(src), np.int8), (src, tgt)), shape=(n, n))
-    from scipy.sparse.csgraph import connected_components  # here: csgraph imports scipy.linalg (start-up)
-
-    _, comp = connected_components(graph, directed=True, connection="strong")
+    src, tgt, comp = strong_components(P, choice_state, free)
     cu, cv = comp[src], comp[tgt]
     cross = cu != cv
     if (cu[cross] < cv[cross]).any():  # not a reverse topological order: no decomposition
@@ -61,6 +53,21 @@ def blocks(P: sp.csr_matrix, choice_state: np.ndarray, free: np.ndarray) -> list
     order = order[np.argsort(level[comp[order]], kind="stable")]
     ends = np.append(np.flatnonzero(np.diff(level[comp[order]])) + 1, len(order))  # where each level ends
     return [np.sort(part) for part in np.split(order, _cuts(ends, max(1, len(order) // MAX_BLOCKS)))]
+
+
+def strong_components(P: sp.csr_matrix, choice_state: np.ndarray, free: np.ndarray):
+    """The edges between distinct ``free`` states (sources, targets) and every state's strongly
+    connected component label (scipy numbers them in reverse topological order where it can)."""
+    n = len(free)
+    src = np.repeat(choice_state, np.diff(P.indptr))
+    tgt = P.indices
+    keep = free[src] & free[tgt] & (src != tgt)
+    src, tgt = src[keep], tgt[keep]
+    graph = sp.csr_matrix((np.ones(len(src), np.int8), (src, tgt)), shape=(n, n))
+    from scipy.sparse.csgraph import connected_components  # here: csgraph imports scipy.linalg (start-up)
+
+    _, comp = connected_components(graph, directed=True, connection="strong")
+    return src, tgt, comp
 
 
 def _cuts(ends: np.ndarray, least: int) -> np.ndarray:
