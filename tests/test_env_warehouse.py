@@ -123,6 +123,49 @@ def test_absolute_kinematics_follows_the_lowering():
     assert info["action_mask"][0].tolist() == [1, 0, 1, 0, 0, 1]
 
 
+# What the paper's robots see of shelves: (robot, (x, y), carrying: a requested shelf, one never
+# requested (rack (2, 8)) or none) -> (has_shelf, shelf_requested) of r1's cell, as r1 and as r2
+# beside it at (x + 1, y). rware's shelves move with the robots carrying them, so its sensors
+# show a carried shelf in its robot's cell; the paper's racks stay, and before this a loaded r1
+# in a corridor saw (0, 0) whatever it carried.
+CARRIED_SHELF_CASES = [
+    ("a requested shelf, in a corridor", (3, 5), "requested", (1, 1)),
+    ("a shelf never requested, in a corridor", (3, 5), "unrequested", (1, 0)),
+    ("a requested shelf, on a goal", (4, 10), "requested", (1, 1)),
+    ("nothing, in a corridor", (3, 5), None, (0, 0)),
+    ("nothing, on a requested shelf's rack", (1, 1), None, (1, 1)),
+    ("nothing, on a rack never requested", (2, 8), None, (1, 0)),
+]
+OWN_CELL, LEFT_CELL = 4, 3  # sensor cells of the 3x3 square, row by row
+
+
+def shelf_bits(obs, cell: int) -> tuple[int, int]:
+    """(has_shelf, shelf_requested) of a sensor cell in a flattened observation."""
+    at = 8 + 7 * cell
+    return int(obs[at + 5]), int(obs[at + 6])
+
+
+@pytest.mark.parametrize("name, cell, carrying, expected", CARRIED_SHELF_CASES, ids=[c[0] for c in CARRIED_SHELF_CASES])
+def test_a_carried_shelf_is_seen_in_its_robots_cell(name, cell, carrying, expected):
+    env = make_warehouse_env(PAPER)
+    env.reset(seed=0)
+    snap = env.snapshot()
+    shelf = {"requested": snap["requests"][0], "unrequested": snap["shelves"].index([2, 8]), None: None}[carrying]
+    assert shelf is None or (shelf in snap["requests"]) == (carrying == "requested")
+    x, y = cell
+    snap["robots"]["r1"].update(x=x, y=y, carrying=shelf)
+    snap["robots"]["r2"].update(x=x + 1, y=y, carrying=None)
+    obs, _ = env.reset(options={"state": snap})
+    assert shelf_bits(obs[0], OWN_CELL) == expected  # r1 itself
+    assert shelf_bits(obs[1], LEFT_CELL) == expected  # r2 beside it
+    as_dict = make_warehouse_env(PAPER, observation="dict")
+    seen, _ = as_dict.reset(options={"state": snap})
+    assert (int(seen[0]["sensors"]["has_shelf"][OWN_CELL]), int(seen[0]["sensors"]["shelf_requested"][OWN_CELL])) == expected
+    as_image = make_warehouse_env(PAPER, observation="image")
+    layers, _ = as_image.reset(options={"state": snap})
+    assert (int(layers[0][0, 1, 1]), int(layers[0][1, 1, 1])) == expected  # shelves, requests layers; centre
+
+
 # --- snapshots ------------------------------------------------------------------------------------------
 
 

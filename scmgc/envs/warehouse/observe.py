@@ -84,6 +84,7 @@ class Observer:
 
     def observe(self, s: State, agents: np.ndarray, shelves: np.ndarray):
         """Observations of every robot of every copy: an array (B, n, ...) or a dict of them."""
+        shelves = self._seen_shelves(s, shelves)
         if self.kind == "image":
             return self._image(s, agents, shelves)
         B, n = s.pos.shape
@@ -119,11 +120,28 @@ class Observer:
         self_part[..., 7] = on_highway
         return np.concatenate([self_part, LOOKS.take(code, axis=0).reshape(B, n, -1)], axis=2)
 
+    def _seen_shelves(self, s: State, shelves: np.ndarray) -> np.ndarray:
+        """The shelf grid the sensors read. rware's shelves move with the robots that carry them,
+        so its sensors see a carried shelf, requested or not, in its robot's cell; under absolute
+        kinematics the racks stay (the lowering's reading), so the carried shelf is put in its
+        robot's cell here. Without it a loaded robot cannot tell a shelf that can be delivered from
+        one that is never requested (docs/learning-diagnosis.md, "SCPO: why the seeds split")."""
+        carrying = s.carry >= 0
+        if self.t.kinematics != "absolute" or not carrying.any():
+            return shelves
+        seen = shelves.copy()
+        b, i = np.nonzero(carrying)
+        seen[b, self.t.padded[s.pos[b, i]]] = s.carry[b, i] + 1
+        return seen
+
     def _image(self, s: State, agents: np.ndarray, shelves: np.ndarray) -> np.ndarray:
         B = len(s.pos)
         rows = np.arange(B)[:, None]
         requests = np.zeros_like(shelves, dtype=np.float32)
         requests[rows, self.t.padded[np.take_along_axis(s.shelf_pos, s.requests, axis=1)]] = 1
+        if self.t.kinematics == "absolute":  # a carried requested shelf in its robot's cell (_seen_shelves)
+            b, i = np.nonzero((s.carry[..., None] == s.requests[:, None, :]).any(axis=-1))
+            requests[b, self.t.padded[s.pos[b, i]]] = 1
         layers = np.stack([shelves > 0, requests > 0, agents > 0, np.broadcast_to(self.goal_layer > 0, shelves.shape),
                            self.inside & (agents == 0)], axis=1).astype(np.float32)  # (B, L, padded)
         win = self.t.padded[s.pos][..., None] + self.rotated[s.heading]  # (B, n, cells)
