@@ -92,6 +92,9 @@ class RunMeta:
     command: tuple[str, ...] = ()
     #: The shield the run trained with (None: unshielded, or a run from before it was recorded).
     shield_used: "ShieldUsed | None" = None
+    #: The warehouse env's observation version the run trained on (``OBSERVATION_VERSION`` of
+    #: scmgc/envs/warehouse/observe.py; 1 for runs from before it was recorded).
+    observation: int = 1
 
     @property
     def path(self) -> Path:
@@ -113,7 +116,7 @@ class RunMeta:
     def provenance(self) -> dict[str, Any]:
         """The fields that say where the run came from, as :func:`write_run` takes them."""
         return {"spec_files": self.spec_files, "versions": self.versions, "command": self.command,
-                "shield_used": self.shield_used}
+                "shield_used": self.shield_used, "observation": self.observation}
 
 
 @dataclass(frozen=True)
@@ -157,8 +160,10 @@ def _shield_used(path: Path, value: Any) -> ShieldUsed | None:
 
 def write_run(folder: Path, spec: str, algo: str, env: str, seed: int, config: Mapping[str, Any],
               spec_files=(), versions: Mapping[str, str] | None = None, command=(),
-              shield_used: ShieldUsed | None = None) -> Path:
+              shield_used: ShieldUsed | None = None, observation: int | None = None) -> Path:
     data: dict[str, Any] = {"spec": str(spec), "algo": algo, "env": env, "seed": seed, "config": dict(config)}
+    if observation is not None:
+        data["observation"] = observation
     if shield_used is not None:
         data["shield"] = shield_used.to_json()
     if spec_files:
@@ -199,13 +204,24 @@ def read_run(folder: Path) -> RunMeta:
         raise _bad(path, f"field `seed` is {_shown(seed)}, not an integer from 0 to 2**63 - 1")
     return RunMeta(folder, data["spec"], data["algo"], data["env"], seed, data["config"],
                    _spec_files(path, data.get("spec_files")), _versions(path, data.get("versions")),
-                   _command(path, data.get("command")), _shield_used(path, data.get("shield")))
+                   _command(path, data.get("command")), _shield_used(path, data.get("shield")),
+                   _observation(path, data.get("observation")))
+
+
+def _observation(path: Path, value: Any) -> int:
+    """``observation``: absent (a run from before it was recorded: version 1), or a version number;
+    whether it fits today's env is :mod:`scmgc.train.run_observation`'s question."""
+    if value is None:
+        return 1
+    if not _is_int(value) or not 1 <= value <= MAX_OBSERVATION:
+        raise _bad(path, f"field `observation` is {_shown(value)}, not an observation version (an integer from 1)")
+    return value
 
 
 #: A file of the run's spec copy: ``spec/`` then folder names and a file name, none `.` or `..`.
 SPEC_FILE = re.compile(r"spec(/(?!\.\.?(/|$))[^/\\\x00-\x1f]{1,255}){1,32}")
 SHA256 = re.compile(r"[0-9a-f]{64}")
-MAX_SPEC_FILES, MAX_COMMAND_WORDS, MAX_WORD = 1000, 10_000, 100_000
+MAX_SPEC_FILES, MAX_COMMAND_WORDS, MAX_WORD, MAX_OBSERVATION = 1000, 10_000, 100_000, 1000
 
 
 def _spec_files(path: Path, value: Any) -> tuple[tuple[str, str], ...]:

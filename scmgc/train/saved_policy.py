@@ -15,7 +15,7 @@ from pathlib import Path
 import torch
 
 from scmgc.ir.game import Game
-from scmgc.train import registry, run_folder, run_spec
+from scmgc.train import registry, run_folder, run_observation, run_spec
 from scmgc.train.config_classes import CommonConfig
 from scmgc.train.policy import ObsEncoder
 from scmgc.train.protocol import JointPolicy
@@ -51,6 +51,7 @@ def load_policy(run: Path, updates: int | None = None, meta: run_folder.RunMeta 
     choice = run_spec.spec_of_run(meta)
     ckpt = run_folder.read_checkpoint(run, updates)
     spec = choice.loaded()
+    run_observation.check_observation(meta, spec)
     game = training_game(spec)
     costs = cost_info(game, dict(cfg.cost_limit))
     env = make_env(spec, meta.env, 1, model_type=game.model_type, max_steps=cfg.max_steps)

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from scmgc.diagnostics import SpecError
-from scmgc.train import diagnostics, evaluation, registry, run_folder, run_spec
+from scmgc.train import diagnostics, evaluation, registry, run_folder, run_observation, run_spec
 from scmgc.train.collector import Collector, CostInfo, build_env, check_episodes, cost_info, training_game
 from scmgc.train.episode_window import EpisodeWindow
 from scmgc.train.config import CommonConfig, render_yaml, to_plain
@@ -151,7 +151,8 @@ class Trainer:
         run.mkdir(parents=True)
         spec_files = run_spec.copy_spec(run, source)
         run_folder.write_run(run, str(Path(spec).resolve()), algo, env_kind, seed, to_plain(cfg), spec_files,
-                             versions(), command or [Path(sys.argv[0]).name, *sys.argv[1:]], used)
+                             versions(), command or [Path(sys.argv[0]).name, *sys.argv[1:]], used,
+                             run_observation.current() if env_kind == "warehouse" else None)
         run_folder.write_config_yaml(run, render_yaml(algo, cfg, f"scmgc train {spec} --algo {algo} (seed {seed})"))
         return cls(source, algo, cfg, seed, run, env_kind, guard=guard, **kw)
 
@@ -168,6 +169,7 @@ class Trainer:
         choice = run_spec.spec_of_run(meta)
         ckpt = run_folder.read_checkpoint(run, updates)
         source = choice.loaded()
+        run_observation.check_observation(meta, source)
         if cfg.shield and "guard" not in kw:  # the recorded shield file, while it is there and unchanged
             from scmgc.train.run_shield import for_run
 

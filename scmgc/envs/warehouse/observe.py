@@ -20,6 +20,10 @@ from gymnasium import spaces
 from scmgc.envs.warehouse.core import State
 from scmgc.envs.warehouse.settings import Tables
 
+#: What the observations are, as run.json records it (:mod:`scmgc.train.run_observation`):
+#: 1 until 21 Dec 2026; 2 since a loaded robot under absolute kinematics sees its carried shelf in
+#: its own cell (:meth:`Observer._seen_shelves`). Raise it whenever a policy would see other inputs.
+OBSERVATION_VERSION = 2
 SELF_BITS, CELL_BITS = 8, 7
 IMAGE_LAYERS = ("shelves", "requests", "agents", "goals", "accessible")
 ONE_HOT = np.eye(4, dtype=np.float32)
