@@ -93,12 +93,13 @@ def plan(args) -> list[tuple[str, bool, int]]:
 
 
 def run_one(args, row: str, shield: bool, steps: int) -> dict:
-    """One measurement in this process (scmgc imported from ``sys.path``)."""
+    """One measurement in this process (scmgc imported from ``sys.path``). The env row steps numpy
+    alone: it imports no torch (1.5 s of CPU a process) and so sets no torch threads."""
+    if row == ENV_ROW:
+        return env_ceiling(args.spec, args.env, args.envs, steps)
     from scmgc.train.trainer import set_threads
 
     set_threads(1)
-    if row == ENV_ROW:
-        return env_ceiling(args.spec, args.env, args.envs, steps)
     return measure(args.spec, args.env, row, args.envs, steps, shield)
 
 
