@@ -6,13 +6,16 @@ bounded until, the dual G, reachability reward, total reward — each coalition 
 robot. Prints per model the exploration time and each property's time and value with the
 embedded engine, and PRISM-games' own time for the same model and property (its "Time for model
 checking" line; its build time beside it) where ``prism-games`` is installed ("not installed"
-otherwise), with the ratio ``pg/emb``.
+otherwise), with the ratio ``pg/emb``. PRISM-games gets a copy of the model with ``N`` left
+undefined: it refuses ``-const N=...`` for a constant the model defines (``const int N = 4;``).
 The whole run takes about 3 minutes on this project's 2-core machine, most of it the 18 x 18 grid
 (104,976 states).
 """
 
 from __future__ import annotations
 
+import re
+import tempfile
 import time
 from pathlib import Path
 
@@ -39,7 +42,23 @@ def prism_games_times(n: int) -> dict[str, float | None] | str:
     if find_prism_games() is None:
         return "not installed"
     texts = [t.replace("{steps}", str(2 * n)) for t in PROPERTIES.values()]
-    return times_by_kind(check_with_engine("prism-games", MODEL, texts, {"N": str(n)}), list(PROPERTIES))
+    with tempfile.TemporaryDirectory(prefix="scmgc-zero-sum-") as tmp:
+        model = Path(tmp) / MODEL.name
+        model.write_text(undefine_constant(MODEL.read_text(encoding="utf-8"), "N"), encoding="utf-8")
+        return times_by_kind(check_with_engine("prism-games", model, texts, {"N": str(n)}), list(PROPERTIES))
+
+
+def undefine_constant(model: str, name: str) -> str:
+    r"""The PRISM model text with constant ``name``'s value dropped, so that ``-const`` sets it.
+
+    >>> undefine_constant("const int N = 4;\nconst double slip = 0.2;\nformula atA = xa = N-1;", "N")
+    'const int N;\nconst double slip = 0.2;\nformula atA = xa = N-1;'
+    """
+    text, count = re.subn(rf"^(\s*const\s+(?:int\s+|double\s+|bool\s+)?{re.escape(name)})\s*=[^;]*;", r"\1;", model,
+                          flags=re.MULTILINE)
+    if count != 1:
+        raise ValueError(f"the model defines constant {name} {count} times, not once")
+    return text
 
 
 def times_by_kind(result, kinds: list[str]) -> dict[str, float | None]:
@@ -54,8 +73,9 @@ def times_by_kind(result, kinds: list[str]) -> dict[str, float | None]:
     return out
 
 
-def run(sizes=SIZES, echo=None) -> list[dict]:
-    """Measure every size; ``echo(row)`` is called as each row is measured."""
+def run(sizes=SIZES, echo=None, prism_games: bool = True) -> list[dict]:
+    """Measure every size; ``echo(row)`` is called as each row is measured. Without
+    ``prism_games`` its column reads ``skipped`` (``verify.py --no-prism-games``)."""
     from scmgc import models
     from scmgc.prism_import import parse_properties
     from scmgc.verify import explore
@@ -67,7 +87,7 @@ def run(sizes=SIZES, echo=None) -> list[dict]:
         start = time.perf_counter()
         explored = explore(game)
         explore_s = time.perf_counter() - start
-        external = prism_games_times(n)
+        external = prism_games_times(n) if prism_games else "skipped"
         for kind, template in PROPERTIES.items():
             text = template.replace("{steps}", str(2 * n))
             start = time.perf_counter()

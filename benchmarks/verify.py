@@ -5,7 +5,7 @@ For each model it prints, side by side: states, transitions, and the wall time o
 - ``embedded``: :func:`scmgc.verify.check` (what ``scmgc check`` runs: explore + every property),
   and :func:`scmgc.verify.explore` alone;
 - ``PRISM-games``: ``check_with_prism_games`` on the emitted csg (only if ``find_prism_games()``
-  finds it; otherwise the column says ``not found``);
+  finds it; otherwise the column says ``not found``, and ``skipped`` with ``--no-prism-games``);
 - ``Storm``: ``check_with_storm`` (stormpy: parse + build + check) on the emitted ``mdp`` file,
   against the embedded engine on the same ``mdp`` game: the like-for-like pair;
 
@@ -467,6 +467,8 @@ def is_failure(problem: str | None) -> bool:
 
 
 EXTERNAL_FOR = {"csg": "prism-games", "mdp": "storm"}
+#: The option that leaves PRISM-games out (its JVM takes seconds of CPU even on the quick models).
+NO_PRISM_GAMES = "--no-prism-games"
 #: Why a measurement's limit was what was left of the whole run's budget.
 BUDGET_REST = "the budget's rest"
 
@@ -488,14 +490,15 @@ class Budget:
 
 
 def measure_model(model: BenchModel, workdir: Path, args: argparse.Namespace, budget: Budget,
-                  prism_games_found: bool) -> Iterator[Row]:
+                  prism_games_problem: str | None) -> Iterator[Row]:
+    """``prism_games_problem``: why PRISM-games does not run (``not found``, ``skipped: ...``), or None."""
     spec = model.spec_path(workdir)
     for model_type in model.model_types:
         run = lambda engine: run_worker(spec, engine, model_type, args.repeats, *budget.timeout(), args.max_rss_mb)  # noqa: E731
         embedded = run("embedded")
         external_engine = EXTERNAL_FOR.get(model_type)
-        if external_engine == "prism-games" and not prism_games_found:
-            external = Measurement(external_engine, model_type, problem="not found")
+        if external_engine == "prism-games" and prism_games_problem is not None:
+            external = Measurement(external_engine, model_type, problem=prism_games_problem)
         elif external_engine is None:
             external = None
         elif (embedded.problem or "").startswith("error (front end)"):
@@ -513,10 +516,12 @@ def run_plan(models: list[BenchModel], scaled: list[BenchModel], args: argparse.
     from scmgc.engines import find_prism_games
 
     budget = Budget(args.budget_s, args.model_timeout_s)
-    found = find_prism_games() is not None
+    prism_games = None if find_prism_games() is not None else "not found"
+    if prism_games is None and args.no_prism_games:
+        prism_games = f"skipped: {NO_PRISM_GAMES}"
     rows: list[Row] = []
     for model in models:
-        for row in measure_model(model, workdir, args, budget, found):
+        for row in measure_model(model, workdir, args, budget, prism_games):
             rows.append(row)
             print_row(row, flush=True)
     last: dict[str, tuple[BenchModel, list[Row]]] = {}
@@ -540,7 +545,7 @@ def run_plan(models: list[BenchModel], scaled: list[BenchModel], args: argparse.
                 stopped[model.family] = f"{model.name} would need ~{predicted_mb / 1024:.1f} GB RSS " \
                                         f"(limit {args.max_rss_mb / 1024:.1f} GB)"
                 continue
-        model_rows = list(measure_model(model, workdir, args, budget, found))
+        model_rows = list(measure_model(model, workdir, args, budget, prism_games))
         for row in model_rows:
             rows.append(row)
             print_row(row, flush=True)
@@ -839,6 +844,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="before/after: measure the paper's and a few scaled models with this tree's scmgc and "
                              "DIR's, alternately (--repeats runs each, default 3), and compare states, transitions, "
                              "values and times (with --quick the smoke subset)")
+    parser.add_argument(NO_PRISM_GAMES, action="store_true",
+                        help="leave PRISM-games out where it is installed: its column reads `skipped` (the "
+                             "default run and --zero-sum; a smoke run that reads no PRISM-games figure)")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
@@ -884,7 +892,8 @@ def main(argv: list[str] | None = None) -> int:
         import csg_zero_sum
 
         csg_zero_sum.print_header()
-        rows = csg_zero_sum.run(csg_zero_sum.QUICK_SIZES if args.quick else csg_zero_sum.SIZES, csg_zero_sum.print_row)
+        rows = csg_zero_sum.run(csg_zero_sum.QUICK_SIZES if args.quick else csg_zero_sum.SIZES, csg_zero_sum.print_row,
+                                prism_games=not args.no_prism_games)
         if args.json:
             args.json.write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")
         return 0

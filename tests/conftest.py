@@ -244,3 +244,35 @@ def pytest_collection_modifyitems_long_first(config, items):  # a second impl of
     workers = getattr(config, "workerinput", {}).get("workercount", 1)
     if workers > 1:
         items[:] = long_first(items, LONG_TESTS, workers)
+
+
+@pytest.fixture(scope="session")
+def shared_script_run(tmp_path_factory):
+    """``shared_script_run(name, args, timeout_s)``: ``python args...`` run in the repository at most
+    once per test session, its stdout and the folder it writes ``--json`` into (``{out}`` in
+    ``args``) returned to every test that reads it. Under pytest-xdist the workers share one run
+    through a file-locked cache in the session's temporary folder (pytest-xdist's documented
+    pattern), so tests of one run may go to any worker; a failed run is not cached."""
+    import fcntl
+    import os
+    import subprocess
+    import sys
+
+    worker = os.environ.get("PYTEST_XDIST_WORKER")
+    # the folder every worker of this session shares (without xdist: this session's own)
+    root = tmp_path_factory.getbasetemp().parent if worker else tmp_path_factory.getbasetemp()
+
+    def run(name: str, args: list[str], timeout_s: float) -> tuple[str, Path]:
+        folder = root / f"script-run-{name}"
+        with open(root / f"script-run-{name}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # the other workers wait for the first one's run
+            stdout = folder / "stdout.txt"
+            if not stdout.exists():
+                folder.mkdir(exist_ok=True)
+                done = subprocess.run([sys.executable, *(a.replace("{out}", str(folder)) for a in args)], cwd=ROOT,
+                                      capture_output=True, text=True, timeout=timeout_s)
+                assert done.returncode == 0, done.stderr
+                stdout.write_text(done.stdout, encoding="utf-8")
+        return stdout.read_text(encoding="utf-8"), folder
+
+    return run

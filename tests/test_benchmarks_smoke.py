@@ -1,5 +1,7 @@
 """Smoke test of benchmarks/verify.py: its quick subset runs, prints the expected columns, and the
-embedded engine and Storm build the same mdp state space and the same values."""
+embedded engine and Storm build the same mdp state space and the same values. The runs leave
+PRISM-games out (``--no-prism-games``): no test reads its figures, and its JVM costs seconds of
+CPU per run (tests/test_engines.py checks PRISM-games' values)."""
 
 from __future__ import annotations
 
@@ -25,14 +27,13 @@ COLUMNS = ("model", "type", "states", "transitions", "embedded_s", "explore_s", 
 EXPECTED = {("grid-2r-5x4-s2", "csg"): 1800, ("grid-2r-5x4-s2", "mdp"): 1800, ("grid-3r-3x2-s1", "mdp"): 432}
 
 
-@pytest.fixture(scope="module")
-def quick(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict]:
+@pytest.fixture(scope="session")
+def quick(shared_script_run) -> tuple[str, dict]:
+    """One ``verify.py --quick`` run for every test below, whichever xdist worker runs them."""
     pytest.importorskip("stormpy")
-    out = tmp_path_factory.mktemp("bench") / "quick.json"
-    run = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--json", str(out)], cwd=REPO,
-                         capture_output=True, text=True, timeout=120)
-    assert run.returncode == 0, run.stderr
-    return run.stdout, json.loads(out.read_text())
+    stdout, folder = shared_script_run("verify-quick", [str(SCRIPT), "--quick", "--no-prism-games", "--json",
+                                                        "{out}/quick.json"], timeout_s=120)
+    return stdout, json.loads((folder / "quick.json").read_text())
 
 
 def test_prints_every_column(quick: tuple[str, dict]) -> None:
@@ -68,8 +69,10 @@ def test_prism_games_column_and_verdicts(quick: tuple[str, dict]) -> None:
     csg = next(r for r in data["rows"] if r["model_type"] == "csg")
     from scmgc.engines import find_prism_games
 
-    if find_prism_games() is None:
-        assert csg["cells"]["prism_games_s"] == "not found"
+    # not found, else left out by --no-prism-games (never measured, never a failure)
+    found = find_prism_games() is not None
+    assert (csg["cells"]["prism_games_s"], csg["external"]["problem"]) == \
+        (("skipped", "skipped: --no-prism-games") if found else ("not found", "not found"))
     assert [line.split(" (")[0] for line in data["verdicts"][:2]] == ["target 1", "target 2"]
     assert all(line in stdout for line in data["verdicts"])
 
@@ -78,10 +81,11 @@ def test_zero_sum_family_quick(tmp_path: Path) -> None:
     """``--zero-sum --quick``: the 4x4 grid crossing's six split-coalition properties, with values
     that hold by hand (a's time to its goal is 3 / 0.8) and by duality (G = 1 - F of the other side)."""
     out = tmp_path / "zero_sum.json"
-    run = subprocess.run([sys.executable, str(SCRIPT), "--zero-sum", "--quick", "--json", str(out)], cwd=REPO,
-                         capture_output=True, text=True, timeout=120)
+    run = subprocess.run([sys.executable, str(SCRIPT), "--zero-sum", "--quick", "--no-prism-games", "--json", str(out)],
+                         cwd=REPO, capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     rows = {r["kind"]: r for r in json.loads(out.read_text())}
+    assert {r["prism_games_s"] for r in rows.values()} == {"skipped"}
     assert {r["states"] for r in rows.values()} == {256}
     assert rows["reward F"]["value"] == pytest.approx(3 / 0.8, rel=1e-6)
     assert rows["safety (G, dual)"]["value"] == pytest.approx(1 - rows["reach"]["value"], abs=1e-6)
@@ -123,6 +127,38 @@ def test_zero_sum_reads_prism_games_own_times_from_its_real_log(capsys) -> None:
     csg_zero_sum.print_row(row)
     printed = capsys.readouterr().out.split()
     assert "133.43" in printed and "266.9x" in printed  # PRISM-games' seconds, then its time / ours
+
+
+UNDEFINE = [
+    # PRISM-games refuses `-const N=4` for a constant the model defines: the copy it gets has none
+    ("const int N = 4;\nformula atA = xa = N-1;", "N", "const int N;\nformula atA = xa = N-1;"),
+    ("const double slip=0.2;\nconst int N = 4;", "slip", "const double slip;\nconst int N = 4;"),
+    ("  const N = 4 ;", "N", "  const N;"),
+    ("const int NN = 4;", "N", None),  # another name: not the constant
+    ("const int N;", "N", None),  # undefined already
+]
+
+
+@pytest.mark.parametrize("model, name, expected", UNDEFINE)
+def test_zero_sum_gives_prism_games_the_model_with_n_undefined(model: str, name: str, expected: str | None) -> None:
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    import csg_zero_sum
+
+    if expected is None:
+        with pytest.raises(ValueError, match=f"constant {name} 0 times"):
+            csg_zero_sum.undefine_constant(model, name)
+    else:
+        assert csg_zero_sum.undefine_constant(model, name) == expected
+
+
+def test_zero_sum_model_copy_differs_from_the_fixture_in_n_alone() -> None:
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    import csg_zero_sum
+
+    lines = csg_zero_sum.MODEL.read_text(encoding="utf-8").splitlines()
+    copy = csg_zero_sum.undefine_constant("\n".join(lines), "N").splitlines()
+    assert [(a, b) for a, b in zip(lines, copy) if a != b] == [("const int N = 4;", "const int N;")]
+    assert len(copy) == len(lines)
 
 
 def test_refine_benchmark_quick_run_refines_and_rechecks(tmp_path: Path) -> None:
