@@ -23,6 +23,8 @@ REPO = Path(__file__).resolve().parent.parent
 MODEL = REPO / "tests" / "fixtures" / "csg" / "grid_crossing.prism"
 SIZES = (4, 8, 12, 18)
 QUICK_SIZES = (4,)
+#: The most one PRISM-games run (one size, all six properties) may take.
+PRISM_GAMES_TIMEOUT_S = 600.0
 PROPERTIES = {
     "reach": '<<b>> Pmax=? [ F "crash" ]',
     "until": '<<a>> Pmax=? [ !"crash" U "goalA" ]',
@@ -35,8 +37,9 @@ PROPERTIES = {
 
 def prism_games_times(n: int) -> dict[str, float | None] | str:
     """PRISM-games' own times for the same model and properties (one run of all of them, as a user
-    would check the file), or why there are none."""
-    from scmgc.engines import check_with_engine
+    would check the file), or why there are none (``timeout``, ``error``: the run goes on)."""
+    from scmgc.diagnostics import SpecError
+    from scmgc.engines import check_with_prism_games
     from scmgc.engines.prism_games import find_prism_games
 
     if find_prism_games() is None:
@@ -45,7 +48,11 @@ def prism_games_times(n: int) -> dict[str, float | None] | str:
     with tempfile.TemporaryDirectory(prefix="scmgc-zero-sum-") as tmp:
         model = Path(tmp) / MODEL.name
         model.write_text(undefine_constant(MODEL.read_text(encoding="utf-8"), "N"), encoding="utf-8")
-        return times_by_kind(check_with_engine("prism-games", model, texts, {"N": str(n)}), list(PROPERTIES))
+        try:
+            result = check_with_prism_games(model, texts, {"N": str(n)}, timeout_s=PRISM_GAMES_TIMEOUT_S)
+        except SpecError as error:
+            return "timeout" if "ran past" in str(error) else "error"
+    return times_by_kind(result, list(PROPERTIES))
 
 
 def undefine_constant(model: str, name: str) -> str:
