@@ -45,7 +45,10 @@ def register(name: str) -> Callable[[PassFn], PassFn]:
 
 
 def get_pass(name: str) -> Pass:
-    _load_builtin_passes()
+    if name not in REGISTRY:
+        _load_pass_module(name)
+    if name not in REGISTRY:
+        _load_builtin_passes()
     if name not in REGISTRY:
         from scmgc.diagnostics import did_you_mean
 
@@ -73,6 +76,19 @@ def derive(game: Game, model_type: str | None) -> Game:
         raise SpecError(f"cannot derive a {model_type} from a {game.model_type}",
                         hint="the passes derive an mdp or an smg from a csg, and an mdp from an smg")
     return run_passes(game, [name])
+
+
+def _load_pass_module(name: str) -> None:
+    """Import the module a pass is named after (``to-mdp``: ``passes/to_mdp.py``), where there is
+    one, and no other: deriving an mdp then loads no refinement pass, nor the checker and scipy
+    those import (0.3 s of CPU in a process that derives a model but checks none: a Storm run, a
+    compile)."""
+    import importlib
+    import importlib.util
+
+    module = name.replace("-", "_")
+    if module.isidentifier() and importlib.util.find_spec(f"{__name__}.{module}") is not None:
+        importlib.import_module(f"{__name__}.{module}")
 
 
 def _load_builtin_passes() -> None:
