@@ -1,4 +1,4 @@
-"""Start-up stays light: what ``scmgc check`` imports before it answers (issue 20 item 5).
+"""Start-up stays light: what ``scmgc check`` (and deriving a model type) imports before it answers (issue 20 item 5).
 
 Each case runs in a fresh interpreter and lists which of the heavy packages ended up in
 ``sys.modules``. Training (torch), the envs (gymnasium, pettingzoo), sweeps (ray), the emitters
@@ -25,6 +25,10 @@ CASES = {
     "scmgc check a PRISM-games model": (
         f"from scmgc.cli import main\nmain(['check', {str(COINS)!r}, '-q'], standalone_mode=False)",
         ("numpy", "scipy", "scipy.linalg", "lark"),
+    ),
+    # get_pass imports the pass it is asked for first: deriving loads no checker (scipy)
+    "derive the case study's mdp": (
+        "from scmgc.models import load_spec\nload_spec('specs/paper-warehouse.scmg').game('mdp')", ("numpy", "lark"),
     ),
 }
 
