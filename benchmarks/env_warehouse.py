@@ -11,13 +11,16 @@ and prints a verdict per target of issue 7: single env at least 5x rware, vector
 ours interleaved in the same process, so a loaded machine slows both alike.
 
 ``--parity N`` instead runs the parity check of tests/test_rware_parity.py for N joint actions
-per spec (the test runs 20,000 in all).
+per spec (the test runs 20,000 in all). ``--forbids`` instead times refined specs beside their
+unrefined ones (:data:`FORBID_SPECS`): what the forbid rules cost the env, single and B = 256, in
+env-steps per second of CPU time (``time.process_time``: a loaded machine distorts it less).
 
 Usage::
 
     python benchmarks/env_warehouse.py                 # the table and verdicts
     python benchmarks/env_warehouse.py --quick         # seconds (smoke)
     python benchmarks/env_warehouse.py --parity 100000
+    python benchmarks/env_warehouse.py --forbids
 
 ``warehouse_rows()`` is the function benchmarks/env.py calls for its warehouse rows.
 """
@@ -35,6 +38,9 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 SPECS = {"rware-tiny-2ag": (1, 2), "rware-small-4ag": (2, 4)}  # spec -> rware's shelf_rows, agents
 TARGET_SINGLE, TARGET_VECTOR = 5.0, 100.0
+#: Refined specs (forbid rules) and the specs they were refined from.
+FORBID_SPECS = {"examples/refinement/three_robots.refined.scmg": "examples/refinement/three_robots.scmg",
+                "examples/refinement/small_warehouse.refined.scmg": "examples/refinement/small_warehouse.scmg"}
 
 
 def _rware(shelf_rows: int, agents: int):
@@ -84,6 +90,39 @@ def warehouse_rows(steps: int = 3000, vector_steps: int = 100, batch_sizes=(256,
     return rows
 
 
+def forbid_rows(steps: int = 3000, vector_steps: int = 200, B: int = 256, repeats: int = 3) -> list[dict]:
+    """Per spec of :data:`FORBID_SPECS` and its unrefined one: single and vector env-steps per CPU
+    second under uniformly random actions (forbidden ones cancelled), best of ``repeats``: a fresh
+    env's first pass over the actions (its first visits to states included), then a second pass
+    of the same env (reset to the same seed; what a long training run sees)."""
+    from scmgc.envs.warehouse import make_warehouse_env
+
+    def cpu_rate(env, actions) -> float:
+        env.reset(seed=0)
+        t = time.process_time()
+        for a in actions:
+            env.step(a)
+        return actions.shape[0] * (actions.shape[1] if actions.ndim == 3 else 1) / (time.process_time() - t)
+
+    rows = []
+    for refined, plain in FORBID_SPECS.items():
+        for spec in (plain, refined):
+            single = make_warehouse_env(REPO / spec)
+            n, k = len(single.robots), len(single.sim.actions)
+            rng = np.random.default_rng(0)
+            runs = {"single": rng.integers(0, k, (steps, n)), f"vector{B}": rng.integers(0, k, (vector_steps, B, n))}
+            row = {"spec": spec, "forbid_rules": len(single.sim.wh.forbids)}
+            for name, actions in runs.items():
+                best = [0.0, 0.0]
+                for _ in range(repeats):
+                    env = make_warehouse_env(REPO / spec, **({} if name == "single" else {"num_envs": B}))
+                    first = cpu_rate(env, actions)
+                    best = [max(best[0], first), max(best[1], cpu_rate(env, actions))]
+                row[f"{name}_first_steps_s"], row[f"{name}_steps_s"] = best
+            rows.append(row)
+    return rows
+
+
 def print_rows(rows: list[dict], batch_sizes=(256, 1024)) -> bool:
     """The table and one verdict line per target; True when every target is met."""
     header = ["spec", "rware steps/s", "single steps/s", "x rware"]
@@ -124,10 +163,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steps", type=int, default=3000, help="single-env steps per timed run")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--parity", type=int, metavar="N", help="run the rware parity check for N joint actions per spec")
+    ap.add_argument("--forbids", action="store_true", help="time refined specs beside their unrefined ones")
     ap.add_argument("--json", type=Path)
     args = ap.parse_args(argv)
     if args.parity:
         parity(args.parity)
+        return 0
+    if args.forbids:
+        rows = forbid_rows(200 if args.quick else args.steps, 10 if args.quick else 200, repeats=1 if args.quick else args.repeats)
+        for r in rows:
+            print(f"{r['spec']:<50} {r['forbid_rules']:>3} forbid rules; env-steps per CPU second, first pass / "
+                  f"second: single {r['single_first_steps_s']:>6,.0f} / {r['single_steps_s']:>6,.0f}, "
+                  f"B=256 {r['vector256_first_steps_s']:>7,.0f} / {r['vector256_steps_s']:>7,.0f}")
+        if args.json:
+            args.json.write_text(json.dumps(rows, indent=2))
         return 0
     batch_sizes = (16, 64) if args.quick else (256, 1024)
     rows = warehouse_rows(200 if args.quick else args.steps, 10 if args.quick else 100, batch_sizes,

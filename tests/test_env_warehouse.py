@@ -371,6 +371,12 @@ def test_benchmark_rows_run():
         assert set(r) == {"spec", "agents", "rware_steps_s", "single_steps_s", "single_x", "vector4_agent_steps_s",
                           "vector4_x"}
         assert min(r["rware_steps_s"], r["single_steps_s"], r["vector4_agent_steps_s"]) > 0
+    forbids = bench.forbid_rows(steps=20, vector_steps=2, B=4, repeats=1)  # `--forbids`: refined beside unrefined
+    assert [(r["spec"], r["forbid_rules"]) for r in forbids] == [
+        ("examples/refinement/three_robots.scmg", 0), ("examples/refinement/three_robots.refined.scmg", 20),
+        ("examples/refinement/small_warehouse.scmg", 0), ("examples/refinement/small_warehouse.refined.scmg", 27)]
+    assert all(min(r["single_first_steps_s"], r["single_steps_s"], r["vector4_first_steps_s"], r["vector4_steps_s"]) > 0
+               for r in forbids)
 
 
 
@@ -387,3 +393,40 @@ def test_a_delivery_when_every_shelf_is_requested_keeps_the_queue_distinct():
     _, rewards, _, _, _ = env.step((unload, env.sim.actions.index("up")))
     assert rewards[0] == 1.0
     assert sorted(env.snapshot()["requests"]) == [0, 1]
+
+
+# --- forbid rules: masks remembered per state ------------------------------------------------------
+
+# spec, copies: refined specs (per-state rules for two robots, quantified ones for three), a heading one
+REMEMBERED_MASKS = [("examples/refinement/small_warehouse.refined.scmg", 1), ("examples/refinement/three_robots.refined.scmg", 8),
+                    ("examples/refinement/heading_robots.refined.scmg", 8), ("examples/forbid-zones.scmg", 8)]
+
+
+@pytest.mark.parametrize("cache", ["default", "7 slots", "codes too wide"])
+@pytest.mark.parametrize("spec, copies", REMEMBERED_MASKS, ids=[Path(p).stem for p, _ in REMEMBERED_MASKS])
+def test_forbid_masks_remembered_per_state_are_the_rules_evaluated_afresh(spec, copies, cache):
+    """Every step's masks, read from the cache of states seen before, equal the forbid rules'
+    conditions evaluated on that state afresh; as do those of a cache of 7 slots (states evict
+    each other) and of one whose state codes would not fit in 64 bits (nothing remembered)."""
+    vec = make_warehouse_env(ROOT / spec, num_envs=copies)
+    forbids = vec.sim.forbids
+    if cache == "7 slots":
+        forbids._cache.slots = 7
+    elif cache == "codes too wide":
+        forbids._cache.weights = None
+    vec.reset(seed=3)
+    rng = np.random.default_rng(0)
+    taken = 0
+    for _ in range(150):
+        s = vec.sim.state
+        remembered = forbids.masked(s)
+        afresh = forbids._evaluate(s.pos, s.load, s.heading, None, forbids.state_rules)
+        np.testing.assert_array_equal(remembered, afresh)
+        taken += int(afresh.sum())
+        mask = vec.sim.action_mask()
+        vec.step(np.array([[rng.choice(np.flatnonzero(m)) if m.any() else 0 for m in copy] for copy in mask]))
+    assert taken > 0  # the rules took actions away somewhere
+    looked_up = (1 + 2 * 150) * copies  # the reset's masks, then per step the test's and the env's
+    misses = forbids._cache.misses
+    assert {"default": 0 < misses < looked_up // 2, "7 slots": 0 < misses < looked_up,
+            "codes too wide": misses == looked_up}[cache], misses

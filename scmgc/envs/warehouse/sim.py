@@ -70,7 +70,7 @@ class Simulator:
         self.dynamics = Dynamics(wh, self.tables, queue, requestable)
         self.observer = Observer(self.tables, len(wh.robots), self.settings.observation)
         self.accounting = Accounting(wh, self.settings.reward_type)
-        self.forbids = Forbids(wh, self.accounting, self.tables.width)
+        self.forbids = Forbids(wh, self.accounting, self.tables.width, self.tables.n_cells)
         self.scalar = ScalarHeading(self.dynamics) if wh.kinematics == "heading" and not self.forbids else None
         self._all_enabled = np.ones((len(self.robots), len(self.actions)), dtype=np.int8)  # heading: rware offers all
         self.state: State | None = None
