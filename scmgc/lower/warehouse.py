@@ -85,24 +85,13 @@ STAY = (Update(Lit(1.0)),)
 def lower_warehouse(wh: Warehouse) -> WarehouseParts:
     """The csg pieces of ``wh``; problems in the warehouse (bad starts, players, forbids, costs)
     are collected and raised together as one :class:`SpecError`."""
-    bag = DiagnosticBag()
-    _check_warehouse(wh, bag)
-    bag.raise_if_errors()
-    forbids = _forbid_conditions(wh, bag)
-    bag.raise_if_errors()
+    forbids = _checked_forbids(wh)
     fixed = _has_fixed_init(wh)
     modules = [_robot_module(wh, r, forbids, fixed) for r in wh.robots]
     robot_modules = {m.name: m for m in modules}
     modules += [_monitor_module(wh, robot_modules[module_name(a)], robot_modules[module_name(b)], forbids, fixed)
                 for a, b in robot_pairs(wh)]
-    formulas = _formulas(wh)
-    bool_names = {swap_var(a, b) for a, b in robot_pairs(wh)} | {f.name for f in formulas}  # all conditions
-    rewards: list[RewardStructure] = []
-    for cost in wh.costs:
-        rewards += _guarded(bag, lambda c=cost: _cost_structures(wh, c, bool_names))
-    for reward in wh.rewards:
-        rewards += _guarded(bag, lambda r=reward: _reward_structures(wh, r, bool_names))
-    bag.raise_if_errors()
+    formulas, rewards = _formulas_and_rewards(wh)
     return WarehouseParts(
         globals=(),
         modules=tuple(modules),
@@ -114,6 +103,39 @@ def lower_warehouse(wh: Warehouse) -> WarehouseParts:
         notes=(_abstraction_note(wh),),
         cancellable=tuple(c for r in wh.robots for c in _cancellable(wh, r)),
     )
+
+
+def warehouse_formulas(wh: Warehouse) -> tuple[Formula, ...]:
+    """The formulas of :func:`lower_warehouse` (``collision``, ``r1_at_goal``, ...), after the same
+    checks of the warehouse, its forbids, costs and rewards, without building the modules: what
+    the warehouse env's evaluator of the spec's own expressions needs (the modules of 19 robots
+    and their 171 pair monitors took most of its construction)."""
+    _checked_forbids(wh)
+    return _formulas_and_rewards(wh)[0]
+
+
+def _checked_forbids(wh: Warehouse) -> dict[tuple[str, str], Expr]:
+    """The warehouse checked (its problems raised together) and its forbid conditions."""
+    bag = DiagnosticBag()
+    _check_warehouse(wh, bag)
+    bag.raise_if_errors()
+    forbids = _forbid_conditions(wh, bag)
+    bag.raise_if_errors()
+    return forbids
+
+
+def _formulas_and_rewards(wh: Warehouse) -> tuple[tuple[Formula, ...], list[RewardStructure]]:
+    """The formulas users can name and the cost and reward structures (their problems raised together)."""
+    bag = DiagnosticBag()
+    formulas = _formulas(wh)
+    bool_names = {swap_var(a, b) for a, b in robot_pairs(wh)} | {f.name for f in formulas}  # all conditions
+    rewards: list[RewardStructure] = []
+    for cost in wh.costs:
+        rewards += _guarded(bag, lambda c=cost: _cost_structures(wh, c, bool_names))
+    for reward in wh.rewards:
+        rewards += _guarded(bag, lambda r=reward: _reward_structures(wh, r, bool_names))
+    bag.raise_if_errors()
+    return formulas, rewards
 
 
 # --- checks --------------------------------------------------------------------------------------

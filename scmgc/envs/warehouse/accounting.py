@@ -24,7 +24,7 @@ from scmgc.diagnostics import Diagnostic, SpecError
 from scmgc.envs.warehouse.core import State, StepEvents
 from scmgc.ir.expr import Call, Expr, Lit, Ref, transform
 from scmgc.verify.compile import ExprCompiler
-from scmgc.lower.warehouse import lower_warehouse
+from scmgc.lower.warehouse import warehouse_formulas
 from scmgc.warehouse.model import ACTIONS, RewardSpec, Warehouse
 from scmgc.warehouse.predicates import does_atoms, expand_predicates, robot_pairs, swap_var
 
@@ -56,8 +56,7 @@ class Accounting:
         names += [swap_var(a, b) for a, b in self.pairs]
         names += [_action_column(r) for r in self.robots] + [_delivered_column(r) for r in self.robots]
         self.columns = {name: i for i, name in enumerate(names)}
-        parts = lower_warehouse(wh)
-        self.compiler = ExprCompiler(self.columns, formulas={f.name: f.expr for f in parts.formulas},
+        self.compiler = ExprCompiler(self.columns, formulas={f.name: f.expr for f in warehouse_formulas(wh)},
                                      extra=self._does, booleans=frozenset(swap_var(a, b) for a, b in self.pairs))
         self.costs = {c.name: [self._term(c.expr, {c.param: r} if c.param else {}) for r in self.robots]
                       for c in wh.costs}
