@@ -22,6 +22,7 @@ wrapper, the runtime checks (``scmgc check SPEC --init SNAPSHOT``) and the fidel
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -53,19 +54,36 @@ def model_arrays(game: Game, robots: Sequence[str], robot_values: Mapping[str, n
     """:func:`model_state` of N states at once: ``robot_values`` maps ``x``, ``y``, ``load``,
     ``heading`` (codes) to (N, robots) arrays; returns (N, n_vars) int64 in the explorer's order
     (swap monitors false). The variable names are runtime_snapshot's ``ROBOT_ATTRIBUTES``."""
-    columns: dict[str, np.ndarray] = {}
-    for attr, template in ROBOT_ATTRIBUTES.items():
-        if attr in robot_values:
-            for i, robot in enumerate(robots):
-                columns[template.format(robot=robot)] = robot_values[attr][:, i]
-    n = len(next(iter(robot_values.values())))
-    out = np.zeros((n, len(game.all_variables())), dtype=np.int64)
-    missing = []
-    for k, v in enumerate(game.all_variables()):
-        if v.name in columns:
-            out[:, k] = columns[v.name]
-        elif not (v.name.startswith("swap_") and isinstance(v.type, BoolType)):
-            missing.append(v.name)
-    if missing:
-        raise SpecError(f"the env's state does not determine the model's variables {', '.join(missing)}")
-    return out
+    return ModelColumns.of(game, robots, tuple(robot_values)).fill(robot_values)
+
+
+@dataclass(frozen=True, eq=False)
+class ModelColumns:
+    """Where :func:`model_arrays` puts each robot attribute, worked out once for a game (an env
+    fills model states every step; the game's variables do not change)."""
+
+    n_vars: int
+    #: (column, attribute, robot index) of every variable the robots' values give
+    places: tuple[tuple[int, str, int], ...]
+
+    @staticmethod
+    def of(game: Game, robots: Sequence[str], attributes: Sequence[str]) -> "ModelColumns":
+        source = {template.format(robot=robot): (attr, i) for attr, template in ROBOT_ATTRIBUTES.items()
+                  if attr in attributes for i, robot in enumerate(robots)}
+        places, missing = [], []
+        variables = game.all_variables()
+        for k, v in enumerate(variables):
+            if v.name in source:
+                places.append((k, *source[v.name]))
+            elif not (v.name.startswith("swap_") and isinstance(v.type, BoolType)):
+                missing.append(v.name)
+        if missing:
+            raise SpecError(f"the env's state does not determine the model's variables {', '.join(missing)}")
+        return ModelColumns(len(variables), tuple(places))
+
+    def fill(self, robot_values: Mapping[str, np.ndarray]) -> np.ndarray:
+        n = len(next(iter(robot_values.values())))
+        out = np.zeros((n, self.n_vars), dtype=np.int64)
+        for k, attr, i in self.places:
+            out[:, k] = robot_values[attr][:, i]
+        return out

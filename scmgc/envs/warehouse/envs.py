@@ -141,6 +141,7 @@ class WarehouseVectorEnv(_Named, VectorEnv):
         self.single_action_space = spaces.MultiDiscrete(np.full(n, len(self.sim.actions)))
         self.action_space = spaces.MultiDiscrete(np.full((num_envs, n), len(self.sim.actions)))
         self._models = _Models(self.sim)
+        self._model_columns = None  # where model_states puts each robot's values (worked out once)
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._seeded = False
 
@@ -197,11 +198,13 @@ class WarehouseVectorEnv(_Named, VectorEnv):
 
     def model_states(self) -> np.ndarray:
         """(B, n_vars) int64 model states, columns in the explorer's variable order."""
-        from scmgc.envs.abstraction import model_arrays
+        from scmgc.envs.abstraction import ModelColumns
 
         s, W = self.sim.state, self.sim.tables.width
-        return model_arrays(self._models.game, self.robots,
-                            {"x": s.pos % W, "y": s.pos // W, "load": s.load, "heading": s.heading})
+        values = {"x": s.pos % W, "y": s.pos // W, "load": s.load, "heading": s.heading}
+        if self._model_columns is None:
+            self._model_columns = ModelColumns.of(self._models.game, self.robots, tuple(values))
+        return self._model_columns.fill(values)
 
     def render(self):
         return render_rgb(self.sim.tables, self.sim.state, 0)
