@@ -268,8 +268,30 @@ def _motions(looked: np.ndarray, cell: np.ndarray, width: int) -> tuple[np.ndarr
     dx = np.where(on, looked % width - (cell % width)[:, None, None], 0)
     dy = np.where(on, looked // width - (cell // width)[:, None, None], 0)
     moves = np.stack([dx, dy, on.astype(np.int64)], axis=3)
-    motions, motion = np.unique(moves.reshape(len(cell), -1), axis=0, return_inverse=True)
-    return motions.reshape((-1,) + moves.shape[1:]), motion.reshape(-1)
+    rows = moves.reshape(len(cell), -1)
+    first, motion = _unique_rows(rows)
+    return rows[first].reshape((-1,) + moves.shape[1:]), motion
+
+
+def _unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(rows, axis=0, return_index=True, return_inverse=True)`` less the rows: the index
+    of each distinct row's first occurrence (in the rows' lexicographic order) and each row's
+    index among them. Rows of small integers are read as one mixed-radix code each, which keeps
+    that order and sorts far faster than rows (70,000 rows of 30: 0.6 s -> 0.01 s).
+
+    >>> _unique_rows(np.array([[1, -1], [0, 2], [1, -1]]))
+    (array([1, 0]), array([1, 0, 1]))
+    """
+    if rows.size == 0:
+        return np.zeros(0, np.int64), np.zeros(len(rows), np.int64)
+    low = rows.min()
+    radix = int(rows.max()) - int(low) + 1
+    if rows.shape[1] * np.log2(radix) >= 62:  # no exact int64 code: numpy's row-wise unique
+        _, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+        return first, inverse.reshape(-1)
+    weights = radix ** np.arange(rows.shape[1] - 1, -1, -1, dtype=np.int64)
+    _, first, inverse = np.unique((rows - low) @ weights, return_index=True, return_inverse=True)
+    return first, inverse
 
 
 def _window(tables: StepTables) -> tuple[np.ndarray, int, np.ndarray]:
