@@ -2,10 +2,12 @@
 
 From rware's own states converted to snapshots, random joint actions are applied to rware and to
 the env in lockstep (B rware instances beside one vector env of B copies); robots, headings,
-loads, shelf positions, rewards, done and the flattened observations must be equal at every
-step. The only thing re-synchronised is the request queue after a delivery (rware draws the
-replacement from its own random generator). Deliveries are rare under random actions, so they
-are also driven on purpose, under all three reward types.
+loads, shelf positions, requests, rewards, done and the flattened observations must be equal at
+every step (compared as arrays: the env's state arrays against rware's state read into arrays;
+the snapshots themselves at every episode's last step). The only thing re-synchronised is the
+request queue after a delivery (rware draws the replacement from its own random generator).
+Deliveries are rare under random actions, so they are also driven on purpose, under all three
+reward types.
 """
 
 from __future__ import annotations
@@ -40,6 +42,25 @@ def snapshot_of(env: "rw.Warehouse") -> dict:
                        for i, a in enumerate(env.agents)},
             "shelves": [[int(s.x), int(s.y)] for s in env.shelfs],
             "requests": [s.id - 1 for s in env.request_queue]}
+
+
+def rware_state(envs: list) -> dict[str, np.ndarray]:
+    """B rware instances' states as arrays (what :func:`snapshot_of` holds, the per-copy arrays of
+    :func:`env_state`): robots (B, n, 4) as x, y, rware's Direction value, carried shelf index or
+    -1; shelves (B, shelves, 2) as x, y; requests (B, queue) shelf indices; step (B,)."""
+    return {"robots": np.array([[(a.x, a.y, a.dir.value, -1 if a.carrying_shelf is None else a.carrying_shelf.id - 1)
+                                 for a in env.agents] for env in envs]),
+            "shelves": np.array([[(s.x, s.y) for s in env.shelfs] for env in envs]),
+            "requests": np.array([[s.id - 1 for s in env.request_queue] for env in envs]),
+            "step": np.array([env._cur_steps for env in envs])}
+
+
+def env_state(vec) -> dict[str, np.ndarray]:
+    """The vector env's state arrays in :func:`rware_state`'s layout (the headings' codes are
+    rware's Direction values: the snapshots name them by HEADINGS, indexed by that value)."""
+    s, W = vec.sim.state, vec.sim.tables.width
+    return {"robots": np.stack([s.pos % W, s.pos // W, s.heading, s.carry], axis=2),
+            "shelves": np.stack([s.shelf_pos % W, s.shelf_pos // W], axis=2), "requests": s.requests, "step": s.step}
 
 
 #: rware's registered tasks: spec -> shelf_rows, shelf_columns, agents (benchmarks/env_warehouse.py
@@ -78,13 +99,22 @@ def test_random_joint_actions_match_rware(spec, shelf_rows, shelf_columns, agent
         changed = [b for b, env in enumerate(rwares) if [s.id for s in env.request_queue] != queues[b]]
         for b in changed:  # re-synchronise only the request queues rware redrew
             obs = vec.set_requests(b, [s.id - 1 for s in rwares[b].request_queue])
-        assert [vec.snapshot(b) for b in range(B)] == [snapshot_of(env) for env in rwares], k
-        assert rewards.tolist() == [[float(r) for r in e[1]] for e in expected], k
-        assert truncated.tolist() == [e[2] for e in expected] and not terminated.any(), k
+        ours, theirs = env_state(vec), rware_state(rwares)
+        assert all(np.array_equal(ours[key], theirs[key]) for key in theirs), (k, _differing(ours, theirs))
+        if k % episode == episode - 1:  # the snapshot format too, once an episode
+            assert [vec.snapshot(b) for b in range(B)] == [snapshot_of(env) for env in rwares], k
+        assert np.array_equal(rewards, np.array([e[1] for e in expected], dtype=np.float64)), k
+        assert np.array_equal(truncated, np.array([e[2] for e in expected])) and not terminated.any(), k
         assert np.array_equal(obs, np.array([e[0] for e in expected])), k
         dones += int(truncated.sum())
         deliveries += len(changed)
     assert dones == B * (steps // episode)  # every episode ended exactly when rware said done
+
+
+def _differing(ours: dict[str, np.ndarray], theirs: dict[str, np.ndarray]) -> dict[str, list[int]]:
+    """Per state part that differs, the copies where it does (for the failure message)."""
+    return {key: np.flatnonzero((ours[key] != theirs[key]).reshape(len(theirs[key]), -1).any(axis=1)).tolist()
+            for key in theirs if not np.array_equal(ours[key], theirs[key])}
 
 
 @pytest.mark.slow
