@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from scmgc.train.collector import Collector, build_env, cost_info
+from scmgc.train.collector import Collector, build_env
+from scmgc.train.costs import cost_info
 from scmgc.train.config import resolve
 from scmgc.train.scpo import SCPO, AgentBatch, conjugate_gradient
 from scmgc.train.trainer import set_threads

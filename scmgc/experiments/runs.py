@@ -84,7 +84,7 @@ def setting_differences(runs: list[Run]) -> list[str]:
 def cost_limits_of(meta) -> tuple[tuple[str, float], ...]:
     """Each cost's limit in the run: its config's ``cost_limit``, else the spec's (the spec is read
     only when the config leaves a limit out and the spec is there)."""
-    from scmgc.train.collector import cost_info
+    from scmgc.train.costs import cost_info
     from scmgc.train.run_spec import spec_of_run
 
     try:

@@ -67,7 +67,8 @@ def simulate(spec, actors: JointPolicy, steps: int, seed: int, shield: bool,
     path or a :class:`scmgc.models.LoadedSpec`), shielded by ``guard`` when given, else by a
     shield built here."""
     from scmgc.models import loaded
-    from scmgc.train.collector import Collector, build_env, cost_info, training_game
+    from scmgc.train.collector import Collector, build_env, training_game
+    from scmgc.train.costs import cost_info
 
     spec = loaded(spec)
     game = training_game(spec)

@@ -17,7 +17,8 @@ from __future__ import annotations
 
 import torch
 
-from scmgc.train.collector import Collector, CostInfo, gae, valid_rows
+from scmgc.train.collector import Collector, gae, valid_rows
+from scmgc.train.costs import CostInfo
 from scmgc.train.config import A2CConfig
 from scmgc.train.diagnostics import advantage_stats
 from scmgc.train.optim import adam, clip_grad_norm

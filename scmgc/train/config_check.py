@@ -131,7 +131,8 @@ def check_against_spec(spec, algo: str, cfg: CommonConfig, env_kind: str,
     """Both checks for ``scmgc train`` and ``sweep`` (``spec``: a path or a
     :class:`scmgc.models.LoadedSpec`): the spec's costs, then the memory."""
     from scmgc.models import loaded
-    from scmgc.train.collector import cost_info, training_game
+    from scmgc.train.collector import training_game
+    from scmgc.train.costs import cost_info
 
     spec = loaded(spec)
     game = training_game(spec)

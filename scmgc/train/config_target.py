@@ -12,7 +12,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from scmgc.ir.game import Game
-from scmgc.train.collector import cost_info
+from scmgc.train.costs import cost_info
 from scmgc.train.config import render_yaml, resolve, spec_train_block
 from scmgc.train.config_check import check_cost_names
 

@@ -16,7 +16,8 @@ from dataclasses import dataclass
 
 import torch
 
-from scmgc.train.collector import Collector, CostInfo, Rollout, gae, valid_rows
+from scmgc.train.collector import Collector, Rollout, gae, valid_rows
+from scmgc.train.costs import CostInfo
 from scmgc.train.diagnostics import advantage_stats
 from scmgc.train.config_classes import ConstrainedConfig
 from scmgc.train.optim import adam

@@ -15,7 +15,8 @@ import math
 import numpy as np
 import torch
 
-from scmgc.train.collector import Collector, CostInfo, build_env
+from scmgc.train.collector import Collector, build_env
+from scmgc.train.costs import CostInfo
 from scmgc.train.protocol import JointPolicy
 
 #: Offset of the evaluation env's seed from the run's (verify-policy's SMC uses 10,000).

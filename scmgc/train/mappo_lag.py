@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import torch
 
-from scmgc.train.collector import Collector, CostInfo, Rollout
+from scmgc.train.collector import Collector, Rollout
+from scmgc.train.costs import CostInfo
 from scmgc.train.config import MAPPOLagConfig
 from scmgc.train.constrained import Advantages, ConstrainedAlgorithm, happo_factor, lagrangian
 from scmgc.train.optim import adam, clip_grad_norm

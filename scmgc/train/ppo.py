@@ -23,7 +23,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from scmgc.train.collector import Collector, CostInfo, Rollout, gae, valid_rows
+from scmgc.train.collector import Collector, Rollout, gae, valid_rows
+from scmgc.train.costs import CostInfo
 from scmgc.train.config_classes import PPOConfig
 from scmgc.train.diagnostics import advantage_stats
 from scmgc.train.optim import adam, clip_grad_norm

@@ -43,7 +43,8 @@ def load_policy(run: Path, updates: int | None = None, meta: run_folder.RunMeta 
     """The policy of run folder ``run`` at checkpoint ``updates`` (default: the latest); the folder
     is left as it is, and torch's global random stream untouched."""
     from scmgc.envs import make_env
-    from scmgc.train.collector import Collector, cost_info, training_game
+    from scmgc.train.collector import Collector, training_game
+    from scmgc.train.costs import cost_info
     from scmgc.train.state_codec import check_structure
 
     meta = meta or run_folder.read_run(run)

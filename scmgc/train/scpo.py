@@ -23,7 +23,8 @@ from __future__ import annotations
 import torch
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
-from scmgc.train.collector import Collector, CostInfo, Rollout
+from scmgc.train.collector import Collector, Rollout
+from scmgc.train.costs import CostInfo
 from scmgc.train.config import SCPOConfig
 from scmgc.train.constrained import Advantages, AgentSamples, ConstrainedAlgorithm, happo_factor, lagrangian
 from scmgc.train.policy import Actors, masked_entropy, masked_log_probs

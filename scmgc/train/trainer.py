@@ -23,7 +23,8 @@ import torch
 
 from scmgc.diagnostics import SpecError
 from scmgc.train import diagnostics, evaluation, registry, run_folder, run_observation, run_spec
-from scmgc.train.collector import Collector, CostInfo, build_env, check_episodes, cost_info, training_game
+from scmgc.train.collector import Collector, build_env, check_episodes, training_game
+from scmgc.train.costs import CostInfo, cost_info
 from scmgc.train.episode_window import EpisodeWindow
 from scmgc.train.config import CommonConfig, render_yaml, to_plain
 from scmgc.train.protocol import TrainingAlgorithm

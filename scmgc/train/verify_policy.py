@@ -247,7 +247,8 @@ def verify(spec, env_kind: str, cfg, seed: int, game: Game, actors: JointPolicy,
     the induced chain on the model env, and SMC on a fresh copy of the env (both envs, shielded as
     the run was, by ``guard`` when given, else by a shield built here), so a training run's own env
     and random streams are untouched."""
-    from scmgc.train.collector import build_env, cost_info
+    from scmgc.train.collector import build_env
+    from scmgc.train.costs import cost_info
 
     env = build_env(spec, env_kind, min(cfg.num_envs, episodes), cfg.shield, cfg.max_steps, game, cfg.shield_kind,
                     guard)
