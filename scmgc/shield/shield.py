@@ -35,6 +35,7 @@ from scmgc.shield.cancellation import realisations
 from scmgc.shield.provenance import PROVENANCE_ARRAY, Provenance, arrays_sha256
 from scmgc.shield.region import safe_region
 from scmgc.verify.explore import ExploredGame
+from scmgc.verify.unique import unique_rows
 
 StateLike = Mapping[str, int | bool] | Sequence[int] | np.ndarray
 JointLike = Sequence[int | str]
@@ -69,7 +70,7 @@ class Shield:
             raise SpecError(f"a shield is built from a csg's joint actions, not from a {explored.model_type}")
         region, allowed = safe_region(explored, bad, horizon, realisations(explored))
         # one row per distinct (state, joint action): a joint action may be split by command sets
-        rows = np.unique(np.column_stack([explored.choice_state[allowed], explored.choice_joint[allowed]]), axis=0)
+        rows = unique_rows(np.column_stack([explored.choice_state[allowed], explored.choice_joint[allowed]]))
         offsets = np.searchsorted(rows[:, 0], np.append(np.flatnonzero(region), explored.n_states)).astype(np.int64)
         joint = rows[:, 1:]
         return Shield(explored.variables, explored.lows.copy(), explored.highs.copy(), explored.states[region].copy(),

@@ -1,4 +1,4 @@
-"""Sorted unique values of a 1-D array, by sorting.
+"""Sorted unique values of a 1-D array, and rows of a 2-D one, by sorting plain integers.
 
 numpy 2's ``np.unique`` finds the unique values of a plain array with a hash table and sorts
 them after: on the explorer's tens of millions of int64 state codes that is 10-100x slower than
@@ -7,6 +7,8 @@ the largest single cost of exploring a big model (docs/benchmarks.md, refinement
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -26,3 +28,30 @@ def unique(values: np.ndarray) -> np.ndarray:
     first[:1] = True
     np.not_equal(ordered[1:], ordered[:-1], out=first[1:])
     return ordered[first]
+
+
+def unique_rows(rows: np.ndarray) -> np.ndarray:
+    """``np.unique(rows, axis=0)`` (the distinct rows, in lexicographic order) of a 2-D integer
+    array, each row read as one int64 key in mixed radix over its columns' ranges: a sort of
+    plain integers instead of numpy's sort of a structured view (a shield's million (state,
+    joint action) rows: 0.8 s). Rows whose ranges do not fit one int64 go to ``np.unique``.
+
+    >>> unique_rows(np.array([[2, -1], [0, 3], [2, -1], [0, 1]])).tolist()
+    [[0, 1], [0, 3], [2, -1]]
+    """
+    rows = np.asarray(rows)
+    if rows.ndim != 2 or rows.dtype.kind not in "iu" or len(rows) == 0:
+        return np.unique(rows, axis=0)
+    lows, highs = rows.min(axis=0).astype(np.int64), rows.max(axis=0).astype(np.int64)
+    spans = [int(h) - int(l) + 1 for l, h in zip(lows, highs)]
+    if math.prod(spans) >= 1 << 62:
+        return np.unique(rows, axis=0)
+    radix = [math.prod(spans[i + 1:]) for i in range(len(spans))]
+    keys = np.zeros(len(rows), np.int64)
+    for i, (low, scale) in enumerate(zip(lows, radix)):  # column by column: numpy's integer @ is a slow loop
+        keys += (rows[:, i].astype(np.int64) - low) * scale
+    keys = unique(keys)
+    out = np.empty((len(keys), len(spans)), dtype=rows.dtype)
+    for i, (low, span) in enumerate(zip(lows, spans)):
+        out[:, i] = keys // radix[i] % span + low
+    return out
