@@ -19,7 +19,7 @@ import os
 import shutil
 import signal
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable
@@ -206,10 +206,10 @@ def run_local(runs: list[RunSpec], jobs: int, progress: Progress, log_every: int
                     while todo and len(running) < jobs:
                         i, run = todo.pop(0)
                         running[pool.submit(execute, run, log_every)] = i
-                    for f in [f for f in running if f.done()]:
+                    # woken by the first run to finish, so the next starts at once (not at a tick)
+                    for f in wait(running, timeout=0.5, return_when=FIRST_COMPLETED).done:
                         results[running.pop(f)] = f.result()
                     progress.poll()
-                    time.sleep(0.5)
         except KeyboardInterrupt:
             # Asked again each second: a worker still setting its run up ignores it until it trains.
             while not all(f.done() for f in running):
