@@ -81,7 +81,7 @@ def write_shield(spec: str | Path | LoadedSpec, output: str | Path, horizon: int
     shield of the spec's (or PRISM model's) safety properties, written to ``output`` (a full-model
     shield; an online one is checked and returned, with nothing to write); returns the shield."""
     from scmgc.passes.runtime_snapshot import at_runtime
-    from scmgc.shield import shield_for_game, shield_of_kind
+    from scmgc.shield import shield_for_game, shield_of_explored, shield_of_kind
     from scmgc.shield.provenance import provenance_of, sources_sha256
     from scmgc.train.run_spec import spec_sources
 
@@ -92,7 +92,12 @@ def write_shield(spec: str | Path | LoadedSpec, output: str | Path, horizon: int
     game = spec.base_game
     if init is not None:  # checked as `check --init` checks it: the spec's robots, walls and shelves too
         game = at_runtime(game, Path(init), None, spec.warehouse)
-    shield = shield_for_game(game, horizon) if kind == "full" else shield_of_kind(game, kind)
+    if kind != "full":
+        shield = shield_of_kind(game, kind)
+    elif horizon is None and init is None:  # the whole model: its exploration is the spec's, kept for its check
+        shield = shield_of_explored(spec.explored)
+    else:
+        shield = shield_for_game(game, horizon)
     if getattr(shield, "kind", "full") != "online":
         made = "full" if horizon is None and init is None else "runtime"
         digest = sources_sha256(spec_sources(spec))
@@ -143,8 +148,11 @@ def check_model(model: Path | LoadedSpec, props: Path | None = None, defines: di
     if engine == "embedded" and (snapshot is not None or horizon is not None):
         report = _check_runtime(game, strategy, strategy_property, horizon, convergence, bounds)
     elif engine == "embedded":
+        # the spec's own commands (only properties changed): its exploration, kept for its shield
+        same = source is not None and not source.is_prism and not texts and \
+            game.model_type == source.base_game.model_type
         report = _check_embedded(game, strategy, strategy_property, _exploration_depth(game, horizon), convergence,
-                                 bounds)
+                                 bounds, source if same else None)
     else:
         from scmgc.engines import check_with_engine, read_properties_file
         from scmgc.ir.printer import print_property
@@ -253,10 +261,12 @@ def _exploration_depth(game: Game, horizon: int | None) -> int | None:
 
 
 def _check_embedded(game: Game, strategy: Path | None = None, strategy_property: str | None = None,
-                    depth: int | None = None, convergence=None, sound=None):
+                    depth: int | None = None, convergence=None, sound=None, source: LoadedSpec | None = None):
     """Explore once (``depth`` steps deep, or all), check every property (``convergence``: value
     iteration's criterion, None for the engine's default), attach a witness to each failed
-    safety-shaped one, and write the strategy asked for."""
+    safety-shaped one, and write the strategy asked for. ``source``: the spec whose game as
+    written ``game`` is, but for its properties: its exploration (:attr:`LoadedSpec.explored`) is
+    the one checked."""
     import time
 
     from scmgc import check_report
@@ -265,7 +275,7 @@ def _check_embedded(game: Game, strategy: Path | None = None, strategy_property:
 
     start = time.perf_counter()
     log.info("exploring %s (%s)%s ...", game.name, game.model_type, "" if depth is None else f", {depth} steps deep")
-    explored = explore(game, depth=depth)
+    explored = explore(game, depth=depth) if source is None else replace(source.explored, game=game)
     log.info("explored %d states, %d transitions in %.2f s; checking %d properties ...", explored.n_states,
              explored.n_transitions, time.perf_counter() - start, len(game.properties))
     if strategy is not None:

@@ -46,7 +46,12 @@ def bad_states(explored: ExploredGame) -> tuple[np.ndarray, tuple[str, ...]]:
 def shield_for_game(game: Game, horizon: int | None = None) -> Shield:
     """The shield of ``game``'s safety properties: over the whole model (``horizon`` None) or,
     for a runtime model, over the states within ``horizon`` steps of its initial state."""
-    explored = explore(game) if horizon is None else explore_bounded(game, horizon)
+    return shield_of_explored(explore(game) if horizon is None else explore_bounded(game, horizon), horizon)
+
+
+def shield_of_explored(explored: ExploredGame, horizon: int | None = None) -> Shield:
+    """The shield of an explored game's safety properties (``horizon``: as explored, see
+    :func:`shield_for_game`)."""
     bad, names = bad_states(explored)
     return Shield.from_explored(explored, bad, horizon, names)
 
