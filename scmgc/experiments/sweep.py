@@ -196,6 +196,10 @@ def run_local(runs: list[RunSpec], jobs: int, progress: Progress, log_every: int
     queue one more, which could no longer be cancelled). Ctrl-C or SIGTERM stops the sweep: no run
     is started after it, and each running one is asked to checkpoint and stop (its trainer's own
     Ctrl-C handling)."""
+    # imported here once, before the pool forks its workers, which inherit it: each would
+    # otherwise import torch and the trainer itself (1-2 s of CPU a worker)
+    from scmgc.train import trainer  # noqa: F401
+
     todo = list(enumerate(runs))
     running: dict[Any, int] = {}
     results: dict[int, dict] = {}
