@@ -86,15 +86,6 @@ class LoadedSpec:
             self._games[wanted] = derive(self.base_game, wanted)
         return self._games[wanted]
 
-    @cached_property
-    def explored(self):
-        """The game as written (:attr:`base_game`) explored, once (an
-        :class:`~scmgc.verify.explored.ExploredGame`): a command that checks the spec and builds its
-        shield (the main job) explores it once."""
-        from scmgc.verify import explore
-
-        return explore(self.base_game)
-
     @property
     def name(self) -> str:
         return self.base_game.name if self.ast is None else self.checked.name

@@ -76,10 +76,12 @@ def write_target(game: Game, target: str, outdir: Path, spec: Path | LoadedSpec 
 
 
 def write_shield(spec: str | Path | LoadedSpec, output: str | Path, horizon: int | None = None, init: str | Path | None = None,
-                 defines: dict[str, str] | None = None, kind: str = "full"):
+                 defines: dict[str, str] | None = None, kind: str = "full", explored=None):
     """``scmgc shield SPEC -o shield.npz [--horizon k --init snapshot.json] [--shield-kind K]``: the
     shield of the spec's (or PRISM model's) safety properties, written to ``output`` (a full-model
-    shield; an online one is checked and returned, with nothing to write); returns the shield."""
+    shield; an online one is checked and returned, with nothing to write); returns the shield.
+    ``explored``: the spec's game as written, explored by the caller, for a whole-model shield
+    (the main job explores it once for its check and its shield)."""
     from scmgc.passes.runtime_snapshot import at_runtime
     from scmgc.shield import shield_for_game, shield_of_explored, shield_of_kind
     from scmgc.shield.provenance import provenance_of, sources_sha256
@@ -94,8 +96,8 @@ def write_shield(spec: str | Path | LoadedSpec, output: str | Path, horizon: int
         game = at_runtime(game, Path(init), None, spec.warehouse)
     if kind != "full":
         shield = shield_of_kind(game, kind)
-    elif horizon is None and init is None:  # the whole model: its exploration is the spec's, kept for its check
-        shield = shield_of_explored(spec.explored)
+    elif horizon is None and init is None:
+        shield = shield_for_game(game) if explored is None else shield_of_explored(explored)
     else:
         shield = shield_for_game(game, horizon)
     if getattr(shield, "kind", "full") != "online":
@@ -110,7 +112,7 @@ def check_model(model: Path | LoadedSpec, props: Path | None = None, defines: di
                 horizon: int | None = None, strategy: Path | None = None, strategy_property: str | None = None,
                 epsilon: float | None = None, max_iters: int | None = None,
                 select: tuple[str, ...] = (), texts: tuple[str, ...] = (), sound: bool = False,
-                precision: float | None = None, relative: bool = False):
+                precision: float | None = None, relative: bool = False, explored=None):
     """`scmgc check`: verify a spec's (or a PRISM model's) properties; returns a CheckReport.
 
     ``strategy``: also write a memoryless strategy for ``strategy_property`` (default: the first
@@ -119,6 +121,9 @@ def check_model(model: Path | LoadedSpec, props: Path | None = None, defines: di
     ``texts`` (``--pf``) replace the model's properties; ``select`` (``--property``) names or
     1-based indices pick some. ``sound`` (``--sound``): lower and upper bounds within
     ``precision`` (absolute, or ``relative``) instead of plain value iteration (embedded engine).
+    ``explored``: the spec's game as written, explored by the caller (the main job explores it once
+    for its check and its shield): checked where the game checked has its commands (no snapshot,
+    horizon, ``texts`` or other model type), else the game is explored here.
     """
     import tempfile
 
@@ -148,11 +153,11 @@ def check_model(model: Path | LoadedSpec, props: Path | None = None, defines: di
     if engine == "embedded" and (snapshot is not None or horizon is not None):
         report = _check_runtime(game, strategy, strategy_property, horizon, convergence, bounds)
     elif engine == "embedded":
-        # the spec's own commands (only properties changed): its exploration, kept for its shield
-        same = source is not None and not source.is_prism and not texts and \
+        # the spec's own commands (only properties changed): the caller's exploration is the game's
+        same = explored is not None and source is not None and not source.is_prism and not texts and \
             game.model_type == source.base_game.model_type
         report = _check_embedded(game, strategy, strategy_property, _exploration_depth(game, horizon), convergence,
-                                 bounds, source if same else None)
+                                 bounds, replace(explored, game=game) if same else None)
     else:
         from scmgc.engines import check_with_engine, read_properties_file
         from scmgc.ir.printer import print_property
@@ -261,12 +266,10 @@ def _exploration_depth(game: Game, horizon: int | None) -> int | None:
 
 
 def _check_embedded(game: Game, strategy: Path | None = None, strategy_property: str | None = None,
-                    depth: int | None = None, convergence=None, sound=None, source: LoadedSpec | None = None):
+                    depth: int | None = None, convergence=None, sound=None, explored=None):
     """Explore once (``depth`` steps deep, or all), check every property (``convergence``: value
     iteration's criterion, None for the engine's default), attach a witness to each failed
-    safety-shaped one, and write the strategy asked for. ``source``: the spec whose game as
-    written ``game`` is, but for its properties: its exploration (:attr:`LoadedSpec.explored`) is
-    the one checked."""
+    safety-shaped one, and write the strategy asked for; ``explored``: ``game`` already explored."""
     import time
 
     from scmgc import check_report
@@ -274,8 +277,10 @@ def _check_embedded(game: Game, strategy: Path | None = None, strategy_property:
     from scmgc.verify.check import initial_states, model_stats
 
     start = time.perf_counter()
-    log.info("exploring %s (%s)%s ...", game.name, game.model_type, "" if depth is None else f", {depth} steps deep")
-    explored = explore(game, depth=depth) if source is None else replace(source.explored, game=game)
+    if explored is None:
+        log.info("exploring %s (%s)%s ...", game.name, game.model_type,
+                 "" if depth is None else f", {depth} steps deep")
+        explored = explore(game, depth=depth)
     log.info("explored %d states, %d transitions in %.2f s; checking %d properties ...", explored.n_states,
              explored.n_transitions, time.perf_counter() - start, len(game.properties))
     if strategy is not None:

@@ -1,6 +1,7 @@
-"""A command that checks a spec and builds its shield (the main job, `scmgc pipeline`) explores the
-spec's model once (LoadedSpec.explored), and what it reports is what a check and a shield of the
-spec file, each exploring it again, report."""
+"""The main job (`scmgc pipeline`) explores the refined spec once for its check and its shield:
+check_model and write_shield take the caller's exploration of the spec's game as written, and
+report what a check and a shield of the spec file, each exploring it, report; a check of another
+model (a horizon, other properties, a derived model type) explores its own."""
 
 from __future__ import annotations
 
@@ -16,6 +17,9 @@ from scmgc.refine.examples import write_example
 from scmgc.shield import shield_for_game
 
 SHIELD_ARRAYS = ("states", "offsets", "joint", "lows", "highs")
+OTHER_MODELS = {"horizon": {"horizon": 3},
+                "other-properties": {"texts": ('<<player1, player2>> Pmax=? [ F "collision" ]',)},
+                "derived-model-type": {"model_type": "mdp"}}
 
 
 @pytest.fixture
@@ -37,12 +41,13 @@ def rows(report) -> list[tuple]:
     return [(r.name, r.value, r.satisfied) for r in report.rows]
 
 
-def test_check_then_shield_explore_the_spec_once(tmp_path, explorations):
+def test_check_and_shield_read_the_callers_exploration(tmp_path, explorations):
     path = write_example(tmp_path)
     spec = load_spec(path)
-    report = check_model(spec)
-    shield = write_shield(spec, tmp_path / "shield.npz")
-    assert explorations == ["small_warehouse"]
+    explored = verify.explore(spec.base_game)
+    report = check_model(spec, explored=explored)
+    shield = write_shield(spec, tmp_path / "shield.npz", explored=explored)
+    assert explorations == ["small_warehouse"]  # the caller's, none in the check or the shield
 
     assert rows(report) == rows(check_model(path))  # a check of the file, exploring again
     fresh = shield_for_game(load_game(path))
@@ -52,15 +57,9 @@ def test_check_then_shield_explore_the_spec_once(tmp_path, explorations):
     assert (report.states, shield.n_states) == (348, 264)  # the model, and its safe states
 
 
-OTHER_MODELS = {"horizon": {"horizon": 3},
-                "other-properties": {"texts": ('<<player1, player2>> Pmax=? [ F "collision" ]',)},
-                "derived-model-type": {"model_type": "mdp"}}
-
-
 @pytest.mark.parametrize("options", OTHER_MODELS.values(), ids=OTHER_MODELS.keys())
 def test_a_check_of_another_model_explores_its_own(tmp_path, explorations, options):
-    """--horizon, --pf and --model-type check a model other than the spec's as written: explored
-    for the check, not taken from (nor kept in) the spec."""
     spec = load_spec(write_example(tmp_path))
-    check_model(spec, **options)
-    assert "explored" not in vars(spec)
+    explored = verify.explore(spec.base_game)
+    check_model(spec, explored=explored, **options)
+    assert len(explorations) == 2  # the caller's exploration does not fit: the check explored its model

@@ -1,6 +1,7 @@
 """``scmgc pipeline [SPEC]``: the main job (README's first command), the stages in order on one
 spec: compile every declared model type, check, refine, check the refined spec, export its
-shield, and a short shielded SCPO run on the refined spec's env. Each spec is loaded once."""
+shield, and a short shielded SCPO run on the refined spec's env. Each spec is loaded once, and
+the refined spec's model explored once for its check and its shield."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from pathlib import Path
 from scmgc.commands.refine import run_refine
 from scmgc.models import LoadedSpec, load_spec, loaded
 from scmgc.pipeline import check_model, write_shield, write_target
+from scmgc.verify import explore
 
 #: Env steps of the main job's shielded SCPO run: about half a minute on 2 cores.
 MAIN_JOB_TRAIN_STEPS = 262_144
@@ -34,9 +36,11 @@ def run_main_job(spec: Path, defines: dict[str, str], outdir: Path, echo, train_
         return run.exit_code
     echo(f"\ncheck {refined}:")
     refined = load_spec(refined, defines)  # the refined spec, loaded once for its check, shield and training
-    report = check_model(refined, defines=defines)
+    explored = explore(refined.base_game)  # explored once for both, and let go before the training
+    report = check_model(refined, defines=defines, explored=explored)
     echo(report.table())
-    shield = write_shield(refined, outdir / "shield.npz", defines=defines)
+    shield = write_shield(refined, outdir / "shield.npz", defines=defines, explored=explored)
+    del explored
     echo(f"\nshield: {shield.summary()}\n  wrote {outdir / 'shield.npz'}")
     if train_steps and not defines:
         _short_training(refined, outdir / "train", train_steps, echo, outdir / "shield.npz")
