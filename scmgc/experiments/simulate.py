@@ -203,5 +203,25 @@ def write_gif(trajectory: Trajectory, path: Path, ms_per_frame: int = 300) -> in
     frame count."""
     rows = trajectory.rows
     images = rendered_frames(rows, trajectory.pictures) if trajectory.pictures is not None else frames(rows)
+    images = [exact_palette(image) for image in images]
     images[0].save(path, save_all=True, append_images=images[1:], duration=ms_per_frame, loop=0)
     return len(images)
+
+
+def exact_palette(frame):
+    """An RGB ``frame`` as a palette image of its own colours where it has at most 256 (a rendered
+    warehouse frame has about 150): the GIF shows them exactly, as PIL's median-cut quantisation
+    did, without that quantisation (two thirds of the time a 101-frame GIF of the paper warehouse
+    took to write: 1.6 s of CPU, now 0.9 s). A frame of more colours is returned as it is, for
+    PIL to quantise."""
+    from PIL import Image
+
+    colors = frame.getcolors(256)
+    if colors is None:
+        return frame
+    rgb = np.asarray(frame, dtype=np.uint32)
+    palette = np.sort(np.array([(r << 16) | (g << 8) | b for _, (r, g, b) in colors], dtype=np.uint32))
+    indices = np.searchsorted(palette, (rgb[..., 0] << 16) | (rgb[..., 1] << 8) | rgb[..., 2]).astype(np.uint8)
+    image = Image.fromarray(indices, "P")
+    image.putpalette(np.stack([palette >> 16, (palette >> 8) & 255, palette & 255], axis=1).astype(np.uint8).tobytes())
+    return image
