@@ -17,7 +17,7 @@ import pytest
 from click.testing import CliRunner
 
 from scmgc.cli import main
-from scmgc.experiments.sweep import plan, progress_line, run_status
+from scmgc.experiments.sweep import execute, plan, progress_line, run_status
 from scmgc.train.run_folder import TIMING_COLUMNS
 from scmgc.train.trainer import read_progress
 
@@ -75,6 +75,25 @@ def test_killed_sweep_resumes_and_skips_finished_runs(tmp_path, cfg):
     assert (first / "summary.json").stat().st_mtime_ns == done_before[first / "summary.json"]
     runs = assert_complete(out)
     assert sum(f"{r}: skipped" in res.output for r in runs) == len(done_before)
+
+
+@pytest.mark.parametrize("left", [(), ("spec",)], ids=["empty", "spec-copy-only"])
+@pytest.mark.learning
+def test_a_run_killed_before_its_run_json_starts_over_in_its_folder(tmp_path, cfg, left):
+    """A sweep killed between a run's mkdir and its run.json (the next run starts the moment one
+    ends) leaves its folder with at most the spec's copy: started again, that run trains in its
+    own folder (it used to go to `<folder>-1`, which the sweep refused)."""
+    (run,) = plan(CORRIDOR, "iac", "0", tmp_path / "runs", {"steps": 200}, cfg)
+    run.folder.mkdir(parents=True)
+    for name in left:
+        (run.folder / name).mkdir()
+        (run.folder / name / CORRIDOR.name).write_text(CORRIDOR.read_text())
+    assert run_status(run.folder, 200) == "broken"
+    assert execute(run)["status"] == "trained"
+    assert run_status(run.folder, 200) == "done" and [p.name for p in run.folder.parent.iterdir()] == [run.folder.name]
+    (other := tmp_path / "mine").mkdir()
+    (other / "notes.txt").write_text("not a run")
+    assert run_status(other) == "new"  # a folder holding anything else is never taken for a killed run
 
 
 @pytest.mark.learning

@@ -102,11 +102,14 @@ def plan(spec: Path, algos: str, seeds: str, out: Path, overrides: dict[str, Any
 
 # -- one run (in a worker process) -------------------------------------------------------------
 def run_status(folder: Path, steps: int | None = None) -> str:
-    """``done``, ``partial`` (has a checkpoint), ``broken`` (no checkpoint yet) or ``new``. The
-    checkpoint files decide, not the ``latest`` marker (a kill between a checkpoint's rename and
-    the marker's leaves a complete checkpoint and a stale or missing marker)."""
+    """``done``, ``partial`` (has a checkpoint), ``broken`` (no checkpoint yet, or killed before
+    its run.json: a folder holding at most the spec's copy) or ``new``. The checkpoint files
+    decide, not the ``latest`` marker (a kill between a checkpoint's rename and the marker's
+    leaves a complete checkpoint and a stale or missing marker)."""
     if not run_folder.is_run(folder):
-        return "new"
+        # killed between making its folder and writing run.json: nothing in it but the spec's copy
+        killed = folder.is_dir() and all(p.name == "spec" for p in folder.iterdir())
+        return "broken" if killed else "new"
     meta = run_folder.read_run(folder)  # a damaged run.json is an error, never a reason to delete
     summary = run_folder.read_summary(folder)
     if summary is not None:
@@ -131,7 +134,7 @@ def execute(run: RunSpec, log_every: int | None = None) -> dict[str, Any]:
     if status == "partial":
         result = T.Trainer.resume(run.folder, steps, **rows).train()
     else:
-        if status == "broken":  # killed before its first checkpoint: nothing to resume from
+        if status == "broken":  # killed before its first checkpoint (or run.json): nothing to resume from
             shutil.rmtree(run.folder)
         from scmgc.models import load_spec
 
