@@ -77,7 +77,8 @@ def test_killed_sweep_resumes_and_skips_finished_runs(tmp_path, cfg):
     assert sum(f"{r}: skipped" in res.output for r in runs) == len(done_before)
 
 
-@pytest.mark.parametrize("left", [(), ("spec",)], ids=["empty", "spec-copy-only"])
+@pytest.mark.parametrize("left", [(), ("spec",), ("spec", ".run.json.4242.tmp")],
+                         ids=["empty", "spec-copy-only", "half-written-run-json"])
 @pytest.mark.learning
 def test_a_run_killed_before_its_run_json_starts_over_in_its_folder(tmp_path, cfg, left):
     """A sweep killed between a run's mkdir and its run.json (the next run starts the moment one
@@ -86,8 +87,11 @@ def test_a_run_killed_before_its_run_json_starts_over_in_its_folder(tmp_path, cf
     (run,) = plan(CORRIDOR, "iac", "0", tmp_path / "runs", {"steps": 200}, cfg)
     run.folder.mkdir(parents=True)
     for name in left:
-        (run.folder / name).mkdir()
-        (run.folder / name / CORRIDOR.name).write_text(CORRIDOR.read_text())
+        if name == "spec":
+            (run.folder / name).mkdir()
+            (run.folder / name / CORRIDOR.name).write_text(CORRIDOR.read_text())
+        else:
+            (run.folder / name).write_text('{"spec": ')
     assert run_status(run.folder, 200) == "broken"
     assert execute(run)["status"] == "trained"
     assert run_status(run.folder, 200) == "done" and [p.name for p in run.folder.parent.iterdir()] == [run.folder.name]

@@ -103,12 +103,15 @@ def plan(spec: Path, algos: str, seeds: str, out: Path, overrides: dict[str, Any
 # -- one run (in a worker process) -------------------------------------------------------------
 def run_status(folder: Path, steps: int | None = None) -> str:
     """``done``, ``partial`` (has a checkpoint), ``broken`` (no checkpoint yet, or killed before
-    its run.json: a folder holding at most the spec's copy) or ``new``. The checkpoint files
+    its run.json was written: a folder holding at most the spec's copy) or ``new``. The checkpoint files
     decide, not the ``latest`` marker (a kill between a checkpoint's rename and the marker's
     leaves a complete checkpoint and a stale or missing marker)."""
     if not run_folder.is_run(folder):
         # killed between making its folder and writing run.json: nothing in it but the spec's copy
-        killed = folder.is_dir() and all(p.name == "spec" for p in folder.iterdir())
+        # and run.json's temporary file (run_folder.write_atomic's)
+        half = f".{run_folder.RUN_JSON}."
+        killed = folder.is_dir() and all(p.name == "spec" or p.name.startswith(half) and p.name.endswith(".tmp")
+                                         for p in folder.iterdir())
         return "broken" if killed else "new"
     meta = run_folder.read_run(folder)  # a damaged run.json is an error, never a reason to delete
     summary = run_folder.read_summary(folder)
