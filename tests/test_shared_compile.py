@@ -99,3 +99,28 @@ def test_shared_values_are_read_only():
     with shared.batch(S):
         with pytest.raises(ValueError):
             f(S)[0] = True
+
+
+def test_a_formula_compiled_first_keeps_its_own_value_beside_its_bodys_parts():
+    """A formula's body compiles inside the formula's name (not among its children): the name's
+    value is not confused with a part of the body evaluated before it in a batch."""
+    plain, shared = _compilers()
+    shared.compile(Ref("near"))  # one guard uses the formula; a later one reads its body's parts
+    later = Binary("|", Binary("=", Binary("-", X, Y), Lit(2)), Ref("near"))
+    S = _states(4)
+    with shared.batch(S):
+        assert np.array_equal(shared.compile(later)(S), plain.compile(later)(S))
+
+
+def test_the_shared_parts_of_one_function_are_evaluated_once_outside_a_batch():
+    """evaluate_once: a function tabulated over its variables' values, its repeated subexpression
+    evaluated once, the values forgotten after."""
+    guard = EXPRESSIONS["guard with a repeated forbid condition"]
+    shared = _counting(SharedCompiler)
+    S = _states(5)
+    f = shared.compile(guard)
+    expected = ExprCompiler(COLUMNS, booleans=BOOLEANS).compile(guard)(S)
+    assert np.array_equal(shared.evaluate_once(f, S), expected)
+    assert type(shared).reads == 3
+    assert np.array_equal(shared.evaluate_once(f, S), expected)
+    assert type(shared).reads == 6  # not remembered: evaluated again

@@ -8,6 +8,8 @@ import pytest
 from scmgc.diagnostics import SpecError
 from scmgc.ir import Binary, Call, Constant, Game, Ite, LabelRef, Lit, Ref, Unary
 from scmgc.verify.compile import ExprCompiler, constant_values
+from scmgc.verify.semantics.initial import reads
+from scmgc.verify.shared_compile import SharedCompiler
 
 x, y = Ref("x"), Ref("y")
 STATES = np.array([[0, 1], [3, 0], [-2, 5], [7, 2]])  # columns x, y
@@ -81,3 +83,54 @@ def test_unknown_names_and_self_reference_are_errors():
     with pytest.raises(SpecError, match="constant `k` has no value"):
         ExprCompiler({"x": 0}, undefined=frozenset({"k"})).compile(Ref("k"))
 
+
+
+def _doubling(levels: int) -> Binary:
+    """``levels`` + 3 node objects that, read as a tree, hold 2**levels comparisons: a forbid
+    condition in the guard of every command, many times over."""
+    e = Binary(">", x, y)
+    for _ in range(levels):
+        e = Binary("&", e, e)
+    return e
+
+
+def _counting(base: type[ExprCompiler]) -> type[ExprCompiler]:
+    class Counting(base):
+        compiled = 0
+
+        def _compile(self, e):
+            type(self).compiled += 1
+            return super()._compile(e)
+    return Counting
+
+
+#: compiler kind -> (levels, compilations): one per node object, or one per tree node with an
+#: ``extra`` that may compute its operators anew (the evaluator's), unless it says it does not
+COMPILATIONS = {
+    "plain": (ExprCompiler, {}, 12, 12 + 3),
+    "shared": (SharedCompiler, {}, 12, 12 + 3),
+    "with extra": (ExprCompiler, {"extra": lambda e: None}, 3, 7 + 8 * 3),
+    "with a fixed extra": (ExprCompiler, {"extra": lambda e: None, "memoize": True}, 3, 3 + 3),
+}
+
+
+@pytest.mark.parametrize("kind", COMPILATIONS)
+def test_a_node_object_met_again_is_compiled_once(kind):
+    base, options, levels, compilations = COMPILATIONS[kind]
+    compiler = _counting(base)({"x": 0, "y": 1}, **options)
+    f = compiler.compile(_doubling(levels))
+    assert type(compiler).compiled == compilations
+    assert f(STATES).tolist() == [False, True, False, True]
+    if base is SharedCompiler:  # a batch evaluates each of the 15 subexpressions once
+        with compiler.batch(STATES):
+            assert f(STATES).tolist() == [False, True, False, True]
+
+
+def test_reads_walks_each_node_object_once_through_formulas_and_labels():
+    compiler = ExprCompiler({"x": 0, "y": 1, "z": 2}, formulas={"f": Binary("+", Ref("z"), Lit(1))},
+                            labels={"l": _doubling(12)})
+    memo: dict = {}
+    assert reads(compiler, Binary("&", LabelRef("l"), Binary(">", Ref("f"), Ref("k"))), memo) == {"x", "y", "z"}
+    # the 15 node objects of the label, the formula's 3, and the 5 of the expression itself
+    assert len(memo) == 15 + 3 + 5
+    assert reads(compiler, LabelRef("l")) == {"x", "y"}  # without a memo kept between calls

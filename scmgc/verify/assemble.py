@@ -173,7 +173,8 @@ def _property_compiler(table: CommandTable, init_idx: np.ndarray, deadlock: np.n
             return lambda S: vec
         return None
     c = table.compiler
-    return ExprCompiler(c.columns, c.constants, c.formulas, c.labels, extra, c.undefined, c.booleans)
+    return ExprCompiler(c.columns, c.constants, c.formulas, c.labels, extra, c.undefined, c.booleans,
+                        memoize=True)  # the labels' vectors are fixed
 
 
 def _owners(table: CommandTable, choice_offsets: np.ndarray, choice_player: np.ndarray, states: np.ndarray) -> np.ndarray:

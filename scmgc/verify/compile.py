@@ -33,7 +33,12 @@ class ExprCompiler:
     """Compiles expressions over named state columns, constants, formulas and labels.
 
     ``extra`` compiles node types this module does not know (the verifier's nested P/R
-    operators); it returns None to decline, which makes the node an error."""
+    operators); it returns None to decline, which makes the node an error.
+
+    Each node object is compiled once (the IR shares a forbid condition between the guards of
+    many commands: a refined spec's guards hold 12x more nodes than node objects), so a node met
+    again costs a lookup; with ``extra`` only where ``memoize`` says its functions never change
+    (the evaluator's operators are computed anew for a later compile: its sound bounds)."""
 
     def __init__(
         self,
@@ -44,6 +49,7 @@ class ExprCompiler:
         extra: Callable[[Expr], Compiled | None] | None = None,
         undefined: frozenset[str] = frozenset(),
         booleans: frozenset[str] = frozenset(),
+        memoize: bool | None = None,
     ):
         self.columns = dict(columns)
         #: Boolean variables: stored as 0/1 in the state matrix, read back as booleans.
@@ -54,8 +60,22 @@ class ExprCompiler:
         self.extra = extra
         self.undefined = undefined
         self._expanding: set[str] = set()
+        #: the function of each node object compiled, the node kept alive so that its id names it
+        remember = extra is None if memoize is None else memoize
+        self._compiled: dict[int, tuple[Expr, Compiled]] | None = {} if remember else None
 
     def compile(self, e: Expr) -> Compiled:
+        memo = self._compiled
+        if memo is None:
+            return self._compile(e)
+        hit = memo.get(id(e))
+        if hit is not None and hit[0] is e:
+            return hit[1]
+        f = self._compile(e)
+        memo[id(e)] = (e, f)
+        return f
+
+    def _compile(self, e: Expr) -> Compiled:
         if isinstance(e, Lit):
             value = e.value
             return lambda S: value

@@ -110,7 +110,7 @@ class _Functions:
 
     def guard(self, ci: int):
         guard = self.table.commands[ci][1].guard
-        return self._function(("guard", ci), self.guards.compile(guard), guard)
+        return self._function(("guard", ci), self.guards.compile(guard), guard, self.guards.evaluate_once)
 
     def probability(self, ci: int, ui: int):
         return self._function(("probability", ci, ui), self.table.updates[ci][ui][0],
@@ -120,10 +120,13 @@ class _Functions:
         return self._function(("assignment", ci, ui, ai), self.table.updates[ci][ui][1][ai][1],
                               self.table.commands[ci][1].updates[ui].assignments[ai].value)
 
-    def _function(self, key: tuple, f, expr):
+    def _function(self, key: tuple, f, expr, evaluate=None):
+        """``f`` (of ``expr``) tabulated where that pays; ``evaluate(f, S)`` evaluates it on the
+        table's states (a shared guard: each subexpression once)."""
         if key not in self._made:
             columns = [self._columns[n] for n in self.table.reads(expr)]
-            table = tabulated(f, columns, self.table.lows, self.table.highs)
+            tabulate = f if evaluate is None else (lambda S: evaluate(f, S))
+            table = tabulated(tabulate, columns, self.table.lows, self.table.highs)
             if table is not None or not columns:
                 self.total.add(key)
             self._made[key] = table or f

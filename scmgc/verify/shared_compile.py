@@ -33,7 +33,7 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from scmgc.ir.expr import Expr, Lit
+from scmgc.ir.expr import Binary, Call, Expr, Ite, Lit, Unary
 from scmgc.verify.compile import Compiled, ExprCompiler
 
 #: Batches whose values are remembered: a vector env evaluates the masks of the states it enters,
@@ -46,20 +46,48 @@ class SharedCompiler(ExprCompiler):
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
-        self._shared: dict[Expr, Compiled] = {}
+        #: per distinct subexpression (its key, :meth:`_key`): its slot and function
+        self._shared: dict[object, tuple[int, Compiled]] = {}
+        #: per node object compiled: the node (kept alive, so its id names it), slot, function
+        self._nodes: dict[int, tuple[Expr, int, Compiled]] = {}
         self._current: np.ndarray | None = None  # the batch being evaluated
         self._memo: dict[int, object] = {}  # its values, by subexpression
         self._memos: dict[tuple, dict[int, object]] = {}  # the remembered batches' values, by content
 
+    def _key(self, e: Expr) -> object:
+        """What identifies ``e`` up to the IR's structural equality, made from its children's
+        slots (compiled first): hashing the node itself would hash its whole tree, once per
+        node above it (a refined guard's forbid conditions are hundreds of levels deep)."""
+        if isinstance(e, Binary):
+            return Binary, e.op, self._slot(e.left), self._slot(e.right)
+        if isinstance(e, Unary):
+            return Unary, e.op, self._slot(e.operand)
+        if isinstance(e, Ite):
+            return Ite, self._slot(e.cond), self._slot(e.then), self._slot(e.else_)
+        if isinstance(e, Call):
+            return Call, e.func, tuple(self._slot(a) for a in e.args)
+        return e  # a leaf (or a node type of ``extra``'s): its own equality
+
+    def _slot(self, e: Expr) -> int:
+        self.compile(e)
+        return self._nodes[id(e)][1]
+
     def compile(self, e: Expr) -> Compiled:
-        known = self._shared.get(e)
-        if known is not None:
-            return known
-        plain = super().compile(e)  # its children compile through here, so they are shared too
-        if isinstance(e, Lit):
-            self._shared[e] = plain
-            return plain
-        slot = len(self._shared)
+        node = self._nodes.get(id(e))
+        if node is not None and node[0] is e:
+            return node[2]
+        key = self._key(e)
+        known = self._shared.get(key)
+        if known is None:
+            # its children compile through here, so they are shared too (a formula's body too,
+            # which is not among the children: the slot is taken after)
+            plain = super().compile(e)
+            slot = len(self._shared)
+            known = self._shared[key] = slot, plain if isinstance(e, Lit) else self._function(plain, slot)
+        self._nodes[id(e)] = (e, *known)
+        return known[1]
+
+    def _function(self, plain: Compiled, slot: int) -> Compiled:
 
         def shared(S):
             if S is not self._current:
@@ -71,7 +99,6 @@ class SharedCompiler(ExprCompiler):
             if isinstance(value, np.ndarray):
                 value.flags.writeable = False  # shared by every caller: none may write into it
             return value
-        self._shared[e] = shared
         return shared
 
     @contextmanager
@@ -84,6 +111,17 @@ class SharedCompiler(ExprCompiler):
             while len(self._memos) >= REMEMBERED_BATCHES:
                 self._memos.pop(next(iter(self._memos)))
         self._memos[key] = memo  # most recent last
+        with self._scope(S, memo):
+            yield
+
+    def evaluate_once(self, f: Compiled, S: np.ndarray):
+        """``f(S)`` (a function of this compiler) with each subexpression evaluated once, the
+        values not remembered after: a function tabulated over its variables' values."""
+        with self._scope(S, {}):
+            return f(S)
+
+    @contextmanager
+    def _scope(self, S: np.ndarray, memo: dict[int, object]):
         outer = self._current, self._memo
         self._current, self._memo = S, memo
         try:

@@ -67,6 +67,7 @@ class CommandTable:
         self.codes = StateCodes(self.lows, self.highs)
         self.players = tuple(p.name for p in game.players)
         self.player_actions: tuple[tuple[str, ...], ...] = ()
+        self._reads: dict = {}  # reads() of every node object met, for all calls
         self._compile_commands()
 
     # --- how messages name things ---
@@ -261,7 +262,7 @@ class CommandTable:
 
     def reads(self, e: Expr) -> set[str]:
         """Variables ``e`` reads, through formulas and labels."""
-        return reads(self.compiler, e)
+        return reads(self.compiler, e, self._reads)
 
     # --- the checks of a step ---
 
