@@ -39,7 +39,7 @@ def explore(game: Game, constants: Mapping[str, Scalar] | None = None, depth: in
 
     ``depth``: stop after that many BFS rounds; the states first found in the last round are not
     expanded and get a self-loop (marked in ``horizon`` and, like a deadlock, in ``deadlock``)."""
-    table = CommandTable(game, constant_values(game, constants))
+    table = CommandTable(game, constant_values(game, constants), SharedCompiler)
     explored = _Explorer(table).run(depth)
     return_freed_memory()
     return explored
@@ -101,9 +101,11 @@ class _Functions:
         self._columns = {n: i for i, n in enumerate(table.names)}
         self._made: dict[tuple, object] = {}
         # the guards, their common conditions evaluated once a batch (a refined spec's swap
-        # monitors repeat the robots' guards: 7,314 comparisons and connectives, 341 distinct)
+        # monitors repeat the robots' guards: 7,314 comparisons and connectives, 341 distinct);
+        # the table's own compiler where it shares (explore's), so each guard compiles once
         c = table.compiler
-        self.guards = SharedCompiler(c.columns, c.constants, c.formulas, c.labels, c.extra, c.undefined, c.booleans)
+        self.guards = c if isinstance(c, SharedCompiler) else \
+            SharedCompiler(c.columns, c.constants, c.formulas, c.labels, c.extra, c.undefined, c.booleans)
         #: the functions that read no column, or are a table lookup: they cannot raise, so they
         #: may be evaluated in every state of a batch, not only where the command's guard holds
         self.total: set[tuple] = set()

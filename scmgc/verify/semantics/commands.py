@@ -94,6 +94,7 @@ class CommandTable:
         #: (command, update, column) -> columns whose successor values the assignment reads
         self.primed_deps: dict[tuple[int, int, int], set[int]] = {}
         columns = {n: i for i, n in enumerate(self.names)}
+        primes: dict = {}  # _primed() of every node object met
         for mi, m in enumerate(g.modules):
             for c in m.commands:
                 self.commands.append((m.name, c))
@@ -111,7 +112,7 @@ class CommandTable:
                         assigns.append((columns[a.variable], comp.compile(a.value)))
                     written |= {col for col, _ in assigns}
                     for a in u.assignments:
-                        primed = {columns[n.name] for n in a.value.walk() if isinstance(n, Primed)}
+                        primed = {columns[name] for name in _primed(a.value, primes)}
                         if primed:
                             self.primed_deps[(len(self.commands) - 1, len(ups), columns[a.variable])] = primed
                     ups.append((comp.compile(u.probability), assigns))
@@ -332,3 +333,14 @@ class CommandTable:
 
     def _range_text(self, col: int) -> str:
         return f"[{self.lows[col]}..{self.highs[col]}]"
+
+
+def _primed(e: Expr, memo: dict[int, tuple[Expr, frozenset[str]]]) -> frozenset[str]:
+    """The variables ``e`` reads primed (``x'``), each node object walked once over the calls
+    that share ``memo`` (a refined spec's swap monitors assign conditions holding the forbid rules)."""
+    hit = memo.get(id(e))
+    if hit is not None and hit[0] is e:
+        return hit[1]
+    out = frozenset([e.name]) if isinstance(e, Primed) else frozenset().union(*(_primed(c, memo) for c in e.children()))
+    memo[id(e)] = (e, out)  # the node kept alive, so its id names it
+    return out
