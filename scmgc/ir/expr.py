@@ -7,7 +7,7 @@ but take no part in equality, so rewritten trees compare by meaning.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from typing import Callable, Iterator, Union
 
 from scmgc.diagnostics import Span
@@ -205,14 +205,23 @@ def transform(e: Expr, fn: Callable[[Expr], Expr | None],
     ``memo`` (a dict kept for one ``fn``, which must depend on the node alone), a node object
     met again is rewritten once, in this call or a later one: the lowering puts one forbid
     condition in many guards. It holds each node it has seen (so that an id names one node)."""
-    from dataclasses import fields, replace
-
     if memo is not None:
         seen = memo.get(id(e))
         if seen is not None and seen[0] is e:
             return seen[1]
     original = e
-    kids = e.children()
+    if type(e) is Binary:  # the common node: its two children read directly, no field matching
+        left, right = transform(e.left, fn, memo), transform(e.right, fn, memo)
+        if left is not e.left or right is not e.right:
+            e = Binary(e.op, left, right, e.span)
+        kids = ()
+    elif type(e) is Unary:
+        operand = transform(e.operand, fn, memo)
+        if operand is not e.operand:
+            e = Unary(e.op, operand, e.span)
+        kids = ()
+    else:
+        kids = e.children()
     if kids:
         new_kids = tuple(transform(k, fn, memo) for k in kids)
         # identity first: comparing rebuilt subtrees for equality costs their size
