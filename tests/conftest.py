@@ -160,7 +160,7 @@ LONG_TESTS = {
     "tests/test_case_studies_bench.py": 54,
     "tests/test_benchmark_train.py": 41,
     "tests/test_report.py": 49,
-    "tests/test_refine_scale.py": 48,
+    "tests/test_refine_scale.py": 12,
     "tests/test_benchmarks_smoke.py": 19,
     "tests/test_refine.py::test_paper_refinement": 40,
     "tests/test_convert.py::test_a_converted_spec_compiles_to_the_same_model": 39,

@@ -19,7 +19,7 @@ from scmgc.refine.spec_text import SpecNames, load_spec_text
 from scmgc.refine.writeback import forbid_line
 from scmgc.verify import explore
 
-pytestmark = pytest.mark.slow  # three-robot refinements: about 40 s (docs/testing.md)
+pytestmark = pytest.mark.slow  # three-robot refinements: about 8 s (docs/testing.md)
 
 THREE_ROBOTS = THREE_ROBOT_SPEC
 

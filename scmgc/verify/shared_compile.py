@@ -2,10 +2,11 @@
 
 A refined spec's forbid conditions sit in the guard of every command they cancel, and its swap
 monitors' updates repeat them again: the refined 3-robot 5x3 warehouse's 162 commands hold
-375,876 expression nodes, of which 1,222 are distinct. :class:`ExprCompiler` compiles each
-occurrence into its own closure, so a batch of states evaluates all of them.
-:class:`SharedCompiler` compiles each distinct subexpression (structural equality, as the IR's
-frozen dataclasses compare) once, and within :meth:`SharedCompiler.batch` each is evaluated once
+375,876 expression nodes, of which 1,222 are distinct. :class:`ExprCompiler` compiles each node
+object once, but its closure of a node calls its children's at every occurrence, so a batch of
+states evaluates all of them. :class:`SharedCompiler` compiles each distinct subexpression
+(structural equality, as the IR's frozen dataclasses compare, found from the children's slots
+without hashing whole trees) once, and within :meth:`SharedCompiler.batch` each is evaluated once
 per batch of states: the forbid rules of a refined guard are one vectorised predicate per batch,
 not one per command that carries them. The values are the same arrays the plain compiler
 computes (the same closures, called once), so transitions are bit-identical.
