@@ -87,10 +87,11 @@ def test_unknown_names_and_self_reference_are_errors():
 
 def _doubling(levels: int) -> Binary:
     """``levels`` + 3 node objects that, read as a tree, hold 2**levels comparisons: a forbid
-    condition in the guard of every command, many times over."""
+    condition in the guard of every command, many times over. The connectives alternate, so that
+    no level is a run of one connective (those compile in a loop: the chain test below)."""
     e = Binary(">", x, y)
-    for _ in range(levels):
-        e = Binary("&", e, e)
+    for level in range(levels):
+        e = Binary("&" if level % 2 else "|", e, e)
     return e
 
 
@@ -124,6 +125,35 @@ def test_a_node_object_met_again_is_compiled_once(kind):
     if base is SharedCompiler:  # a batch evaluates each of the 15 subexpressions once
         with compiler.batch(STATES):
             assert f(STATES).tolist() == [False, True, False, True]
+
+
+@pytest.mark.parametrize("options", [{}, {"extra": lambda e: None}], ids=["plain", "with extra"])
+def test_a_long_run_of_one_connective_compiles_without_recursing_and_keeps_its_values(options):
+    """A 19-robot init predicate is a left-deep `&` of hundreds of pair conditions: compiled three
+    frames per node, it passed Python's recursion limit (the kernel's ExprCompiler; the
+    SharedCompiler keys every node, so its depth stays bounded by the limit, as before). 3,000
+    conjuncts here, a `|` among them, and a prefix met again as its own node object."""
+    rows = np.array([[x_, y_] for x_ in range(-3, 4) for y_ in range(-3, 4)])
+    special = {500: Binary(">", x, Lit(-2)), 1500: Binary("<", y, Lit(2)), 2000: Binary("=", x, Lit(3)),
+               2500: Binary(">", y, Lit(-3))}  # the rest hold on every row, each its own node
+    atoms = [special.get(k, Binary(">=", x, Lit(-3 - k % 2)) if k % 2 else Binary("<=", y, Lit(3 + k % 3)))
+             for k in range(3000)]
+    prefix = atoms[0]
+    for atom in atoms[1:1000]:
+        prefix = Binary("&", prefix, atom)
+    e = prefix
+    for atom in atoms[1000:]:
+        e = Binary("|", e, atom) if atom is atoms[2000] else Binary("&", e, atom)
+    compiler = ExprCompiler({"x": 0, "y": 1}, **options)
+    f, g = compiler.compile(Binary("<=>", e, prefix)), compiler.compile(prefix)
+    ref = lambda S, terms: np.logical_and.reduce([np.broadcast_to(t(S), (len(S),)) for t in terms])
+    atom_values = [ExprCompiler({"x": 0, "y": 1}).compile(a) for a in atoms]
+    expected_prefix = ref(rows, atom_values[:1000])
+    expected = np.logical_and(np.logical_or(np.logical_and(expected_prefix, ref(rows, atom_values[1000:2000])),
+                                            atom_values[2000](rows)), ref(rows, atom_values[2001:]))
+    assert np.array_equal(f(rows), np.equal(expected, expected_prefix))
+    assert np.array_equal(g(rows), expected_prefix) and expected_prefix.any() and not expected_prefix.all()
+    assert (compiler.compile(prefix) is g) == ("extra" not in options)  # remembered, unless extra may change
 
 
 def test_reads_walks_each_node_object_once_through_formulas_and_labels():

@@ -25,6 +25,9 @@ from scmgc.ir.game import Game
 from scmgc.ir.operators import ARITHMETIC, BINARY_OPS, CALLS, UNARY_OPS, OperatorError
 from scmgc.ir.printer import print_expr
 
+#: Connectives whose left-deep runs are compiled in a loop (``ExprCompiler._chain``).
+CHAINED = frozenset({"&", "|"})
+
 Scalar = int | float | bool
 Compiled = Callable[[np.ndarray], "np.ndarray | Scalar"]
 
@@ -117,6 +120,8 @@ class ExprCompiler:
         return handled
 
     def _binary(self, e: Binary) -> Compiled:
+        if e.op in CHAINED and isinstance(e.left, Binary) and e.left.op == e.op:
+            return self._chain(e)
         a, b, fn = self.compile(e.left), self.compile(e.right), BINARY_OPS[e.op]
         if e.op not in ARITHMETIC:
             # Comparisons and connectives never divide: no floating-point state to guard (and
@@ -127,6 +132,29 @@ class ExprCompiler:
             with np.errstate(divide="ignore", invalid="ignore"):
                 return fn(a(S), b(S))
         return binary
+
+    def _chain(self, e: Binary) -> Compiled:
+        """A left-deep run of one connective, ``((a & b) & c) & ...``, compiled in a loop instead of
+        three frames per node (a 19-robot init predicate is hundreds of conjuncts deep: Python's
+        recursion limit), and evaluated left to right, the nested form's order and values. The
+        spine stops at a node compiled before, so a shared prefix is still compiled once."""
+        rights, node = [], e
+        while isinstance(node, Binary) and node.op == e.op and (node is e or not self._known(node)):
+            rights.append(node.right)
+            node = node.left
+        first, rest, fn = self.compile(node), [self.compile(r) for r in reversed(rights)], BINARY_OPS[e.op]
+
+        def chain(S):
+            value = first(S)
+            for f in rest:
+                value = fn(value, f(S))
+            return value
+        return chain
+
+    def _known(self, e: Expr) -> bool:
+        """Whether node object ``e`` has been compiled (and remembered) already."""
+        hit = None if self._compiled is None else self._compiled.get(id(e))
+        return hit is not None and hit[0] is e
 
     def _ref(self, e: Ref) -> Compiled:
         name = e.name
