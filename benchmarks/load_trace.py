@@ -29,7 +29,8 @@ import torch
 from scmgc.experiments.simulate import RandomActors
 from scmgc.models import loaded
 from scmgc.train import run_folder
-from scmgc.train.collector import Collector, build_env, cost_info, training_game
+from scmgc.train.collector import Collector, build_env, training_game
+from scmgc.train.costs import cost_info
 from scmgc.train.run_shield import build
 from scmgc.train.saved_policy import load_policy
 

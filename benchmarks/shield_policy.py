@@ -53,7 +53,8 @@ def train(spec: Path, steps: int, envs: int, out: Path) -> tuple[Path, float]:
 
 def run_policy(run: Path, B: int, steps: int) -> dict:
     """Drive ``run``'s policy under the shield for at least ``steps`` env steps."""
-    from scmgc.train.collector import Collector, build_env, cost_info
+    from scmgc.train.collector import Collector, build_env
+    from scmgc.train.costs import cost_info
     from scmgc.train.saved_policy import load_policy
 
     policy = load_policy(run)

@@ -11,7 +11,8 @@ import pytest
 import torch
 
 from scmgc.train import trainer as T
-from scmgc.train.collector import Collector, Rollout, build_env, cost_info, gae
+from scmgc.train.collector import Collector, Rollout, build_env, gae
+from scmgc.train.costs import cost_info
 from scmgc.train.config import resolve
 from scmgc.train.diagnostics import explained_variance
 from scmgc.train.policy import Actors, masked_entropy, masked_log_probs
