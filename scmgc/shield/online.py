@@ -32,6 +32,7 @@ import numpy as np
 from scmgc.ir.game import Game
 from scmgc.shield.locality import StepTables, step_tables
 from scmgc.shield.shield import ShieldError
+from scmgc.verify.unique import row_keys
 
 
 @dataclass(eq=False)
@@ -276,21 +277,18 @@ def _motions(looked: np.ndarray, cell: np.ndarray, width: int) -> tuple[np.ndarr
 def _unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``np.unique(rows, axis=0, return_index=True, return_inverse=True)`` less the rows: the index
     of each distinct row's first occurrence (in the rows' lexicographic order) and each row's
-    index among them. Rows of small integers are read as one mixed-radix code each, which keeps
-    that order and sorts far faster than rows (70,000 rows of 30: 0.6 s -> 0.01 s).
+    index among them, sorted as one int64 key per row (70,000 rows of 30: 0.6 s -> 0.01 s).
 
     >>> _unique_rows(np.array([[1, -1], [0, 2], [1, -1]]))
     (array([1, 0]), array([1, 0, 1]))
     """
     if rows.size == 0:
         return np.zeros(0, np.int64), np.zeros(len(rows), np.int64)
-    low = rows.min()
-    radix = int(rows.max()) - int(low) + 1
-    if rows.shape[1] * np.log2(radix) >= 62:  # no exact int64 code: numpy's row-wise unique
+    coded = row_keys(rows)
+    if coded is None:  # no exact int64 key: numpy's row-wise unique
         _, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
         return first, inverse.reshape(-1)
-    weights = radix ** np.arange(rows.shape[1] - 1, -1, -1, dtype=np.int64)
-    _, first, inverse = np.unique((rows - low) @ weights, return_index=True, return_inverse=True)
+    _, first, inverse = np.unique(coded[0], return_index=True, return_inverse=True)
     return first, inverse
 
 

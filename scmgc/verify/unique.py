@@ -30,28 +30,41 @@ def unique(values: np.ndarray) -> np.ndarray:
     return ordered[first]
 
 
+def row_keys(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[int]] | None:
+    """Each row of a 2-D integer array as one int64 key, in mixed radix over its columns' ranges,
+    so that the keys sort as the rows do lexicographically: ``(keys, lows, spans)``; None where
+    the ranges do not fit one int64 (or the array is not one of integers).
+
+    >>> row_keys(np.array([[2, -1], [0, 3]]))[0].tolist()
+    [10, 4]
+    """
+    rows = np.asarray(rows)
+    if rows.ndim != 2 or rows.dtype.kind not in "iu" or len(rows) == 0:
+        return None
+    lows, highs = rows.min(axis=0).astype(np.int64), rows.max(axis=0).astype(np.int64)
+    spans = [int(h) - int(l) + 1 for l, h in zip(lows, highs)]
+    if math.prod(spans) >= 1 << 62:
+        return None
+    keys = np.zeros(len(rows), np.int64)
+    for i, low in enumerate(lows):  # column by column: numpy's integer @ is a slow loop
+        keys += (rows[:, i].astype(np.int64) - low) * math.prod(spans[i + 1:])
+    return keys, lows, spans
+
+
 def unique_rows(rows: np.ndarray) -> np.ndarray:
     """``np.unique(rows, axis=0)`` (the distinct rows, in lexicographic order) of a 2-D integer
-    array, each row read as one int64 key in mixed radix over its columns' ranges: a sort of
-    plain integers instead of numpy's sort of a structured view (a shield's million (state,
-    joint action) rows: 0.8 s). Rows whose ranges do not fit one int64 go to ``np.unique``.
+    array, by a sort of :func:`row_keys` instead of numpy's sort of a structured view (a shield's
+    million (state, joint action) rows: 0.8 s). Rows whose keys do not fit go to ``np.unique``.
 
     >>> unique_rows(np.array([[2, -1], [0, 3], [2, -1], [0, 1]])).tolist()
     [[0, 1], [0, 3], [2, -1]]
     """
-    rows = np.asarray(rows)
-    if rows.ndim != 2 or rows.dtype.kind not in "iu" or len(rows) == 0:
+    coded = row_keys(rows)
+    if coded is None:
         return np.unique(rows, axis=0)
-    lows, highs = rows.min(axis=0).astype(np.int64), rows.max(axis=0).astype(np.int64)
-    spans = [int(h) - int(l) + 1 for l, h in zip(lows, highs)]
-    if math.prod(spans) >= 1 << 62:
-        return np.unique(rows, axis=0)
-    radix = [math.prod(spans[i + 1:]) for i in range(len(spans))]
-    keys = np.zeros(len(rows), np.int64)
-    for i, (low, scale) in enumerate(zip(lows, radix)):  # column by column: numpy's integer @ is a slow loop
-        keys += (rows[:, i].astype(np.int64) - low) * scale
+    keys, lows, spans = coded
     keys = unique(keys)
-    out = np.empty((len(keys), len(spans)), dtype=rows.dtype)
+    out = np.empty((len(keys), len(spans)), dtype=np.asarray(rows).dtype)
     for i, (low, span) in enumerate(zip(lows, spans)):
-        out[:, i] = keys // radix[i] % span + low
+        out[:, i] = keys // math.prod(spans[i + 1:]) % span + low
     return out
