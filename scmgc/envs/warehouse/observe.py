@@ -93,8 +93,7 @@ class Observer:
             return self._image(s, agents, shelves)
         B, n = s.pos.shape
         rows = np.arange(B)[:, None, None]
-        requested = np.zeros((B, s.shelf_pos.shape[1] + 1), dtype=bool)
-        requested[np.arange(B)[:, None], s.requests + 1] = True
+        requested = _requested(s)
         win = self.t.padded[s.pos][..., None] + self.t.window  # (B, n, cells)
         flat = win + (np.arange(B) * self.t.padded_size)[:, None, None]
         agent_at, shelf_at = agents.reshape(-1).take(flat), shelves.reshape(-1).take(flat)
@@ -140,14 +139,16 @@ class Observer:
 
     def _image(self, s: State, agents: np.ndarray, shelves: np.ndarray) -> np.ndarray:
         B = len(s.pos)
-        rows = np.arange(B)[:, None]
-        requests = np.zeros_like(shelves, dtype=np.float32)
-        requests[rows, self.t.padded[np.take_along_axis(s.shelf_pos, s.requests, axis=1)]] = 1
-        if self.t.kinematics == "absolute":  # a carried requested shelf in its robot's cell (_seen_shelves)
-            b, i = np.nonzero((s.carry[..., None] == s.requests[:, None, :]).any(axis=-1))
-            requests[b, self.t.padded[s.pos[b, i]]] = 1
+        requests = np.take_along_axis(_requested(s), shelves, axis=1)  # the seen shelf of each cell, requested?
         layers = np.stack([shelves > 0, requests > 0, agents > 0, np.broadcast_to(self.goal_layer > 0, shelves.shape),
                            self.inside & (agents == 0)], axis=1).astype(np.float32)  # (B, L, padded)
         win = self.t.padded[s.pos][..., None] + self.rotated[s.heading]  # (B, n, cells)
         out = layers[np.arange(B)[:, None, None, None], np.arange(len(IMAGE_LAYERS))[None, None, :, None], win[:, :, None, :]]
         return out.reshape(B, self.n, len(IMAGE_LAYERS), self.side, self.side)
+
+
+def _requested(s: State) -> np.ndarray:
+    """(B, shelves + 1): whether the shelf read in a shelf grid (0: none, k + 1: shelf k) is requested."""
+    requested = np.zeros((len(s.pos), s.shelf_pos.shape[1] + 1), dtype=bool)
+    requested[np.arange(len(s.pos))[:, None], s.requests + 1] = True
+    return requested
