@@ -101,11 +101,9 @@ class _Functions:
         self._columns = {n: i for i, n in enumerate(table.names)}
         self._made: dict[tuple, object] = {}
         # the guards, their common conditions evaluated once a batch (a refined spec's swap
-        # monitors repeat the robots' guards: 7,314 comparisons and connectives, 341 distinct);
-        # the table's own compiler where it shares (explore's), so each guard compiles once
-        c = table.compiler
-        self.guards = c if isinstance(c, SharedCompiler) else \
-            SharedCompiler(c.columns, c.constants, c.formulas, c.labels, c.extra, c.undefined, c.booleans)
+        # monitors repeat the robots' guards: 7,314 comparisons and connectives, 341 distinct):
+        # explore's table compiles with a SharedCompiler, so each guard compiles once
+        self.guards: SharedCompiler = table.compiler
         #: the functions that read no column, or are a table lookup: they cannot raise, so they
         #: may be evaluated in every state of a batch, not only where the command's guard holds
         self.total: set[tuple] = set()
